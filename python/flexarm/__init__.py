@@ -15,8 +15,16 @@ import importlib
 from typing import Any
 
 from . import controllers, references
-from ._flexpy import InternalError, NumericalError
 from ._flexpy import __version__ as __version__
+from .errors import (
+    DegenerateSystemError,
+    FlexarmError,
+    InternalError,
+    NumericalError,
+    ParameterError,
+    ParameterTypeError,
+    SpecError,
+)
 from .flexible import (
     ElasticJoint,
     FlexibleJointArm,
@@ -33,7 +41,9 @@ from .rollout import STATUS_NAMES, RolloutResult, rollout
 __all__ = [
     "STATUS_NAMES",
     "Acrobot",
+    "DegenerateSystemError",
     "ElasticJoint",
+    "FlexarmError",
     "FlexibleJointArm",
     "FlexibleLink",
     "FlexibleLinkParams",
@@ -42,8 +52,11 @@ __all__ = [
     "Model",
     "NumericalError",
     "Pendubot",
+    "ParameterError",
+    "ParameterTypeError",
     "PlanarChain",
     "RolloutResult",
+    "SpecError",
     "TwoLinkArm",
     "TwoLinkParams",
     "analysis",

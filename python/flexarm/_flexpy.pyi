@@ -6,10 +6,19 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
+from flexarm.errors import FlexarmError as FlexarmError
+from flexarm.errors import InternalError as InternalError
+from flexarm.errors import NumericalError as NumericalError
+from flexarm.errors import ParameterError as ParameterError
+from flexarm.errors import ParameterTypeError as ParameterTypeError
+
 __all__ = [
     "__version__",
+    "FlexarmError",
     "NumericalError",
     "InternalError",
+    "ParameterError",
+    "ParameterTypeError",
     "Model",
     "Controller",
     "Reference",
@@ -39,9 +48,6 @@ __all__ = [
 ]
 
 __version__: str
-
-class NumericalError(RuntimeError): ...
-class InternalError(RuntimeError): ...
 
 _F64 = npt.NDArray[np.float64]
 

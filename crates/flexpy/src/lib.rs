@@ -18,10 +18,8 @@ use pyo3::prelude::*;
 
 #[pymodule]
 fn _flexpy(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    let py = m.py();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("NumericalError", py.get_type::<errors::NumericalError>())?;
-    m.add("InternalError", py.get_type::<errors::InternalError>())?;
+    errors::register(m)?;
     m.add_class::<model::Model>()?;
     m.add_class::<controller::Controller>()?;
     m.add_function(wrap_pyfunction!(model::two_link_arm, m)?)?;

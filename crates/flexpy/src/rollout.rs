@@ -8,7 +8,7 @@
 
 use crate::controller::Controller;
 use crate::convert::flat_f64;
-use crate::errors::{guard, panic_message, param_err, InternalError};
+use crate::errors::{guard, internal_error, panic_message, param_err};
 use crate::model::{AnyModel, Model};
 use flexcore::integrate::{DopriOptions, IntegratorKind};
 use flexcore::rollout::{
@@ -150,7 +150,7 @@ fn run_released<R: Send>(
             }
             Ok(r)
         }
-        Err(payload) => Err(InternalError::new_err(format!(
+        Err(payload) => Err(internal_error(format!(
             "internal error (Rust panic in a rollout): {}",
             panic_message(&*payload)
         ))),

@@ -10,11 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from . import analyze, animate, demo, plot, rollout
-
-
-class UsageError(Exception):
-    """An error the user can fix (bad spec, missing file); printed as one line."""
-
+from .errors import UsageError
 
 SUBCOMMANDS = [demo, rollout, analyze, plot, animate]
 

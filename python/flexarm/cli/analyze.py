@@ -37,7 +37,17 @@ import numpy as np
 
 import flexarm as fa
 
-from .spec import SpecError, build_model, read_spec, resolve_state, resolve_target, validate
+from .errors import UsageError
+from .spec import (
+    CONTROLLERS,
+    BuildContext,
+    SpecError,
+    build_model,
+    read_spec,
+    resolve_state,
+    resolve_target,
+    validate,
+)
 
 # Tolerances, relative to the scale of the matrices involved: a Markov parameter
 # C A^(k-1) B below TOL * |C| |A|^(k-1) |B| counts as zero, and a zero with |Re| below
@@ -257,9 +267,6 @@ def format_report(report: dict[str, Any], title: str) -> str:
 
 def _linear_gain(spec: dict[str, Any], model: fa.Model, path: Path) -> np.ndarray | None:
     """The spec's state-feedback gain `K` (computed as `flexarm rollout` would), if any."""
-    from . import UsageError
-    from .spec import CONTROLLERS, BuildContext
-
     ctrl = spec.get("controller")
     if not ctrl or ctrl["kind"] not in ("state_feedback", "joint_pd_strain"):
         return None
@@ -277,7 +284,6 @@ def _linear_gain(spec: dict[str, Any], model: fa.Model, path: Path) -> np.ndarra
 
 
 def run(args: argparse.Namespace) -> int:
-    from . import UsageError
 
     path = Path(args.spec)
     try:

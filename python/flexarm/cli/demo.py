@@ -13,6 +13,7 @@ import numpy as np
 import flexarm as fa
 
 from .._io import atomic_write, save_npz
+from .errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,7 +41,6 @@ def settling_time(t: np.ndarray, err: np.ndarray, tol: float) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    from . import UsageError
 
     if args.rollouts < 1:
         raise UsageError(f"--rollouts = {args.rollouts}: expected an integer >= 1")

@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from .._io import load_npz
+from .errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,8 +24,6 @@ def read_results(path: Path) -> tuple[dict, dict]:
     """`(arrays, metadata)` of a results file; `UsageError` if it is not one."""
     import zipfile
 
-    from . import UsageError
-
     try:
         arrays, meta = load_npz(path)
     except FileNotFoundError as exc:
@@ -38,7 +37,6 @@ def read_results(path: Path) -> tuple[dict, dict]:
 
 
 def check_out(path: Path, option: str, suffix: str) -> None:
-    from . import UsageError
 
     if path.suffix.lower() != suffix:
         raise UsageError(f"{option}: expected a path ending in {suffix}, got {str(path)!r}")
@@ -48,7 +46,7 @@ def check_out(path: Path, option: str, suffix: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from . import UsageError, plots
+    from . import plots
 
     src = Path(args.results)
     out = Path(args.out) if args.out else src.with_suffix(".png")

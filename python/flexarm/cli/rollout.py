@@ -29,6 +29,7 @@ import flexarm as fa
 
 from .._io import atomic_write, load_npz, save_npz
 from . import metrics as mx
+from .errors import UsageError
 from .spec import Resolved, SpecError, load
 
 ARRAYS = ("x", "u", "x_final", "status", "fail_step")
@@ -54,7 +55,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def output_paths(args: argparse.Namespace, spec: dict[str, Any], spec_path: Path) -> Path:
     """The results path (checked: `.npz`, an existing folder)."""
-    from . import UsageError
 
     if args.out is not None:
         out, where = Path(args.out), "-o"
@@ -125,8 +125,6 @@ def _run_chunk(r: Resolved, lo: int, hi: int, threads: int | None, cb: Any) -> d
             **r.rollout_kwargs,
         )  # fmt: skip
     except (ValueError, TypeError, MemoryError) as exc:
-        from . import UsageError
-
         raise UsageError(f"the rollout failed: {exc}") from exc
     return {
         "t": res.t,
@@ -148,7 +146,6 @@ def _write_manifest(folder: Path, manifest: dict[str, Any]) -> None:
 
 
 def _finished_parts(folder: Path, manifest: dict[str, Any], spec_path: Path) -> list[int]:
-    from . import UsageError
 
     try:
         old = json.loads((folder / "manifest.json").read_text())
@@ -167,7 +164,6 @@ def run_batch(
     r: Resolved, out: Path, spec_path: Path, args: argparse.Namespace
 ) -> dict[str, np.ndarray]:
     """Runs every chunk (reusing finished parts on --resume) and returns the merged arrays."""
-    from . import UsageError
 
     n = r.n
     chunk = r.spec["output"]["chunk"]
@@ -280,7 +276,6 @@ def write_results(
 
 
 def run(args: argparse.Namespace) -> int:
-    from . import UsageError
 
     spec_path = Path(args.spec)
     if args.threads is not None and args.threads < 1:
