@@ -1,4 +1,4 @@
-"""Small helpers to accept either a ``control.StateSpace`` or raw matrices."""
+"""Small helpers to accept either a `control.StateSpace` or raw matrices."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ __all__ = ["abcd"]
 
 
 def abcd(sys_or_A, B=None, C=None, D=None):
-    """Return float64 ``(A (n,n), B (n,m), C (p,n), D (p,m))`` from a StateSpace or matrices.
+    """Return float64 `(A (n,n), B (n,m), C (p,n), D (p,m))` from a StateSpace or matrices.
 
-    ``D`` defaults to zeros.  Raises ``ValueError`` on inconsistent shapes.
+    `D` defaults to zeros.  Raises `ValueError` on inconsistent shapes.
     """
     if B is None and hasattr(sys_or_A, "A") and hasattr(sys_or_A, "B"):
         A, B, C, D = sys_or_A.A, sys_or_A.B, sys_or_A.C, sys_or_A.D

@@ -1,4 +1,4 @@
-"""Duck-typed model protocol used by :mod:`flexarm.analysis` and small helpers around it.
+"""Duck-typed model protocol used by `flexarm.analysis` and small helpers around it.
 
 The analysis layer never imports the native extension; any object with the attributes below
 works (the Rust-backed models, or the pure-numpy reference models of the tests).
@@ -26,8 +26,8 @@ __all__ = [
 class MechanicalModel(Protocol):
     """What the analysis functions need from a model (all arrays float64, SI units).
 
-    ``M(q) qdd + h(q, qd) = B(q) u`` with ``q`` of shape ``(nq,)`` and the state
-    ``x = [q, qd]`` of shape ``(nx,) = (2 nq,)``.
+    `M(q) qdd + h(q, qd) = B(q) u` with `q` of shape `(nq,)` and the state
+    `x = [q, qd]` of shape `(nx,) = (2 nq,)`.
     """
 
     nq: int
@@ -51,7 +51,7 @@ class MechanicalModel(Protocol):
 
 
 def as_input_vector(model, u) -> np.ndarray:
-    """Broadcast a scalar or array input to shape ``(model.nu,)`` float64."""
+    """Broadcast a scalar or array input to shape `(model.nu,)` float64."""
     u_arr = np.asarray(0.0 if u is None else u, dtype=float)
     if u_arr.ndim == 0:
         u_arr = np.full(model.nu, float(u_arr))
@@ -68,7 +68,7 @@ def _as_output_list(outputs) -> list[str]:
 
 
 def state_labels(model) -> list[str]:
-    """State names from ``model.state_names()`` or ``q0.., dq0..`` if the model has none."""
+    """State names from `model.state_names()` or `q0.., dq0..` if the model has none."""
     if hasattr(model, "state_names"):
         return [str(s) for s in model.state_names()]
     nq = model.nq
@@ -76,14 +76,14 @@ def state_labels(model) -> list[str]:
 
 
 def input_labels(model) -> list[str]:
-    """Input names from ``model.input_names()`` or ``u0, u1, ..``."""
+    """Input names from `model.input_names()` or `u0, u1, ..`."""
     if hasattr(model, "input_names"):
         return [str(s) for s in model.input_names()]
     return [f"u{i}" for i in range(model.nu)]
 
 
 def output_labels(model, outputs: Sequence[str] | str, x: np.ndarray | None = None) -> list[str]:
-    """Unique signal names for the stacked outputs (``model.output_names(name)`` if present)."""
+    """Unique signal names for the stacked outputs (`model.output_names(name)` if present)."""
     labels: list[str] = []
     for name in _as_output_list(outputs):
         if hasattr(model, "output_names"):
@@ -107,7 +107,7 @@ def output_labels(model, outputs: Sequence[str] | str, x: np.ndarray | None = No
 
 
 def stacked_output(model, x: np.ndarray, outputs: Sequence[str] | str) -> np.ndarray:
-    """Concatenate ``model.output(x, name)`` over the output names; shape ``(ny,)``."""
+    """Concatenate `model.output(x, name)` over the output names; shape `(ny,)`."""
     parts = [
         np.atleast_1d(np.asarray(model.output(x, n), dtype=float)) for n in _as_output_list(outputs)
     ]
@@ -115,7 +115,7 @@ def stacked_output(model, x: np.ndarray, outputs: Sequence[str] | str) -> np.nda
 
 
 def stacked_output_jacobian(model, x: np.ndarray, outputs: Sequence[str] | str) -> np.ndarray:
-    """Stack ``model.output_jacobian(x, name)``; shape ``(ny, nx)``."""
+    """Stack `model.output_jacobian(x, name)`; shape `(ny, nx)`."""
     parts = [
         np.atleast_2d(np.asarray(model.output_jacobian(x, n), dtype=float))
         for n in _as_output_list(outputs)

@@ -1,4 +1,4 @@
-"""Equilibria, exact linearization to ``control.StateSpace`` and the nonlinear I/O wrapper."""
+"""Equilibria, exact linearization to `control.StateSpace` and the nonlinear I/O wrapper."""
 
 from __future__ import annotations
 
@@ -29,28 +29,29 @@ def linearize(
     u=None,
     name: str | None = None,
 ) -> control.StateSpace:
-    """Linearize ``xdot = f(x, u)``, ``y = c(x)`` about ``(x_eq, u_eq)``.
+    """Linearize `xdot = f(x, u)`, `y = c(x)` about `(x_eq, u_eq)`.
 
-    Uses the model's exact Jacobians (``model.linearization`` for ``A = df/dx`` (nx, nx) and
-    ``B = df/du`` (nx, nu); ``model.output_jacobian`` for ``C = dc/dx`` (ny, nx)); ``D = 0``
+    Uses the model's exact Jacobians (`model.linearization` for `A = df/dx` (nx, nx) and
+    `B = df/du` (nx, nu); `model.output_jacobian` for `C = dc/dx` (ny, nx)); `D = 0`
     because the outputs of a mechanical model do not feed through the input.
 
-    The result is in deviation coordinates ``dx = x - x_eq``, ``du = u - u_eq``,
-    ``dy = y - c(x_eq)``; if ``x_eq`` is not an equilibrium the constant drift ``f(x_eq, u_eq)``
-    is dropped (use :func:`equilibrium` first).
+    The result is in deviation coordinates `dx = x - x_eq`, `du = u - u_eq`,
+    `dy = y - c(x_eq)`; if `x_eq` is not an equilibrium the constant drift `f(x_eq, u_eq)`
+    is dropped (use `equilibrium` first).
 
-    Parameters
-    ----------
-    model : duck-typed mechanical model (see :class:`flexarm.analysis.MechanicalModel`).
-    x_eq : (nx,) state, rad and rad/s (or m, m/s for modal coordinates).
-    u_eq : scalar or (nu,) input, N m.  ``u`` is accepted as an alias (DESIGN.md's spelling).
-    outputs : output names (``"joint"``, ``"joint:0"``, ``"tip_position"``, ``"point:0.5"``..),
-        stacked in order.  ``None`` gives the full state as output (``C = I``).
-    name : optional system name.
+    **Parameters**
 
-    Returns
-    -------
-    control.StateSpace with named states (``model.state_names()``), inputs and outputs.
+    - `model`: duck-typed mechanical model (see `flexarm.analysis.MechanicalModel`).
+    - `x_eq`: `(nx,)` state, rad and rad/s (or m, m/s for modal coordinates).
+    - `u_eq`: scalar or `(nu,)` input, N m.  `u` is accepted as an alias (the spelling of
+      `docs/design.md`).
+    - `outputs`: output names (`"joint"`, `"joint:0"`, `"tip_position"`, `"point:0.5"`..),
+      stacked in order.  `None` gives the full state as output (`C = I`).
+    - `name`: optional system name.
+
+    **Returns**
+
+    control.StateSpace with named states (`model.state_names()`), inputs and outputs.
     """
     if u is not None:
         u_eq = u
@@ -78,8 +79,8 @@ def linearize(
 def combine_outputs(
     sys: control.StateSpace, weights, names: Sequence[str] | None = None
 ) -> control.StateSpace:
-    """New system with outputs ``W y`` (``weights`` of shape (p_new, p)), e.g. ``[[1, 1]]`` on
-    ``"joint"`` gives ``theta1 + theta2`` (the absolute angle of link 2)."""
+    """New system with outputs `W y` (`weights` of shape (p_new, p)), e.g. `[[1, 1]]` on
+    `"joint"` gives `theta1 + theta2` (the absolute angle of link 2)."""
     W = np.atleast_2d(np.asarray(weights, dtype=float))
     if W.shape[1] != sys.noutputs:
         raise ValueError(f"weights have {W.shape[1]} columns, system has {sys.noutputs} outputs")
@@ -97,22 +98,22 @@ def combine_outputs(
 
 
 def equilibrium(model, q_guess, u=0.0, *, tol: float = 1e-10, maxfev: int = 200) -> np.ndarray:
-    """Find a rest configuration: solve ``qdd(q, qd=0, u) = 0`` by ``scipy.optimize.root``.
+    """Find a rest configuration: solve `qdd(q, qd=0, u) = 0` by `scipy.optimize.root`.
 
-    The Jacobian ``d qdd / dq`` is taken from the exact ``model.linearization``.
+    The Jacobian `d qdd / dq` is taken from the exact `model.linearization`.
 
-    Parameters
-    ----------
-    q_guess : (nq,) initial configuration, rad (modal coordinates in m).
-    u : scalar or (nu,) constant input, N m.
-    tol : accepted residual ``||qdd||_inf`` in rad/s^2.
+    **Parameters**
 
-    Returns
-    -------
-    x_eq : (nx,) state ``[q_eq, 0]``.
+    - `q_guess`: `(nq,)` initial configuration, rad (modal coordinates in m).
+    - `u`: scalar or (nu,) constant input, N m.
+    - `tol`: accepted residual `||qdd||_inf` in rad/s^2.
 
-    Raises
-    ------
+    **Returns**
+
+    - `x_eq`: `(nx,)` state `[q_eq, 0]`.
+
+    **Raises**
+
     RuntimeError if the root finder does not reach the tolerance.
     """
     nq = model.nq
@@ -143,11 +144,11 @@ def equilibrium(model, q_guess, u=0.0, *, tol: float = 1e-10, maxfev: int = 200)
 def nonlinear_iosystem(
     model, outputs: Sequence[str] | str | None = None, *, name: str | None = None
 ) -> control.NonlinearIOSystem:
-    """Wrap the model as a ``control.NonlinearIOSystem`` (continuous time).
+    """Wrap the model as a `control.NonlinearIOSystem` (continuous time).
 
-    ``updfcn(t, x, u, params) = model.forward_dynamics(x, u)`` and the output function stacks
-    ``model.output(x, name)`` over ``outputs`` (``None``: the full state).  ``control.linearize``
-    then works on it (by forward differences; :func:`linearize` is exact).
+    `updfcn(t, x, u, params) = model.forward_dynamics(x, u)` and the output function stacks
+    `model.output(x, name)` over `outputs` (`None`: the full state).  `control.linearize`
+    then works on it (by forward differences; `linearize` is exact).
     """
     outs = None if outputs is None else ([outputs] if isinstance(outputs, str) else list(outputs))
 

@@ -1,9 +1,9 @@
-"""Modal analysis of the linearized mechanical pair ``(M, K)``: ``K phi = omega^2 M phi``.
+"""Modal analysis of the linearized mechanical pair `(M, K)`: `K phi = omega^2 M phi`.
 
-``M`` (nq, nq) is the (SPD) mass matrix at the operating point and ``K = d(h - B u)/dq`` the
-tangent stiffness (elastic plus gravity).  ``scipy.linalg.eigh(K, M)`` gives real
-``omega^2`` and mass-normalized shapes ``Phi^T M Phi = I``, ``Phi^T K Phi = diag(omega^2)``.
-``omega^2 ~ 0`` are rigid-body modes; ``omega^2 < 0`` are divergent (unstable) modes, e.g.
+`M` (nq, nq) is the (SPD) mass matrix at the operating point and `K = d(h - B u)/dq` the
+tangent stiffness (elastic plus gravity).  `scipy.linalg.eigh(K, M)` gives real
+`omega^2` and mass-normalized shapes `Phi^T M Phi = I`, `Phi^T K Phi = diag(omega^2)`.
+`omega^2 ~ 0` are rigid-body modes; `omega^2 < 0` are divergent (unstable) modes, e.g.
 the upright Acrobot.
 """
 
@@ -21,8 +21,8 @@ __all__ = ["ModalResult", "modal_analysis", "modal_analysis_at", "modal_state_sp
 
 @dataclass
 class ModalResult:
-    """``omega2`` (k,) in (rad/s)^2 ascending; ``shapes`` (nq, k) mass-normalized columns;
-    ``rigid`` (k,) bool for ``|omega2| <= rigid_tol * max |omega2|``."""
+    """`omega2` (k,) in (rad/s)^2 ascending; `shapes` (nq, k) mass-normalized columns;
+    `rigid` (k,) bool for `|omega2| <= rigid_tol * max |omega2|`."""
 
     omega2: np.ndarray
     shapes: np.ndarray
@@ -41,14 +41,14 @@ class ModalResult:
 
     @property
     def divergent(self) -> np.ndarray:
-        """Modes with ``omega^2 < 0`` (exponential divergence rate ``sqrt(-omega2)`` 1/s)."""
+        """Modes with `omega^2 < 0` (exponential divergence rate `sqrt(-omega2)` 1/s)."""
         return (~self.rigid) & (self.omega2 < 0)
 
 
 def modal_analysis(M, K, *, rigid_tol: float = 1e-9, sym_tol: float = 1e-8) -> ModalResult:
-    """Generalized symmetric eigenproblem ``K phi = omega^2 M phi`` (``scipy.linalg.eigh``).
+    """Generalized symmetric eigenproblem `K phi = omega^2 M phi` (`scipy.linalg.eigh`).
 
-    ``M`` must be SPD; ``K`` symmetric to ``sym_tol`` (relative), else ``ValueError`` (a
+    `M` must be SPD; `K` symmetric to `sym_tol` (relative), else `ValueError` (a
     non-symmetric tangent stiffness, e.g. from a follower load, has no real modal basis).
     """
     M = np.atleast_2d(np.asarray(M, dtype=float))
@@ -69,8 +69,8 @@ def modal_analysis(M, K, *, rigid_tol: float = 1e-9, sym_tol: float = 1e-8) -> M
 
 
 def modal_analysis_at(model, x_eq, u_eq=0.0, **kwargs) -> ModalResult:
-    """Modal analysis of a model at an equilibrium: ``M = model.mass_matrix(q_eq)`` and
-    ``K = -M A_qq`` from the exact linearization (``A_qq = d qdd / dq``)."""
+    """Modal analysis of a model at an equilibrium: `M = model.mass_matrix(q_eq)` and
+    `K = -M A_qq` from the exact linearization (`A_qq = d qdd / dq`)."""
     nq = model.nq
     x_eq = np.asarray(x_eq, dtype=float)
     A, _ = model.linearization(x_eq, as_input_vector(model, u_eq))
@@ -80,17 +80,17 @@ def modal_analysis_at(model, x_eq, u_eq=0.0, **kwargs) -> ModalResult:
 
 
 def modal_state_space(modes: ModalResult, Bq, Cq=None, Cv=None, *, zeta=0.0, D=None):
-    """First-order modal model with states ``z = [eta_1, eta_1', eta_2, eta_2', ..]``.
+    """First-order modal model with states `z = [eta_1, eta_1', eta_2, eta_2', ..]`.
 
-    Parameters
-    ----------
-    modes : from :func:`modal_analysis`; ``q = Phi eta``.
-    Bq : (nq, m) input matrix; modal inputs ``Phi^T Bq``.
-    Cq, Cv : (p, nq) position / velocity output maps (``y = Cq q + Cv qd``).
-    zeta : modal damping ratio (scalar or (k,)), used unless a physical damping ``D`` (nq, nq)
-        is given (then ``Phi^T D Phi``, which need not be diagonal).
+    **Parameters**
 
-    Returns ``(A (2k, 2k), B (2k, m), C (p, 2k), T (2 nq, 2k))`` with ``x = [q, qd] = T z``.
+    - `modes`: from `modal_analysis`; `q = Phi eta`.
+    - `Bq`: `(nq, m)` input matrix; modal inputs `Phi^T Bq`.
+    - `Cq`, `Cv`: `(p, nq)` position / velocity output maps (`y = Cq q + Cv qd`).
+    - `zeta`: modal damping ratio (scalar or (k,)), used unless a physical damping `D` (nq, nq)
+      is given (then `Phi^T D Phi`, which need not be diagonal).
+
+    Returns `(A (2k, 2k), B (2k, m), C (p, 2k), T (2 nq, 2k))` with `x = [q, qd] = T z`.
     """
     Phi = modes.shapes
     nq, k = Phi.shape

@@ -1,16 +1,18 @@
-"""Byrnes-Isidori normal form of a linear system ``xdot = A x + B u``, ``y = C x``.
+"""Byrnes-Isidori normal form of a linear system `xdot = A x + B u`, `y = C x`.
 
-With vector relative degree ``r = (r_1, .., r_m)`` (square, decoupling matrix ``L`` with rows
-``C_i A^(r_i-1) B`` invertible) the coordinates
+With vector relative degree `r = (r_1, .., r_m)` (square, decoupling matrix `L` with rows
+`C_i A^(r_i-1) B` invertible) the coordinates
 
-    xi  = [C_1; C_1 A; ..; C_1 A^(r_1-1); ..; C_m A^(r_m-1)] x     (sum r_i rows)
-    eta = N x,   N B = 0,   [Xi; N] invertible                      (n - sum r_i rows)
+```
+xi  = [C_1; C_1 A; ..; C_1 A^(r_1-1); ..; C_m A^(r_m-1)] x     (sum r_i rows)
+eta = N x,   N B = 0,   [Xi; N] invertible                      (n - sum r_i rows)
+```
 
-give ``xi_i^j' = xi_i^(j+1)``, ``xi_i^(r_i)' = (row of A_z) z + L_i u`` and
-``eta' = A_eta_xi xi + A_zd eta`` with no ``u`` (because ``N B = 0``).  Holding ``y = 0``
-forces ``xi = 0``, so ``eta' = A_zd eta`` is the zero dynamics: the eigenvalues of ``A_zd`` are
-the transmission zeros.  ``N`` is an orthonormal basis of the left null space of ``B``
-complementary to the rows ``C_i A^k`` (``k < r_i - 1``), which lie in that null space.
+give `xi_i^j' = xi_i^(j+1)`, `xi_i^(r_i)' = (row of A_z) z + L_i u` and
+`eta' = A_eta_xi xi + A_zd eta` with no `u` (because `N B = 0`).  Holding `y = 0`
+forces `xi = 0`, so `eta' = A_zd eta` is the zero dynamics: the eigenvalues of `A_zd` are
+the transmission zeros.  `N` is an orthonormal basis of the left null space of `B`
+complementary to the rows `C_i A^k` (`k < r_i - 1`), which lie in that null space.
 """
 
 from __future__ import annotations
@@ -28,11 +30,11 @@ __all__ = ["LinearNormalForm", "normal_form"]
 
 @dataclass
 class LinearNormalForm:
-    """``z = T x = [xi; eta]``; ``A_z = T A T^-1`` (n, n), ``B_z = T B`` (n, m),
-    ``C_z = C T^-1`` (m, n).
+    """`z = T x = [xi; eta]`; `A_z = T A T^-1` (n, n), `B_z = T B` (n, m),
+    `C_z = C T^-1` (m, n).
 
-    Attributes: ``orders`` (r_i), ``n_xi = sum r_i``, ``decoupling_matrix`` (m, m),
-    ``A_zd = A_z[n_xi:, n_xi:]`` the zero-dynamics matrix, ``A_eta_xi = A_z[n_xi:, :n_xi]``.
+    Attributes: `orders` (r_i), `n_xi = sum r_i`, `decoupling_matrix` (m, m),
+    `A_zd = A_z[n_xi:, n_xi:]` the zero-dynamics matrix, `A_eta_xi = A_z[n_xi:, :n_xi]`.
     """
 
     T: np.ndarray
@@ -57,7 +59,7 @@ class LinearNormalForm:
 
     @property
     def zeros(self) -> np.ndarray:
-        """Eigenvalues of ``A_zd`` (rad/s), sorted by real then imaginary part."""
+        """Eigenvalues of `A_zd` (rad/s), sorted by real then imaginary part."""
         z = (
             np.linalg.eigvals(self.A_zd).astype(complex)
             if self.A_zd.size
@@ -66,7 +68,7 @@ class LinearNormalForm:
         return z[np.lexsort((z.imag, z.real))]
 
     def chain_slices(self) -> list[slice]:
-        """Slices of ``z`` holding each output's chain ``[y_i, y_i', .., y_i^(r_i-1)]``."""
+        """Slices of `z` holding each output's chain `[y_i, y_i', .., y_i^(r_i-1)]`."""
         out, k = [], 0
         for r in self.orders:
             out.append(slice(k, k + r))
@@ -77,7 +79,7 @@ class LinearNormalForm:
 def normal_form(sys_or_A, B=None, C=None, *, rtol: float = 1e-10) -> LinearNormalForm:
     """Compute the linear normal form (see module docstring).
 
-    Raises ``ValueError`` if the vector relative degree is not well defined (non-square system,
+    Raises `ValueError` if the vector relative degree is not well defined (non-square system,
     output not reached by the input, or singular decoupling matrix).
     """
     A, B, C, D = abcd(sys_or_A, B, C)

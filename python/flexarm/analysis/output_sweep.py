@@ -1,19 +1,19 @@
-"""Output redefinition: the zeros of ``point(alpha)`` outputs and the critical ``alpha``.
+"""Output redefinition: the zeros of `point(alpha)` outputs and the critical `alpha`.
 
-For a flexible link the output ``y_alpha = theta + alpha w(L) / L`` interpolates between the
-joint angle (``alpha = 0``, collocated: zeros on the imaginary axis at the clamped-link
-frequencies, or in the left half plane with damping), the tip angle (``alpha = 1``:
-non-minimum phase, a real pair of zeros ``+-z``) and the reflected tip (``alpha = -1``:
-minimum phase). Between them there is a critical ``alpha_c`` where the first zeros leave the
+For a flexible link the output `y_alpha = theta + alpha w(L) / L` interpolates between the
+joint angle (`alpha = 0`, collocated: zeros on the imaginary axis at the clamped-link
+frequencies, or in the left half plane with damping), the tip angle (`alpha = 1`:
+non-minimum phase, a real pair of zeros `+-z`) and the reflected tip (`alpha = -1`:
+minimum phase). Between them there is a critical `alpha_c` where the first zeros leave the
 imaginary axis (or the left half plane, with damping) for the right half plane: below it the
-zero dynamics are (marginally) stable, above it they are not. :func:`critical_alpha` finds
-``alpha_c`` by bisection on "has a zero with positive real part". How the zeros cross depends
+zero dynamics are (marginally) stable, above it they are not. `critical_alpha` finds
+`alpha_c` by bisection on "has a zero with positive real part". How the zeros cross depends
 on the model (a pair through the origin, or a collision on the imaginary axis into a complex
 quadruple, as in lumped models and in the uniform flexible link, exact and assumed modes alike:
-for DESIGN.md's link the two lowest imaginary pairs meet near 35 rad/s at alpha_c = 0.79901);
-the bisection does not depend on it.
+for the example link of `docs/design.md` the two lowest imaginary pairs meet near 35 rad/s at
+alpha_c = 0.79901); the bisection does not depend on it.
 Truncated assumed-mode models also have zeros that are artefacts of the truncation;
-:func:`zero_convergence` tells the converged zeros from the spurious ones by comparing models
+`zero_convergence` tells the converged zeros from the spurious ones by comparing models
 with more and more modes.
 """
 
@@ -39,13 +39,13 @@ __all__ = [
 
 
 def point_output_name(alpha: float, link: int | None = None) -> str:
-    """The output name of ``point(alpha)`` (of link ``link`` when the model has several)."""
+    """The output name of `point(alpha)` (of link `link` when the model has several)."""
     name = f"point:{float(alpha)!r}"
     return name if link is None else f"{name}:{int(link)}"
 
 
 def point_zeros(model, x_eq, alpha: float, *, u_eq=0.0, link: int | None = None) -> np.ndarray:
-    """Transmission zeros (rad/s) of the SISO output ``point(alpha)`` at ``x_eq``, sorted by
+    """Transmission zeros (rad/s) of the SISO output `point(alpha)` at `x_eq`, sorted by
     magnitude."""
     sys = linearize(model, x_eq, u_eq, outputs=[point_output_name(alpha, link)])
     z = np.asarray(transmission_zeros(sys), dtype=complex)
@@ -62,7 +62,7 @@ def _unstable_margin(zeros: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class PointSweep:
-    """Zeros of ``point(alpha)`` along a sweep of ``alpha``.
+    """Zeros of `point(alpha)` along a sweep of `alpha`.
 
     alphas: (k,). zeros: k arrays (rad/s), each sorted by magnitude. max_real: (k,) largest
     real part (rad/s; -inf where there are no zeros). non_minimum_phase: (k,) bool.
@@ -77,8 +77,8 @@ class PointSweep:
 def output_point_sweep(
     model, x_eq, alphas: Sequence[float], *, u_eq=0.0, link: int | None = None, tol: float = 1e-7
 ) -> PointSweep:
-    """Zeros of ``point(alpha)`` for each ``alpha`` (in [-1, 1]). A zero counts as right half
-    plane when its real part exceeds ``tol`` times the largest zero magnitude (the undamped
+    """Zeros of `point(alpha)` for each `alpha` (in [-1, 1]). A zero counts as right half
+    plane when its real part exceeds `tol` times the largest zero magnitude (the undamped
     joint-side zeros sit on the imaginary axis up to rounding)."""
     alphas = np.asarray(alphas, dtype=float)
     zs = tuple(point_zeros(model, x_eq, a, u_eq=u_eq, link=link) for a in alphas)
@@ -98,8 +98,8 @@ def critical_alpha(
     xtol: float = 1e-10,
     tol: float = 1e-7,
 ) -> float:
-    """The ``alpha`` in ``[lo, hi]`` where ``point(alpha)`` turns non-minimum phase, by
-    bisection. ``ValueError`` unless ``lo`` is minimum phase (or marginal) and ``hi`` is not."""
+    """The `alpha` in `[lo, hi]` where `point(alpha)` turns non-minimum phase, by
+    bisection. `ValueError` unless `lo` is minimum phase (or marginal) and `hi` is not."""
 
     def nmp(a: float) -> bool:
         return _unstable_margin(point_zeros(model, x_eq, a, u_eq=u_eq, link=link)) > tol
@@ -123,7 +123,7 @@ class ZeroConvergence:
     """Zeros of one output for models of increasing mode count.
 
     n_modes: (k,) mode counts. zeros: k arrays (rad/s, sorted by magnitude). converged: zeros
-    of the richest model that the next-richer-but-one model reproduces within ``rtol``
+    of the richest model that the next-richer-but-one model reproduces within `rtol`
     (relative); spurious: the others (truncation artefacts, e.g. complex quadruples of the tip
     output, which move as modes are added).
     """
@@ -151,10 +151,10 @@ def zero_convergence(
     u_eq=0.0,
     rtol: float = 1e-2,
 ) -> ZeroConvergence:
-    """Zeros of ``output`` for ``build(n)`` with each ``n`` in ``n_modes`` (ascending, at least
-    two). ``x_eq`` is a state or a function of the model (the state size grows with ``n``).
+    """Zeros of `output` for `build(n)` with each `n` in `n_modes` (ascending, at least
+    two). `x_eq` is a state or a function of the model (the state size grows with `n`).
     A zero of the richest model is converged when the previous model has a zero within
-    ``rtol`` (relative) of it."""
+    `rtol` (relative) of it."""
     ns = np.asarray(sorted(int(n) for n in n_modes))
     if ns.size < 2:
         raise ValueError("zero_convergence needs at least two mode counts")

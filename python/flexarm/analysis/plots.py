@@ -1,6 +1,6 @@
 """Plot helpers (matplotlib, non-interactive Agg canvas): pole-zero map, high-gain root locus,
-Bode.  Each returns the ``matplotlib.figure.Figure`` and writes a PNG if ``path`` is given.
-Figures are created with ``matplotlib.figure.Figure`` (no pyplot state), so they are safe in
+Bode.  Each returns the `matplotlib.figure.Figure` and writes a PNG if `path` is given.
+Figures are created with `matplotlib.figure.Figure` (no pyplot state), so they are safe in
 headless runs and never pop up windows.
 """
 
@@ -52,8 +52,8 @@ def plot_pzmap(sys, path=None, *, title: str | None = None, zeros=None) -> Figur
 
 
 def plot_root_locus(locus_or_sys, path=None, *, title: str | None = None, **sweep) -> Figure:
-    """Branches of ``A - g B C`` (a :class:`HighGainLocus`, or a system swept with
-    ``high_gain_locus(sys, **sweep)``), with open-loop poles (x) and zeros (o)."""
+    """Branches of `A - g B C` (a `HighGainLocus`, or a system swept with
+    `high_gain_locus(sys, **sweep)`), with open-loop poles (x) and zeros (o)."""
     locus = (
         locus_or_sys
         if isinstance(locus_or_sys, HighGainLocus)
@@ -107,9 +107,9 @@ def plot_root_locus(locus_or_sys, path=None, *, title: str | None = None, **swee
 
 
 def plot_bode(sys, path=None, *, omega=None, title: str | None = None) -> Figure:
-    """Bode magnitude (dB) and phase (rad; DESIGN.md: no degrees) of every input-output pair,
-    computed with ``control.frequency_response`` (omega in rad/s, default
-    ``logspace(-1, 3, 500)``)."""
+    """Bode magnitude (dB) and phase (rad; `docs/design.md`: no degrees) of every input-output pair,
+    computed with `control.frequency_response` (omega in rad/s, default
+    `logspace(-1, 3, 500)`)."""
     import control
 
     w = np.logspace(-1, 3, 500) if omega is None else np.asarray(omega, dtype=float)
@@ -139,14 +139,14 @@ def plot_bode(sys, path=None, *, omega=None, title: str | None = None) -> Figure
 
 
 def mode_shapes(model, x_eq, n: int, *, u_eq=0.0, points: int = 50, eps: float = 1e-6):
-    """Linearized displacement fields of the first ``n`` modes of :func:`modal_analysis_at`.
+    """Linearized displacement fields of the first `n` modes of `modal_analysis_at`.
 
-    Needs ``model.deformed_shape(q, k) -> (n_links, k, 2)`` (points from joint to tip, m). The
-    field of mode ``j`` is the central difference
-    ``(shape(q_eq + eps phi_j) - shape(q_eq - eps phi_j)) / (2 eps)`` (exact to ``O(eps^2)``:
-    the geometric nonlinearity of ``deformed_shape`` is removed), including the rigid rotation a
-    hub-pinned mode carries.  Returns ``(omega (n,) rad/s, base (n_links, points, 2) m,
-    fields (n, n_links, points, 2) m per unit modal coordinate)``.
+    Needs `model.deformed_shape(q, k) -> (n_links, k, 2)` (points from joint to tip, m). The
+    field of mode `j` is the central difference
+    `(shape(q_eq + eps phi_j) - shape(q_eq - eps phi_j)) / (2 eps)` (exact to `O(eps^2)`:
+    the geometric nonlinearity of `deformed_shape` is removed), including the rigid rotation a
+    hub-pinned mode carries.  Returns `(omega (n,) rad/s, base (n_links, points, 2) m,
+    fields (n, n_links, points, 2) m per unit modal coordinate)`.
     """
     x_eq = np.asarray(x_eq, dtype=float)
     q_eq = x_eq[: model.nq]
@@ -165,9 +165,9 @@ def mode_shapes(model, x_eq, n: int, *, u_eq=0.0, points: int = 50, eps: float =
 def plot_mode_shapes(
     model, x_eq, n: int = 3, path=None, *, u_eq=0.0, title: str | None = None, scale: float = 0.15
 ) -> Figure:
-    """The first ``n`` mode shapes at ``x_eq`` (from :func:`mode_shapes`) drawn on the
+    """The first `n` mode shapes at `x_eq` (from `mode_shapes`) drawn on the
     equilibrium configuration (grey) in the x-y plane, each scaled so that its largest
-    displacement is ``scale`` times the arm's reach; the legend gives omega (rad/s)."""
+    displacement is `scale` times the arm's reach; the legend gives omega (rad/s)."""
     omega, base, fields = mode_shapes(model, x_eq, n, u_eq=u_eq)
     fig = _new_figure(figsize=(6.0, 5.0))
     ax = fig.add_subplot(1, 1, 1)

@@ -1,17 +1,17 @@
-"""Relative degree: linear (``C A^(k-1) B``) and nonlinear at a point for mechanical models.
+"""Relative degree: linear (`C A^(k-1) B`) and nonlinear at a point for mechanical models.
 
-Linear, output row ``i``: ``r_i`` is the smallest ``k`` with ``C_i A^(k-1) B != 0``, i.e. the
-number of times ``y_i`` must be differentiated before ``u`` appears.  The vector relative degree
-``(r_1, .., r_p)`` is well defined when the decoupling matrix with rows ``C_i A^(r_i-1) B`` is
-square and nonsingular; then the system has ``n - sum r_i`` finite zeros.
+Linear, output row `i`: `r_i` is the smallest `k` with `C_i A^(k-1) B != 0`, i.e. the
+number of times `y_i` must be differentiated before `u` appears.  The vector relative degree
+`(r_1, .., r_p)` is well defined when the decoupling matrix with rows `C_i A^(r_i-1) B` is
+square and nonsingular; then the system has `n - sum r_i` finite zeros.
 
-Nonlinear, mechanical model ``M qdd + h = B u``, output ``y = c(q)`` with ``J = dc/dq``:
-``xdot = f(x) + g(x) u`` with ``f = [qd; -M^-1 h]`` and ``g = [0; M^-1 B]``.  Since ``c`` does
-not depend on ``qd``, ``L_g h = 0`` always; ``y' = J qd`` and
-``y'' = J qdd + Jdot qd``, so ``L_g L_f h = J M^-1 B`` exactly.  If that vanishes, the higher
-coefficients ``L_g L_f^k h`` (k >= 2) are evaluated by nested central differences of
-``L_f h = J qd`` along ``f`` and ``g``.  The relative degree at ``x`` is well defined only if
-the lower coefficients vanish on a neighbourhood of ``x``, not only at ``x``; this is checked
+Nonlinear, mechanical model `M qdd + h = B u`, output `y = c(q)` with `J = dc/dq`:
+`xdot = f(x) + g(x) u` with `f = [qd; -M^-1 h]` and `g = [0; M^-1 B]`.  Since `c` does
+not depend on `qd`, `L_g h = 0` always; `y' = J qd` and
+`y'' = J qdd + Jdot qd`, so `L_g L_f h = J M^-1 B` exactly.  If that vanishes, the higher
+coefficients `L_g L_f^k h` (k >= 2) are evaluated by nested central differences of
+`L_f h = J qd` along `f` and `g`.  The relative degree at `x` is well defined only if
+the lower coefficients vanish on a neighbourhood of `x`, not only at `x`; this is checked
 at a few nearby points.
 """
 
@@ -31,15 +31,15 @@ __all__ = ["RelativeDegree", "relative_degree", "relative_degree_at"]
 class RelativeDegree:
     """Result of a relative-degree computation.
 
-    Attributes
-    ----------
-    orders : per output row, ``r_i`` (int) or ``None`` if no ``k <= max_order`` was found.
-    decoupling_matrix : (p, m) rows ``L_g L_f^(r_i-1) h_i`` (``C_i A^(r_i-1) B``); NaN rows
-        where ``r_i`` is None.
-    well_defined : vector relative degree exists (all orders found, decoupling matrix square
-        and nonsingular, and - nonlinear case - lower coefficients vanish near ``x``).
-    reason : human-readable explanation when not well defined.
-    coefficients : list over ``k = 1..`` of the (p, m) arrays ``L_g L_f^(k-1) h``.
+    **Attributes**
+
+    - `orders`: per output row, `r_i` (int) or `None` if no `k <= max_order` was found.
+    - `decoupling_matrix`: `(p, m)` rows `L_g L_f^(r_i-1) h_i` (`C_i A^(r_i-1) B`); NaN rows
+      where `r_i` is None.
+    - `well_defined`: vector relative degree exists (all orders found, decoupling matrix square
+      and nonsingular, and - nonlinear case - lower coefficients vanish near `x`).
+    - `reason`: human-readable explanation when not well defined.
+    - `coefficients`: list over `k = 1..` of the (p, m) arrays `L_g L_f^(k-1) h`.
     """
 
     orders: tuple
@@ -50,7 +50,7 @@ class RelativeDegree:
 
     @property
     def total(self) -> int | None:
-        """``sum r_i`` (None if some order is missing)."""
+        """`sum r_i` (None if some order is missing)."""
         return None if any(r is None for r in self.orders) else int(sum(self.orders))
 
     @property
@@ -85,13 +85,13 @@ def _finish(orders, coeffs_at_order, m, rtol, extra_reason=""):
 
 
 def relative_degree(sys_or_A, B=None, C=None, *, rtol: float = 1e-10) -> RelativeDegree:
-    """Vector relative degree of ``xdot = A x + B u``, ``y = C x`` (``D`` must be 0).
+    """Vector relative degree of `xdot = A x + B u`, `y = C x` (`D` must be 0).
 
-    ``v B`` with ``v = C_i A^(k-1)`` counts as zero when ``||v B|| <= rtol ||v|| ||B||``.
-    Normalizing by the actual ``||v||`` (not by the bound ``||C_i|| ||A||^(k-1)``) keeps the
+    `v B` with `v = C_i A^(k-1)` counts as zero when `||v B|| <= rtol ||v|| ||B||`.
+    Normalizing by the actual `||v||` (not by the bound `||C_i|| ||A||^(k-1)`) keeps the
     test meaningful for badly scaled realizations (companion forms, stiff flexible modes);
     the rounding noise of exact zeros measured on such cases is <= 3e-12 relative.  Orders are
-    searched up to ``n``; beyond that the output is not reached by the input (``None``).
+    searched up to `n`; beyond that the output is not reached by the input (`None`).
     Limit: with stiff modes and very high relative degree (>~ 20) the true coefficient can
     drop below the noise (a 30-segment lumped beam tip reports 40 instead of 32).
     """
@@ -157,26 +157,26 @@ def relative_degree_at(
     n_probe: int = 8,
     seed: int = 0,
 ) -> RelativeDegree:
-    """Relative degree at the state ``x`` of a mechanical model for the output ``y = c(q)``.
+    """Relative degree at the state `x` of a mechanical model for the output `y = c(q)`.
 
-    Parameters
-    ----------
-    model : duck-typed mechanical model.
-    x : (nx,) state (rad, rad/s).
-    output : output name (``model.output``/``output_jacobian``), which must not depend on qd.
-    weights : optional (p, ny) matrix, the output is ``weights @ c(q)`` (e.g. ``[[1, 1]]`` on
-        ``"joint"`` for theta1 + theta2).
-    u : input about which the drift ``f`` is taken (``f(x) = forward_dynamics(x, u)``).
-    max_order : largest relative degree tried (``L_g L_f^(max_order-1) h``).
-    rtol_exact : zero threshold for ``r = 2`` (``J M^-1 B``, exact up to rounding).
-    rtol : zero threshold for ``r >= 3`` (``r - 1`` nested central differences with step
-        ``eps``: truncation ~eps^2 = 1e-6 and rounding ~1e-16 / eps^(r-1) relative), both
-        relative to ``||J_i|| ||M^-1 B|| ||A||^(r-2)``.
-    neighborhood, n_probe : the lower-order coefficients are re-evaluated at ``n_probe`` random
-        states within ``neighborhood`` (rad, rad/s) of ``x``; if they do not vanish there the
-        relative degree is not well defined at ``x`` (``well_defined = False``).  This probe is
-        a heuristic: it finds coefficients that vanish only on a thin set through ``x``
-        (e.g. the Acrobot's ``theta1 + 0.6 theta2`` at ``theta2 = 0``), it proves nothing.
+    **Parameters**
+
+    - `model`: duck-typed mechanical model.
+    - `x`: `(nx,)` state (rad, rad/s).
+    - `output`: output name (`model.output`/`output_jacobian`), which must not depend on qd.
+    - `weights`: optional (p, ny) matrix, the output is `weights @ c(q)` (e.g. `[[1, 1]]` on
+      `"joint"` for theta1 + theta2).
+    - `u`: input about which the drift `f` is taken (`f(x) = forward_dynamics(x, u)`).
+    - `max_order`: largest relative degree tried (`L_g L_f^(max_order-1) h`).
+    - `rtol_exact`: zero threshold for `r = 2` (`J M^-1 B`, exact up to rounding).
+    - `rtol`: zero threshold for `r >= 3` (`r - 1` nested central differences with step
+      `eps`: truncation ~eps^2 = 1e-6 and rounding ~1e-16 / eps^(r-1) relative), both
+      relative to `||J_i|| ||M^-1 B|| ||A||^(r-2)`.
+    - `neighborhood`, `n_probe`: the lower-order coefficients are re-evaluated at `n_probe` random
+      states within `neighborhood` (rad, rad/s) of `x`; if they do not vanish there the
+      relative degree is not well defined at `x` (`well_defined = False`).  This probe is
+      a heuristic: it finds coefficients that vanish only on a thin set through `x`
+      (e.g. the Acrobot's `theta1 + 0.6 theta2` at `theta2 = 0`), it proves nothing.
     """
     x = np.asarray(x, dtype=float).reshape(-1)
     nq, nu = model.nq, model.nu

@@ -1,20 +1,22 @@
 """Control and observation spillover of a reduced-model controller (Balas 1978).
 
-The full model is given in coordinates ``x = [x_r; x_e]`` where ``x_r`` (the first ``n_r``
-states, or the states listed in ``reduced``) are the modes the controller was designed on and
-``x_e`` the residual modes (use :func:`flexarm.analysis.modal_state_space` to get modal
+The full model is given in coordinates `x = [x_r; x_e]` where `x_r` (the first `n_r`
+states, or the states listed in `reduced`) are the modes the controller was designed on and
+`x_e` the residual modes (use `flexarm.analysis.modal_state_space` to get modal
 coordinates):
 
-    x_r' = A_rr x_r + A_re x_e + B_r u,   x_e' = A_er x_r + A_ee x_e + B_e u,
-    y = C_r x_r + C_e x_e.
+```
+x_r' = A_rr x_r + A_re x_e + B_r u,   x_e' = A_er x_r + A_ee x_e + B_e u,
+y = C_r x_r + C_e x_e.
+```
 
-The controller acts on an estimate ``xh_r`` of the reduced state: ``u = -K_r xh_r`` with either
+The controller acts on an estimate `xh_r` of the reduced state: `u = -K_r xh_r` with either
 
-* a static map ``xh_r = S y`` (``state_map`` S, (n_r, p)); e.g. a rigid-model PD reading the
+* a static map `xh_r = S y` (`state_map` S, (n_r, p)); e.g. a rigid-model PD reading the
   tip angle and rate as if they were the rigid angle and rate; or
-* a reduced-order observer ``xh_r' = A_rr xh_r + B_r u + L (y - C_r xh_r)``.
+* a reduced-order observer `xh_r' = A_rr xh_r + B_r u + L (y - C_r xh_r)`.
 
-``B_e u`` is the **control spillover** (the controller drives residual modes) and ``C_e x_e``
+`B_e u` is the **control spillover** (the controller drives residual modes) and `C_e x_e`
 the **observation spillover** (residual modes pollute the measurement).  With either one
 removed the closed loop is block triangular and its spectrum is the design spectrum plus the
 open-loop residual spectrum, so an instability needs both; the report evaluates the closed
@@ -36,11 +38,11 @@ __all__ = ["SpilloverReport", "spillover_analysis"]
 class SpilloverReport:
     """Closed-loop spectra (complex arrays, rad/s).
 
-    ``full``: the actual closed loop; ``no_control_spillover``: ``B_e = 0``;
-    ``no_observation_spillover``: ``C_e = 0``; ``no_spillover``: both removed (design spectrum
-    plus open-loop residual modes); ``design``: the reduced closed loop (``A_rr - B_r K_r S C_r``
-    or the separated observer spectrum); ``residual_open_loop``: eigenvalues of ``A_ee``.
-    ``tol`` is the real-part threshold (1/s) used for "unstable".
+    `full`: the actual closed loop; `no_control_spillover`: `B_e = 0`;
+    `no_observation_spillover`: `C_e = 0`; `no_spillover`: both removed (design spectrum
+    plus open-loop residual modes); `design`: the reduced closed loop (`A_rr - B_r K_r S C_r`
+    or the separated observer spectrum); `residual_open_loop`: eigenvalues of `A_ee`.
+    `tol` is the real-part threshold (1/s) used for "unstable".
     """
 
     full: np.ndarray
@@ -52,14 +54,14 @@ class SpilloverReport:
     tol: float
 
     def unstable(self, which: str = "full") -> np.ndarray:
-        """Eigenvalues of a spectrum with real part ``> tol``."""
+        """Eigenvalues of a spectrum with real part `> tol`."""
         ev = getattr(self, which)
         return ev[ev.real > self.tol]
 
     def destabilized_modes(self, which: str = "full") -> np.ndarray:
         """The open-loop residual eigenvalues (upper half plane, rad/s) nearest to the unstable
-        eigenvalues of ``which`` with ``Im >= 0``, one per unstable one, ascending in
-        ``|Im|``: which residual modes a spillover instability came from (meaningful while
+        eigenvalues of `which` with `Im >= 0`, one per unstable one, ascending in
+        `|Im|`: which residual modes a spillover instability came from (meaningful while
         the feedback moves them less than their spacing; empty when stable)."""
         bad = self.unstable(which)
         bad = bad[bad.imag >= 0]
@@ -106,16 +108,16 @@ def spillover_analysis(
 ) -> SpilloverReport:
     """Evaluate a reduced-model controller on the full model and attribute instabilities.
 
-    Parameters
-    ----------
-    plant : ``control.StateSpace`` or ``A`` (n, n) (then give ``B`` (n, m), ``C`` (p, n)).
-    reduced : int ``n_r`` (the first ``n_r`` states) or a sequence of state indices.
-    K_r : (m, n_r) reduced-state feedback gain, ``u = -K_r xh_r``.
-    state_map : (n_r, p) static estimate ``xh_r = S y`` (give this or ``observer_gain``).
-        For a map from the full state, ``xh_r = R x``, pass ``C = I`` and ``state_map = R``;
-        the observation spillover is then ``R``'s action on the residual states.
-    observer_gain : (n_r, p) gain ``L`` of an observer built on ``(A_rr, B_r, C_r)``.
-    tol : real part (1/s) above which an eigenvalue is reported unstable.
+    **Parameters**
+
+    - `plant`: `control.StateSpace` or `A` (n, n) (then give `B` (n, m), `C` (p, n)).
+    - `reduced`: int `n_r` (the first `n_r` states) or a sequence of state indices.
+    - `K_r`: `(m, n_r)` reduced-state feedback gain, `u = -K_r xh_r`.
+    - `state_map`: `(n_r, p)` static estimate `xh_r = S y` (give this or `observer_gain`).
+      For a map from the full state, `xh_r = R x`, pass `C = I` and `state_map = R`;
+      the observation spillover is then `R`'s action on the residual states.
+    - `observer_gain`: `(n_r, p)` gain `L` of an observer built on `(A_rr, B_r, C_r)`.
+    - `tol`: real part (1/s) above which an eigenvalue is reported unstable.
     """
     A, B, C, _ = abcd(plant, B, C)
     n, m = B.shape

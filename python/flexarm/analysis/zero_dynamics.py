@@ -1,21 +1,23 @@
-"""Zero dynamics of a mechanical model for an output linear in ``q``.
+"""Zero dynamics of a mechanical model for an output linear in `q`.
 
-Model ``M(q) qdd + h(q, qd) = B(q) u`` (nq coordinates, m inputs), output
-``y = C_q (q - q_eq)`` with ``C_q`` (m, nq) of full row rank (joint angles, theta1 + theta2,
-``tip_angle``, ``reflected_tip``, ``point(alpha)`` of a small-deflection model...).  Holding
-``y = y' = y'' = 0`` confines the motion to the manifold ``q = q_eq + N eta`` with ``N``
-(nq, nq - m) an orthonormal basis of ``ker C_q``; on it the accelerations and the input that
-keeps ``y = 0`` solve the saddle-point system
+Model `M(q) qdd + h(q, qd) = B(q) u` (nq coordinates, m inputs), output
+`y = C_q (q - q_eq)` with `C_q` (m, nq) of full row rank (joint angles, theta1 + theta2,
+`tip_angle`, `reflected_tip`, `point(alpha)` of a small-deflection model...).  Holding
+`y = y' = y'' = 0` confines the motion to the manifold `q = q_eq + N eta` with `N`
+(nq, nq - m) an orthonormal basis of `ker C_q`; on it the accelerations and the input that
+keeps `y = 0` solve the saddle-point system
 
-    [[M, -B], [C_q, 0]] [qdd; u] = [-h; 0],
+```
+[[M, -B], [C_q, 0]] [qdd; u] = [-h; 0],
+```
 
-which is nonsingular iff the decoupling matrix ``C_q M^-1 B`` is (relative degree 2).  The zero
-dynamics are ``eta'' = N^T qdd =: f_zd(eta, eta')`` (2 (nq - m) states).  Eliminating ``u``
+which is nonsingular iff the decoupling matrix `C_q M^-1 B` is (relative degree 2).  The zero
+dynamics are `eta'' = N^T qdd =: f_zd(eta, eta')` (2 (nq - m) states).  Eliminating `u`
 leaves the rows of the equations of motion that the input does not reach: for the Acrobot with
-``y = theta1 - pi`` that is the *unactuated first row* ``M12 th2dd + h1 = 0`` (seed slip 2:
+`y = theta1 - pi` that is the *unactuated first row* `M12 th2dd + h1 = 0` (seed slip 2:
 the seed says the second row, whose torque is free), i.e.
-``(8 + 4 cos th2) th2dd - 4 th2d^2 sin th2 - 80 sin th2 = 0``, linearized ``12 th2dd = 80 th2``:
-zeros ``+-sqrt(80/12) = +-2.582`` rad/s, non-minimum phase.
+`(8 + 4 cos th2) th2dd - 4 th2d^2 sin th2 - 80 sin th2 = 0`, linearized `12 th2dd = 80 th2`:
+zeros `+-sqrt(80/12) = +-2.582` rad/s, non-minimum phase.
 """
 
 from __future__ import annotations
@@ -29,9 +31,9 @@ __all__ = ["MechanicalZeroDynamics", "zero_dynamics", "classify_zero_dynamics"]
 
 
 def classify_zero_dynamics(eigenvalues, tol: float = 1e-6) -> str:
-    """``"minimum-phase"`` if every eigenvalue has ``Re < -tol_s``, ``"non-minimum-phase"`` if
-    some has ``Re > tol_s``, else ``"marginal"`` (eigenvalues on the imaginary axis), with
-    ``tol_s = tol * max(1, max |lambda|)`` (rad/s).  An empty set (no zero dynamics) is
+    """`"minimum-phase"` if every eigenvalue has `Re < -tol_s`, `"non-minimum-phase"` if
+    some has `Re > tol_s`, else `"marginal"` (eigenvalues on the imaginary axis), with
+    `tol_s = tol * max(1, max |lambda|)` (rad/s).  An empty set (no zero dynamics) is
     minimum-phase.  This is the local (linearized) verdict."""
     ev = np.asarray(eigenvalues, dtype=complex)
     if ev.size == 0:
@@ -55,14 +57,14 @@ def _sign_fix(N):
 
 @dataclass
 class MechanicalZeroDynamics:
-    """The zero dynamics of ``model`` for ``y = C_q (q - q_eq)``.
+    """The zero dynamics of `model` for `y = C_q (q - q_eq)`.
 
-    Attributes
-    ----------
-    model : the mechanical model.
-    q_eq : (nq,) configuration where ``y = 0``.
-    C_q : (m, nq) output map.
-    N : (nq, k) orthonormal basis of ``ker C_q``; ``eta`` (k,) are coordinates on the manifold.
+    **Attributes**
+
+    - `model`: the mechanical model.
+    - `q_eq`: `(nq,)` configuration where `y = 0`.
+    - `C_q`: `(m, nq)` output map.
+    - `N`: `(nq, k)` orthonormal basis of `ker C_q`; `eta` (k,) are coordinates on the manifold.
     """
 
     model: object
@@ -83,7 +85,7 @@ class MechanicalZeroDynamics:
         return self.N.T @ (np.asarray(q, dtype=float) - self.q_eq)
 
     def solve(self, eta, etad):
-        """Return ``(qdd (nq,), u (m,))`` that keep ``y = 0`` at ``(eta, etad)``."""
+        """Return `(qdd (nq,), u (m,))` that keep `y = 0` at `(eta, etad)`."""
         q = self.q_of(eta)
         qd = self.N @ np.asarray(etad, dtype=float)
         M = np.asarray(self.model.mass_matrix(q), dtype=float)
@@ -95,7 +97,7 @@ class MechanicalZeroDynamics:
         return sol[: self.model.nq], sol[self.model.nq :]
 
     def vector_field(self, eta, etad) -> np.ndarray:
-        """``f_zd(eta, etad) = eta''`` (k,), rad/s^2."""
+        """`f_zd(eta, etad) = eta''` (k,), rad/s^2."""
         qdd, _ = self.solve(eta, etad)
         return self.N.T @ qdd
 
@@ -104,17 +106,17 @@ class MechanicalZeroDynamics:
         return self.solve(eta, etad)[1]
 
     def rhs(self, t, z) -> np.ndarray:
-        """First-order form, ``z = [eta, etad]`` (2k,)."""
+        """First-order form, `z = [eta, etad]` (2k,)."""
         k = self.n_eta
         return np.concatenate([z[k:], self.vector_field(z[:k], z[k:])])
 
     def simulate(
         self, eta0, etad0, t_span, *, t_eval=None, rtol=1e-10, atol=1e-12, method="DOP853", **kwargs
     ):
-        """Integrate the zero dynamics with ``scipy.integrate.solve_ivp``.
+        """Integrate the zero dynamics with `scipy.integrate.solve_ivp`.
 
-        Returns the ``OdeResult`` with extra fields ``eta`` (T, k), ``etad`` (T, k),
-        ``q`` (T, nq) and ``u`` (T, m) (the input that keeps ``y = 0``).
+        Returns the `OdeResult` with extra fields `eta` (T, k), `etad` (T, k),
+        `q` (T, nq) and `u` (T, m) (the input that keeps `y = 0`).
         """
         z0 = np.concatenate([np.atleast_1d(eta0), np.atleast_1d(etad0)]).astype(float)
         res = integrate.solve_ivp(
@@ -128,8 +130,8 @@ class MechanicalZeroDynamics:
         return res
 
     def equilibria(self, guesses=None, *, tol: float = 1e-10) -> list[np.ndarray]:
-        """Rest points ``f_zd(eta, 0) = 0`` reached by ``scipy.optimize.root`` from each guess
-        (default: ``eta = 0``), de-duplicated (1e-8)."""
+        """Rest points `f_zd(eta, 0) = 0` reached by `scipy.optimize.root` from each guess
+        (default: `eta = 0`), de-duplicated (1e-8)."""
         guesses = [np.zeros(self.n_eta)] if guesses is None else [np.atleast_1d(g) for g in guesses]
         found: list[np.ndarray] = []
         zero = np.zeros(self.n_eta)
@@ -147,7 +149,7 @@ class MechanicalZeroDynamics:
         return found
 
     def linearization(self, eta_eq=None, *, step: float = 1e-6) -> np.ndarray:
-        """Jacobian (2k, 2k) of ``[etad; f_zd]`` at ``(eta_eq, 0)`` by central differences
+        """Jacobian (2k, 2k) of `[etad; f_zd]` at `(eta_eq, 0)` by central differences
         (error ~ step^2 |f'''| + eps |f| / step ~ 1e-10 relative)."""
         k = self.n_eta
         z0 = np.concatenate(
@@ -166,7 +168,7 @@ class MechanicalZeroDynamics:
         return ev[np.lexsort((ev.imag, ev.real))]
 
     def verdict(self, eta_eq=None, tol: float = 1e-6) -> str:
-        """Local verdict at the rest point, see :func:`classify_zero_dynamics`."""
+        """Local verdict at the rest point, see `classify_zero_dynamics`."""
         return classify_zero_dynamics(self.eigenvalues(eta_eq), tol)
 
 
@@ -180,19 +182,19 @@ def zero_dynamics(
     n_probe: int = 3,
     seed: int = 0,
 ) -> MechanicalZeroDynamics:
-    """Build the zero dynamics for ``y = C_q (q - q_eq)``.
+    """Build the zero dynamics for `y = C_q (q - q_eq)`.
 
-    Parameters
-    ----------
-    model : duck-typed mechanical model.
-    x_eq : (nx,) or (nq,) point defining ``q_eq`` (velocities ignored).
-    output : an output name whose Jacobian is constant in ``q`` and zero in ``qd`` (checked at
-        ``n_probe`` random states to ``linearity_tol``), or an explicit (m, nq) matrix ``C_q``.
-    weights : optional (m, ny) matrix applied to the named output (e.g. ``[[1, 1]]`` on
-        ``"joint"`` for theta1 + theta2).
+    **Parameters**
 
-    Raises ``ValueError`` for a nonlinear named output, a rank-deficient ``C_q``, a non-square
-    output (m != nu) or a singular decoupling matrix ``C_q M^-1 B`` at ``q_eq``.
+    - `model`: duck-typed mechanical model.
+    - `x_eq`: `(nx,)` or (nq,) point defining `q_eq` (velocities ignored).
+    - `output`: an output name whose Jacobian is constant in `q` and zero in `qd` (checked at
+      `n_probe` random states to `linearity_tol`), or an explicit (m, nq) matrix `C_q`.
+    - `weights`: optional (m, ny) matrix applied to the named output (e.g. `[[1, 1]]` on
+      `"joint"` for theta1 + theta2).
+
+    Raises `ValueError` for a nonlinear named output, a rank-deficient `C_q`, a non-square
+    output (m != nu) or a singular decoupling matrix `C_q M^-1 B` at `q_eq`.
     """
     nq = model.nq
     x_eq = np.asarray(x_eq, dtype=float).reshape(-1)

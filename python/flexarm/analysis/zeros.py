@@ -1,13 +1,13 @@
 """Transmission (invariant) zeros from the Rosenbrock system matrix.
 
-``P(s) = [[A - s I, B], [C, D]]``; a finite ``z`` is a zero when ``rank P(z)`` drops below the
-normal rank of ``P`` (its rank for almost every ``s``).  The zeros are computed as the finite
-generalized eigenvalues of the pencil ``([[A, B], [C, D]], diag(I, 0))`` after the orthogonal
+`P(s) = [[A - s I, B], [C, D]]`; a finite `z` is a zero when `rank P(z)` drops below the
+normal rank of `P` (its rank for almost every `s`).  The zeros are computed as the finite
+generalized eigenvalues of the pencil `([[A, B], [C, D]], diag(I, 0))` after the orthogonal
 reduction of Emami-Naeini & Van Dooren (Automatica 18, 1982): the reduction removes the
 infinite zero structure (which makes the unreduced pencil's infinite eigenvalues defective and
 numerically ill-conditioned: a Jordan block of size r+1 for a SISO system of relative degree r
 is perturbed to finite values of size ~eps^(-1/(r+1))) and handles non-square systems.  After
-the reduction ``D`` is square and invertible, so the reduced pencil has exactly as many
+the reduction `D` is square and invertible, so the reduced pencil has exactly as many
 infinite eigenvalues as inputs, all semisimple, and the finite ones are identified by count.
 """
 
@@ -24,13 +24,13 @@ _DEFAULT_RTOL = 1e-10
 
 
 class DegenerateSystemError(ValueError):
-    """The output's linearization is degenerate: ``C`` (and ``D``) identically zero, or the
-    Rosenbrock matrix is rank deficient for every ``s`` (normal rank deficient), so the zeros
+    """The output's linearization is degenerate: `C` (and `D`) identically zero, or the
+    Rosenbrock matrix is rank deficient for every `s` (normal rank deficient), so the zeros
     are not a finite set."""
 
 
 def system_matrix(sys_or_A, B=None, C=None, D=None, *, s: complex = 0.0) -> np.ndarray:
-    """Rosenbrock matrix ``P(s) = [[A - s I, B], [C, D]]``, shape ``(n + p, n + m)``."""
+    """Rosenbrock matrix `P(s) = [[A - s I, B], [C, D]]`, shape `(n + p, n + m)`."""
     A, B, C, D = abcd(sys_or_A, B, C, D)
     n = A.shape[0]
     return np.block([[A - s * np.eye(n), B], [C, D]])
@@ -51,13 +51,13 @@ def normal_rank(
     samples: int = 3,
     seed: int = 12345,
 ) -> int:
-    """Normal rank of ``P(s)``: its maximal numerical rank over random complex ``s`` (a zero is
+    """Normal rank of `P(s)`: its maximal numerical rank over random complex `s` (a zero is
     hit with probability zero).
 
-    ``s`` is drawn at a few moduli - 1, the geometric mean and the maximum of the nonzero
-    ``|eig(A)|`` - because at ``|s| >> ||A||`` the ``-s I`` block dominates and ``P(s)``
+    `s` is drawn at a few moduli - 1, the geometric mean and the maximum of the nonzero
+    `|eig(A)|` - because at `|s| >> ||A||` the `-s I` block dominates and `P(s)`
     becomes numerically rank deficient (for flexible models with widely spread modes).
-    Singular values below ``rtol * ||P(s)||_2`` count as zero.
+    Singular values below `rtol * ||P(s)||_2` count as zero.
     """
     A, B, C, D = abcd(sys_or_A, B, C, D)
     n = A.shape[0]
@@ -84,9 +84,9 @@ def _pow2(x):
 
 
 def _balance(A, B, C, D, rtol):
-    """Zero-preserving scaling: diagonal similarity balancing of ``A`` (``matrix_balance``,
-    powers of two, exact) and power-of-two scaling of the columns of ``B`` and rows of ``C``
-    to unit size.  Rows/columns below ``rtol`` times the largest are first set to zero (they
+    """Zero-preserving scaling: diagonal similarity balancing of `A` (`matrix_balance`,
+    powers of two, exact) and power-of-two scaling of the columns of `B` and rows of `C`
+    to unit size.  Rows/columns below `rtol` times the largest are first set to zero (they
     are below the rank tolerance; scaling them up would turn rounding noise into data)."""
     n = A.shape[0]
     if n:
@@ -106,8 +106,8 @@ def _balance(A, B, C, D, rtol):
 
 
 def _reduce(A, B, C, D, tol):
-    """One-sided reduction: return ``(A, B, C, D)`` with the same finite invariant zeros and
-    ``D`` of full row rank (Emami-Naeini & Van Dooren, procedure ``reduce``)."""
+    """One-sided reduction: return `(A, B, C, D)` with the same finite invariant zeros and
+    `D` of full row rank (Emami-Naeini & Van Dooren, procedure `reduce`)."""
     while True:
         n, p = A.shape[0], C.shape[0]
         if p == 0:
@@ -141,7 +141,7 @@ def _reduce(A, B, C, D, tol):
 
 
 def _reduced_system(A, B, C, D, tol):
-    """Alternate the reduction on the system and on its dual until ``D`` is square and
+    """Alternate the reduction on the system and on its dual until `D` is square and
     invertible (or the state is exhausted)."""
     for _ in range(4 * (A.shape[0] + 2)):
         A, B, C, D = _reduce(A, B, C, D, tol)
@@ -158,7 +158,7 @@ def _reduced_system(A, B, C, D, tol):
 def transmission_zeros(
     sys_or_A, B=None, C=None, D=None, *, rtol: float = _DEFAULT_RTOL, zero_atol: float = 1e-12
 ) -> np.ndarray:
-    """Finite transmission (invariant) zeros of ``(A, B, C, D)`` in rad/s (complex, sorted by
+    """Finite transmission (invariant) zeros of `(A, B, C, D)` in rad/s (complex, sorted by
     real then imaginary part).
 
     Works for SISO, square and non-square MIMO systems of full normal rank.  The system is
@@ -166,21 +166,21 @@ def transmission_zeros(
     in double precision, stiff models with very high relative degree (>~ 20, e.g. the tip of
     a 30-segment lumped beam) lose a few zeros.
 
-    Parameters
-    ----------
-    sys_or_A : ``control.StateSpace`` or ``A`` (n, n); then ``B`` (n, m), ``C`` (p, n),
-        ``D`` (p, m) (default 0).
-    rtol : rank threshold relative to ``||[[A, B], [C, D]]||_2`` used by the reduction.
-    zero_atol : ``C`` and ``D`` with all entries ``<= zero_atol`` (absolute, output units per
-        state unit) count as identically zero.  Absolute because rounding noise in an output
-        that is stationary at the operating point (``tip_y`` of the upright Acrobot gives
-        ``1.8e-16``) cannot be told from a small genuine gain by the matrices alone.
+    **Parameters**
 
-    Raises
-    ------
-    DegenerateSystemError (a ``ValueError``) if ``C`` and ``D`` are identically zero, or if the
-    normal rank of ``P(s)`` is below ``min(n + p, n + m)`` (e.g. an output that no input
-    reaches, two identical outputs, ``G(s) = 0``): then every ``s`` is a "zero".
+    - `sys_or_A`: `control.StateSpace` or `A` (n, n); then `B` (n, m), `C` (p, n),
+      `D` (p, m) (default 0).
+    - `rtol`: rank threshold relative to `||[[A, B], [C, D]]||_2` used by the reduction.
+    - `zero_atol`: `C` and `D` with all entries `<= zero_atol` (absolute, output units per
+      state unit) count as identically zero.  Absolute because rounding noise in an output
+      that is stationary at the operating point (`tip_y` of the upright Acrobot gives
+      `1.8e-16`) cannot be told from a small genuine gain by the matrices alone.
+
+    **Raises**
+
+    DegenerateSystemError (a `ValueError`) if `C` and `D` are identically zero, or if the
+    normal rank of `P(s)` is below `min(n + p, n + m)` (e.g. an output that no input
+    reaches, two identical outputs, `G(s) = 0`): then every `s` is a "zero".
     """
     A, B, C, D = abcd(sys_or_A, B, C, D)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]

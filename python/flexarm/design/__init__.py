@@ -2,26 +2,26 @@
 
 Modules (one concept each):
 
-* :mod:`~flexarm.design.materials` -- :class:`Material` (density kg/m^3, Young's modulus Pa).
-* :mod:`~flexarm.design.sections` -- rectangular and tubular cross-sections varying along x.
-* :mod:`~flexarm.design.link` -- :class:`LinkProperties`: ``rho(x)`` (kg/m), ``EI(x)`` (N m^2),
+* `flexarm.design.materials` -- `Material` (density kg/m^3, Young's modulus Pa).
+* `flexarm.design.sections` -- rectangular and tubular cross-sections varying along x.
+* `flexarm.design.link` -- `LinkProperties`: `rho(x)` (kg/m), `EI(x)` (N m^2),
   uniform / tapered / stepped / from-section constructors.
-* :mod:`~flexarm.design.fem` -- cubic Hermite Euler-Bernoulli elements, Gauss-quadrature
+* `flexarm.design.fem` -- cubic Hermite Euler-Bernoulli elements, Gauss-quadrature
   element matrices (property variation inside an element is integrated).
-* :mod:`~flexarm.design.modes` -- clamped(-with-tip-load) and hub-pinned eigenproblems.
-* :mod:`~flexarm.design.modal` -- :class:`ModalData`, the reduced link description the Rust
-  assumed-modes model will consume, and :func:`to_modal_data_dict`.
-* :mod:`~flexarm.design.analytic` -- uniform-beam closed forms (reference values).
-* :mod:`~flexarm.design.study` -- :class:`LinkDesign`, a link parametrized by a few
+* `flexarm.design.modes` -- clamped(-with-tip-load) and hub-pinned eigenproblems.
+* `flexarm.design.modal` -- `ModalData`, the reduced link description the Rust
+  assumed-modes model will consume, and `to_modal_data_dict`.
+* `flexarm.design.analytic` -- uniform-beam closed forms (reference values).
+* `flexarm.design.study` -- `LinkDesign`, a link parametrized by a few
   thicknesses.
-* :mod:`~flexarm.design.optimize` -- :func:`optimize_shape`: maximize the first structural
+* `flexarm.design.optimize` -- `optimize_shape`: maximize the first structural
   frequency at fixed total inertia about the joint.
-* :mod:`~flexarm.design.to_model` -- :func:`design_to_model`: a designed link as a native
-  :class:`flexarm.FlexibleLink` (through ``FlexibleLink.from_modal``) for simulation, control
-  design and batch rollouts; :func:`modal_parts_from_design` gives the Rust ``ModalParts`` dict.
+* `flexarm.design.to_model` -- `design_to_model`: a designed link as a native
+  `flexarm.FlexibleLink` (through `FlexibleLink.from_modal`) for simulation, control
+  design and batch rollouts; `modal_parts_from_design` gives the Rust `ModalParts` dict.
 
 Design-study result (seed question: shape the link for a high first structural frequency at a
-fixed total inertia). Default :class:`LinkDesign`: aluminium, L = 1 m, b = 50 mm, hub
+fixed total inertia). Default `LinkDesign`: aluminium, L = 1 m, b = 50 mm, hub
 J_h = 0.05 kg m^2, payload 0.1 kg, reference uniform thickness 5 mm (link 0.675 kg, total inertia
 0.375 kg m^2), thickness control values bounded to [1, 15] mm, SLSQP with exact gradients; the
 reference is always the uniform link of the same total inertia:
@@ -39,14 +39,14 @@ reference is always the uniform link of the same total inertia:
   0.85 kg +73.5 %, 0.95 kg +113.6 %, 1.05 kg +136.6 %. At fixed inertia AND mass there is little
   left to redistribute, so "low mass" and "high frequency at fixed inertia" pull apart.
 
-These numbers are asserted in ``tests/design/test_design_study.py`` and reproduced by
-``examples/link_design.py``.
+These numbers are asserted in `tests/design/test_design_study.py` and reproduced by
+`examples/link_design.py`.
 
-Does the higher frequency buy simpler control? (``examples/link_design_rollouts.py``, asserted
-in ``tests/design/test_design_rollouts.py``.) The uniform 5 mm link and the hub-pinned optimum
-above, both at total inertia 0.375 kg m^2, as native models (:func:`design_to_model`, 4 modes,
+Does the higher frequency buy simpler control? (`examples/link_design_rollouts.py`, asserted
+in `tests/design/test_design_rollouts.py`.) The uniform 5 mm link and the hub-pinned optimum
+above, both at total inertia 0.375 kg m^2, as native models (`design_to_model`, 4 modes,
 0.5 % modal damping), under the SAME controller designed on the common rigid body
-``J thetadd = u``: hub PD with rigid-body feed-forward, wn = 15 rad/s, zeta = 1, identical gains,
+`J thetadd = u`: hub PD with rigid-body feed-forward, wn = 15 rad/s, zeta = 1, identical gains,
 no flexible-mode feedback; a quintic 1 rad hub move in 0.5 s; 64 rollouts per link with
 payloads drawn log-normally around 0.1 kg (seed 0, sigma_ln 0.3; 0.05 .. 0.18 kg) that the
 controller does not know; RK4 at 0.5 ms, control at 1 kHz, 2 s. Medians over the payloads:
@@ -62,7 +62,7 @@ The mechanism: the PD stiffens the hub, pulling the uniform link's first flexibl
 damping, at the control bandwidth. The optimum's clamped frequency is 71 rad/s and its
 closed-loop flexible modes stay at >= 124 rad/s, so the rigid-body controller is enough for it
 and not for the uniform link. The FE frequencies behind them are checked against closed forms,
-published factors and independent solvers in ``tests/design``.
+published factors and independent solvers in `tests/design`.
 """
 
 from .analytic import clamped_free_beta_l, pinned_free_beta_l, uniform_frequencies

@@ -1,8 +1,8 @@
 """Closed-form results for the uniform Euler-Bernoulli beam (reference values for tests).
 
-Uniform ``rho`` (kg/m), ``EI`` (N m^2), length ``L`` (m): ``omega_i = (beta_i L)^2
-sqrt(EI / (rho L^4))`` rad/s. Clamped-free: ``1 + cos(bL) cosh(bL) = 0``; pinned-free (the
-hub-pinned case with zero hub inertia): ``tan(bL) = tanh(bL)`` (excluding the rigid root 0).
+Uniform `rho` (kg/m), `EI` (N m^2), length `L` (m): `omega_i = (beta_i L)^2
+sqrt(EI / (rho L^4))` rad/s. Clamped-free: `1 + cos(bL) cosh(bL) = 0`; pinned-free (the
+hub-pinned case with zero hub inertia): `tan(bL) = tanh(bL)` (excluding the rigid root 0).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ __all__ = [
 
 
 def clamped_free_beta_l(n: int) -> np.ndarray:
-    """(n,) roots ``beta_i L`` of ``1 + cos x cosh x = 0`` (1.8751..., 4.6941..., ...)."""
+    """(n,) roots `beta_i L` of `1 + cos x cosh x = 0` (1.8751..., 4.6941..., ...)."""
 
     def f(x: float) -> float:
         return np.cos(x) + 1.0 / np.cosh(x)  # same roots, bounded
@@ -40,7 +40,7 @@ def clamped_free_beta_l(n: int) -> np.ndarray:
 
 
 def pinned_free_beta_l(n: int) -> np.ndarray:
-    """(n,) positive roots ``beta_i L`` of ``tan x = tanh x`` (3.9266..., 7.0686..., ...)."""
+    """(n,) positive roots `beta_i L` of `tan x = tanh x` (3.9266..., 7.0686..., ...)."""
 
     def f(x: float) -> float:
         return np.sin(x) * np.cosh(x) - np.cos(x) * np.sinh(x)
@@ -60,21 +60,21 @@ def pinned_free_beta_l(n: int) -> np.ndarray:
 
 
 def uniform_frequencies(beta_l: np.ndarray, length: float, rho: float, ei: float) -> np.ndarray:
-    """Angular frequencies ``(beta L)^2 sqrt(EI / (rho L^4))``, rad/s."""
+    """Angular frequencies `(beta L)^2 sqrt(EI / (rho L^4))`, rad/s."""
     return np.asarray(beta_l) ** 2 * np.sqrt(ei / (rho * length**4))
 
 
 def clamped_free_sigma(beta_l: float) -> float:
-    """``sigma = (cosh bL + cos bL) / (sinh bL + sin bL)`` of the clamped-free shape."""
+    """`sigma = (cosh bL + cos bL) / (sinh bL + sin bL)` of the clamped-free shape."""
     return (np.cosh(beta_l) + np.cos(beta_l)) / (np.sinh(beta_l) + np.sin(beta_l))
 
 
 def clamped_free_shape(
     x: np.ndarray, length: float, beta_l: float, derivative: int = 0
 ) -> np.ndarray:
-    """Clamped-free mode ``phi(x) = cosh bx - cos bx - sigma (sinh bx - sin bx)`` (or its
-    ``derivative``-th x-derivative, 0..3), normalized so ``int_0^L phi^2 dx = L`` and
-    ``phi(L) = 2 (-1)^(i+1)``. Written with decaying exponentials to stay accurate for high modes.
+    """Clamped-free mode `phi(x) = cosh bx - cos bx - sigma (sinh bx - sin bx)` (or its
+    `derivative`-th x-derivative, 0..3), normalized so `int_0^L phi^2 dx = L` and
+    `phi(L) = 2 (-1)^(i+1)`. Written with decaying exponentials to stay accurate for high modes.
     """
     b = beta_l / length
     bx = b * np.asarray(x, dtype=float)

@@ -1,8 +1,8 @@
-"""Non-uniform Euler-Bernoulli link: distributed properties ``rho(x)`` and ``EI(x)``.
+"""Non-uniform Euler-Bernoulli link: distributed properties `rho(x)` and `EI(x)`.
 
-A :class:`LinkProperties` holds the length ``L`` (m), the linear density ``rho(x)`` (kg/m) and the
-flexural rigidity ``EI(x)`` (N m^2) as vectorized callables of ``x`` in ``[0, L]`` (``x = 0`` at
-the joint), plus ``breakpoints``: interior abscissae where ``rho`` or ``EI`` may be discontinuous
+A `LinkProperties` holds the length `L` (m), the linear density `rho(x)` (kg/m) and the
+flexural rigidity `EI(x)` (N m^2) as vectorized callables of `x` in `[0, L]` (`x = 0` at
+the joint), plus `breakpoints`: interior abscissae where `rho` or `EI` may be discontinuous
 (steps). The finite-element mesh always puts element boundaries at the breakpoints, so Gauss
 quadrature never straddles a jump.
 """
@@ -33,12 +33,13 @@ def _vectorize(f: Callable[[np.ndarray], np.ndarray] | float) -> Callable[[np.nd
 class LinkProperties:
     """Distributed properties of one flexible link.
 
-    Attributes:
-        length: L, m.
-        linear_density: ``rho(x)``, kg/m; vectorized callable (array in, array of same shape out).
-        flexural_rigidity: ``EI(x)``, N m^2; vectorized callable.
-        breakpoints: sorted interior points ``0 < x_k < L`` (m) where the properties may jump.
-        label: free-form description.
+    **Attributes**
+
+    - `length`: L, m.
+    - `linear_density`: `rho(x)`, kg/m; vectorized callable (array in, array of same shape out).
+    - `flexural_rigidity`: `EI(x)`, N m^2; vectorized callable.
+    - `breakpoints`: sorted interior points `0 < x_k < L` (m) where the properties may jump.
+    - `label`: free-form description.
     """
 
     length: float
@@ -57,11 +58,11 @@ class LinkProperties:
 
     # --- evaluation ---------------------------------------------------------------------------
     def rho(self, x: np.ndarray) -> np.ndarray:
-        """Linear density at ``x`` (m), kg/m, shape of ``x``."""
+        """Linear density at `x` (m), kg/m, shape of `x`."""
         return evaluate_profile(self.linear_density, x)
 
     def ei(self, x: np.ndarray) -> np.ndarray:
-        """Flexural rigidity at ``x`` (m), N m^2, shape of ``x``."""
+        """Flexural rigidity at `x` (m), N m^2, shape of `x`."""
         return evaluate_profile(self.flexural_rigidity, x)
 
     # --- constructors -------------------------------------------------------------------------
@@ -69,7 +70,7 @@ class LinkProperties:
     def uniform(
         cls, length: float, linear_density: float, flexural_rigidity: float
     ) -> LinkProperties:
-        """Uniform link: constant ``rho`` (kg/m) and ``EI`` (N m^2)."""
+        """Uniform link: constant `rho` (kg/m) and `EI` (N m^2)."""
         return cls(
             length,
             _vectorize(float(linear_density)),
@@ -86,7 +87,7 @@ class LinkProperties:
         breakpoints: Sequence[float] = (),
         label: str = "",
     ) -> LinkProperties:
-        """Link from arbitrary ``rho(x)`` (kg/m) and ``EI(x)`` (N m^2), constants or callables."""
+        """Link from arbitrary `rho(x)` (kg/m) and `EI(x)` (N m^2), constants or callables."""
         return cls(
             length,
             _vectorize(linear_density),
@@ -104,8 +105,8 @@ class LinkProperties:
         breakpoints: Sequence[float] = (),
         label: str = "",
     ) -> LinkProperties:
-        """Link of one material with a varying cross-section: ``rho = density A(x)``,
-        ``EI = E I(x)``."""
+        """Link of one material with a varying cross-section: `rho = density A(x)`,
+        `EI = E I(x)`."""
         dens, modulus = material.density, material.youngs_modulus
 
         def rho(x: np.ndarray) -> np.ndarray:
@@ -127,7 +128,7 @@ class LinkProperties:
         width_tip: float | None = None,
     ) -> LinkProperties:
         """Rectangular link with thickness (and optionally width) varying linearly from the root
-        (``x = 0``) to the tip (``x = L``); all dimensions in m. ``thickness_tip = 0`` is the
+        (`x = 0`) to the tip (`x = L`); all dimensions in m. `thickness_tip = 0` is the
         sharp wedge."""
         b0 = float(width)
         b1 = b0 if width_tip is None else float(width_tip)
@@ -165,8 +166,8 @@ class LinkProperties:
         linear_densities: Sequence[float],
         flexural_rigidities: Sequence[float],
     ) -> LinkProperties:
-        """Piecewise-constant (stepped) link: segment ``k`` (from the root) has length
-        ``segment_lengths[k]`` (m), ``rho_k`` (kg/m) and ``EI_k`` (N m^2). Element boundaries
+        """Piecewise-constant (stepped) link: segment `k` (from the root) has length
+        `segment_lengths[k]` (m), `rho_k` (kg/m) and `EI_k` (N m^2). Element boundaries
         are placed at the steps."""
         lengths = np.asarray(segment_lengths, dtype=float)
         rhos = np.asarray(linear_densities, dtype=float)
@@ -191,7 +192,7 @@ class LinkProperties:
     def stepped_sections(
         cls, segment_lengths: Sequence[float], material: Material, sections: Sequence[Section]
     ) -> LinkProperties:
-        """Stepped link of one material whose segment ``k`` has the (constant) ``sections[k]``."""
+        """Stepped link of one material whose segment `k` has the (constant) `sections[k]`."""
         x0 = np.zeros(1)
         rhos = [material.density * float(s.area(x0)[0]) for s in sections]
         eis = [material.youngs_modulus * float(s.second_moment(x0)[0]) for s in sections]

@@ -11,10 +11,11 @@ __all__ = ["ALUMINIUM", "STEEL", "Material"]
 class Material:
     """A homogeneous, linear-elastic link material.
 
-    Attributes:
-        density: mass density, kg/m^3.
-        youngs_modulus: Young's modulus E, Pa (N/m^2).
-        name: free-form label used in reports and plots.
+    **Attributes**
+
+    - `density`: mass density, kg/m^3.
+    - `youngs_modulus`: Young's modulus E, Pa (N/m^2).
+    - `name`: free-form label used in reports and plots.
     """
 
     density: float

@@ -1,26 +1,26 @@
-"""Reduced modal description of one flexible link (``ModalData``) for the assumed-modes model.
+"""Reduced modal description of one flexible link (`ModalData`) for the assumed-modes model.
 
-The link deflection in the frame rotating with the joint is ``w(x, t) = sum_i phi_i(x) d_i(t)``,
-``x`` in ``[0, L]`` from the joint; the shapes ``phi_i`` are the lowest clamped(-with-tip-load)
-finite-element modes (:func:`flexarm.design.modes.clamped_modes`). All integrals below are over
+The link deflection in the frame rotating with the joint is `w(x, t) = sum_i phi_i(x) d_i(t)`,
+`x` in `[0, L]` from the joint; the shapes `phi_i` are the lowest clamped(-with-tip-load)
+finite-element modes (`flexarm.design.modes.clamped_modes`). All integrals below are over
 the distributed beam only: concentrated tip/hub masses are **not** included, so the consumer adds
-``m_t``, ``J_t`` (at ``x = L``) and the hub inertia itself. They are evaluated by Gauss
+`m_t`, `J_t` (at `x = L`) and the hub inertia itself. They are evaluated by Gauss
 quadrature of the FE (cubic Hermite) shapes; with the default six points per element they are exact
-for the Hermite interpolant when ``rho`` is at most linear inside each element (the products
-``rho phi_i phi_j`` are then polynomials of degree <= 7), and converge at the quadrature order
+for the Hermite interpolant when `rho` is at most linear inside each element (the products
+`rho phi_i phi_j` are then polynomials of degree <= 7), and converge at the quadrature order
 otherwise.
 
-Normalization (``normalization=``):
+Normalization (`normalization=`):
 
-* ``"mass"`` (default): mass-normalized **including the tip load**,
-  ``int rho phi_i phi_j dx + m_t phi_i(L) phi_j(L) + J_t phi_i'(L) phi_j'(L) = delta_ij`` (kg), so
-  ``phi`` has units kg^-1/2 and the modal coordinates ``d`` have units m kg^1/2; then
-  ``modal_stiffness = diag(frequencies^2)`` (to rounding) and
-  ``modal_mass = I - m_t tip tip^T - J_t slope slope^T``.
-* ``"tip"``: ``phi_i(L) = 1`` (dimensionless shapes, ``d_i`` in m is the tip deflection of
-  mode ``i``).
+* `"mass"` (default): mass-normalized **including the tip load**,
+  `int rho phi_i phi_j dx + m_t phi_i(L) phi_j(L) + J_t phi_i'(L) phi_j'(L) = delta_ij` (kg), so
+  `phi` has units kg^-1/2 and the modal coordinates `d` have units m kg^1/2; then
+  `modal_stiffness = diag(frequencies^2)` (to rounding) and
+  `modal_mass = I - m_t tip tip^T - J_t slope slope^T`.
+* `"tip"`: `phi_i(L) = 1` (dimensionless shapes, `d_i` in m is the tip deflection of
+  mode `i`).
 
-Either way ``phi_i(L) > 0``.
+Either way `phi_i(L) > 0`.
 """
 
 from __future__ import annotations
@@ -54,36 +54,38 @@ _ARRAY_FIELDS = {
 
 @dataclass(frozen=True)
 class ModalData:
-    """Modal data of one flexible link (n = ``n_modes``; units for ``normalization="mass"``, in
-    which ``phi`` is in kg^-1/2; for ``"tip"`` drop every kg^-1/2 factor).
+    """Modal data of one flexible link (n = `n_modes`; units for `normalization="mass"`, in
+    which `phi` is in kg^-1/2; for `"tip"` drop every kg^-1/2 factor).
 
-    Attributes:
-        length: L, m.
-        n_modes: n.
-        mass: ``int_0^L rho dx``, kg.
-        first_moment: ``int rho x dx``, kg m (about the joint).
-        inertia: ``int rho x^2 dx``, kg m^2 (about the joint).
-        modal_integral: (n,) ``int rho phi_i dx``, kg^1/2.
-        modal_first_moment: (n,) ``int rho x phi_i dx``, kg^1/2 m.
-        modal_mass: (n, n) ``int rho phi_i phi_j dx``, dimensionless (kg kg^-1).
-        modal_stiffness: (n, n) ``int EI phi_i'' phi_j'' dx``, 1/s^2 (N m^2 kg^-1 m^-3).
-        centrifugal_stiffness: (n, n) ``int (int_x^L rho(s) s ds) phi_i' phi_j' dx``,
-            dimensionless (kg m * kg^-1 m^-2 * m): the centrifugal (axial-force) stiffening per
-            unit joint rate squared; ``thetadot^2 * centrifugal_stiffness`` adds to
-            ``modal_stiffness`` (1/s^2). A tip mass adds ``m_t L thetadot^2 int phi_i' phi_j'``
-            on top, which the consumer computes (e.g. by quadrature of the nodal Hermite data;
-            concentrated masses are not included here).
-        slope_gram: (n, n) ``int phi_i' phi_j' dx``, kg^-1 / m: what a tip mass's centrifugal
-            stiffening needs (``m_t L thetadot^2 slope_gram``); the Rust model takes it.
-        tip_deflection: (n,) ``phi_i(L)``, kg^-1/2.
-        tip_slope: (n,) ``phi_i'(L)``, kg^-1/2 / m.
-        frequencies: (n,) clamped(-with-tip-load) natural frequencies of the shapes, rad/s.
-        damping_ratio: (n,) modal damping ratios, dimensionless.
-        nodes: (n_nodes,) FE node abscissae, m (``nodes[0] = 0``, ``nodes[-1] = L``).
-        node_deflection: (n_nodes, n) ``phi_i`` at the nodes, kg^-1/2.
-        node_slope: (n_nodes, n) ``phi_i'`` at the nodes, kg^-1/2 / m.
-    The shapes between nodes are the cubic Hermite interpolant of (``node_deflection``,
-    ``node_slope``) (:meth:`shape`), which is exactly the FE shape.
+    **Attributes**
+
+    - `length`: L, m.
+    - `n_modes`: n.
+    - `mass`: `int_0^L rho dx`, kg.
+    - `first_moment`: `int rho x dx`, kg m (about the joint).
+    - `inertia`: `int rho x^2 dx`, kg m^2 (about the joint).
+    - `modal_integral`: `(n,)` `int rho phi_i dx`, kg^1/2.
+    - `modal_first_moment`: `(n,)` `int rho x phi_i dx`, kg^1/2 m.
+    - `modal_mass`: `(n, n)` `int rho phi_i phi_j dx`, dimensionless (kg kg^-1).
+    - `modal_stiffness`: `(n, n)` `int EI phi_i'' phi_j'' dx`, 1/s^2 (N m^2 kg^-1 m^-3).
+    - `centrifugal_stiffness`: `(n, n)` `int (int_x^L rho(s) s ds) phi_i' phi_j' dx`,
+      dimensionless (kg m * kg^-1 m^-2 * m): the centrifugal (axial-force) stiffening per
+      unit joint rate squared; `thetadot^2 * centrifugal_stiffness` adds to
+      `modal_stiffness` (1/s^2). A tip mass adds `m_t L thetadot^2 int phi_i' phi_j'`
+      on top, which the consumer computes (e.g. by quadrature of the nodal Hermite data;
+      concentrated masses are not included here).
+    - `slope_gram`: `(n, n)` `int phi_i' phi_j' dx`, kg^-1 / m: what a tip mass's centrifugal
+      stiffening needs (`m_t L thetadot^2 slope_gram`); the Rust model takes it.
+    - `tip_deflection`: `(n,)` `phi_i(L)`, kg^-1/2.
+    - `tip_slope`: `(n,)` `phi_i'(L)`, kg^-1/2 / m.
+    - `frequencies`: `(n,)` clamped(-with-tip-load) natural frequencies of the shapes, rad/s.
+    - `damping_ratio`: `(n,)` modal damping ratios, dimensionless.
+    - `nodes`: `(n_nodes,)` FE node abscissae, m (`nodes[0] = 0`, `nodes[-1] = L`).
+    - `node_deflection`: `(n_nodes, n)` `phi_i` at the nodes, kg^-1/2.
+    - `node_slope`: `(n_nodes, n)` `phi_i'` at the nodes, kg^-1/2 / m.
+
+    The shapes between nodes are the cubic Hermite interpolant of (`node_deflection`,
+    `node_slope`) (`shape`), which is exactly the FE shape.
     """
 
     length: float
@@ -125,19 +127,19 @@ class ModalData:
             object.__setattr__(self, name, arr)
 
     def shape(self, x: np.ndarray, derivative: int = 0) -> np.ndarray:
-        """Mode shapes ``phi_i`` (``derivative`` 0), slopes (1) or curvatures (2) at ``x`` (m):
+        """Mode shapes `phi_i` (`derivative` 0), slopes (1) or curvatures (2) at `x` (m):
         (len(x), n_modes), by cubic Hermite interpolation of the nodal data."""
         return hermite_evaluate(self.nodes, self.node_deflection, self.node_slope, x, derivative)
 
     def to_modal_data_dict(self) -> dict[str, object]:
-        """Plain-data form for the Rust model (see :func:`to_modal_data_dict`)."""
+        """Plain-data form for the Rust model (see `to_modal_data_dict`)."""
         return to_modal_data_dict(self)
 
 
 def to_modal_data_dict(modal: ModalData) -> dict[str, object]:
-    """``ModalData`` as a plain dict: every array field as a fresh, writable, C-contiguous
-    ``float64`` numpy array with the shapes documented on :class:`ModalData`; ``length``,
-    ``mass``, ``first_moment``, ``inertia`` as ``float`` and ``n_modes`` as ``int``. This is the
+    """`ModalData` as a plain dict: every array field as a fresh, writable, C-contiguous
+    `float64` numpy array with the shapes documented on `ModalData`; `length`,
+    `mass`, `first_moment`, `inertia` as `float` and `n_modes` as `int`. This is the
     hand-off the Rust flexible-link model will consume."""
     out: dict[str, object] = {}
     for f in fields(modal):
@@ -156,16 +158,17 @@ def modal_data(
     n_elements: int = 200,
     n_gauss: int = 6,
 ) -> ModalData:
-    """Compute :class:`ModalData` for ``link`` from its clamped(-with-tip-load) FE modes.
+    """Compute `ModalData` for `link` from its clamped(-with-tip-load) FE modes.
 
-    Args:
-        link: distributed properties.
-        n_modes: number of retained modes n.
-        tip_mass: m_t at x = L, kg (enters the shapes and frequencies, not the integrals).
-        tip_inertia: J_t at x = L, kg m^2 (likewise).
-        damping_ratio: scalar or (n,) modal damping ratios.
-        normalization: ``"mass"`` or ``"tip"`` (see the module docstring).
-        n_elements, n_gauss: FE discretization.
+    **Parameters**
+
+    - `link`: distributed properties.
+    - `n_modes`: number of retained modes n.
+    - `tip_mass`: m_t at x = L, kg (enters the shapes and frequencies, not the integrals).
+    - `tip_inertia`: J_t at x = L, kg m^2 (likewise).
+    - `damping_ratio`: scalar or (n,) modal damping ratios.
+    - `normalization`: `"mass"` or `"tip"` (see the module docstring).
+    - `n_elements`, `n_gauss`: FE discretization.
     """
     modes = clamped_modes(link, n_modes, tip_mass, tip_inertia, n_elements, n_gauss)
     return modal_data_from_modes(link, modes, damping_ratio, normalization)
@@ -177,7 +180,7 @@ def modal_data_from_modes(
     damping_ratio: float | np.ndarray = 0.0,
     normalization: str = "mass",
 ) -> ModalData:
-    """:class:`ModalData` from already computed clamped ``modes`` of ``link``."""
+    """`ModalData` from already computed clamped `modes` of `link`."""
     if modes.kind != "clamped":
         raise ValueError("ModalData shapes come from the clamped problem")
     mesh = modes.mesh
@@ -218,12 +221,12 @@ def hub_beam_matrices(
     modal: ModalData, hub_inertia: float, tip_mass: float = 0.0, tip_inertia: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Linearized (about rest, zero joint rate) mass and stiffness matrices of one hub-pinned
-    link in the coordinates ``q = [theta, d_1..d_n]``, built only from ``ModalData``: (n+1, n+1)
+    link in the coordinates `q = [theta, d_1..d_n]`, built only from `ModalData`: (n+1, n+1)
     each, SI units. This is what the assumed-modes model reduces to for a single link and serves
     as a consistency check of the hand-off:
-    ``M = [[J_h + I + m_t L^2 + J_t, (c)^T], [c, modal_mass + m_t t t^T + J_t s s^T]]`` with
-    ``c = modal_first_moment + m_t L t + J_t s`` (``t``/``s`` = tip deflection/slope),
-    ``K = blockdiag(0, modal_stiffness)``."""
+    `M = [[J_h + I + m_t L^2 + J_t, (c)^T], [c, modal_mass + m_t t t^T + J_t s s^T]]` with
+    `c = modal_first_moment + m_t L t + J_t s` (`t`/`s` = tip deflection/slope),
+    `K = blockdiag(0, modal_stiffness)`."""
     n = modal.n_modes
     t, s = modal.tip_deflection, modal.tip_slope
     big_l = modal.length

@@ -1,15 +1,17 @@
 """Shape optimization: maximize the first structural frequency at fixed total inertia.
 
 The seed's design question: shape the link for low mass, low inertia about the joint and a high
-first structural frequency while the total inertia is held fixed. :func:`optimize_shape` solves
+first structural frequency while the total inertia is held fixed. `optimize_shape` solves
 
-    maximize    omega_1(t)                       (hub-pinned or clamped, with payload)
-    subject to  J_total(t) = J_target            (equality; linear in t)
-                m_min <= mass(t) <= m_max        (optional; linear)
-                t_min <= t_k <= t_max            (bounds)
+```
+maximize    omega_1(t)                       (hub-pinned or clamped, with payload)
+subject to  J_total(t) = J_target            (equality; linear in t)
+            m_min <= mass(t) <= m_max        (optional; linear)
+            t_min <= t_k <= t_max            (bounds)
+```
 
 with SciPy's SLSQP (default) or trust-constr, using the exact eigenvalue gradient
-(:meth:`LinkDesign.first_frequency`). Variables are scaled by the thickness of the uniform link of
+(`LinkDesign.first_frequency`). Variables are scaled by the thickness of the uniform link of
 the same total inertia, which is the starting point and the reference of the reported gain.
 """
 
@@ -27,19 +29,20 @@ __all__ = ["ShapeOptimum", "optimize_shape"]
 
 @dataclass(frozen=True)
 class ShapeOptimum:
-    """Result of :func:`optimize_shape`.
+    """Result of `optimize_shape`.
 
-    Attributes:
-        design: the parametrized link.
-        objective: ``"hub_pinned"`` or ``"clamped"``.
-        target_inertia: the imposed total inertia about the joint, kg m^2.
-        thickness: (n_control,) optimal control thicknesses, m.
-        uniform_thickness: thickness of the uniform link of the same total inertia, m.
-        optimum: evaluation of the optimal link.
-        uniform: evaluation of the uniform link of equal total inertia.
-        gain: ``omega_1(optimum) / omega_1(uniform) - 1`` for the chosen objective.
-        inertia_error: ``|J_total(optimum) - target| / target``.
-        result: the raw ``scipy.optimize.OptimizeResult``.
+    **Attributes**
+
+    - `design`: the parametrized link.
+    - `objective`: `"hub_pinned"` or `"clamped"`.
+    - `target_inertia`: the imposed total inertia about the joint, kg m^2.
+    - `thickness`: `(n_control,)` optimal control thicknesses, m.
+    - `uniform_thickness`: thickness of the uniform link of the same total inertia, m.
+    - `optimum`: evaluation of the optimal link.
+    - `uniform`: evaluation of the uniform link of equal total inertia.
+    - `gain`: `omega_1(optimum) / omega_1(uniform) - 1` for the chosen objective.
+    - `inertia_error`: `|J_total(optimum) - target| / target`.
+    - `result`: the raw `scipy.optimize.OptimizeResult`.
     """
 
     design: LinkDesign
@@ -76,22 +79,24 @@ def optimize_shape(
     tol: float = 1e-12,
     n_modes: int = 3,
 ) -> ShapeOptimum:
-    """Maximize the first ``objective`` frequency of ``design`` at fixed total joint inertia.
+    """Maximize the first `objective` frequency of `design` at fixed total joint inertia.
 
-    Args:
-        design: the parametrized link (material, width, length, hub, payload, profile).
-        objective: ``"hub_pinned"`` (hub of inertia ``design.hub_inertia``) or ``"clamped"``.
-        total_inertia: target hub + link + payload inertia about the joint, kg m^2 (default:
-            that of the uniform link of ``design.nominal_thickness``).
-        thickness_bounds: (t_min, t_max) on every control thickness, m.
-        max_mass, min_mass: optional bounds on the link mass, kg.
-        method: ``"SLSQP"`` or ``"trust-constr"``.
-        maxiter, tol: optimizer controls.
-        n_modes: frequencies reported in the two :class:`DesignPoint` evaluations.
+    **Parameters**
 
-    Returns:
-        :class:`ShapeOptimum`. Raises ``RuntimeError`` if the optimizer fails or the inertia
-        constraint is violated by more than 1e-9 relative.
+    - `design`: the parametrized link (material, width, length, hub, payload, profile).
+    - `objective`: `"hub_pinned"` (hub of inertia `design.hub_inertia`) or `"clamped"`.
+    - `total_inertia`: target hub + link + payload inertia about the joint, kg m^2 (default:
+      that of the uniform link of `design.nominal_thickness`).
+    - `thickness_bounds`: `(t_min, t_max)` on every control thickness, m.
+    - `max_mass`, `min_mass`: optional bounds on the link mass, kg.
+    - `method`: `"SLSQP"` or `"trust-constr"`.
+    - `maxiter`, `tol`: optimizer controls.
+    - `n_modes`: frequencies reported in the two `DesignPoint` evaluations.
+
+    **Returns**
+
+    `ShapeOptimum`. Raises `RuntimeError` if the optimizer fails or the inertia
+    constraint is violated by more than 1e-9 relative.
     """
     if objective not in ("hub_pinned", "clamped"):
         raise ValueError("objective must be 'hub_pinned' or 'clamped'")
