@@ -6,7 +6,7 @@ VENV   ?= .venv
 PYTHON ?= python3
 BIN    := $(VENV)/bin
 
-.PHONY: setup demo test test-rust test-python lint bench clean
+.PHONY: setup demo test test-rust test-python lint docs bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +43,14 @@ lint: setup
 	$(BIN)/ruff check python tests benchmarks examples
 	$(BIN)/ruff format --check python tests benchmarks examples
 	$(BIN)/python -m mypy.stubtest flexarm._flexpy --allowlist .ci/stubtest-allowlist.txt
+
+# The documentation site, built strictly (any warning fails) into site/ (git-ignored).
+# `setup` has just installed flexarm with the current pyproject.toml, so pip finds the `docs`
+# extra in its metadata and only adds those packages. The banners that MkDocs' plugins print
+# about MkDocs 2 are switched off: they are not warnings.
+docs: setup
+	$(BIN)/python -m pip install -q 'flexarm[docs]'
+	NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true $(BIN)/mkdocs build --strict -q
 
 bench: setup
 	$(BIN)/python benchmarks/rollout_acrobot.py
