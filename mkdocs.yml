@@ -61,4 +61,4 @@ plugins:
             members_order: source
             show_submodules: false
             filters: ["!^_"]
-            heading_level: 1
+            heading_level: 2

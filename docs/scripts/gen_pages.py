@@ -83,8 +83,8 @@ def reference_pages() -> None:
 def python_example(path: Path) -> tuple[str, str]:
     """Title and description of an example script: its module docstring."""
     doc = ast.get_docstring(ast.parse(path.read_text())) or ""
-    title, _, body = doc.partition("\n")
-    return title.strip() or path.name, body.strip()
+    title, _, body = doc.partition("\n\n")
+    return " ".join(title.split()) or path.name, body.strip()
 
 
 def toml_example(path: Path) -> tuple[str, str]:
@@ -103,10 +103,12 @@ def toml_example(path: Path) -> tuple[str, str]:
             blocks[-1][1].append(line)
         else:
             blocks.append((pre, [line]))
-    text = " ".join(l.strip() for pre, lines in blocks if not pre for l in lines)
-    title = re.split(r"(?<=[.:;])\s", text, maxsplit=1)[0] if text else path.name
+    text = " ".join(s.strip() for pre, lines in blocks if not pre for s in lines)
+    title = re.split(r"(?<=\.)\s", text, maxsplit=1)[0] if text else path.name
     parts = [fence("\n".join(lines), "text") if pre else " ".join(lines) for pre, lines in blocks]
-    return title.rstrip(".:;"), "\n\n".join(parts)
+    if parts and parts[0].startswith(title):  # the title is the first sentence: say it once
+        parts[0] = parts[0][len(title) :].lstrip()
+    return title.rstrip("."), "\n\n".join(p for p in parts if p)
 
 
 def gallery_pages() -> None:
@@ -131,7 +133,7 @@ def gallery_pages() -> None:
             page.write("## Run it\n\n" + fence(run, "sh") + "\n")
             page.write(f"## Source: `examples/{path.name}`\n\n")
             page.write(fence(path.read_text(), "python" if is_py else "toml"))
-        kind = "script" if is_py else "study spec (`flexarm rollout`)"
+        kind = "script" if is_py else "study"
         rows.append(f"| [`{path.name}`]({slug}.md) | {kind} | {title.replace('|', '/')} |")
         nav.append(f"* [{path.name}]({slug}.md)\n")
     with mkdocs_gen_files.open("gallery/index.md", "w") as page:
