@@ -47,10 +47,11 @@ lint: setup
 # The documentation site, built strictly (any warning fails) into site/ (git-ignored).
 # `setup` has just installed flexarm with the current pyproject.toml, so pip finds the `docs`
 # extra in its metadata and only adds those packages. The banners that MkDocs' plugins print
-# about MkDocs 2 are switched off: they are not warnings.
+# about MkDocs 2 are switched off: they are not warnings. No `-q`: it hides the warnings from
+# the strict check, which then passes anything.
 docs: setup
 	$(BIN)/python -m pip install -q 'flexarm[docs]'
-	NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true $(BIN)/mkdocs build --strict -q
+	NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true $(BIN)/mkdocs build --strict
 
 bench: setup
 	$(BIN)/python benchmarks/rollout_acrobot.py
