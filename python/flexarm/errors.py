@@ -53,8 +53,9 @@ class SpecError(FlexarmError, ValueError):
 
 
 class DegenerateSystemError(FlexarmError, ValueError):
-    """The system has no meaningful transmission zeros (e.g. `C = 0`, or a pencil whose
-    normal rank is deficient)."""
+    """The output's linearization is degenerate: `C` (and `D`) identically zero, or the
+    Rosenbrock matrix is rank deficient for every `s` (normal rank deficient), so the zeros
+    are not a finite set."""
 
 
 __all__ = [

@@ -16,17 +16,12 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
+from ..errors import DegenerateSystemError
 from ._lti import abcd
 
 __all__ = ["DegenerateSystemError", "system_matrix", "normal_rank", "transmission_zeros"]
 
 _DEFAULT_RTOL = 1e-10
-
-
-class DegenerateSystemError(ValueError):
-    """The output's linearization is degenerate: `C` (and `D`) identically zero, or the
-    Rosenbrock matrix is rank deficient for every `s` (normal rank deficient), so the zeros
-    are not a finite set."""
 
 
 def system_matrix(sys_or_A, B=None, C=None, D=None, *, s: complex = 0.0) -> np.ndarray:
