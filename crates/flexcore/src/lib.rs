@@ -9,11 +9,13 @@
 //! * [`control`]: the [`Controller`](control::Controller) trait and controllers.
 //! * [`rollout`]: batch rollouts in parallel (rayon), bit-identical for any thread count.
 //! * [`linearize`]: exact Jacobians by forward-mode dual numbers.
+//! * [`linalg`]: the one dense Cholesky and LU, in place on caller-provided storage.
 
 pub mod beam;
 pub mod control;
 pub mod error;
 pub mod integrate;
+pub mod linalg;
 pub mod linearize;
 pub mod model;
 pub mod rollout;

@@ -1,4 +1,4 @@
-//! The scalar type every model is written over.
+//! The scalar type every model is written over, and angle wrapping.
 //!
 //! Models are generic over [`Real`] so that one implementation serves two purposes: `f64` for
 //! simulation (monomorphised, no overhead) and forward-mode dual numbers (`num_dual::Dual64`)
@@ -32,3 +32,12 @@ pub trait Real: RealField + Copy {
 }
 
 impl<T: RealField + Copy> Real for T {}
+
+/// An angle or angle difference (rad) wrapped into `[-pi, pi)`: the one definition used by
+/// every controller, switching region and the SIMD batch path (angles are measured from the
+/// downward vertical, so a pendulum upright is `pi` and `wrap_angle(theta - pi)` is its error).
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    (a + std::f64::consts::PI).rem_euclid(two_pi) - std::f64::consts::PI
+}

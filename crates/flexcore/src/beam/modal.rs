@@ -13,6 +13,7 @@
 //! scaling of the shapes works too, with the units shifting accordingly.
 
 use crate::error::{require_finite, require_non_negative, require_positive, ParamError};
+use crate::linalg::cholesky_in_place;
 use nalgebra::DMatrix;
 
 /// Raw fields of a [`ModalData`], as computed by a beam builder or a finite-element model.
@@ -149,7 +150,7 @@ impl ModalData {
             true,
         )?;
         check_mat("slope_gram", &p.slope_gram, n, n, true)?;
-        if n > 0 && p.modal_mass.clone().cholesky().is_none() {
+        if cholesky_in_place(&mut p.modal_mass.clone()).is_err() {
             return Err(ParamError::new(
                 "modal_mass",
                 "an indefinite matrix",

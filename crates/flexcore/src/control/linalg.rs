@@ -1,6 +1,6 @@
-//! Small allocation-free dense helpers shared by the model-based controllers: parameter
-//! checks, in-place Cholesky and LU on preallocated buffers, the input-to-coordinate map of a
-//! model, and the per-instance model workspace.
+//! Small helpers shared by the model-based controllers: parameter checks, the
+//! input-to-coordinate map of a model, and the per-instance model workspace. (The dense
+//! factorizations are [`crate::linalg`].)
 
 // Index loops read as the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
@@ -141,107 +141,6 @@ pub(crate) fn actuated_coordinates<M: Mechanism>(model: &M) -> Result<Vec<usize>
     Ok(out)
 }
 
-/// In-place Cholesky `A = L L^T` of the leading `n x n` block (lower triangle overwritten by
-/// `L`). `false` if `A` is not positive definite.
-pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>, n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    true
-}
-
-/// Solves `L L^T x = b` in place with the factor from [`cholesky_in_place`].
-pub(crate) fn cholesky_solve(l: &DMatrix<f64>, n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-}
-
-/// In-place LU with partial pivoting of the leading `n x n` block; `piv[k]` is the row swapped
-/// with row `k` at step `k`. Returns the determinant (0 if a pivot vanishes exactly).
-pub(crate) fn lu_in_place(a: &mut DMatrix<f64>, n: usize, piv: &mut [usize]) -> f64 {
-    let mut det = 1.0;
-    for k in 0..n {
-        let mut p = k;
-        let mut best = a[(k, k)].abs();
-        for i in k + 1..n {
-            if a[(i, k)].abs() > best {
-                best = a[(i, k)].abs();
-                p = i;
-            }
-        }
-        piv[k] = p;
-        if p != k {
-            for j in 0..n {
-                let tmp = a[(k, j)];
-                a[(k, j)] = a[(p, j)];
-                a[(p, j)] = tmp;
-            }
-            det = -det;
-        }
-        let pivot = a[(k, k)];
-        det *= pivot;
-        if pivot == 0.0 {
-            continue;
-        }
-        for i in k + 1..n {
-            let f = a[(i, k)] / pivot;
-            a[(i, k)] = f;
-            for j in k + 1..n {
-                a[(i, j)] -= f * a[(k, j)];
-            }
-        }
-    }
-    det
-}
-
-/// Solves `A x = b` in place with the factor from [`lu_in_place`] (non-singular `A` only).
-pub(crate) fn lu_solve(lu: &DMatrix<f64>, n: usize, piv: &[usize], b: &mut [f64]) {
-    for k in 0..n {
-        b.swap(k, piv[k]);
-    }
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= lu[(i, k)] * b[k];
-        }
-        b[i] = s;
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= lu[(i, k)] * b[k];
-        }
-        b[i] = s / lu[(i, i)];
-    }
-}
-
 /// A model's per-instance workspace: its `Data` and the `M`, `h` buffers.
 pub(crate) struct ModelWork<M: Mechanism> {
     pub data: M::Data<f64>,
@@ -266,35 +165,5 @@ impl<M: Mechanism> ModelWork<M> {
     pub fn eval(&mut self, model: &M, q: &[f64], qd: &[f64]) {
         model.mass_matrix(&mut self.data, q, &mut self.mass);
         model.bias(&mut self.data, q, qd, &mut self.bias);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn lu_and_cholesky_solve() {
-        let a0 = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
-        let b0 = [1.0, -2.0, 0.5];
-        let mut a = a0.clone();
-        assert!(cholesky_in_place(&mut a, 3));
-        let mut b = b0;
-        cholesky_solve(&a, 3, &mut b);
-        let r = &a0 * nalgebra::DVector::from_column_slice(&b);
-        for i in 0..3 {
-            assert!((r[i] - b0[i]).abs() < 1e-14);
-        }
-        let n0 = DMatrix::from_row_slice(3, 3, &[0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0]);
-        let mut lu = n0.clone();
-        let mut piv = [0; 3];
-        let det = lu_in_place(&mut lu, 3, &mut piv);
-        assert!((det - n0.determinant()).abs() < 1e-12);
-        let mut b = b0;
-        lu_solve(&lu, 3, &piv, &mut b);
-        let r = &n0 * nalgebra::DVector::from_column_slice(&b);
-        for i in 0..3 {
-            assert!((r[i] - b0[i]).abs() < 1e-13);
-        }
     }
 }

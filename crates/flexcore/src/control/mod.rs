@@ -108,9 +108,4 @@ pub fn saturate(u: &mut [f64], lower: &[f64], upper: &[f64]) {
     }
 }
 
-/// Wraps an angle difference into `[-pi, pi)`.
-#[inline]
-pub fn wrap_angle(a: f64) -> f64 {
-    let two_pi = std::f64::consts::TAU;
-    (a + std::f64::consts::PI).rem_euclid(two_pi) - std::f64::consts::PI
-}
+pub use crate::scalar::wrap_angle;

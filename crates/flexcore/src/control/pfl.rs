@@ -25,13 +25,11 @@
 // Index loops read as the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::linalg::{
-    actuated_coordinates, check_len, cholesky_in_place, cholesky_solve, gain_matrix, lu_in_place,
-    lu_solve, ModelWork,
-};
+use super::linalg::{actuated_coordinates, check_len, gain_matrix, ModelWork};
 use super::reference::Reference;
 use super::{ControlFault, Controller, ControllerInstance};
 use crate::error::{require_non_negative, ModelError, ParamError};
+use crate::linalg::{cholesky_in_place, cholesky_solve, lu_in_place, lu_solve};
 use crate::model::Mechanism;
 use nalgebra::DMatrix;
 
@@ -104,14 +102,14 @@ impl<M: Mechanism> PflWork<M> {
                     self.mpp[(i, j)] = m[(pi, pj)];
                 }
             }
-            if !cholesky_in_place(&mut self.mpp, np) {
+            if cholesky_in_place(&mut self.mpp).is_err() {
                 return Err(ModelError::MassMatrixNotPositiveDefinite);
             }
             for (j, &aj) in act.iter().enumerate() {
                 for (i, &pi) in pas.iter().enumerate() {
                     self.col[i] = m[(pi, aj)];
                 }
-                cholesky_solve(&self.mpp, np, &mut self.col);
+                cholesky_solve(&self.mpp, &mut self.col);
                 for i in 0..np {
                     self.x[(i, j)] = self.col[i];
                 }
@@ -119,7 +117,7 @@ impl<M: Mechanism> PflWork<M> {
             for (i, &pi) in pas.iter().enumerate() {
                 self.y[i] = h[pi];
             }
-            cholesky_solve(&self.mpp, np, &mut self.y);
+            cholesky_solve(&self.mpp, &mut self.y);
         }
         for (r, &ar) in act.iter().enumerate() {
             let mut hbar = h[ar];
@@ -155,7 +153,6 @@ impl<M: Mechanism> PflWork<M> {
     ) -> Result<f64, ModelError> {
         self.ws.eval(model, q, qd);
         let (act, pas) = (&split.act, &split.pas);
-        let n = act.len();
         let m = &self.ws.mass;
         let h = &self.ws.bias;
         for (i, &pi) in pas.iter().enumerate() {
@@ -163,7 +160,8 @@ impl<M: Mechanism> PflWork<M> {
                 self.mpa[(i, j)] = m[(pi, aj)];
             }
         }
-        let det = lu_in_place(&mut self.mpa, n, &mut self.piv);
+        let det =
+            lu_in_place(&mut self.mpa, &mut self.piv).map_err(|_| ModelError::SingularCoupling)?;
         if det.is_nan() || det.abs() < det_min {
             return Err(ModelError::SingularCoupling);
         }
@@ -175,7 +173,7 @@ impl<M: Mechanism> PflWork<M> {
             }
             self.rhs[i] = -s;
         }
-        lu_solve(&self.mpa, n, &self.piv, &mut self.rhs);
+        lu_solve(&self.mpa, &self.piv, &mut self.rhs);
         for (r, &ar) in act.iter().enumerate() {
             let mut acc = h[ar];
             for (j, &aj) in act.iter().enumerate() {

@@ -28,11 +28,13 @@
 //!
 //! The Jacobian comes from the right-hand side ([`OdeRhs::jacobian`]; the rollout engine
 //! evaluates the model on dual numbers, exact to rounding); a right-hand side without one gets
-//! forward differences. The LU factorization with partial pivoting is done in place in a buffer
-//! owned by the integrator: no allocation per step.
+//! forward differences. The LU factorization with partial pivoting ([`crate::linalg`]) is done
+//! in place in a buffer owned by the integrator: no allocation per step.
 
 use super::{OdeRhs, StepError};
 use crate::error::ModelError;
+use crate::linalg::{lu_in_place, lu_solve};
+use nalgebra::DMatrixViewMut;
 
 /// Number of stages.
 pub const STAGES: usize = 4;
@@ -105,63 +107,6 @@ fn finite_difference_jacobian<F: OdeRhs>(
     Ok(())
 }
 
-/// In-place LU factorization with partial pivoting of the row-major `(n, n)` matrix `a`.
-/// Returns `false` if a pivot is exactly zero or not finite (singular `W`).
-fn lu_factor(a: &mut [f64], pivots: &mut [usize], n: usize) -> bool {
-    for k in 0..n {
-        let mut p = k;
-        let mut best = a[k * n + k].abs();
-        for i in k + 1..n {
-            let v = a[i * n + k].abs();
-            if v > best {
-                best = v;
-                p = i;
-            }
-        }
-        pivots[k] = p;
-        if best == 0.0 || !best.is_finite() {
-            return false;
-        }
-        if p != k {
-            for j in 0..n {
-                a.swap(k * n + j, p * n + j);
-            }
-        }
-        let inv = 1.0 / a[k * n + k];
-        for i in k + 1..n {
-            let l = a[i * n + k] * inv;
-            a[i * n + k] = l;
-            if l != 0.0 {
-                for j in k + 1..n {
-                    a[i * n + j] -= l * a[k * n + j];
-                }
-            }
-        }
-    }
-    true
-}
-
-/// Solves `LU x = P b` in place (`b` becomes `x`).
-fn lu_solve(a: &[f64], pivots: &[usize], n: usize, b: &mut [f64]) {
-    for (k, &p) in pivots.iter().enumerate().take(n) {
-        b.swap(k, p);
-    }
-    for i in 1..n {
-        let mut s = b[i];
-        for j in 0..i {
-            s -= a[i * n + j] * b[j];
-        }
-        b[i] = s;
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for j in i + 1..n {
-            s -= a[i * n + j] * b[j];
-        }
-        b[i] = s / a[i * n + i];
-    }
-}
-
 /// One RODAS3 step of size `h` in place. `stages` holds `STAGES * nx`.
 pub fn step<F: OdeRhs>(
     rhs: &mut F,
@@ -191,7 +136,9 @@ pub fn step<F: OdeRhs>(
     for i in 0..nx {
         matrix[i * nx + i] += diag;
     }
-    if !lu_factor(matrix, pivots, nx) {
+    // `matrix` is row-major: row stride `nx`, column stride 1.
+    let mut w = DMatrixViewMut::from_slice_with_strides_mut(matrix, nx, nx, nx, 1);
+    if lu_in_place(&mut w, pivots).is_err() {
         return Err(StepError::SingularIterationMatrix);
     }
     for s in 0..STAGES {
@@ -218,7 +165,7 @@ pub fn step<F: OdeRhs>(
                 }
             }
         }
-        lu_solve(matrix, pivots, nx, b);
+        lu_solve(&w, pivots, b);
         stages[s * nx..(s + 1) * nx].copy_from_slice(b);
     }
     for (s, &m) in M.iter().enumerate() {

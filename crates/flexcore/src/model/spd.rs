@@ -1,9 +1,11 @@
-//! Allocation-free solve of `M x = b` for a symmetric positive definite `M`.
+//! The models' use of [`crate::linalg`]: the check that `M` is positive definite when a model
+//! is built, and the allocation-free solve of `M x = b` in every step.
 
 use crate::error::{ModelError, ParamError};
+use crate::linalg::{cholesky_in_place, cholesky_solve};
 use crate::model::Mechanism;
 use crate::scalar::Real;
-use nalgebra::{DMatrix, DVectorViewMut, Dyn, U1};
+use nalgebra::DMatrix;
 
 /// Checks, when a model is built, that its mass matrix at rest (`q = 0`) is symmetric positive
 /// definite (a Cholesky factor exists). Parameters that each pass their own range check can still
@@ -18,7 +20,7 @@ pub fn require_spd_at_rest<M: Mechanism>(model: &M, hint: &str) -> Result<(), Pa
     let mut m = DMatrix::zeros(nq, nq);
     model.mass_matrix(&mut data, &vec![0.0; nq], &mut m);
     let finite = m.iter().all(|v| v.is_finite());
-    if finite && (nq == 0 || m.clone().cholesky().is_some()) {
+    if finite && cholesky_in_place(&mut m.clone()).is_ok() {
         return Ok(());
     }
     let min_diag = (0..nq).map(|i| m[(i, i)]).fold(f64::INFINITY, f64::min);
@@ -29,32 +31,19 @@ pub fn require_spd_at_rest<M: Mechanism>(model: &M, hint: &str) -> Result<(), Pa
     ))
 }
 
-/// Solves `mass x = rhs` in place by Cholesky, reusing `mass`'s buffer.
+/// Solves `mass x = rhs` in place by Cholesky ([`crate::linalg`]), reusing `mass`'s buffer.
 ///
-/// `mass` is overwritten by its factor (contents unspecified afterwards, shape kept); `rhs` is
-/// overwritten by the solution. No heap allocation: the factor takes the matrix's storage
-/// (`mem::take`) and gives it back with `unpack_dirty`.
+/// `mass` `(nq, nq)` is overwritten by its factor (contents unspecified afterwards, shape
+/// kept); `rhs` `(nq,)` by the solution. No heap allocation. A mass matrix that is not positive
+/// definite, or a solution that is not finite, is `MassMatrixNotPositiveDefinite`.
 pub fn solve_spd_in_place<T: Real>(mass: &mut DMatrix<T>, rhs: &mut [T]) -> Result<(), ModelError> {
-    let n = mass.nrows();
-    debug_assert_eq!(rhs.len(), n);
-    let matrix = std::mem::take(mass);
-    match nalgebra::Cholesky::new(matrix) {
-        Some(factor) => {
-            let mut b = DVectorViewMut::from_slice_generic(rhs, Dyn(n), U1);
-            factor.solve_mut(&mut b);
-            *mass = factor.unpack_dirty();
-            if rhs.iter().all(|v| v.is_finite()) {
-                Ok(())
-            } else {
-                Err(ModelError::MassMatrixNotPositiveDefinite)
-            }
-        }
-        None => {
-            // Cholesky consumed the matrix; restore a correctly shaped buffer. This allocates,
-            // but only on the error path, after which the rollout stops.
-            *mass = DMatrix::zeros(n, n);
-            Err(ModelError::MassMatrixNotPositiveDefinite)
-        }
+    debug_assert_eq!(rhs.len(), mass.nrows());
+    cholesky_in_place(mass).map_err(|_| ModelError::MassMatrixNotPositiveDefinite)?;
+    cholesky_solve(mass, rhs);
+    if rhs.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(ModelError::MassMatrixNotPositiveDefinite)
     }
 }
 

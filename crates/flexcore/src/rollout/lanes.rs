@@ -21,9 +21,10 @@
 use super::{
     first_unwritten_record, poison_records, RolloutConfig, RolloutSlot, RolloutStatus, StatusCode,
 };
-use crate::control::{wrap_angle, StateFeedback};
+use crate::control::StateFeedback;
 use crate::integrate::{tableau::RK4, IntegratorKind};
 use crate::model::two_link::{TwoLinkArm, TwoLinkConstants};
+use crate::scalar::wrap_angle;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use wide::f64x4;

@@ -23,6 +23,7 @@ use crate::control::{Controller, ControllerInstance};
 use crate::error::ModelError;
 use crate::error::ParamError;
 use crate::integrate::{Integrator, IntegratorKind, OdeRhs, StepError};
+use crate::linalg::{cholesky_in_place, cholesky_solve};
 use crate::model::two_link::TwoLinkArm;
 use crate::model::Mechanism;
 use nalgebra::DMatrix;
@@ -270,17 +271,10 @@ impl<M: Mechanism> OdeRhs for ModelRhs<'_, M> {
             }
         }
         model.mass_matrix(self.data, q, &mut w.mass_f64);
-        let mass = std::mem::take(&mut w.mass_f64);
-        match nalgebra::Cholesky::new(mass) {
-            Some(factor) => {
-                factor.solve_mut(&mut w.rhs);
-                w.mass_f64 = factor.unpack_dirty();
-            }
-            None => {
-                // Allocates, on the error path only (the rollout stops).
-                w.mass_f64 = DMatrix::zeros(nq, nq);
-                return Err(ModelError::MassMatrixNotPositiveDefinite);
-            }
+        cholesky_in_place(&mut w.mass_f64)
+            .map_err(|_| ModelError::MassMatrixNotPositiveDefinite)?;
+        for j in 0..nx {
+            cholesky_solve(&w.mass_f64, &mut w.rhs.as_mut_slice()[j * nq..(j + 1) * nq]);
         }
         for i in 0..nq {
             let row = &mut jac[i * nx..(i + 1) * nx];

@@ -1,9 +1,7 @@
 //! Backstepping: the seed's sketch on the seed Acrobot (link 2 converges, link 1 leaves along
 //! its zero dynamics), and full backstepping on the flexible-joint arm (converges, V monotone).
 
-mod control_common;
-
-use control_common::{config, run, SplitMix};
+use crate::support::{config, run, SplitMix};
 use flexcore::control::{
     wrap_angle, FlexibleJointBackstepping, FlexibleJointParams, SeedBackstepping,
 };

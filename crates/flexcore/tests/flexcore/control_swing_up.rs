@@ -10,9 +10,7 @@
 //! The gains were chosen by a small sweep (k1 in {20, 50}, k2 in {5, 10}, k3 in {5, 10},
 //! u_max in {20, 30, 40}); this combination balanced 256 / 256 there (other seed).
 
-mod control_common;
-
-use control_common::{config, lqr, max_real_eig, row_major, run, SplitMix};
+use crate::support::{config, lqr, max_real_eig, row_major, run, SplitMix};
 use flexcore::control::{wrap_angle, EnergySwingUp, StateFeedback, SwitchCondition, Switching};
 use flexcore::linearize::state_jacobians;
 use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};

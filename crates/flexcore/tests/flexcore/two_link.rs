@@ -1,8 +1,6 @@
 //! The closed-form two-link arm against the seed text, conservation laws and convergence.
 
-mod common;
-
-use common::SplitMix;
+use crate::support::SplitMix;
 use flexcore::control::{StateFeedback, ZeroInput};
 use flexcore::integrate::{DopriOptions, Integrator, IntegratorKind};
 use flexcore::linearize::{energy_rate, state_jacobians};

@@ -1,6 +1,6 @@
-//! The hot path allocates nothing: a counting global allocator (per thread, so parallel tests do
-//! not interfere) must see zero allocations in `forward_dynamics`, `mass_matrix`, `bias`,
-//! `energy` and `output` once the workspace exists.
+//! The hot path allocates nothing: the counting global allocator of [`crate::support`] (per
+//! thread, so parallel tests do not interfere) must see zero allocations in `forward_dynamics`,
+//! `mass_matrix`, `bias`, `energy` and `output` once the workspace exists.
 
 use flexcore::beam::{BoundaryCondition, UniformBeam};
 use flexcore::model::chain_link::Link;
@@ -10,35 +10,8 @@ use flexcore::model::planar_chain::PlanarChain;
 use flexcore::{Mechanism, OutputKind};
 use nalgebra::DMatrix;
 use num_dual::Dual64;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
+use crate::support::allocations;
 
 /// Calls every hot method `reps` times on preallocated buffers; returns the allocation count.
 fn count_hot_path<M: Mechanism, T: flexcore::Real>(m: &M, x: &[f64]) -> usize {

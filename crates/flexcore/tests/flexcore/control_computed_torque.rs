@@ -1,9 +1,7 @@
 //! Computed torque on the fully actuated rigid two-link arm: the tracking error obeys
 //! `e'' + Kd e' + Kp e = 0`.
 
-mod control_common;
-
-use control_common::{config, run};
+use crate::support::{config, run};
 use flexcore::control::{ComputedTorque, JointPd, Reference};
 use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
 use flexcore::rollout::StatusCode;

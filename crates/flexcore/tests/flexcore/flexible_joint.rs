@@ -1,14 +1,14 @@
 //! Spong's flexible-joint arm.
 
-mod support;
-
+use crate::support::{
+    bias_from_lagrange, power_balance, rel_diff, symmetric_positive_definite, SplitMix,
+};
 use flexcore::beam::{BoundaryCondition, UniformBeam};
 use flexcore::model::chain_link::Link;
 use flexcore::model::flexible_joint::{ElasticJoint, FlexibleJointArm};
 use flexcore::model::planar_chain::PlanarChain;
 use flexcore::Mechanism;
 use nalgebra::DMatrix;
-use support::{bias_from_lagrange, power_balance, rel_diff, symmetric_positive_definite, Rng};
 
 /// The single link reproduces `I q1dd + m g l sin q1 + k (q1 - q2) = 0`,
 /// `J q2dd - k (q1 - q2) = u` to rounding (1e-13 relative).
@@ -18,7 +18,7 @@ fn single_link_is_the_strict_feedback_benchmark() {
     let arm = FlexibleJointArm::single_link(m, l, lc, ic, g, ElasticJoint::new(jm, k)).unwrap();
     assert_eq!((arm.nq(), arm.nu(), arm.n_joints()), (2, 1, 1));
     let i_pivot = ic + m * lc * lc;
-    let mut rng = Rng::new(21);
+    let mut rng = SplitMix::new(21);
     let mut d = arm.make_data::<f64>();
     for _ in 0..100 {
         let q = [rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0)];
@@ -67,7 +67,7 @@ fn two_link_arm() -> FlexibleJointArm {
 #[test]
 fn two_link_arm_is_consistent() {
     let arm = two_link_arm();
-    let mut rng = Rng::new(22);
+    let mut rng = SplitMix::new(22);
     let mut d = arm.make_data::<f64>();
     let mut m = DMatrix::zeros(4, 4);
     for _ in 0..100 {

@@ -2,17 +2,15 @@
 //! power balance.
 #![allow(clippy::needless_range_loop)]
 
-mod support;
-
+use crate::support::{
+    bias_from_lagrange, power_balance, rel_diff, rk4_step, symmetric_positive_definite, SplitMix,
+};
 use flexcore::beam::{BoundaryCondition, ModalData, UniformBeam};
 use flexcore::model::chain_link::Link;
 use flexcore::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
 use flexcore::model::planar_chain::PlanarChain;
 use flexcore::{Mechanism, OutputKind};
 use nalgebra::DMatrix;
-use support::{
-    bias_from_lagrange, power_balance, rel_diff, rk4_step, symmetric_positive_definite, Rng,
-};
 
 fn modal(l: f64, rho: f64, ei: f64, n: usize, zeta: f64) -> ModalData {
     UniformBeam::new(l, rho, ei)
@@ -31,7 +29,7 @@ fn mass_and_bias<M: Mechanism>(m: &M, q: &[f64], qd: &[f64]) -> (DMatrix<f64>, V
 }
 
 /// Random state in the small-deflection range (tip deflections of a few % of the length).
-fn random_state(rng: &mut Rng, n_joints: usize, nq: usize) -> (Vec<f64>, Vec<f64>) {
+fn random_state(rng: &mut SplitMix, n_joints: usize, nq: usize) -> (Vec<f64>, Vec<f64>) {
     let q = (0..nq)
         .map(|i| {
             if i < n_joints {
@@ -72,7 +70,7 @@ fn one_link_chain_equals_closed_form_link() {
     )
     .unwrap();
     assert_eq!(chain.nq(), link.nq());
-    let mut rng = Rng::new(1);
+    let mut rng = SplitMix::new(1);
     let mut worst: f64 = 0.0;
     for _ in 0..200 {
         let (q, qd) = random_state(&mut rng, 1, 5);
@@ -133,7 +131,7 @@ fn rigid_two_link_chain_equals_formulas() {
     )
     .unwrap();
     assert_eq!((chain.nq(), chain.nu()), (2, 1));
-    let mut rng = Rng::new(2);
+    let mut rng = SplitMix::new(2);
     for _ in 0..200 {
         let (q, qd) = random_state(&mut rng, 2, 2);
         let (m, h) = mass_and_bias(&chain, &q, &qd);
@@ -177,7 +175,7 @@ fn mixed_chain(zeta: f64, friction: f64, gravity: [f64; 2]) -> PlanarChain {
 #[test]
 fn bias_matches_lagrange_equations() {
     let chain = mixed_chain(0.03, 0.2, [1.5, -9.81]);
-    let mut rng = Rng::new(3);
+    let mut rng = SplitMix::new(3);
     let mut worst: f64 = 0.0;
     for _ in 0..100 {
         let (q, qd) = random_state(&mut rng, 3, chain.nq());
@@ -194,7 +192,7 @@ fn bias_matches_lagrange_equations() {
 #[test]
 fn mass_matrix_is_spd() {
     let chain = mixed_chain(0.0, 0.0, [0.0, -9.81]);
-    let mut rng = Rng::new(4);
+    let mut rng = SplitMix::new(4);
     let mut d = chain.make_data::<f64>();
     let mut m = DMatrix::zeros(chain.nq(), chain.nq());
     for _ in 0..500 {
@@ -209,7 +207,7 @@ fn mass_matrix_is_spd() {
 #[test]
 fn power_balance_holds() {
     let chain = mixed_chain(0.03, 0.2, [0.4, -9.81]);
-    let mut rng = Rng::new(6);
+    let mut rng = SplitMix::new(6);
     for _ in 0..100 {
         let (q, qd) = random_state(&mut rng, 3, chain.nq());
         let u: Vec<f64> = (0..chain.nu()).map(|_| rng.uniform(-4.0, 4.0)).collect();
@@ -262,7 +260,7 @@ fn energy_is_conserved() {
 #[test]
 fn outputs_and_shape_agree() {
     let chain = mixed_chain(0.0, 0.0, [0.0, -9.81]);
-    let mut rng = Rng::new(9);
+    let mut rng = SplitMix::new(9);
     let (q, _) = random_state(&mut rng, 3, chain.nq());
     let mut d = chain.make_data::<f64>();
     let mut tip = [0.0; 2];
@@ -317,7 +315,7 @@ fn invalid_parameters_are_reported() {
 #[test]
 fn rigid_two_link_chain_equals_two_link_module() {
     use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
-    let mut rng = Rng::new(12);
+    let mut rng = SplitMix::new(12);
     for base in [
         TwoLinkParams::seed(),
         TwoLinkParams::spong1995(),

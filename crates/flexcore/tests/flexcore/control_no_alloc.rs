@@ -1,5 +1,6 @@
-//! No controller allocates in `control()`: a counting global allocator watches 2000 calls of
-//! each controller's instance (after `instance()` and `reset`), at states that move around.
+//! No controller allocates in `control()`: the counting global allocator of [`crate::support`]
+//! (per thread: `control()` runs on the test's thread) watches 2000 calls of each controller's
+//! instance (after `instance()` and `reset`), at states that move around.
 
 use flexcore::control::{
     CollocatedPfl, ComputedTorque, Controller, EnergySwingUp, FlexibleJointBackstepping,
@@ -7,27 +8,10 @@ use flexcore::control::{
     Saturated, SeedBackstepping, Shaper, SingularPolicy, StateFeedback, SwitchCondition, Switching,
 };
 use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::f64::consts::PI;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+use crate::support::allocations;
 
 fn count(name: &str, c: &dyn Controller) {
     let mut inst = c.instance();
@@ -35,7 +19,7 @@ fn count(name: &str, c: &dyn Controller) {
     let mut u = vec![0.0; c.nu()];
     let mut x = vec![0.0; nx];
     inst.reset(3, &x);
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for k in 0..2000 {
         let t = k as f64 * 1e-3;
         for (i, v) in x.iter_mut().enumerate() {
@@ -44,7 +28,7 @@ fn count(name: &str, c: &dyn Controller) {
         }
         inst.control(k, t, &x, &mut u);
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert_eq!(
         after - before,
         0,

@@ -3,9 +3,7 @@
 //! width, per-rollout models, angle wrapping, saturation, control and record strides, and
 //! rollouts that fail part-way.
 
-mod common;
-
-use common::SplitMix;
+use crate::support::SplitMix;
 use flexcore::control::{Controller, StateFeedback};
 use flexcore::integrate::IntegratorKind;
 use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};

@@ -2,9 +2,7 @@
 //! written here (the library's flexible models are on another branch; the controllers only use
 //! the `Mechanism` trait, so they run on those unchanged).
 
-mod control_common;
-
-use control_common::{config, run};
+use crate::support::{config, run};
 use flexcore::control::{CollocatedPfl, ComputedTorque, Controller, JointPd, Reference};
 use flexcore::model::{Energy, Mechanism, OutputKind};
 use flexcore::rollout::StatusCode;

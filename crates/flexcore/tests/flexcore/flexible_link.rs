@@ -2,13 +2,13 @@
 //! mass-matrix properties, power balance, parameter errors.
 #![allow(clippy::needless_range_loop)]
 
-mod support;
-
+use crate::support::{
+    generalized_eigenvalues, power_balance, symmetric_positive_definite, SplitMix,
+};
 use flexcore::beam::{BoundaryCondition, ModalData, UniformBeam};
 use flexcore::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
 use flexcore::{Mechanism, OutputKind};
 use nalgebra::{DMatrix, Matrix4};
-use support::{generalized_eigenvalues, power_balance, symmetric_positive_definite, Rng};
 
 const L: f64 = 1.0;
 const RHO: f64 = 1.0;
@@ -203,7 +203,7 @@ fn linearized_frequencies_converge_to_hub_pinned_beam() {
     );
 }
 
-fn random_state(rng: &mut Rng, n: usize) -> (Vec<f64>, Vec<f64>) {
+fn random_state(rng: &mut SplitMix, n: usize) -> (Vec<f64>, Vec<f64>) {
     // Small-deflection range: tip deflection up to ~10 % of L (modal coordinates in metres,
     // |phi_i(L)| ~ 2 for the cantilever scaling).
     let q: Vec<f64> = (0..=n)
@@ -222,7 +222,7 @@ fn random_state(rng: &mut Rng, n: usize) -> (Vec<f64>, Vec<f64>) {
 /// `M(q)` symmetric to rounding and positive definite at random states (Cholesky succeeds).
 #[test]
 fn mass_matrix_is_spd() {
-    let mut rng = Rng::new(7);
+    let mut rng = SplitMix::new(7);
     for stiff in [false, true] {
         let p = FlexibleLinkParams {
             centrifugal_stiffening: stiff,
@@ -248,7 +248,7 @@ fn mass_matrix_is_spd() {
 /// power term.
 #[test]
 fn power_balance_holds() {
-    let mut rng = Rng::new(11);
+    let mut rng = SplitMix::new(11);
     for stiff in [false, true] {
         let p = FlexibleLinkParams {
             gravity: 9.81,
@@ -335,7 +335,7 @@ fn invalid_parameters_are_reported() {
 /// centrifugal stiffening. Tolerance 1e-12 relative: rounding only.
 #[test]
 fn bias_matches_lagrange_equations() {
-    let mut rng = Rng::new(5);
+    let mut rng = SplitMix::new(5);
     for stiff in [false, true] {
         let p = FlexibleLinkParams {
             gravity: 9.81,
@@ -352,8 +352,11 @@ fn bias_matches_lagrange_equations() {
             let (q, qd) = random_state(&mut rng, 3);
             let mut h = vec![0.0; 4];
             link.bias(&mut d, &q, &qd, &mut h);
-            let want = support::bias_from_lagrange(&link, &q, &qd);
-            assert!(support::rel_diff(&h, &want) < 1e-12, "{h:?} vs {want:?}");
+            let want = crate::support::bias_from_lagrange(&link, &q, &qd);
+            assert!(
+                crate::support::rel_diff(&h, &want) < 1e-12,
+                "{h:?} vs {want:?}"
+            );
         }
     }
 }

@@ -1,9 +1,7 @@
 //! Luenberger observer with output feedback on a linear two-mass plant: exact discretization,
 //! convergence, and reproducible, thread-count-independent measurement noise.
 
-mod control_common;
-
-use control_common::{config, lqr, max_real_eig, row_major, run};
+use crate::support::{config, lqr, max_real_eig, row_major, run};
 use flexcore::control::{
     counter_gaussian, Controller, ControllerInstance, LuenbergerObserver, ObserverSpec,
 };

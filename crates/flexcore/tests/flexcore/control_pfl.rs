@@ -2,9 +2,7 @@
 //! equals the commanded one; non-collocated PFL exposes the seed's zero dynamics; singular
 //! coupling is reported.
 
-mod control_common;
-
-use control_common::{config, run};
+use crate::support::{config, run};
 use flexcore::control::{CollocatedPfl, Controller, NonCollocatedPfl, Reference, SingularPolicy};
 use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
 use flexcore::rollout::StatusCode;

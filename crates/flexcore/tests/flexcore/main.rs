@@ -1,0 +1,25 @@
+//! flexcore's integration tests, one test binary: one module per topic and one helper module
+//! ([`support`]), so `cargo test` links once instead of once per file.
+//!
+//! To add a test: put it in the module of its topic, or add `tests/flexcore/<topic>.rs` and a
+//! `mod <topic>;` line below. Shared helpers go in `support.rs`. A file directly in `tests/`
+//! would be a separate binary (another link step): do not add one.
+
+mod support;
+
+mod alloc_free;
+mod beam_modes;
+mod control_backstepping;
+mod control_computed_torque;
+mod control_flexible;
+mod control_no_alloc;
+mod control_observer;
+mod control_params;
+mod control_pfl;
+mod control_shaping;
+mod control_swing_up;
+mod flexible_joint;
+mod flexible_link;
+mod lanes;
+mod planar_chain;
+mod two_link;
