@@ -9,6 +9,8 @@
 //! * [`control`]: the [`Controller`](control::Controller) trait and controllers.
 //! * [`rollout`]: batch rollouts in parallel (rayon), bit-identical for any thread count.
 //! * [`linearize`]: exact Jacobians by forward-mode dual numbers.
+//! * [`schema`]: every model's parameters described once (names, units, bounds, defaults,
+//!   presets), from which the bindings build models.
 
 pub mod beam;
 pub mod control;
@@ -18,6 +20,7 @@ pub mod linearize;
 pub mod model;
 pub mod rollout;
 pub mod scalar;
+pub mod schema;
 
 pub use error::{ModelError, ParamError};
 pub use model::{Energy, Mechanism, OutputKind};

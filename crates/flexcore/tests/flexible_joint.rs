@@ -15,7 +15,8 @@ use support::{bias_from_lagrange, power_balance, rel_diff, symmetric_positive_de
 #[test]
 fn single_link_is_the_strict_feedback_benchmark() {
     let (m, l, lc, ic, g, jm, k) = (1.2, 0.9, 0.4, 0.05, 9.81, 0.08, 40.0);
-    let arm = FlexibleJointArm::single_link(m, l, lc, ic, g, ElasticJoint::new(jm, k)).unwrap();
+    let arm =
+        FlexibleJointArm::single_link(m, l, lc, ic, [0.0, -g], ElasticJoint::new(jm, k)).unwrap();
     assert_eq!((arm.nq(), arm.nu(), arm.n_joints()), (2, 1, 1));
     let i_pivot = ic + m * lc * lc;
     let mut rng = Rng::new(21);
@@ -88,7 +89,7 @@ fn two_link_arm_is_consistent() {
 #[test]
 fn invalid_parameters_are_reported() {
     let bad = |j: ElasticJoint| {
-        FlexibleJointArm::single_link(1.0, 1.0, 0.5, 0.1, 9.81, j)
+        FlexibleJointArm::single_link(1.0, 1.0, 0.5, 0.1, [0.0, -9.81], j)
             .unwrap_err()
             .field
     };

@@ -22,7 +22,7 @@ fn params() -> FlexibleLinkParams {
         hub_inertia: JH,
         tip_mass: MP,
         tip_inertia: JP,
-        gravity: 0.0,
+        gravity: [0.0, 0.0],
         ..Default::default()
     }
 }
@@ -251,7 +251,7 @@ fn power_balance_holds() {
     let mut rng = Rng::new(11);
     for stiff in [false, true] {
         let p = FlexibleLinkParams {
-            gravity: 9.81,
+            gravity: [0.0, -9.81],
             hub_friction: 0.3,
             centrifugal_stiffening: stiff,
             ..params()
@@ -316,10 +316,10 @@ fn invalid_parameters_are_reported() {
     );
     assert_eq!(
         bad(FlexibleLinkParams {
-            gravity: f64::INFINITY,
+            gravity: [0.0, f64::INFINITY],
             ..params()
         }),
-        "gravity"
+        "gravity[1]"
     );
     assert_eq!(
         bad(FlexibleLinkParams {
@@ -338,7 +338,7 @@ fn bias_matches_lagrange_equations() {
     let mut rng = Rng::new(5);
     for stiff in [false, true] {
         let p = FlexibleLinkParams {
-            gravity: 9.81,
+            gravity: [0.0, -9.81],
             hub_friction: 0.2,
             centrifugal_stiffening: stiff,
             ..params()
@@ -364,7 +364,7 @@ fn bias_matches_lagrange_equations() {
 fn zero_modes_is_a_rigid_pendulum() {
     let md = modal(0, BoundaryCondition::ClampedFree);
     let p = FlexibleLinkParams {
-        gravity: 9.81,
+        gravity: [0.0, -9.81],
         hub_friction: 0.1,
         ..params()
     };

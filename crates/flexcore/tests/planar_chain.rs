@@ -45,19 +45,26 @@ fn random_state(rng: &mut Rng, n_joints: usize, nq: usize) -> (Vec<f64>, Vec<f64
     (q, qd)
 }
 
-/// n = 1: the chain equals the closed-form flexible link in `M` and `h` to 1e-12 (relative to
-/// the largest entry; the two codes sum the same terms in different orders).
+/// n = 1: the chain equals the closed-form flexible link in `M`, `h` and the energies to 1e-12
+/// (relative to the largest entry; the two codes sum the same terms in different orders), for
+/// gravity down, tilted and sideways.
 #[test]
 fn one_link_chain_equals_closed_form_link() {
+    for gravity in [[0.0, -9.81], [0.7, -9.81], [-2.0, 0.0]] {
+        one_link_chain_equals_closed_form_link_under(gravity);
+    }
+}
+
+fn one_link_chain_equals_closed_form_link_under(gravity: [f64; 2]) {
     let md = modal(1.2, 0.8, 12.0, 4, 0.02);
-    let (jh, mp, jp, b, g) = (0.15, 0.3, 0.004, 0.05, 9.81);
+    let (jh, mp, jp, b) = (0.15, 0.3, 0.004, 0.05);
     let link = FlexibleLink::new(
         md.clone(),
         FlexibleLinkParams {
             hub_inertia: jh,
             tip_mass: mp,
             tip_inertia: jp,
-            gravity: g,
+            gravity,
             hub_friction: b,
             centrifugal_stiffening: false,
         },
@@ -68,7 +75,7 @@ fn one_link_chain_equals_closed_form_link() {
             .with_joint_inertia(jh)
             .with_tip(mp, jp)
             .with_friction(b)],
-        [0.0, -g],
+        gravity,
     )
     .unwrap();
     assert_eq!(chain.nq(), link.nq());
@@ -82,6 +89,10 @@ fn one_link_chain_equals_closed_form_link() {
         let eh = rel_diff(&h2, &h1);
         worst = worst.max(em).max(eh);
         assert!(em < 1e-12 && eh < 1e-12, "M {em:e}, h {eh:e}");
+        let e1 = link.energy(&mut link.make_data(), &q, &qd);
+        let e2 = chain.energy(&mut chain.make_data(), &q, &qd);
+        let ee = rel_diff(&[e2.kinetic, e2.potential], &[e1.kinetic, e1.potential]);
+        assert!(ee < 1e-12, "energy {ee:e} under gravity {gravity:?}");
         for kind in [
             OutputKind::Joint,
             OutputKind::TipPosition,

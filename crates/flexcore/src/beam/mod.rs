@@ -4,7 +4,9 @@
 //! * [`UniformBeam`] (in [`uniform`]): exact clamped-free and clamped-mass modes of a uniform
 //!   link, in a numerically stable form ([`shapes`]), roots from [`roots`], integrals by
 //!   composite Gauss-Legendre quadrature ([`quadrature`]).
+//! * [`from_params`]: a link's beam described by schema parameters.
 
+pub mod from_params;
 pub mod modal;
 pub mod quadrature;
 pub mod roots;

@@ -1,7 +1,9 @@
 //! [`Link`]: the description of one link of a [`PlanarChain`](super::planar_chain::PlanarChain).
 
+use crate::beam::from_params::{beam_params, modal_data_from_params};
 use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, require_positive, ParamError};
+use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type, Value};
 use std::sync::Arc;
 
 /// The body of a link: rigid, or flexible with assumed modes.
@@ -123,5 +125,190 @@ impl Link {
         require_non_negative(&format!("{prefix}.tip_inertia"), self.tip_inertia)?;
         require_non_negative(&format!("{prefix}.joint_friction"), self.joint_friction)?;
         Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameters described once (see `crate::schema`).
+
+fn is_rigid(p: &Params) -> bool {
+    p.choice("body").is_ok_and(|b| b == "rigid")
+}
+
+const fn link_param(
+    name: &'static str,
+    unit: &'static str,
+    doc: &'static str,
+    ty: Type,
+    bound: Bound,
+    default: DefaultRule,
+) -> Param {
+    Param {
+        name,
+        unit,
+        doc,
+        ty,
+        bound,
+        default,
+    }
+}
+
+const LINK_PARAMS: [Param; 16] = {
+    let [length, linear_density, flexural_rigidity, modes, boundary, damping_ratio, modal] =
+        beam_params(
+            2,
+            "clamped_free",
+            "required for a rigid link and for a uniform flexible one",
+        );
+    let zero = DefaultRule::Value(Fixed::Real(0.0));
+    [
+        link_param(
+            "body",
+            "",
+            "'rigid', or 'flexible' (a uniform beam, or explicit modal arrays)",
+            Type::Choice(&["rigid", "flexible"]),
+            Bound::None,
+            DefaultRule::Value(Fixed::Choice("rigid")),
+        ),
+        length,
+        link_param(
+            "mass",
+            "kg",
+            "mass of a rigid link",
+            Type::Real,
+            Bound::Positive,
+            DefaultRule::Optional("required for a rigid link"),
+        ),
+        link_param(
+            "com",
+            "m",
+            "distance of a rigid link's centre of mass from its joint, along the link",
+            Type::Real,
+            Bound::Finite,
+            DefaultRule::Derived {
+                doc: "length / 2 (mid-link)",
+                rule: |p| {
+                    let l = p.real("length").ok().filter(|_| is_rigid(p))?;
+                    Some(Value::Real(0.5 * l))
+                },
+            },
+        ),
+        link_param(
+            "inertia",
+            "kg m^2",
+            "rotary inertia of a rigid link about its centre of mass",
+            Type::Real,
+            Bound::NonNegative,
+            DefaultRule::Derived {
+                doc: "mass length^2 / 12 (slender rod)",
+                rule: |p| {
+                    let m = p.real("mass").ok().filter(|_| is_rigid(p))?;
+                    let l = p.real("length").ok()?;
+                    Some(Value::Real(m * (l * l) / 12.0))
+                },
+            },
+        ),
+        linear_density,
+        flexural_rigidity,
+        modes,
+        boundary,
+        damping_ratio,
+        modal,
+        link_param(
+            "joint_inertia",
+            "kg m^2",
+            "rotary inertia at the joint turning with the link's base (hub, rotor)",
+            Type::Real,
+            Bound::NonNegative,
+            zero,
+        ),
+        link_param(
+            "tip_mass",
+            "kg",
+            "point mass at the link's tip (for a link followed by another: the next joint's)",
+            Type::Real,
+            Bound::NonNegative,
+            zero,
+        ),
+        link_param(
+            "tip_inertia",
+            "kg m^2",
+            "rotary inertia of the tip payload, turning with the tip tangent",
+            Type::Real,
+            Bound::NonNegative,
+            zero,
+        ),
+        link_param(
+            "joint_friction",
+            "N m s/rad",
+            "viscous friction of the joint",
+            Type::Real,
+            Bound::NonNegative,
+            zero,
+        ),
+        link_param(
+            "actuated",
+            "",
+            "whether the joint has a motor (inputs are ordered by joint)",
+            Type::Bool,
+            Bound::None,
+            DefaultRule::Value(Fixed::Bool(true)),
+        ),
+    ]
+};
+
+/// One link of a chain, with its joint and tip payload (a nested table of the chain models).
+pub static LINK: Schema = Schema {
+    kind: "link",
+    title: "Link",
+    doc: "one link of a planar chain (rigid, uniform flexible or explicit modal) with its joint \
+          at the link's base and its tip payload",
+    params: &LINK_PARAMS,
+    presets: &[],
+};
+
+impl Link {
+    /// Builds the link from a map resolved by [`LINK`]; `prefix` names it in errors
+    /// (`"links[1]."`).
+    pub fn from_params(p: &Params, prefix: &str) -> Result<Self, ParamError> {
+        let (tip_mass, tip_inertia) = (p.real("tip_mass")?, p.real("tip_inertia")?);
+        let not_for = |names: &[&str], what: &str| -> Result<(), ParamError> {
+            match names.iter().find(|n| p.get(n).is_some()) {
+                Some(n) => Err(ParamError::new(format!("{prefix}{n}"), "given", what)),
+                None => Ok(()),
+            }
+        };
+        let need = |name: &str| {
+            p.real(name).map_err(|_| {
+                ParamError::new(format!("{prefix}{name}"), "missing", "a value (required)")
+            })
+        };
+        let link = if p.choice("body")? == "rigid" {
+            not_for(
+                &["modal", "linear_density", "flexural_rigidity"],
+                "no beam parameter for a rigid link",
+            )?;
+            Link::rigid(
+                need("mass")?,
+                need("length")?,
+                need("com")?,
+                need("inertia")?,
+            )
+        } else {
+            not_for(
+                &["mass", "com", "inertia"],
+                "no rigid-body parameter for a flexible link (they come from the beam)",
+            )?;
+            Link::flexible(modal_data_from_params(p, prefix, tip_mass, tip_inertia)?)
+        };
+        let link = link
+            .with_joint_inertia(p.real("joint_inertia")?)
+            .with_tip(tip_mass, tip_inertia)
+            .with_friction(p.real("joint_friction")?);
+        Ok(if p.boolean("actuated")? {
+            link
+        } else {
+            link.passive()
+        })
     }
 }

@@ -21,11 +21,13 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::chain_link::Link;
-use super::planar_chain::{PlanarChain, PlanarChainData};
+use super::chain_link::LINK;
+use super::planar_chain::{links_from_params, PlanarChain, PlanarChainData, CHAIN_GRAVITY};
 use crate::error::{require_non_negative, require_positive, ModelError, ParamError};
 use crate::model::spd::solve_spd_in_place;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
+use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type};
 use nalgebra::DMatrix;
 
 /// The elastic transmission of one joint.
@@ -99,16 +101,17 @@ impl FlexibleJointArm {
 
     /// The single-link benchmark: a rigid link (`mass` kg, `length` m, centre of mass at `com`
     /// m from the pivot, `inertia` kg m^2 about the centre of mass, so `I = inertia + mass com^2`
-    /// about the pivot) under gravity `g` (m/s^2, along -y), driven through `joint`.
+    /// about the pivot) under the `gravity` vector (m/s^2, e.g. `[0.0, -9.81]`), driven
+    /// through `joint`.
     pub fn single_link(
         mass: f64,
         length: f64,
         com: f64,
         inertia: f64,
-        g: f64,
+        gravity: [f64; 2],
         joint: ElasticJoint,
     ) -> Result<Self, ParamError> {
-        let chain = PlanarChain::new(vec![Link::rigid(mass, length, com, inertia)], [0.0, -g])?;
+        let chain = PlanarChain::new(vec![Link::rigid(mass, length, com, inertia)], gravity)?;
         Self::new(chain, vec![joint])
     }
 
@@ -247,5 +250,110 @@ impl Mechanism for FlexibleJointArm {
     ) {
         let n = self.joints.len();
         self.chain.output(&mut data.chain, kind, &q[..n], out);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameters described once (see `crate::schema`).
+
+const fn joint_param(
+    name: &'static str,
+    unit: &'static str,
+    doc: &'static str,
+    bound: Bound,
+    default: DefaultRule,
+) -> Param {
+    Param {
+        name,
+        unit,
+        doc,
+        ty: Type::Real,
+        bound,
+        default,
+    }
+}
+
+/// One elastic transmission (a nested table of [`FLEXIBLE_JOINT_ARM`]).
+pub static ELASTIC_JOINT: Schema = Schema {
+    kind: "elastic_joint",
+    title: "ElasticJoint",
+    doc: "the elastic transmission of one joint: motor, spring and damper",
+    params: &[
+        joint_param(
+            "motor_inertia",
+            "kg m^2",
+            "motor (rotor) inertia reflected to the joint side",
+            Bound::Positive,
+            DefaultRule::Required,
+        ),
+        joint_param(
+            "stiffness",
+            "N m/rad",
+            "torsional stiffness",
+            Bound::Positive,
+            DefaultRule::Required,
+        ),
+        joint_param(
+            "damping",
+            "N m s/rad",
+            "torsional damping",
+            Bound::NonNegative,
+            DefaultRule::Value(Fixed::Real(0.0)),
+        ),
+        joint_param(
+            "motor_friction",
+            "N m s/rad",
+            "motor viscous friction",
+            Bound::NonNegative,
+            DefaultRule::Value(Fixed::Real(0.0)),
+        ),
+    ],
+    presets: &[],
+};
+
+/// Spong's flexible-joint arm.
+pub static FLEXIBLE_JOINT_ARM: Schema = Schema {
+    kind: "flexible_joint_arm",
+    title: "FlexibleJointArm",
+    doc: "Spong's (1987) flexible-joint arm: rigid links driven through elastic joints",
+    params: &[
+        Param {
+            name: "links",
+            unit: "",
+            doc: "the rigid links from the base out (their actuated flags are ignored)",
+            ty: Type::Tables(&LINK),
+            bound: Bound::None,
+            default: DefaultRule::Required,
+        },
+        Param {
+            name: "joints",
+            unit: "",
+            doc: "one elastic joint per link; every motor is an input",
+            ty: Type::Tables(&ELASTIC_JOINT),
+            bound: Bound::None,
+            default: DefaultRule::Required,
+        },
+        CHAIN_GRAVITY,
+    ],
+    presets: &[],
+};
+
+impl FlexibleJointArm {
+    /// Builds the arm from a map resolved by [`FLEXIBLE_JOINT_ARM`].
+    pub fn from_params(p: &Params) -> Result<Self, ParamError> {
+        let chain = PlanarChain::new(links_from_params(p)?, p.vector2("gravity")?)?;
+        let joints = p
+            .tables("joints")?
+            .iter()
+            .map(|j| {
+                Ok(ElasticJoint {
+                    motor_inertia: j.real("motor_inertia")?,
+                    stiffness: j.real("stiffness")?,
+                    damping: j.real("damping")?,
+                    motor_friction: j.real("motor_friction")?,
+                })
+            })
+            .collect::<Result<Vec<_>, ParamError>>()?;
+        Self::new(chain, joints)
     }
 }

@@ -18,15 +18,22 @@
 //! * `m = int rho x phi + m_p L phi(L) + J_p phi'(L)` (kg m),
 //! * `M22 = int rho phi phi^T + m_p phi(L) phi(L)^T + J_p phi'(L) phi'(L)^T` (kg).
 //!
-//! Potential `V = 1/2 delta^T K delta + g (-(S + m_p L) cos theta + a^T delta sin theta)` with
-//! `K = int EI phi'' phi''^T`, `S = int rho x`, `a = int rho phi + m_p phi(L)` and gravity
-//! `(0, -g)`. Lagrange's equations give `M(q) qdd + h = B u`, `B = [1, 0, ..., 0]^T`,
+//! With gravity `(g_x, g_y)` the potential is `-int rho g . r` (plus the payload's share),
+//! `V = 1/2 delta^T K delta - g_y (-(S + m_p L) cos theta + a^T delta sin theta)
+//!      - g_x ((S + m_p L) sin theta + a^T delta cos theta)` with
+//! `K = int EI phi'' phi''^T`, `S = int rho x`, `a = int rho phi + m_p phi(L)`. Lagrange's
+//! equations give `M(q) qdd + h = B u`, `B = [1, 0, ..., 0]^T`, with `g = -g_y` (the downward
+//! component) and `S' = S + m_p L`:
 //!
 //! ```text
 //! M = [[J_T + delta^T Phi delta, m^T], [m, M22]]
-//! h_theta = 2 thetadot delta^T Phi deltadot + g ((S + m_p L) sin theta + a^T delta cos theta) + b thetadot
-//! h_delta = K delta + D deltadot - thetadot^2 Phi delta + g a sin theta
+//! h_theta = 2 thetadot delta^T Phi deltadot + g (S' sin theta + a^T delta cos theta)
+//!           + g_x (a^T delta sin theta - S' cos theta) + b thetadot
+//! h_delta = K delta + D deltadot - thetadot^2 Phi delta + g a sin theta - g_x a cos theta
 //! ```
+//!
+//! The `g_x` terms are added last, so that for `(0, -g)` every result is bit for bit the one
+//! of the former magnitude-only model.
 //!
 //! with hub viscous friction `b` and diagonal modal damping `D` ([`ModalData::modal_damping`]
 //! with this payload).
@@ -81,11 +88,13 @@
 // Index loops over small matrices mirror the formulas above; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
+use crate::beam::from_params::{beam_params, modal_data_from_params};
 use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, ModelError, ParamError};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
+use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Preset, Schema, Type, Value};
 use nalgebra::DMatrix;
 
 /// Physical parameters of a [`FlexibleLink`] besides the beam itself.
@@ -97,8 +106,9 @@ pub struct FlexibleLinkParams {
     pub tip_mass: f64,
     /// Tip payload rotary inertia `J_p` about its own centre (kg m^2), `>= 0`.
     pub tip_inertia: f64,
-    /// Gravity magnitude `g` (m/s^2) along -y; `0` for an arm moving in a horizontal plane.
-    pub gravity: f64,
+    /// Gravity vector `(g_x, g_y)` in the plane (m/s^2): `(0, -9.81)` for a vertical arm on
+    /// Earth, `(0, 0)` for an arm moving in a horizontal plane.
+    pub gravity: [f64; 2],
     /// Hub viscous friction `b` (N m s/rad), `>= 0`.
     pub hub_friction: f64,
     /// Include centrifugal stiffening (see the module docs). Default `false`.
@@ -106,13 +116,14 @@ pub struct FlexibleLinkParams {
 }
 
 impl Default for FlexibleLinkParams {
-    /// No hub inertia, payload or friction, gravity 9.81 m/s^2 (`DESIGN.md`), no stiffening.
+    /// No hub inertia, payload or friction, gravity `(0, -9.81)` (`DESIGN.md`), no stiffening.
+    /// (The schema's default, [`FLEXIBLE_LINK`], is horizontal instead: see there.)
     fn default() -> Self {
         Self {
             hub_inertia: 0.0,
             tip_mass: 0.0,
             tip_inertia: 0.0,
-            gravity: 9.81,
+            gravity: [0.0, -9.81],
             hub_friction: 0.0,
             centrifugal_stiffening: false,
         }
@@ -155,7 +166,8 @@ impl FlexibleLink {
         require_non_negative("hub_inertia", params.hub_inertia)?;
         require_non_negative("tip_mass", params.tip_mass)?;
         require_non_negative("tip_inertia", params.tip_inertia)?;
-        require_finite("gravity", params.gravity)?;
+        require_finite("gravity[0]", params.gravity[0])?;
+        require_finite("gravity[1]", params.gravity[1])?;
         require_non_negative("hub_friction", params.hub_friction)?;
         let n = modal.n_modes();
         let l = modal.length();
@@ -248,7 +260,8 @@ impl FlexibleLink {
         let n = self.n;
         let (th, delta) = (q[0], &q[1..]);
         let (thd, deltad) = (qd[0], &qd[1..]);
-        let g = T::c(self.params.gravity);
+        let [gx, gy] = self.params.gravity;
+        let (g, gx) = (T::c(-gy), T::c(gx));
         let (s, c) = (th.sin(), th.cos());
         let mut a_delta = T::zero();
         let mut coriolis = T::zero();
@@ -262,11 +275,13 @@ impl FlexibleLink {
             }
             coriolis += phi_delta * deltad[i];
             out[i + 1] = k_delta + T::c(self.damping[i]) * deltad[i] - thd * thd * phi_delta
-                + g * T::c(self.grav_modal[i]) * s;
+                + g * T::c(self.grav_modal[i]) * s
+                - gx * T::c(self.grav_modal[i]) * c;
         }
         out[0] = T::c(2.0) * thd * coriolis
             + g * (T::c(self.grav_first) * s + a_delta * c)
-            + T::c(self.params.hub_friction) * thd;
+            + T::c(self.params.hub_friction) * thd
+            + gx * (a_delta * s - T::c(self.grav_first) * c);
     }
 }
 
@@ -344,10 +359,13 @@ impl Mechanism for FlexibleLink {
                 elastic += delta[i] * T::c(self.stiffness[(i, j)]) * delta[j];
             }
         }
-        let g = T::c(self.params.gravity);
+        let [gx, gy] = self.params.gravity;
+        let (g, gx) = (T::c(-gy), T::c(gx));
+        let (s, c) = (th.sin(), th.cos());
         Energy {
             kinetic: half * m11 * thd * thd + thd * cross + half * flex,
-            potential: half * elastic + g * (a_delta * th.sin() - T::c(self.grav_first) * th.cos()),
+            potential: half * elastic + g * (a_delta * s - T::c(self.grav_first) * c)
+                - gx * (T::c(self.grav_first) * s + a_delta * c),
         }
     }
 
@@ -388,5 +406,121 @@ impl Mechanism for FlexibleLink {
                 out[1] = -l * c + w_tip * s;
             }
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameters described once (see `crate::schema`).
+
+const fn scalar(
+    name: &'static str,
+    unit: &'static str,
+    doc: &'static str,
+    default: Fixed,
+) -> Param {
+    Param {
+        name,
+        unit,
+        doc,
+        ty: match default {
+            Fixed::Bool(_) => Type::Bool,
+            _ => Type::Real,
+        },
+        bound: match default {
+            Fixed::Bool(_) => Bound::None,
+            _ => Bound::NonNegative,
+        },
+        default: DefaultRule::Value(default),
+    }
+}
+
+const FLEXIBLE_LINK_PARAMS: [Param; 13] =
+    {
+        let [length, linear_density, flexural_rigidity, modes, boundary, damping_ratio, modal] =
+            beam_params(3, "clamped_mass", "required unless modal is given");
+        [
+        length,
+        linear_density,
+        flexural_rigidity,
+        scalar("hub_inertia", "kg m^2", "hub inertia about the joint axis", Fixed::Real(0.0)),
+        scalar("tip_mass", "kg", "tip payload mass", Fixed::Real(0.0)),
+        scalar(
+            "tip_inertia",
+            "kg m^2",
+            "rotary inertia of the tip payload about its centre, turning with the tip tangent",
+            Fixed::Real(0.0),
+        ),
+        modes,
+        damping_ratio,
+        Param {
+            name: "gravity",
+            unit: "m/s^2",
+            doc: "gravity vector in the plane. Default (0, 0): the classic one-link flexible arm \
+                  (Cannon and Schmitz 1984; De Luca and Siciliano) moves in a horizontal plane, \
+                  and the model neglects the axial foreshortening through which gravity would \
+                  stiffen or soften a vertical link, so a vertical link under gravity is only \
+                  approximate here",
+            ty: Type::Vector2,
+            bound: Bound::Finite,
+            default: DefaultRule::Value(Fixed::Vector2([0.0, 0.0])),
+        },
+        boundary,
+        scalar(
+            "centrifugal_stiffening",
+            "",
+            "keep the second-order axial foreshortening (off, as in the classical models; turn \
+             it on for slews approaching the first clamped frequency)",
+            Fixed::Bool(false),
+        ),
+        scalar("hub_friction", "N m s/rad", "hub viscous friction", Fixed::Real(0.0)),
+        modal,
+    ]
+    };
+
+fn classic() -> Params {
+    Params::new()
+        .with("length", Value::Real(1.0))
+        .with("linear_density", Value::Real(1.0))
+        .with("flexural_rigidity", Value::Real(10.0))
+        .with("hub_inertia", Value::Real(0.1))
+        .with("tip_mass", Value::Real(0.1))
+        .with("modes", Value::Integer(3))
+        .with("damping_ratio", Value::Real(0.01))
+}
+
+/// The single flexible link on an actuated hub.
+pub static FLEXIBLE_LINK: Schema = Schema {
+    kind: "flexible_link",
+    title: "FlexibleLink",
+    doc: "one flexible link (Euler-Bernoulli, assumed modes) on an actuated hub",
+    params: &FLEXIBLE_LINK_PARAMS,
+    presets: &[Preset {
+        name: "classic",
+        doc: "1 m of 1 kg/m with EI = 10 N m^2 on a 0.1 kg m^2 hub, 0.1 kg payload, three \
+              clamped-mass modes with 1 % damping, horizontal",
+        params: || {
+            FLEXIBLE_LINK
+                .resolve(&classic(), "")
+                .expect("the classic preset is valid")
+        },
+    }],
+};
+
+impl FlexibleLink {
+    /// Builds the link from a map resolved by [`FLEXIBLE_LINK`].
+    pub fn from_params(p: &Params) -> Result<Self, ParamError> {
+        let (tip_mass, tip_inertia) = (p.real("tip_mass")?, p.real("tip_inertia")?);
+        let modal = modal_data_from_params(p, "", tip_mass, tip_inertia)?;
+        Self::new(
+            modal,
+            FlexibleLinkParams {
+                hub_inertia: p.real("hub_inertia")?,
+                tip_mass,
+                tip_inertia,
+                gravity: p.vector2("gravity")?,
+                hub_friction: p.real("hub_friction")?,
+                centrifugal_stiffening: p.boolean("centrifugal_stiffening")?,
+            },
+        )
     }
 }

@@ -19,9 +19,54 @@ pub mod planar_chain;
 pub mod spd;
 pub mod two_link;
 
-use crate::error::ModelError;
+use crate::error::{ModelError, ParamError};
 use crate::scalar::Real;
+use crate::schema::{Params, Schema};
 use nalgebra::DMatrix;
+
+/// The schema of every model kind, in the order the bindings list them.
+pub static SCHEMAS: &[&Schema] = &[
+    &two_link::TWO_LINK,
+    &two_link::ACROBOT,
+    &two_link::PENDUBOT,
+    &flexible_link::FLEXIBLE_LINK,
+    &planar_chain::PLANAR_CHAIN,
+    &flexible_joint::FLEXIBLE_JOINT_ARM,
+];
+
+/// The schema of model `kind`, or an error listing the kinds.
+pub fn schema(kind: &str) -> Result<&'static Schema, ParamError> {
+    SCHEMAS
+        .iter()
+        .copied()
+        .find(|s| s.kind == kind)
+        .ok_or_else(|| {
+            let kinds: Vec<&str> = SCHEMAS.iter().map(|s| s.kind).collect();
+            ParamError::new(
+                "kind",
+                format!("{kind:?}"),
+                format!("one of {}", kinds.join(", ")),
+            )
+        })
+}
+
+/// The parameters of preset `name` of model `kind` (complete, resolved).
+pub fn preset(kind: &str, name: &str) -> Result<Params, ParamError> {
+    let s = schema(kind)?;
+    let p = s.preset(name).ok_or_else(|| {
+        let names: Vec<&str> = s.presets.iter().map(|p| p.name).collect();
+        ParamError::new(
+            "preset",
+            format!("{name:?}"),
+            if names.is_empty() {
+                format!("no preset: {kind} has none")
+            } else {
+                format!("a preset of {kind}: {}", names.join(", "))
+            },
+        )
+    })?;
+    s.resolve(&(p.params)(), "")
+}
 
 /// A named output of a model. All are functions of the coordinates `q` only.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,5 +177,132 @@ pub trait Mechanism: Send + Sync {
         let (qdot_out, qdd_out) = xdot.split_at_mut(nq);
         qdot_out.copy_from_slice(qd);
         self.forward_dynamics(data, q, qd, u, qdd_out)
+    }
+}
+
+#[cfg(test)]
+mod schema_tests {
+    use super::flexible_link::{FlexibleLink, FLEXIBLE_LINK};
+    use super::planar_chain::{PlanarChain, PLANAR_CHAIN};
+    use super::two_link::{TwoLinkArm, TwoLinkParams, ACROBOT, PENDUBOT, TWO_LINK};
+    use super::*;
+    use crate::schema::Value;
+
+    #[test]
+    fn two_link_presets_are_the_named_constructors() {
+        for (name, p) in [
+            ("seed", TwoLinkParams::seed()),
+            ("spong1995", TwoLinkParams::spong1995()),
+            ("gymnasium", TwoLinkParams::gymnasium_acrobot()),
+        ] {
+            for kind in ["two_link", "acrobot"] {
+                let resolved = preset(kind, name).unwrap();
+                assert_eq!(TwoLinkParams::from_params(&resolved).unwrap(), p);
+            }
+            let mut pendubot = p.clone();
+            pendubot.actuated = [true, false];
+            let resolved = preset("pendubot", name).unwrap();
+            assert_eq!(TwoLinkParams::from_params(&resolved).unwrap(), pendubot);
+        }
+        assert!(preset("two_link", "nope")
+            .unwrap_err()
+            .expected
+            .contains("seed"));
+    }
+
+    #[test]
+    fn two_link_derived_defaults_match_the_former_python_rules() {
+        let given = Params::new()
+            .with("m1", Value::Real(1.3))
+            .with("l1", Value::Real(0.7))
+            .with("l2", Value::Real(1.1));
+        let r = TWO_LINK.resolve(&given, "").unwrap();
+        assert_eq!(r.real("lc1").unwrap(), 0.5 * 0.7);
+        assert_eq!(r.real("lc2").unwrap(), 0.5 * 1.1);
+        assert_eq!(r.real("I1").unwrap(), 1.3 * (0.7 * 0.7) / 12.0);
+        assert_eq!(r.real("I2").unwrap(), 1.0 * (1.1 * 1.1) / 12.0);
+        assert_eq!(r.vector2("gravity").unwrap(), [0.0, -9.81]);
+        assert_eq!(r.bools("actuated").unwrap(), &[false, true]);
+        // Resolving a resolved map changes nothing.
+        assert_eq!(TWO_LINK.resolve(&r, "").unwrap(), r);
+        assert!(TwoLinkArm::from_params(&r).is_ok());
+    }
+
+    #[test]
+    fn acrobot_and_pendubot_fix_the_actuation() {
+        let swapped = Params::new().with("actuated", Value::Bools(vec![true, false]));
+        let e = ACROBOT.resolve(&swapped, "").unwrap_err();
+        assert!(e.to_string().contains("Acrobot has actuated"), "{e}");
+        assert!(PENDUBOT.resolve(&swapped, "").is_ok());
+        assert!(TWO_LINK.resolve(&swapped, "").is_ok());
+    }
+
+    #[test]
+    fn validation_names_field_and_value() {
+        let e = TWO_LINK
+            .resolve(&Params::new().with("m1", Value::Real(-1.0)), "")
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "m1 = -1 is invalid: expected a finite number > 0"
+        );
+        let e = TWO_LINK
+            .resolve(&Params::new().with("ml", Value::Real(1.0)), "")
+            .unwrap_err();
+        assert!(e.to_string().contains("did you mean 'm1'?"), "{e}");
+        let links = |length: f64| {
+            Params::new().with(
+                "links",
+                Value::Tables(vec![
+                    Params::new()
+                        .with("mass", Value::Real(1.0))
+                        .with("length", Value::Real(1.0)),
+                    Params::new()
+                        .with("mass", Value::Real(1.0))
+                        .with("length", Value::Real(length)),
+                ]),
+            )
+        };
+        let e = PLANAR_CHAIN.resolve(&links(-2.0), "").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "links[1].length = -2 is invalid: expected a finite number > 0"
+        );
+        let r = PLANAR_CHAIN.resolve(&links(2.0), "").unwrap();
+        let second = &r.tables("links").unwrap()[1];
+        assert_eq!(second.real("com").unwrap(), 1.0);
+        assert_eq!(second.real("inertia").unwrap(), 1.0 * (2.0 * 2.0) / 12.0);
+        assert!(PlanarChain::from_params(&r).is_ok());
+        let e = PLANAR_CHAIN.resolve(&Params::new(), "").unwrap_err();
+        assert_eq!(e.field, "links");
+    }
+
+    #[test]
+    fn flexible_link_classic_preset_and_required_beam() {
+        let p = preset("flexible_link", "classic").unwrap();
+        assert_eq!(p.real("flexural_rigidity").unwrap(), 10.0);
+        assert_eq!(p.vector2("gravity").unwrap(), [0.0, 0.0]);
+        assert_eq!(p.choice("boundary").unwrap(), "clamped_mass");
+        let link = FlexibleLink::from_params(&p).unwrap();
+        assert_eq!(link.n_modes(), 3);
+        let e = FlexibleLink::from_params(&FLEXIBLE_LINK.resolve(&Params::new(), "").unwrap())
+            .unwrap_err();
+        assert_eq!(e.field, "length");
+        let mut many = p.clone();
+        many.set("modes", Value::Integer(41));
+        let e = FlexibleLink::from_params(&many).unwrap_err();
+        assert_eq!(e.to_string(), "modes = 41 is invalid: expected at most 40");
+    }
+
+    #[test]
+    fn every_kind_is_listed_once() {
+        let mut kinds: Vec<&str> = SCHEMAS.iter().map(|s| s.kind).collect();
+        kinds.sort_unstable();
+        kinds.dedup();
+        assert_eq!(kinds.len(), SCHEMAS.len());
+        assert!(schema("nope")
+            .unwrap_err()
+            .expected
+            .contains("flexible_link"));
     }
 }

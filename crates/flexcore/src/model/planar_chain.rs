@@ -63,11 +63,12 @@
 // Index loops over small matrices mirror the formulas above; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
-use super::chain_link::{Link, LinkBody};
+use super::chain_link::{Link, LinkBody, LINK};
 use crate::error::{require_finite, ModelError, ParamError};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
+use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type};
 use nalgebra::DMatrix;
 
 /// Per-link constants, computed once.
@@ -635,5 +636,54 @@ impl Mechanism for PlanarChain {
                 out[1] = p[1];
             }
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameters described once (see `crate::schema`).
+
+/// The gravity vector of the chain models, default `(0, -9.81)` (`DESIGN.md`).
+pub(crate) const CHAIN_GRAVITY: Param = Param {
+    name: "gravity",
+    unit: "m/s^2",
+    doc: "gravity vector in the plane; (0, -9.81) on Earth, (0, 0) horizontal",
+    ty: Type::Vector2,
+    bound: Bound::Finite,
+    default: DefaultRule::Value(Fixed::Vector2([0.0, -9.81])),
+};
+
+/// The chain of rigid and flexible links.
+pub static PLANAR_CHAIN: Schema = Schema {
+    kind: "planar_chain",
+    title: "PlanarChain",
+    doc: "a planar chain of rigid and flexible links (assumed modes per link), any pattern of \
+          actuated and passive joints",
+    params: &[
+        Param {
+            name: "links",
+            unit: "",
+            doc: "the links from the base out, each with its joint and tip payload",
+            ty: Type::Tables(&LINK),
+            bound: Bound::None,
+            default: DefaultRule::Required,
+        },
+        CHAIN_GRAVITY,
+    ],
+    presets: &[],
+};
+
+/// The links of a map resolved by a schema with a `links` table list.
+pub(crate) fn links_from_params(p: &Params) -> Result<Vec<Link>, ParamError> {
+    p.tables("links")?
+        .iter()
+        .enumerate()
+        .map(|(i, l)| Link::from_params(l, &format!("links[{i}].")))
+        .collect()
+}
+
+impl PlanarChain {
+    /// Builds the chain from a map resolved by [`PLANAR_CHAIN`].
+    pub fn from_params(p: &Params) -> Result<Self, ParamError> {
+        Self::new(links_from_params(p)?, p.vector2("gravity")?)
     }
 }

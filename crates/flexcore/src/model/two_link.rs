@@ -30,6 +30,7 @@ use crate::error::{
 };
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
+use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Preset, Schema, Type, Value};
 use nalgebra::DMatrix;
 
 /// Parameters of the rigid two-link arm (SI units).
@@ -379,5 +380,252 @@ impl Mechanism for TwoLinkArm {
                 out[1] = -(l1 * c1 + l2 * c12);
             }
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameters described once (see `crate::schema`).
+
+fn half_length(p: &Params, l: &str) -> Option<Value> {
+    p.real(l).ok().map(|l| Value::Real(0.5 * l))
+}
+
+/// `m l^2 / 12` as `m * (l * l) / 12`: a huge length gives `inf` (rejected) rather than an
+/// overflow, and the Python layer computed it in this order before, so results are unchanged.
+fn rod_inertia(p: &Params, m: &str, l: &str) -> Option<Value> {
+    let (m, l) = (p.real(m).ok()?, p.real(l).ok()?);
+    Some(Value::Real(m * (l * l) / 12.0))
+}
+
+const fn real(
+    name: &'static str,
+    unit: &'static str,
+    doc: &'static str,
+    bound: Bound,
+    default: DefaultRule,
+) -> Param {
+    Param {
+        name,
+        unit,
+        doc,
+        ty: Type::Real,
+        bound,
+        default,
+    }
+}
+
+const ELBOW: &[bool] = &[false, true];
+const SHOULDER: &[bool] = &[true, false];
+
+/// The two-link parameters; `actuated` is free (two_link) or fixed (acrobot, pendubot).
+const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12] {
+    use DefaultRule::{Derived, Value as V};
+    [
+        real(
+            "m1",
+            "kg",
+            "mass of link 1",
+            Bound::Positive,
+            V(Fixed::Real(1.0)),
+        ),
+        real(
+            "m2",
+            "kg",
+            "mass of link 2",
+            Bound::Positive,
+            V(Fixed::Real(1.0)),
+        ),
+        real(
+            "l1",
+            "m",
+            "length of link 1",
+            Bound::Positive,
+            V(Fixed::Real(1.0)),
+        ),
+        real(
+            "l2",
+            "m",
+            "length of link 2",
+            Bound::Positive,
+            V(Fixed::Real(1.0)),
+        ),
+        real(
+            "lc1",
+            "m",
+            "distance from joint 1 to the centre of mass of link 1",
+            Bound::NonNegative,
+            Derived {
+                doc: "l1 / 2 (mid-link)",
+                rule: |p| half_length(p, "l1"),
+            },
+        ),
+        real(
+            "lc2",
+            "m",
+            "distance from joint 2 to the centre of mass of link 2",
+            Bound::NonNegative,
+            Derived {
+                doc: "l2 / 2 (mid-link)",
+                rule: |p| half_length(p, "l2"),
+            },
+        ),
+        real(
+            "I1",
+            "kg m^2",
+            "rotary inertia of link 1 about its centre of mass",
+            Bound::NonNegative,
+            Derived {
+                doc: "m1 l1^2 / 12 (slender rod)",
+                rule: |p| rod_inertia(p, "m1", "l1"),
+            },
+        ),
+        real(
+            "I2",
+            "kg m^2",
+            "rotary inertia of link 2 about its centre of mass",
+            Bound::NonNegative,
+            Derived {
+                doc: "m2 l2^2 / 12 (slender rod)",
+                rule: |p| rod_inertia(p, "m2", "l2"),
+            },
+        ),
+        real(
+            "b1",
+            "N m s/rad",
+            "viscous friction of joint 1",
+            Bound::NonNegative,
+            V(Fixed::Real(0.0)),
+        ),
+        real(
+            "b2",
+            "N m s/rad",
+            "viscous friction of joint 2",
+            Bound::NonNegative,
+            V(Fixed::Real(0.0)),
+        ),
+        Param {
+            name: "gravity",
+            unit: "m/s^2",
+            doc: "gravity vector in the plane; (0, -9.81) on Earth, (0, 0) horizontal",
+            ty: Type::Vector2,
+            bound: Bound::Finite,
+            default: V(Fixed::Vector2([0.0, -9.81])),
+        },
+        Param {
+            name: "actuated",
+            unit: "",
+            doc: "which joints have a motor: Acrobot [false, true], Pendubot [true, false]",
+            ty: Type::BoolList,
+            bound,
+            default: V(Fixed::Bools(actuated)),
+        },
+    ]
+}
+
+fn with_actuation(mut p: TwoLinkParams, actuated: [bool; 2]) -> Params {
+    p.actuated = actuated;
+    p.to_params()
+}
+
+macro_rules! two_link_presets {
+    ($actuated:expr) => {
+        &[
+            Preset {
+                name: "seed",
+                doc: "the seed text's example: point masses of 8 kg at the link ends, l1 = 0.5 m, \
+                      l2 = 1 m, g = 10 m/s^2 (its equilibrium theta = 0 is our upright (pi, 0))",
+                params: || with_actuation(TwoLinkParams::seed(), $actuated),
+            },
+            Preset {
+                name: "spong1995",
+                doc: "Spong (1995), The swing up control problem for the Acrobot",
+                params: || with_actuation(TwoLinkParams::spong1995(), $actuated),
+            },
+            Preset {
+                name: "gymnasium",
+                doc: "gymnasium's Acrobot-v1 \"book\" dynamics (unit masses and lengths, \
+                      LINK_MOI = 1)",
+                params: || with_actuation(TwoLinkParams::gymnasium_acrobot(), $actuated),
+            },
+        ]
+    };
+}
+
+/// The rigid two-link arm, any actuation.
+pub static TWO_LINK: Schema = Schema {
+    kind: "two_link",
+    title: "TwoLinkArm",
+    doc: "rigid two-link planar arm in closed form (Acrobot, Pendubot or fully actuated)",
+    params: &two_link_params(ELBOW, Bound::None),
+    presets: two_link_presets!([false, true]),
+};
+
+/// The two-link arm actuated at the elbow only.
+pub static ACROBOT: Schema = Schema {
+    kind: "acrobot",
+    title: "Acrobot",
+    doc: "two-link arm actuated at the elbow only",
+    params: &two_link_params(ELBOW, Bound::Fixed),
+    presets: two_link_presets!([false, true]),
+};
+
+/// The two-link arm actuated at the shoulder only.
+pub static PENDUBOT: Schema = Schema {
+    kind: "pendubot",
+    title: "Pendubot",
+    doc: "two-link arm actuated at the shoulder only",
+    params: &two_link_params(SHOULDER, Bound::Fixed),
+    presets: two_link_presets!([true, false]),
+};
+
+impl TwoLinkParams {
+    /// From a map resolved by [`TWO_LINK`] (or [`ACROBOT`], [`PENDUBOT`]).
+    pub fn from_params(p: &Params) -> Result<Self, ParamError> {
+        let actuated = p.bools("actuated")?;
+        let actuated: [bool; 2] = actuated.try_into().map_err(|_| {
+            ParamError::new(
+                "actuated",
+                format!("{actuated:?}"),
+                "two flags, one per joint",
+            )
+        })?;
+        Ok(Self {
+            m1: p.real("m1")?,
+            m2: p.real("m2")?,
+            l1: p.real("l1")?,
+            l2: p.real("l2")?,
+            lc1: p.real("lc1")?,
+            lc2: p.real("lc2")?,
+            i1: p.real("I1")?,
+            i2: p.real("I2")?,
+            b1: p.real("b1")?,
+            b2: p.real("b2")?,
+            gravity: p.vector2("gravity")?,
+            actuated,
+        })
+    }
+
+    /// The complete parameter map (the inverse of [`from_params`](Self::from_params)).
+    pub fn to_params(&self) -> Params {
+        Params::new()
+            .with("m1", Value::Real(self.m1))
+            .with("m2", Value::Real(self.m2))
+            .with("l1", Value::Real(self.l1))
+            .with("l2", Value::Real(self.l2))
+            .with("lc1", Value::Real(self.lc1))
+            .with("lc2", Value::Real(self.lc2))
+            .with("I1", Value::Real(self.i1))
+            .with("I2", Value::Real(self.i2))
+            .with("b1", Value::Real(self.b1))
+            .with("b2", Value::Real(self.b2))
+            .with("gravity", Value::Vector2(self.gravity))
+            .with("actuated", Value::Bools(self.actuated.to_vec()))
+    }
+}
+
+impl TwoLinkArm {
+    /// Builds the arm from a map resolved by one of the two-link schemas.
+    pub fn from_params(p: &Params) -> Result<Self, ParamError> {
+        Self::new(TwoLinkParams::from_params(p)?)
     }
 }
