@@ -15,10 +15,10 @@ __all__ = [
     "Reference",
     "Shaper",
     "SwitchCondition",
-    "two_link_arm",
-    "flexible_link",
-    "planar_chain",
-    "flexible_joint_arm",
+    "model_kinds",
+    "schema",
+    "preset",
+    "build_model",
     "modal_parts",
     "zero_input",
     "open_loop",
@@ -50,7 +50,13 @@ class Model:
     """A native model (immutable, shareable across threads)."""
 
     @property
-    def kind(self) -> str: ...
+    def kind(self) -> str:
+        """The kind it was built as (`"acrobot"`, `"two_link"`, `"flexible_link"`, ...)."""
+    @property
+    def family(self) -> str:
+        """The engine's model type (`"two_link"` for acrobots and pendubots too)."""
+    def parameters(self) -> dict[str, Any]:
+        """Every parameter, resolved (defaults and derived values filled in)."""
     @property
     def nq(self) -> int: ...
     @property
@@ -158,37 +164,34 @@ class SwitchCondition:
     def holds(self, x: npt.ArrayLike) -> Any:
         """`bool` for `x (nx,)`, `(N,)` bools for `x (N, nx)`."""
 
-def two_link_arm(
-    m1: float,
-    m2: float,
-    l1: float,
-    l2: float,
-    lc1: float,
-    lc2: float,
-    i1: float,
-    i2: float,
-    b1: float,
-    b2: float,
-    gravity: Sequence[float],
-    actuated: Sequence[bool],
-) -> Model: ...
-def flexible_link(
-    modal: dict[str, Any],
-    *,
-    hub_inertia: float,
-    tip_mass: float,
-    tip_inertia: float = 0.0,
-    gravity: float = 0.0,
-    hub_friction: float = 0.0,
-    centrifugal_stiffening: bool = False,
-) -> Model: ...
-def planar_chain(links: Sequence[dict[str, Any]], *, gravity: Sequence[float]) -> Model: ...
-def flexible_joint_arm(
-    links: Sequence[dict[str, Any]],
-    joints: Sequence[dict[str, Any]],
-    *,
-    gravity: Sequence[float],
-) -> Model: ...
+def model_kinds() -> list[str]:
+    """The model kinds `build_model` knows: `two_link`, `acrobot`, `pendubot`,
+    `flexible_link`, `planar_chain`, `flexible_joint_arm`."""
+
+def schema(kind: str) -> dict[str, Any]:
+    """The parameter schema of a model kind, described once in Rust (`flexcore::schema`):
+    `{"kind", "title" (the Python class), "doc", "presets": {name: doc}, "params": [...]}`,
+    each parameter `{"name", "unit" (SI), "doc", "type", "bounds", "default", "default_doc",
+    "required", "choices", "schema"}`. `type` is one of `real`, `integer`, `bool`, `choice`
+    (`choices` lists the options), `vector2` (`[x, y]`), `bool_list`, `real_or_list` (one
+    number or one per mode), `tables` (a list of dicts described by the nested `schema`:
+    links, joints) or `modal` (explicit modal arrays, the `ModalParts` fields). `bounds` is
+    `"> 0"`, `">= 0"`, `"finite"`, `"[lo, hi]"`, `"fixed"` (must equal the default) or `""`.
+    `default` is the value taken when the parameter is missing, or `None` with `default_doc`
+    saying how it is derived (`"l1 / 2 (mid-link)"`) or what absence means, or with
+    `required = True`."""
+
+def preset(kind: str, name: str) -> dict[str, Any]:
+    """The complete parameter dict of a named preset (`schema(kind)["presets"]`)."""
+
+def build_model(kind: str, params: dict[str, Any]) -> Model:
+    """Builds a model from a parameter dict (`schema(kind)`): missing parameters take the Rust
+    defaults, unknown names are errors with a did-you-mean, every value is checked (errors
+    name the field with its path, `links[1].length = -1 is invalid: expected ...`). Floats are
+    numbers (not bools), vectors lists, tables lists of dicts, modal arrays dicts of arrays;
+    `None` counts as not given. `build_model(m.kind, m.parameters())` rebuilds `m` bit for
+    bit."""
+
 def modal_parts(
     modal: dict[str, Any], *, tip_mass: float = 0.0, tip_inertia: float = 0.0
 ) -> dict[str, Any]: ...

@@ -24,10 +24,10 @@ fn _flexpy(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InternalError", py.get_type::<errors::InternalError>())?;
     m.add_class::<model::Model>()?;
     m.add_class::<controller::Controller>()?;
-    m.add_function(wrap_pyfunction!(model::two_link_arm, m)?)?;
-    m.add_function(wrap_pyfunction!(model::flexible_link, m)?)?;
-    m.add_function(wrap_pyfunction!(model::planar_chain, m)?)?;
-    m.add_function(wrap_pyfunction!(model::flexible_joint_arm, m)?)?;
+    m.add_function(wrap_pyfunction!(model::model_kinds, m)?)?;
+    m.add_function(wrap_pyfunction!(model::schema, m)?)?;
+    m.add_function(wrap_pyfunction!(model::preset, m)?)?;
+    m.add_function(wrap_pyfunction!(model::build_model, m)?)?;
     m.add_function(wrap_pyfunction!(model::modal_parts, m)?)?;
     m.add_function(wrap_pyfunction!(controller::zero_input, m)?)?;
     m.add_function(wrap_pyfunction!(controller::open_loop, m)?)?;

@@ -4,15 +4,17 @@
 
 use crate::convert::{to_array1, to_array2, vector};
 use crate::errors::{guard, model_err, param_err};
-use crate::spec::{self, prefixed};
+use crate::spec;
 use flexcore::beam::ModalData;
 use flexcore::error::require_non_negative;
 use flexcore::linearize::{output_jacobian, output_value, state_derivative, state_jacobians};
 use flexcore::model::chain_link::LinkBody;
 use flexcore::model::flexible_joint::FlexibleJointArm;
-use flexcore::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
+use flexcore::model::flexible_link::FlexibleLink;
 use flexcore::model::planar_chain::PlanarChain;
-use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
+use flexcore::model::two_link::TwoLinkArm;
+use flexcore::schema::Params;
+use flexcore::ParamError;
 use flexcore::{Mechanism, OutputKind};
 use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
@@ -119,13 +121,29 @@ type MatrixPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 #[pyclass(frozen, module = "flexarm._flexpy")]
 pub struct Model {
     pub inner: Arc<AnyModel>,
+    /// The kind it was built as (`"acrobot"` for a two-link arm built as one).
+    pub kind: &'static str,
+    /// Every parameter, resolved: `build_model(kind, parameters())` rebuilds it bit for bit.
+    pub params: Arc<Params>,
 }
 
 #[pymethods]
 impl Model {
+    /// The kind it was built as (`"acrobot"`, `"two_link"`, `"flexible_link"`, ...).
     #[getter]
     fn kind(&self) -> &'static str {
+        self.kind
+    }
+    /// The engine's model type (`"two_link"` for acrobots and pendubots too): models of one
+    /// family can share a batch.
+    #[getter]
+    fn family(&self) -> &'static str {
         self.inner.kind()
+    }
+
+    /// Every parameter, resolved (a dict in schema order).
+    fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        spec::params_to_dict(py, &self.params)
     }
     #[getter]
     fn nq(&self) -> usize {
@@ -392,132 +410,56 @@ impl Model {
     }
 }
 
-/// Builds a rigid two-link arm (SI units; see `flexcore::model::two_link`).
+/// The model kinds `build_model` knows (`flexcore::model::SCHEMAS`).
 #[pyfunction]
-#[pyo3(signature = (m1, m2, l1, l2, lc1, lc2, i1, i2, b1, b2, gravity, actuated))]
-#[allow(clippy::too_many_arguments)]
-pub fn two_link_arm(
-    m1: f64,
-    m2: f64,
-    l1: f64,
-    l2: f64,
-    lc1: f64,
-    lc2: f64,
-    i1: f64,
-    i2: f64,
-    b1: f64,
-    b2: f64,
-    gravity: [f64; 2],
-    actuated: [bool; 2],
-) -> PyResult<Model> {
+pub fn model_kinds() -> Vec<&'static str> {
+    flexcore::model::SCHEMAS.iter().map(|s| s.kind).collect()
+}
+
+/// The parameter schema of model `kind` as a JSON-like dict (see the stub).
+#[pyfunction]
+pub fn schema<'py>(py: Python<'py>, kind: &str) -> PyResult<Bound<'py, PyDict>> {
+    let s = flexcore::model::schema(kind).map_err(param_err)?;
+    spec::schema_to_dict(py, s)
+}
+
+/// The complete parameter dict of preset `name` of model `kind`.
+#[pyfunction]
+pub fn preset<'py>(py: Python<'py>, kind: &str, name: &str) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
-        let arm = TwoLinkArm::new(TwoLinkParams {
-            m1,
-            m2,
-            l1,
-            l2,
-            lc1,
-            lc2,
-            i1,
-            i2,
-            b1,
-            b2,
-            gravity,
-            actuated,
-        })
-        .map_err(param_err)?;
-        Ok(Model {
-            inner: Arc::new(AnyModel::TwoLink(arm)),
-        })
+        let p = flexcore::model::preset(kind, name).map_err(param_err)?;
+        spec::params_to_dict(py, &p)
     })
 }
 
-/// Builds the single flexible link. `modal` describes the beam: a uniform one
-/// (`length`, `linear_density`, `flexural_rigidity`, `n_modes`, `boundary`, `damping_ratio`) or
-/// explicit `ModalParts` fields (when `modal_mass` is given).
-#[pyfunction]
-#[pyo3(signature = (modal, *, hub_inertia, tip_mass, tip_inertia=0.0, gravity=0.0, hub_friction=0.0, centrifugal_stiffening=false))]
-#[allow(clippy::too_many_arguments)]
-pub fn flexible_link(
-    modal: &Bound<'_, PyAny>,
-    hub_inertia: f64,
-    tip_mass: f64,
-    tip_inertia: f64,
-    gravity: f64,
-    hub_friction: f64,
-    centrifugal_stiffening: bool,
-) -> PyResult<Model> {
-    guard(|| {
-        require_non_negative("tip_mass", tip_mass).map_err(param_err)?;
-        require_non_negative("tip_inertia", tip_inertia).map_err(param_err)?;
-        let modal = spec::modal_data(modal, "", tip_mass, tip_inertia)?;
-        let link = FlexibleLink::new(
-            modal,
-            FlexibleLinkParams {
-                hub_inertia,
-                tip_mass,
-                tip_inertia,
-                gravity,
-                hub_friction,
-                centrifugal_stiffening,
-            },
-        )
-        .map_err(param_err)?;
-        Ok(Model {
-            inner: Arc::new(AnyModel::FlexibleLink(link)),
-        })
+/// The Rust model of a kind from its resolved parameters.
+fn build(kind: &str, p: &Params) -> Result<AnyModel, ParamError> {
+    Ok(match kind {
+        "two_link" | "acrobot" | "pendubot" => AnyModel::TwoLink(TwoLinkArm::from_params(p)?),
+        "flexible_link" => AnyModel::FlexibleLink(FlexibleLink::from_params(p)?),
+        "planar_chain" => AnyModel::PlanarChain(PlanarChain::from_params(p)?),
+        "flexible_joint_arm" => AnyModel::FlexibleJointArm(FlexibleJointArm::from_params(p)?),
+        other => {
+            return Err(flexcore::model::schema(other).err().unwrap_or_else(|| {
+                ParamError::new("kind", format!("{other:?}"), "a kind with a builder")
+            }))
+        }
     })
 }
 
-fn chain_links(links: &Bound<'_, PyAny>) -> PyResult<Vec<flexcore::model::chain_link::Link>> {
-    let list: Vec<Bound<'_, PyAny>> = links
-        .try_iter()
-        .map_err(|_| PyValueError::new_err("links must be a list of link descriptions (dicts)"))?
-        .collect::<PyResult<_>>()?;
-    list.iter()
-        .enumerate()
-        .map(|(i, l)| spec::link(l, &format!("links[{i}].")))
-        .collect()
-}
-
-/// Builds a planar chain from link descriptions (dicts, see `flexarm.flexible`) and the
-/// gravity vector (m/s^2).
+/// Builds model `kind` from a parameter dict: missing parameters take the schema's defaults,
+/// unknown ones are errors (with a did-you-mean), every value is checked in Rust.
 #[pyfunction]
-#[pyo3(signature = (links, *, gravity))]
-pub fn planar_chain(links: &Bound<'_, PyAny>, gravity: [f64; 2]) -> PyResult<Model> {
+pub fn build_model(kind: &str, params: &Bound<'_, PyAny>) -> PyResult<Model> {
     guard(|| {
-        let links = chain_links(links)?;
-        let chain = PlanarChain::new(links, gravity).map_err(|e| prefixed("", e))?;
+        let schema = flexcore::model::schema(kind).map_err(param_err)?;
+        let given = spec::params_from_dict(params, schema, "")?;
+        let resolved = schema.resolve(&given, "").map_err(param_err)?;
+        let model = build(schema.kind, &resolved).map_err(param_err)?;
         Ok(Model {
-            inner: Arc::new(AnyModel::PlanarChain(chain)),
-        })
-    })
-}
-
-/// Builds Spong's flexible-joint arm: rigid link descriptions, one elastic joint
-/// (`motor_inertia`, `stiffness`, `damping`, `motor_friction`) per link, gravity vector.
-#[pyfunction]
-#[pyo3(signature = (links, joints, *, gravity))]
-pub fn flexible_joint_arm(
-    links: &Bound<'_, PyAny>,
-    joints: &Bound<'_, PyAny>,
-    gravity: [f64; 2],
-) -> PyResult<Model> {
-    guard(|| {
-        let links = chain_links(links)?;
-        let joints: Vec<Bound<'_, PyAny>> = joints
-            .try_iter()
-            .map_err(|_| PyValueError::new_err("joints must be a list of dicts"))?
-            .collect::<PyResult<_>>()?;
-        let joints = joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| spec::elastic_joint(j, &format!("joints[{i}].")))
-            .collect::<PyResult<Vec<_>>>()?;
-        let chain = PlanarChain::new(links, gravity).map_err(param_err)?;
-        let arm = FlexibleJointArm::new(chain, joints).map_err(param_err)?;
-        Ok(Model {
-            inner: Arc::new(AnyModel::FlexibleJointArm(arm)),
+            inner: Arc::new(model),
+            kind: schema.kind,
+            params: Arc::new(resolved),
         })
     })
 }

@@ -6,9 +6,6 @@
 
 use crate::convert::flat_f64;
 use flexcore::beam::{BoundaryCondition, ModalData, ModalParts, UniformBeam};
-use flexcore::error::{require_non_negative, require_positive};
-use flexcore::model::chain_link::Link;
-use flexcore::model::flexible_joint::ElasticJoint;
 use flexcore::ParamError;
 use nalgebra::DMatrix;
 use pyo3::exceptions::PyValueError;
@@ -94,15 +91,6 @@ impl<'py> Spec<'py> {
 
     pub fn f64(&self, key: &str) -> PyResult<f64> {
         self.f64_or(key, None)
-    }
-
-    pub fn bool_or(&self, key: &str, default: bool) -> PyResult<bool> {
-        match self.item(key)? {
-            None => Ok(default),
-            Some(v) => v
-                .extract::<bool>()
-                .map_err(|_| invalid(&self.prefix, key, repr(&v), "True or False")),
-        }
     }
 
     pub fn usize(&self, key: &str) -> PyResult<usize> {
@@ -205,44 +193,7 @@ pub fn modal_data(
         .map(|d| d.contains("modal_mass").unwrap_or(false))
         .unwrap_or(false);
     if explicit {
-        let s = Spec::new(obj, prefix, PARTS_KEYS)?;
-        let n = s.vector("modal_integral")?.len();
-        let damping = if s.has("damping_ratio")? {
-            s.vector("damping_ratio")?
-        } else {
-            vec![0.0; n]
-        };
-        let parts = ModalParts {
-            length: s.f64("length")?,
-            mass: s.f64("mass")?,
-            first_moment: s.f64("first_moment")?,
-            inertia: s.f64("inertia")?,
-            modal_integral: s.vector("modal_integral")?,
-            modal_first_moment: s.vector("modal_first_moment")?,
-            modal_mass: s.matrix("modal_mass")?,
-            modal_stiffness: s.matrix("modal_stiffness")?,
-            centrifugal_stiffness: if s.has("centrifugal_stiffness")? {
-                s.matrix("centrifugal_stiffness")?
-            } else {
-                DMatrix::zeros(n, n)
-            },
-            slope_gram: if s.has("slope_gram")? {
-                s.matrix("slope_gram")?
-            } else {
-                DMatrix::zeros(n, n)
-            },
-            tip_deflection: s.vector("tip_deflection")?,
-            tip_slope: s.vector("tip_slope")?,
-            frequencies: if s.has("frequencies")? {
-                s.vector("frequencies")?
-            } else {
-                vec![0.0; n]
-            },
-            damping_ratio: damping,
-            nodes: s.vector("nodes")?,
-            node_values: s.matrix("node_values")?,
-            node_slopes: s.matrix("node_slopes")?,
-        };
+        let parts = modal_parts_from_dict(obj, prefix)?;
         return ModalData::from_parts(parts).map_err(|e| prefixed(prefix, e));
     }
     let s = Spec::new(obj, prefix, UNIFORM_KEYS)?;
@@ -285,107 +236,57 @@ pub fn modal_data(
         .map_err(|e| prefixed(prefix, e))
 }
 
-/// Keys of a chain link.
-pub const LINK_KEYS: &[&str] = &[
-    "body",
-    "mass",
-    "length",
-    "com",
-    "inertia",
-    "modal",
-    "joint_inertia",
-    "tip_mass",
-    "tip_inertia",
-    "joint_friction",
-    "actuated",
-];
-
-/// A chain link: `{"body": "rigid", mass, length, com, inertia, ...}` or
-/// `{"body": "flexible", "modal": {...}, ...}`, with `joint_inertia`, `tip_mass`,
-/// `tip_inertia`, `joint_friction` (default 0) and `actuated` (default True).
-pub fn link(obj: &Bound<'_, PyAny>, prefix: &str) -> PyResult<Link> {
-    let s = Spec::new(obj, prefix, LINK_KEYS)?;
-    let tip_mass = s.f64_or("tip_mass", Some(0.0))?;
-    let tip_inertia = s.f64_or("tip_inertia", Some(0.0))?;
-    require_non_negative("tip_mass", tip_mass).map_err(|e| prefixed(prefix, e))?;
-    require_non_negative("tip_inertia", tip_inertia).map_err(|e| prefixed(prefix, e))?;
-    let body = s.str_or("body", "rigid")?;
-    let mut link = match body.as_str() {
-        "rigid" => {
-            if s.has("modal")? {
-                return Err(invalid(
-                    prefix,
-                    "modal",
-                    "given",
-                    "no modal data for a rigid link",
-                ));
-            }
-            let length = s.f64("length")?;
-            require_positive("length", length).map_err(|e| prefixed(prefix, e))?;
-            Link::rigid(
-                s.f64("mass")?,
-                length,
-                s.f64_or("com", Some(0.5 * length))?,
-                s.f64("inertia")?,
-            )
-        }
-        "flexible" => {
-            for key in ["mass", "length", "com", "inertia"] {
-                if s.has(key)? {
-                    return Err(invalid(
-                        prefix,
-                        key,
-                        "given",
-                        "no rigid-body parameter for a flexible link (they come from 'modal')",
-                    ));
-                }
-            }
-            let modal = s.required("modal")?;
-            Link::flexible(modal_data(
-                &modal,
-                &format!("{prefix}modal."),
-                tip_mass,
-                tip_inertia,
-            )?)
-        }
-        other => {
-            return Err(invalid(
-                prefix,
-                "body",
-                format!("{other:?}"),
-                "'rigid' or 'flexible'",
-            ))
-        }
+/// Explicit modal arrays (the `ModalParts` fields) from a dict; optional fields default to
+/// zeros (`centrifugal_stiffness`, `slope_gram`, `frequencies`, `damping_ratio`).
+pub fn modal_parts_from_dict(obj: &Bound<'_, PyAny>, prefix: &str) -> PyResult<ModalParts> {
+    let s = Spec::new(obj, prefix, PARTS_KEYS)?;
+    let n = s.vector("modal_integral")?.len();
+    let damping = if s.has("damping_ratio")? {
+        s.vector("damping_ratio")?
+    } else {
+        vec![0.0; n]
     };
-    link = link
-        .with_joint_inertia(s.f64_or("joint_inertia", Some(0.0))?)
-        .with_tip(tip_mass, tip_inertia)
-        .with_friction(s.f64_or("joint_friction", Some(0.0))?);
-    if !s.bool_or("actuated", true)? {
-        link = link.passive();
-    }
-    Ok(link)
-}
-
-/// An elastic joint: `{motor_inertia, stiffness, damping=0, motor_friction=0}`.
-pub fn elastic_joint(obj: &Bound<'_, PyAny>, prefix: &str) -> PyResult<ElasticJoint> {
-    let s = Spec::new(
-        obj,
-        prefix,
-        &["motor_inertia", "stiffness", "damping", "motor_friction"],
-    )?;
-    Ok(ElasticJoint {
-        motor_inertia: s.f64("motor_inertia")?,
-        stiffness: s.f64("stiffness")?,
-        damping: s.f64_or("damping", Some(0.0))?,
-        motor_friction: s.f64_or("motor_friction", Some(0.0))?,
+    Ok(ModalParts {
+        length: s.f64("length")?,
+        mass: s.f64("mass")?,
+        first_moment: s.f64("first_moment")?,
+        inertia: s.f64("inertia")?,
+        modal_integral: s.vector("modal_integral")?,
+        modal_first_moment: s.vector("modal_first_moment")?,
+        modal_mass: s.matrix("modal_mass")?,
+        modal_stiffness: s.matrix("modal_stiffness")?,
+        centrifugal_stiffness: if s.has("centrifugal_stiffness")? {
+            s.matrix("centrifugal_stiffness")?
+        } else {
+            DMatrix::zeros(n, n)
+        },
+        slope_gram: if s.has("slope_gram")? {
+            s.matrix("slope_gram")?
+        } else {
+            DMatrix::zeros(n, n)
+        },
+        tip_deflection: s.vector("tip_deflection")?,
+        tip_slope: s.vector("tip_slope")?,
+        frequencies: if s.has("frequencies")? {
+            s.vector("frequencies")?
+        } else {
+            vec![0.0; n]
+        },
+        damping_ratio: damping,
+        nodes: s.vector("nodes")?,
+        node_values: s.matrix("node_values")?,
+        node_slopes: s.matrix("node_slopes")?,
     })
 }
 
 /// `ModalParts` as a dict of numpy arrays and floats (the inverse of [`modal_data`]).
 pub fn parts_dict<'py>(py: Python<'py>, modal: &ModalData) -> PyResult<Bound<'py, PyDict>> {
+    modal_parts_to_dict(py, modal.parts())
+}
+
+/// `ModalParts` as a dict of numpy arrays and floats.
+pub fn modal_parts_to_dict<'py>(py: Python<'py>, p: &ModalParts) -> PyResult<Bound<'py, PyDict>> {
     use crate::convert::{to_array1, to_array2};
-    let p = modal.parts();
     let d = PyDict::new(py);
     d.set_item("length", p.length)?;
     d.set_item("mass", p.mass)?;
@@ -410,5 +311,184 @@ pub fn parts_dict<'py>(py: Python<'py>, modal: &ModalData) -> PyResult<Bound<'py
     d.set_item("nodes", to_array1(py, p.nodes.clone()))?;
     d.set_item("node_values", to_array2(py, &p.node_values)?)?;
     d.set_item("node_slopes", to_array2(py, &p.node_slopes)?)?;
+    Ok(d)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameter dicts <-> `flexcore::schema::Params`, directed by the model's schema.
+
+use flexcore::schema::{DefaultRule, Params, Schema, Type, Value};
+use pyo3::types::{PyBool, PyList};
+
+fn param_error(e: ParamError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// A parameter dict as `Params` (types converted as the schema says; bounds, defaults and
+/// unknown names are left to [`Schema::resolve`]). `None` values count as not given.
+pub fn params_from_dict(obj: &Bound<'_, PyAny>, schema: &Schema, prefix: &str) -> PyResult<Params> {
+    let name = prefix.trim_end_matches('.');
+    let dict = obj.cast::<PyDict>().map_err(|_| {
+        PyValueError::new_err(format!(
+            "{} must be a dict of parameters, got {}",
+            if name.is_empty() { "params" } else { name },
+            obj.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
+        ))
+    })?;
+    let mut out = Params::new();
+    for (key, value) in dict.iter() {
+        let k: String = key.extract().map_err(|_| {
+            PyValueError::new_err(format!(
+                "{name}: parameter names must be strings, got {key}"
+            ))
+        })?;
+        if value.is_none() {
+            continue;
+        }
+        let Some(p) = schema.param(&k) else {
+            return Err(param_error(schema.unknown(prefix, &k, repr(&value))));
+        };
+        let field = format!("{prefix}{k}");
+        out.set(&k, value_from_py(&value, p.ty, &field)?);
+    }
+    Ok(out)
+}
+
+fn value_from_py(v: &Bound<'_, PyAny>, ty: Type, field: &str) -> PyResult<Value> {
+    let wrong = || param_error(ParamError::new(field, repr(v), ty.expected()));
+    let is_bool = v.is_instance_of::<PyBool>();
+    Ok(match ty {
+        Type::Real => {
+            if is_bool {
+                return Err(wrong());
+            }
+            Value::Real(v.extract::<f64>().map_err(|_| wrong())?)
+        }
+        Type::Integer => {
+            if is_bool {
+                return Err(wrong());
+            }
+            Value::Integer(v.extract::<i64>().map_err(|_| wrong())?)
+        }
+        Type::Bool => Value::Bool(v.extract::<bool>().map_err(|_| wrong())?),
+        Type::Choice(_) => Value::Choice(v.extract::<String>().map_err(|_| wrong())?),
+        Type::Vector2 => Value::Vector2(v.extract::<[f64; 2]>().map_err(|_| wrong())?),
+        Type::BoolList => Value::Bools(v.extract::<Vec<bool>>().map_err(|_| wrong())?),
+        Type::RealOrList => {
+            if !is_bool && v.extract::<f64>().is_ok() && v.len().is_err() {
+                Value::Real(v.extract::<f64>()?)
+            } else {
+                let (data, shape) = flat_f64(v, field).map_err(|_| wrong())?;
+                if shape.len() != 1 {
+                    return Err(wrong());
+                }
+                Value::Reals(data)
+            }
+        }
+        Type::Tables(sub) => {
+            if v.cast::<PyDict>().is_ok() || v.extract::<String>().is_ok() {
+                return Err(wrong());
+            }
+            let items: Vec<Bound<'_, PyAny>> = v
+                .try_iter()
+                .map_err(|_| wrong())?
+                .collect::<PyResult<_>>()?;
+            Value::Tables(
+                items
+                    .iter()
+                    .enumerate()
+                    .map(|(i, t)| params_from_dict(t, sub, &format!("{field}[{i}].")))
+                    .collect::<PyResult<_>>()?,
+            )
+        }
+        Type::Modal => {
+            if v.cast::<PyDict>().is_err() {
+                return Err(wrong());
+            }
+            let prefix = match field.strip_suffix("modal") {
+                // The single link's arrays are its own fields; a chain link's are under `modal.`.
+                Some("") => String::new(),
+                _ => format!("{field}."),
+            };
+            Value::Modal(Box::new(modal_parts_from_dict(v, &prefix)?))
+        }
+    })
+}
+
+/// A value as plain Python: floats, ints, bools, strings, lists, dicts (modal arrays as numpy).
+pub fn value_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Real(x) => x.into_pyobject(py)?.into_any(),
+        Value::Integer(x) => x.into_pyobject(py)?.into_any(),
+        Value::Bool(x) => PyBool::new(py, *x).to_owned().into_any(),
+        Value::Choice(x) => x.into_pyobject(py)?.into_any(),
+        Value::Vector2(x) => PyList::new(py, x)?.into_any(),
+        Value::Bools(x) => PyList::new(py, x)?.into_any(),
+        Value::Reals(x) => PyList::new(py, x)?.into_any(),
+        Value::Tables(items) => {
+            let list = PyList::empty(py);
+            for t in items {
+                list.append(params_to_dict(py, t)?)?;
+            }
+            list.into_any()
+        }
+        Value::Modal(p) => modal_parts_to_dict(py, p)?.into_any(),
+    })
+}
+
+/// A parameter map as a dict, in schema order.
+pub fn params_to_dict<'py>(py: Python<'py>, p: &Params) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in p.iter() {
+        d.set_item(k, value_to_py(py, v)?)?;
+    }
+    Ok(d)
+}
+
+/// A schema as a JSON-like dict (see the stub of `flexarm._flexpy.schema`).
+pub fn schema_to_dict<'py>(py: Python<'py>, s: &Schema) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("kind", s.kind)?;
+    d.set_item("title", s.title)?;
+    d.set_item("doc", s.doc)?;
+    let presets = PyDict::new(py);
+    for p in s.presets {
+        presets.set_item(p.name, p.doc)?;
+    }
+    d.set_item("presets", presets)?;
+    let params = PyList::empty(py);
+    for p in s.params {
+        let e = PyDict::new(py);
+        e.set_item("name", p.name)?;
+        e.set_item("unit", p.unit)?;
+        e.set_item("doc", p.doc)?;
+        e.set_item("type", p.ty.name())?;
+        e.set_item("bounds", p.bound.text())?;
+        let (default, default_doc, required) = match p.default {
+            DefaultRule::Value(v) => (Some(v.value()), None, false),
+            DefaultRule::Derived { doc, .. } => (None, Some(doc), false),
+            DefaultRule::Optional(doc) => (None, Some(doc), false),
+            DefaultRule::Required => (None, None, true),
+        };
+        match default {
+            Some(v) => e.set_item("default", value_to_py(py, &v)?)?,
+            None => e.set_item("default", py.None())?,
+        }
+        e.set_item("default_doc", default_doc)?;
+        e.set_item("required", required)?;
+        match p.ty {
+            Type::Choice(options) => e.set_item("choices", options.to_vec())?,
+            _ => e.set_item("choices", py.None())?,
+        }
+        match p.ty {
+            Type::Tables(sub) => e.set_item("schema", schema_to_dict(py, sub)?)?,
+            _ => e.set_item("schema", py.None())?,
+        }
+        params.append(e)?;
+    }
+    d.set_item("params", params)?;
     Ok(d)
 }
