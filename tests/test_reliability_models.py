@@ -198,9 +198,9 @@ def test_mismatched_model_sizes() -> None:
     [
         (lambda: fa.FlexibleLink("1", 1.0, 10.0), ValueError,
          "length = '1' is invalid: expected a number"),
-        (lambda: fa.FlexibleLink(1.0, 1.0, 10.0, modes=2.5), ValueError, "n_modes = 2.5"),
+        (lambda: fa.FlexibleLink(1.0, 1.0, 10.0, modes=2.5), ValueError, "modes = 2.5"),
         (lambda: fa.FlexibleLink(1.0, 1.0, 10.0, modes=10**6), ValueError,
-         "n_modes = 1000000 is invalid: expected at most 40"),
+         "modes = 1000000 is invalid: expected at most 40"),
         (lambda: fa.FlexibleLink(1.0, 1.0, 10.0, hub_inertia="x"), TypeError, "hub_inertia"),
         (lambda: fa.FlexibleLink(1.0, 1.0, 10.0, gravity="x"), TypeError,
          r"gravity\[0\] must be a number, got str"),

@@ -17,17 +17,21 @@ from typing import Any
 from . import controllers, references
 from ._flexpy import InternalError, NumericalError
 from ._flexpy import __version__ as __version__
-from .flexible import (
+from .linear import lqr
+from .models import (
+    Acrobot,
     ElasticJoint,
     FlexibleJointArm,
     FlexibleLink,
     FlexibleLinkParams,
     Link,
+    Model,
+    Pendubot,
     PlanarChain,
+    TwoLinkArm,
+    TwoLinkParams,
     modal_parts,
 )
-from .linear import lqr
-from .models import Acrobot, Model, Pendubot, TwoLinkArm, TwoLinkParams
 from .rollout import STATUS_NAMES, RolloutResult, rollout
 
 __all__ = [

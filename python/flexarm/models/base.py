@@ -1,4 +1,5 @@
-"""Model objects: plain Python descriptions that build their Rust twins.
+"""The model protocol shared by every flexarm model (mirrors `flexcore::model`).
+
 
 Every model offers the same protocol (used by `flexarm.rollout`, `flexarm.analysis` and the
 CLI): sizes `nq`, `nu`, `nx`, `n_joints`; `mass_matrix(q) (nq, nq)`, `bias(q, qd) (nq,)`,
@@ -17,15 +18,13 @@ Output names: `joint`, `tip_position`, `tip_angle`, `reflected_tip`, `point:<alp
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from . import _flexpy
-from ._validation import as_float_array, require_finite
+from .. import _flexpy
+from .._validation import as_float_array, require_finite
 
 _BASE_OUTPUTS = ("joint", "tip_position", "tip_angle", "reflected_tip")
 
@@ -81,6 +80,22 @@ class Model:
     def native(self) -> _flexpy.Model:
         """The Rust model (immutable, shared by rollouts)."""
         return self._native
+
+    @property
+    def kind(self) -> str:
+        """The model kind it was built as (`"acrobot"`, `"flexible_link"`, ...)."""
+        return self._native.kind
+
+    def parameters(self) -> dict[str, Any]:
+        """Every parameter, resolved by Rust (defaults and derived values filled in):
+        `flexarm._flexpy.build_model(m.kind, m.parameters())` rebuilds the model bit for bit."""
+        return self._native.parameters()
+
+    def actuated_joints(self) -> list[int]:
+        """Indices of the joints that have a motor, in input order (from `B` at rest: a joint
+        is actuated when an input acts on its coordinate)."""
+        b = self.input_matrix(np.zeros(self.nq))
+        return [j for j in range(self.n_joints) if np.any(b[j] != 0.0)]
 
     # Dynamics ----------------------------------------------------------------------------
     def _q(self, q: Any, name: str = "q") -> np.ndarray:
@@ -195,37 +210,18 @@ class Model:
         return arr
 
 
-@dataclasses.dataclass(frozen=True, eq=True)
-class TwoLinkParams:
-    """Parameters of the rigid two-link planar arm (SI units).
+def schema_defaults(kind: str) -> dict[str, Any]:
+    """`{name: default}` of a Rust model schema (`None` where the default is derived or the
+    parameter is optional or required); lists become tuples (the dataclass convention)."""
+    out: dict[str, Any] = {}
+    for p in _flexpy.schema(kind)["params"]:
+        d = p["default"]
+        out[p["name"]] = tuple(d) if isinstance(d, list) else d
+    return out
 
-    `lc*` default to mid-link and `I*` to a slender rod's `m l^2 / 12` when not given.
-    """
 
-    m1: float = 1.0
-    m2: float = 1.0
-    l1: float = 1.0
-    l2: float = 1.0
-    lc1: float | None = None
-    lc2: float | None = None
-    I1: float | None = None
-    I2: float | None = None
-    b1: float = 0.0
-    b2: float = 0.0
-    gravity: tuple[float, float] = (0.0, -9.81)
-    actuated: tuple[bool, bool] = (False, True)
-
-    def resolved(self) -> dict[str, Any]:
-        lc1 = 0.5 * self.l1 if self.lc1 is None else self.lc1
-        lc2 = 0.5 * self.l2 if self.lc2 is None else self.lc2
-        # l * l, not l**2: a huge length gives inf (rejected by the model) rather than raising.
-        i1 = self.m1 * (self.l1 * self.l1) / 12.0 if self.I1 is None else self.I1
-        i2 = self.m2 * (self.l2 * self.l2) / 12.0 if self.I2 is None else self.I2
-        return dict(
-            m1=self.m1, m2=self.m2, l1=self.l1, l2=self.l2, lc1=lc1, lc2=lc2,
-            I1=i1, I2=i2, b1=self.b1, b2=self.b2,
-            gravity=tuple(self.gravity), actuated=tuple(self.actuated),
-        )  # fmt: skip
+def _tuples(params: dict[str, Any]) -> dict[str, Any]:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()}
 
 
 def _as_real(value: Any, name: str) -> float:
@@ -234,109 +230,41 @@ def _as_real(value: Any, name: str) -> float:
     return float(value)
 
 
-class TwoLinkArm(Model):
-    """Rigid two-link planar arm in closed form (Acrobot, Pendubot or fully actuated).
+class LinkedModel(Model):
+    """Shared methods of the models with links (deformed shapes, modal data, frequencies)."""
 
-    Parameters (SI): link masses `m1, m2` (kg), lengths `l1, l2` (m), centre-of-mass
-    distances `lc1, lc2` from each joint (m), inertias `I1, I2` about the centres of mass
-    (kg m^2), joint viscous friction `b1, b2` (N m s/rad), `gravity` vector (m/s^2) and which
-    joints are `actuated`.
-    """
+    def deformed_shape(self, x: Any, k: int = 50) -> np.ndarray:
+        """Points of every deformed link in the base frame, `(n_links, k, 2)` (m), from joint
+        to tip; `x` is a state `(nx,)` or coordinates `(nq,)`."""
+        arr = np.ascontiguousarray(x, dtype=np.float64)
+        if arr.shape == (self.nx,):
+            arr = arr[: self.nq]
+        return self._native.deformed_shape(self._q(arr, "x"), int(k))
 
-    def __init__(self, params: TwoLinkParams | None = None, **kwargs: Any) -> None:
-        if params is None:
-            params = TwoLinkParams(**kwargs)
-        elif kwargs:
-            params = dataclasses.replace(params, **kwargs)
-        self.params = params
-        for field in ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "b1", "b2"):
-            value = getattr(params, field)
-            if value is not None:
-                _as_real(value, field)
-        p = params.resolved()
-        reals = {
-            k: _as_real(p[k], k)
-            for k in ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "b1", "b2")
-        }
-        gravity = tuple(_as_real(g, f"gravity[{i}]") for i, g in enumerate(p["gravity"]))
-        if len(gravity) != 2:
-            raise ValueError(f"gravity must be a 2-vector (m/s^2), got {p['gravity']!r}")
-        actuated = tuple(bool(a) for a in p["actuated"])
-        if len(actuated) != 2:
-            raise ValueError(f"actuated must have two entries, got {p['actuated']!r}")
-        self._native = _flexpy.two_link_arm(
-            reals["m1"], reals["m2"], reals["l1"], reals["l2"], reals["lc1"], reals["lc2"],
-            reals["I1"], reals["I2"], reals["b1"], reals["b2"], gravity, actuated,
-        )  # fmt: skip
+    def modal_info(self) -> list[dict[str, Any]]:
+        """Per link: `n_modes`, `length`, `frequencies` (rad/s, of the clamped eigenproblem the
+        shapes come from), `tip_deflection`, `tip_slope` (1/m), `damping_ratio`."""
+        return self._native.modal_info()
 
-    def replace(self, **changes: Any) -> TwoLinkArm:
-        """A copy with some parameters changed (for parameter sweeps)."""
-        return type(self)(dataclasses.replace(self.params, **changes))
+    def modal_frequencies(self) -> list[np.ndarray]:
+        """Per link, the clamped (joint locked) natural frequencies of its assumed modes
+        (rad/s); empty for rigid links."""
+        return [d["frequencies"] for d in self.modal_info()]
 
-    def upright(self) -> np.ndarray:
-        """The upright equilibrium state `(pi, 0, 0, 0)`."""
-        return np.array([math.pi, 0.0, 0.0, 0.0])
+    def modal_parts(self, link: int = 0) -> dict[str, Any]:
+        """The explicit modal description of link `link` (`ModalParts` fields)."""
+        return self._native.modal_parts(int(link))
 
-    def hanging(self) -> np.ndarray:
-        """The hanging-down equilibrium state `(0, 0, 0, 0)`."""
-        return np.zeros(4)
-
-    # Named parameter sets ------------------------------------------------------------------
-    @classmethod
-    def seed(cls, **changes: Any) -> TwoLinkArm:
-        """The seed text's Acrobot: point masses of 8 kg at the link ends, l1 = 0.5 m,
-        l2 = 1 m, g = 10 m/s^2. Its example equilibrium theta = 0 is our upright (pi, 0)."""
-        p = TwoLinkParams(
-            m1=8.0, m2=8.0, l1=0.5, l2=1.0, lc1=0.5, lc2=1.0, I1=0.0, I2=0.0,
-            gravity=(0.0, -10.0), actuated=(False, True),
-        )  # fmt: skip
-        return cls(dataclasses.replace(p, **changes))
-
-    @classmethod
-    def spong1995(cls, **changes: Any) -> TwoLinkArm:
-        """Spong (1995), The swing up control problem for the Acrobot."""
-        p = TwoLinkParams(
-            m1=1.0, m2=1.0, l1=1.0, l2=2.0, lc1=0.5, lc2=1.0, I1=0.083, I2=0.33,
-            gravity=(0.0, -9.8), actuated=(False, True),
-        )  # fmt: skip
-        return cls(dataclasses.replace(p, **changes))
-
-    @classmethod
-    def gymnasium(cls, **changes: Any) -> TwoLinkArm:
-        """gymnasium's Acrobot-v1 "book" dynamics (unit masses and lengths, LINK_MOI = 1)."""
-        p = TwoLinkParams(
-            m1=1.0, m2=1.0, l1=1.0, l2=1.0, lc1=0.5, lc2=0.5, I1=1.0, I2=1.0,
-            gravity=(0.0, -9.8), actuated=(False, True),
-        )  # fmt: skip
-        return cls(dataclasses.replace(p, **changes))
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.params})"
-
-
-def _force_actuation(kind: str, pattern: tuple[bool, bool], kwargs: dict) -> dict:
-    given = kwargs.get("actuated")
-    if given is not None and tuple(bool(a) for a in given) != pattern:
-        raise ValueError(f"a {kind} has actuated = {pattern}; got actuated = {tuple(given)!r}")
-    return {**kwargs, "actuated": pattern}
-
-
-class Acrobot(TwoLinkArm):
-    """Two-link arm actuated at the elbow only."""
-
-    _ACTUATED = (False, True)
-
-    def __init__(self, params: TwoLinkParams | None = None, **kwargs: Any) -> None:
-        super().__init__(params, **_force_actuation(type(self).__name__, self._ACTUATED, kwargs))
-
-
-class Pendubot(TwoLinkArm):
-    """Two-link arm actuated at the shoulder only."""
-
-    _ACTUATED = (True, False)
-
-    def __init__(self, params: TwoLinkParams | None = None, **kwargs: Any) -> None:
-        super().__init__(params, **_force_actuation(type(self).__name__, self._ACTUATED, kwargs))
+    def natural_frequencies(self, x: Any = None, u: Any = None) -> np.ndarray:
+        """Frequencies (rad/s, ascending) of the oscillatory eigenvalues of the linearization
+        at `x` (default: rest at zero), `|Im lambda|` of each complex pair; with damping these
+        are damped frequencies. At rest without gravity these are the assumed-modes
+        approximations of the hub-pinned frequencies (converging from above)."""
+        x = np.zeros(self.nx) if x is None else x
+        a, _ = self.linearization(x, u)
+        ev = np.linalg.eigvals(a)
+        im = np.sort(ev.imag[ev.imag > 1e-9 * max(1.0, float(np.abs(ev).max()))])
+        return im
 
 
 def native_models(model: Model | Sequence[Model]) -> list[_flexpy.Model]:
@@ -346,7 +274,7 @@ def native_models(model: Model | Sequence[Model]) -> list[_flexpy.Model]:
     if isinstance(model, Sequence) and model and all(isinstance(m, Model) for m in model):
         first = model[0]
         for i, m in enumerate(model):
-            if m.nx != first.nx or m.nu != first.nu or m.native.kind != first.native.kind:
+            if m.nx != first.nx or m.nu != first.nu or m.native.family != first.native.family:
                 raise ValueError(
                     f"model[{i}] ({m.native.kind}, nx={m.nx}, nu={m.nu}) does not match model[0] "
                     f"({first.native.kind}, nx={first.nx}, nu={first.nu})"
@@ -357,4 +285,4 @@ def native_models(model: Model | Sequence[Model]) -> list[_flexpy.Model]:
     )
 
 
-__all__ = ["Acrobot", "Model", "Pendubot", "TwoLinkArm", "TwoLinkParams", "split_output"]
+__all__ = ["Model", "native_models", "schema_defaults", "split_output"]

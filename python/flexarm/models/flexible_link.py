@@ -1,0 +1,129 @@
+"""The single flexible link on an actuated hub (mirrors `flexcore::model::flexible_link`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .. import _flexpy
+from .base import LinkedModel, _as_real, schema_defaults
+from .modal import _damping, _explicit, _floats, _is_real
+
+_LINK1 = schema_defaults("flexible_link")
+
+
+@dataclasses.dataclass(frozen=True)
+class FlexibleLinkParams:
+    """Parameters of `FlexibleLink` (SI units); see its docstring. Defaults come from the Rust
+    schema (`flexarm._flexpy.schema("flexible_link")`)."""
+
+    length: float | None = _LINK1["length"]
+    linear_density: float | None = _LINK1["linear_density"]
+    flexural_rigidity: float | None = _LINK1["flexural_rigidity"]
+    hub_inertia: float = _LINK1["hub_inertia"]
+    tip_mass: float = _LINK1["tip_mass"]
+    tip_inertia: float = _LINK1["tip_inertia"]
+    modes: int = _LINK1["modes"]
+    damping_ratio: float | tuple[float, ...] = _LINK1["damping_ratio"]
+    gravity: float | tuple[float, float] = _LINK1["gravity"]
+    boundary: str = _LINK1["boundary"]
+    centrifugal_stiffening: bool = _LINK1["centrifugal_stiffening"]
+    hub_friction: float = _LINK1["hub_friction"]
+    modal: Mapping[str, Any] | None = _LINK1["modal"]
+
+
+def _gravity_vector_or_g(g: Any) -> list[float]:
+    """A 2-vector, or a bare number `g` as shorthand for `(0, -g)` (m/s^2)."""
+    if _is_real(g):
+        return [0.0, -float(g)]
+    vec = _floats(g, "gravity", "a number or a 2-vector (m/s^2)")
+    if len(vec) != 2:
+        raise ValueError(f"gravity = {g!r} is invalid: expected a number or a 2-vector (m/s^2)")
+    return vec
+
+
+class FlexibleLink(LinkedModel):
+    """The classic single flexible link on an actuated hub (assumed modes, closed form).
+
+    `FlexibleLink(length, linear_density, flexural_rigidity, hub_inertia, tip_mass, ...)`
+    (positional or keyword, in `FlexibleLinkParams` order), or `FlexibleLink(params, **changes)`.
+
+    `length` (m), `linear_density` (kg/m), `flexural_rigidity` (N m^2) of a uniform beam;
+    `hub_inertia` (kg m^2); tip payload `tip_mass` (kg) and `tip_inertia` (kg m^2, about the
+    payload's centre, turning with the tip tangent); `modes` assumed modes from the `boundary`
+    eigenproblem (`"clamped_mass"`, default: the cantilever with this payload; or
+    `"clamped_free"`); modal `damping_ratio` (one for all modes or one per mode); hub viscous
+    `hub_friction` (N m s/rad); `centrifugal_stiffening` (off by default, as in the classical
+    models; turn it on for slews approaching the first clamped frequency).
+
+    `gravity` is a vector `(g_x, g_y)` (m/s^2, any direction in the plane); a bare number `g`
+    is shorthand for `(0, -g)`. It defaults to `(0, 0)`: the classic one-link flexible arm
+    (Cannon and Schmitz 1984; De Luca and Siciliano) moves in a horizontal plane, and the
+    model neglects the axial foreshortening through which gravity would stiffen or soften a
+    vertical link, so a vertical link under gravity is only approximate here. (`PlanarChain`
+    defaults to `(0, -9.81)` as DESIGN.md asks.) Defaults and the `classic` preset come from
+    the Rust schema; Rust checks every value.
+
+    State `x = [theta, delta_1..delta_n, thetadot, deltadot_1..]`; one input, the hub torque.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        if args and isinstance(args[0], FlexibleLinkParams):
+            if len(args) > 1:
+                raise TypeError("FlexibleLink(params, **changes) takes no other positional values")
+            params = dataclasses.replace(args[0], **kwargs) if kwargs else args[0]
+        else:
+            params = FlexibleLinkParams(*args, **kwargs)
+        self.params = params
+        p = params
+        given: dict[str, Any] = {
+            "length": p.length,
+            "linear_density": p.linear_density,
+            "flexural_rigidity": p.flexural_rigidity,
+            "modes": p.modes,
+            "boundary": p.boundary,
+            "damping_ratio": _damping(p.damping_ratio),
+            "gravity": _gravity_vector_or_g(p.gravity),
+            "centrifugal_stiffening": bool(p.centrifugal_stiffening),
+            "modal": None if p.modal is None else _explicit(p.modal),
+        }
+        for name in ("hub_inertia", "tip_mass", "tip_inertia", "hub_friction"):
+            given[name] = _as_real(getattr(p, name), name)
+        self._native = _flexpy.build_model("flexible_link", given)
+
+    @classmethod
+    def classic(cls, **changes: Any) -> FlexibleLink:
+        """The classic horizontal link (Rust preset `classic`): 1 m of 1 kg/m with
+        EI = 10 N m^2 on a 0.1 kg m^2 hub, 0.1 kg payload, three clamped-mass modes with 1 %
+        damping."""
+        p = {k: tuple(v) if isinstance(v, list) else v
+             for k, v in _flexpy.preset("flexible_link", "classic").items()}  # fmt: skip
+        return cls(FlexibleLinkParams(**{**p, **changes}))
+
+    @classmethod
+    def from_modal(cls, modal: Mapping[str, Any], **kwargs: Any) -> FlexibleLink:
+        """A link from explicit modal arrays (the fields of `modal_parts(...)`), e.g. computed
+        by finite elements for a non-uniform beam. Other parameters as in the constructor."""
+        return cls(FlexibleLinkParams(modal=modal, **kwargs))
+
+    def replace(self, **changes: Any) -> FlexibleLink:
+        """A copy with some parameters changed (per-rollout parameter sets)."""
+        return type(self)(dataclasses.replace(self.params, **changes))
+
+    @property
+    def n_modes(self) -> int:
+        return self.nq - 1
+
+    def hanging(self) -> np.ndarray:
+        """The rest state `(nx,)` of zeros: hanging straight down under gravity (no transverse
+        load on the beam), and an equilibrium at any angle for a horizontal arm."""
+        return np.zeros(self.nx)
+
+    def __repr__(self) -> str:
+        return f"FlexibleLink({self.params})"
+
+
+__all__ = ["FlexibleLink", "FlexibleLinkParams"]

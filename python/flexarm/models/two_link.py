@@ -1,0 +1,147 @@
+"""The rigid two-link arm (mirrors `flexcore::model::two_link`): `TwoLinkParams`,
+`TwoLinkArm`, and `Acrobot` / `Pendubot` with their actuation fixed. Defaults and presets come
+from the Rust schema; Rust checks every value."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from .. import _flexpy
+from .base import Model, _as_real, _tuples, schema_defaults
+
+_TWO_LINK = schema_defaults("two_link")
+
+
+@dataclasses.dataclass(frozen=True, eq=True)
+class TwoLinkParams:
+    """Parameters of the rigid two-link planar arm (SI units). Defaults come from the Rust
+    schema (`flexarm._flexpy.schema("two_link")`).
+
+    `lc*` default to mid-link (`l / 2`) and `I*` to a slender rod's `m l^2 / 12` when not given
+    (derived in Rust).
+    """
+
+    m1: float = _TWO_LINK["m1"]
+    m2: float = _TWO_LINK["m2"]
+    l1: float = _TWO_LINK["l1"]
+    l2: float = _TWO_LINK["l2"]
+    lc1: float | None = _TWO_LINK["lc1"]
+    lc2: float | None = _TWO_LINK["lc2"]
+    I1: float | None = _TWO_LINK["I1"]
+    I2: float | None = _TWO_LINK["I2"]
+    b1: float = _TWO_LINK["b1"]
+    b2: float = _TWO_LINK["b2"]
+    gravity: tuple[float, float] = _TWO_LINK["gravity"]
+    actuated: tuple[bool, bool] = _TWO_LINK["actuated"]
+
+    def resolved(self) -> dict[str, Any]:
+        """Every parameter with the derived ones filled in (by Rust, as the model does)."""
+        return _tuples(_flexpy.build_model("two_link", self._given()).parameters())
+
+    def _given(self) -> dict[str, Any]:
+        """The parameters as given, types normalised (`TypeError` naming a non-number)."""
+        given: dict[str, Any] = {}
+        for field in ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "b1", "b2"):
+            value = getattr(self, field)
+            if value is not None:
+                given[field] = _as_real(value, field)
+        gravity = tuple(_as_real(g, f"gravity[{i}]") for i, g in enumerate(self.gravity))
+        if len(gravity) != 2:
+            raise ValueError(f"gravity must be a 2-vector (m/s^2), got {self.gravity!r}")
+        actuated = tuple(bool(a) for a in self.actuated)
+        if len(actuated) != 2:
+            raise ValueError(f"actuated must have two entries, got {self.actuated!r}")
+        given["gravity"] = list(gravity)
+        given["actuated"] = list(actuated)
+        return given
+
+
+class TwoLinkArm(Model):
+    """Rigid two-link planar arm in closed form (Acrobot, Pendubot or fully actuated).
+
+    Parameters (SI): link masses `m1, m2` (kg), lengths `l1, l2` (m), centre-of-mass
+    distances `lc1, lc2` from each joint (m), inertias `I1, I2` about the centres of mass
+    (kg m^2), joint viscous friction `b1, b2` (N m s/rad), `gravity` vector (m/s^2) and which
+    joints are `actuated`. Defaults, bounds and presets come from the Rust schema; Rust checks
+    every value.
+    """
+
+    _KIND = "two_link"
+
+    def __init__(self, params: TwoLinkParams | None = None, **kwargs: Any) -> None:
+        if params is None:
+            params = TwoLinkParams(**kwargs)
+        elif kwargs:
+            params = dataclasses.replace(params, **kwargs)
+        self.params = params
+        self._native = _flexpy.build_model(self._KIND, params._given())
+
+    def replace(self, **changes: Any) -> TwoLinkArm:
+        """A copy with some parameters changed (for parameter sweeps)."""
+        return type(self)(dataclasses.replace(self.params, **changes))
+
+    def upright(self) -> np.ndarray:
+        """The upright equilibrium state `(pi, 0, 0, 0)`."""
+        return np.array([math.pi, 0.0, 0.0, 0.0])
+
+    def hanging(self) -> np.ndarray:
+        """The hanging-down equilibrium state `(0, 0, 0, 0)`."""
+        return np.zeros(4)
+
+    # Named parameter sets (numbers in Rust: `flexcore::model::two_link`) --------------------
+    @classmethod
+    def _preset(cls, name: str, changes: dict[str, Any]) -> TwoLinkArm:
+        p = TwoLinkParams(**_tuples(_flexpy.preset(cls._KIND, name)))
+        return cls(dataclasses.replace(p, **changes))
+
+    @classmethod
+    def seed(cls, **changes: Any) -> TwoLinkArm:
+        """The seed text's Acrobot: point masses of 8 kg at the link ends, l1 = 0.5 m,
+        l2 = 1 m, g = 10 m/s^2. Its example equilibrium theta = 0 is our upright (pi, 0)."""
+        return cls._preset("seed", changes)
+
+    @classmethod
+    def spong1995(cls, **changes: Any) -> TwoLinkArm:
+        """Spong (1995), The swing up control problem for the Acrobot."""
+        return cls._preset("spong1995", changes)
+
+    @classmethod
+    def gymnasium(cls, **changes: Any) -> TwoLinkArm:
+        """gymnasium's Acrobot-v1 "book" dynamics (unit masses and lengths, LINK_MOI = 1)."""
+        return cls._preset("gymnasium", changes)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.params})"
+
+
+class _FixedActuation(TwoLinkArm):
+    """A two-link arm whose actuation the kind fixes: the pattern is filled in unless given
+    (Rust rejects a different one, naming it)."""
+
+    _ACTUATED: tuple[bool, bool]
+
+    def __init__(self, params: TwoLinkParams | None = None, **kwargs: Any) -> None:
+        if "actuated" not in kwargs:
+            kwargs["actuated"] = self._ACTUATED
+        super().__init__(params, **kwargs)
+
+
+class Acrobot(_FixedActuation):
+    """Two-link arm actuated at the elbow only."""
+
+    _KIND = "acrobot"
+    _ACTUATED = (False, True)
+
+
+class Pendubot(_FixedActuation):
+    """Two-link arm actuated at the shoulder only."""
+
+    _KIND = "pendubot"
+    _ACTUATED = (True, False)
+
+
+__all__ = ["Acrobot", "Pendubot", "TwoLinkArm", "TwoLinkParams"]
