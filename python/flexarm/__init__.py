@@ -25,17 +25,21 @@ from .errors import (
     ParameterTypeError,
     SpecError,
 )
-from .flexible import (
+from .linear import lqr
+from .models import (
+    Acrobot,
     ElasticJoint,
     FlexibleJointArm,
     FlexibleLink,
     FlexibleLinkParams,
     Link,
+    Model,
+    Pendubot,
     PlanarChain,
+    TwoLinkArm,
+    TwoLinkParams,
     modal_parts,
 )
-from .linear import lqr
-from .models import Acrobot, Model, Pendubot, TwoLinkArm, TwoLinkParams
 from .rollout import STATUS_NAMES, RolloutResult, rollout
 
 __all__ = [

@@ -10,6 +10,8 @@
 //! * [`rollout`]: batch rollouts in parallel (rayon), bit-identical for any thread count.
 //! * [`linearize`]: exact Jacobians by forward-mode dual numbers.
 //! * [`linalg`]: the one dense Cholesky and LU, in place on caller-provided storage.
+//! * [`schema`]: every model's parameters described once (names, units, bounds, defaults,
+//!   presets), from which the bindings build models.
 
 pub mod beam;
 pub mod control;
@@ -20,6 +22,7 @@ pub mod linearize;
 pub mod model;
 pub mod rollout;
 pub mod scalar;
+pub mod schema;
 
 pub use error::{ModelError, ParamError};
 pub use model::{Energy, Mechanism, OutputKind};
