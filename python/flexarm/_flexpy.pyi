@@ -20,20 +20,11 @@ __all__ = [
     "planar_chain",
     "flexible_joint_arm",
     "modal_parts",
-    "zero_input",
-    "open_loop",
-    "state_feedback",
-    "joint_pd",
-    "computed_torque",
-    "collocated_pfl",
-    "non_collocated_pfl",
-    "energy_swing_up",
+    "build_controller",
+    "controller_kinds",
+    "check_controller_params",
+    "controller_schema",
     "swing_up_target_energy",
-    "saturated",
-    "switching",
-    "seed_backstepping",
-    "flexible_joint_backstepping",
-    "luenberger_observer",
     "rollout",
     "recorded_bytes",
 ]
@@ -192,74 +183,21 @@ def flexible_joint_arm(
 def modal_parts(
     modal: dict[str, Any], *, tip_mass: float = 0.0, tip_inertia: float = 0.0
 ) -> dict[str, Any]: ...
-def zero_input(nx: int, nu: int) -> Controller: ...
-def open_loop(nx: int, u: npt.ArrayLike) -> Controller:
-    """`u (N or 1, n_control_steps, nu)`."""
+def build_controller(kind: str, params: dict[str, Any], model: Model | None = None) -> Controller:
+    """Builds the registered controller `kind` from its parameters (`controller_schema(kind)`),
+    for `model` if the kind is model-based."""
 
-def state_feedback(
-    gain: npt.ArrayLike,
-    x_ref: Sequence[float],
-    u_ff: Sequence[float],
-    u_min: Sequence[float],
-    u_max: Sequence[float],
-    wrap: Sequence[bool],
-) -> Controller: ...
-def joint_pd(
-    model: Model,
-    reference: Reference,
-    kp: npt.ArrayLike,
-    kd: npt.ArrayLike,
-    gravity_compensation: bool,
-) -> Controller: ...
-def computed_torque(
-    model: Model, reference: Reference, kp: npt.ArrayLike, kd: npt.ArrayLike
-) -> Controller: ...
-def collocated_pfl(
-    model: Model, reference: Reference, kp: npt.ArrayLike, kd: npt.ArrayLike
-) -> Controller: ...
-def non_collocated_pfl(
-    model: Model,
-    reference: Reference,
-    kp: npt.ArrayLike,
-    kd: npt.ArrayLike,
-    det_min: float,
-    policy: str,
-) -> Controller: ...
-def energy_swing_up(
-    model: Model, q_top: Sequence[float], k1: float, k2: float, k3: float, u_max: float
-) -> Controller: ...
+def controller_kinds() -> list[str]:
+    """The names of the registered native controller kinds."""
+
+def check_controller_params(kind: str, params: dict[str, Any]) -> None:
+    """Checks the given parameters of `kind` (types, choices, bounds) without building."""
+
+def controller_schema(kind: str) -> dict[str, Any]:
+    """`{"name", "doc", "needs_model", "params": [{"name", "unit", "doc", "type", "required",
+    "default", "choices", "bound"}]}`."""
+
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
-def saturated(inner: Controller, u_min: Sequence[float], u_max: Sequence[float]) -> Controller: ...
-def switching(first: Controller, second: Controller, condition: SwitchCondition) -> Controller: ...
-def seed_backstepping(model: Model, k1: float, k2: float, k3: float, k4: float) -> Controller: ...
-def flexible_joint_backstepping(
-    link_inertia: float,
-    motor_inertia: float,
-    stiffness: float,
-    mgl: float,
-    gains: Sequence[float],
-    q1_ref: float,
-) -> Controller: ...
-def luenberger_observer(
-    *,
-    nx: int,
-    nu: int,
-    a: npt.ArrayLike,
-    b: npt.ArrayLike,
-    c: npt.ArrayLike,
-    l: npt.ArrayLike,
-    c_meas: npt.ArrayLike,
-    k: npt.ArrayLike,
-    x_op: Sequence[float],
-    u_op: Sequence[float],
-    wrap: Sequence[bool],
-    xhat0: Sequence[float],
-    u_min: Sequence[float],
-    u_max: Sequence[float],
-    noise_std: Sequence[float],
-    seed: int,
-    period: float,
-) -> Controller: ...
 def rollout(
     models: Sequence[Model],
     controller: Controller | Callable[[float, _F64], Any],

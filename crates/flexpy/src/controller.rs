@@ -1,22 +1,19 @@
-//! Native controllers: one Python class, `Controller`, around `Arc<dyn Controller>`. The
-//! constructors check shapes and values and raise `ValueError` naming the argument.
+//! Native controllers: one Python class, `Controller`, around `Arc<dyn Controller>`, built by
+//! the generic `build_controller` (`registry.rs`) for any kind of the registry.
 //!
 //! A controller may carry diagnostics of its design (a Lyapunov function and the error
 //! coordinates it is built on, e.g. backstepping's `e` or `z`), evaluated by
 //! [`Controller::lyapunov`] and [`Controller::errors`] on a state or a batch of states.
 
 use crate::convert::flat_f64;
-use crate::errors::{guard, param_err};
-use flexcore::control::{self, OpenLoop, StateFeedback, ZeroInput};
+use crate::errors::guard;
+use flexcore::control;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::Arc;
 
-/// A scalar function of the state (a Lyapunov function).
-pub type ScalarFn = Arc<dyn Fn(&[f64]) -> f64 + Send + Sync>;
-/// A vector function of the state (error coordinates) and its output size.
-pub type VectorFn = (usize, Arc<dyn Fn(&[f64]) -> Vec<f64> + Send + Sync>);
+pub use flexcore::control::registry::{ScalarFn, VectorFn};
 
 #[pyclass(frozen, module = "flexarm._flexpy")]
 pub struct Controller {
@@ -149,50 +146,4 @@ impl Controller {
         self.errors = Some(f);
         self
     }
-}
-
-/// `u = 0`.
-#[pyfunction]
-pub fn zero_input(nx: usize, nu: usize) -> Controller {
-    Controller::new(ZeroInput::new(nx, nu), "zero_input")
-}
-
-/// Prescribed inputs, `u` of shape `(1 or N, n_control_steps, nu)`.
-#[pyfunction]
-pub fn open_loop(nx: usize, u: &Bound<'_, PyAny>) -> PyResult<Controller> {
-    let (values, shape) = flat_f64(u, "u")?;
-    if shape.len() != 3 {
-        return Err(PyValueError::new_err(format!(
-            "u must have shape (N, n_control_steps, nu), got {shape:?}"
-        )));
-    }
-    guard(|| {
-        let c =
-            OpenLoop::new(nx, shape[2], shape[0], shape[1], values.into()).map_err(param_err)?;
-        Ok(Controller::new(c, "open_loop"))
-    })
-}
-
-/// `u = clamp(u_ff - K (x - x_ref), u_min, u_max)`; `gain (nu, nx)`.
-#[pyfunction]
-#[pyo3(signature = (gain, x_ref, u_ff, u_min, u_max, wrap))]
-pub fn state_feedback(
-    gain: &Bound<'_, PyAny>,
-    x_ref: Vec<f64>,
-    u_ff: Vec<f64>,
-    u_min: Vec<f64>,
-    u_max: Vec<f64>,
-    wrap: Vec<bool>,
-) -> PyResult<Controller> {
-    let (k, shape) = flat_f64(gain, "K")?;
-    if shape.len() != 2 {
-        return Err(PyValueError::new_err(format!(
-            "K must have shape (nu, nx), got {shape:?}"
-        )));
-    }
-    guard(|| {
-        let c = StateFeedback::new(shape[1], shape[0], k, x_ref, u_ff, u_min, u_max, wrap)
-            .map_err(param_err)?;
-        Ok(Controller::new(c, "state_feedback"))
-    })
 }

@@ -1,25 +1,17 @@
-//! Bindings of the controller library (`flexcore::control`): references, input shapers,
-//! switching regions, and one constructor per controller family.
+//! Bindings of the values controllers take (`flexcore::control`): references, input shapers,
+//! switching regions. The controllers themselves are built by `registry.rs`.
 //!
-//! Model-based controllers are built for whatever concrete model the `Model` wraps through
-//! `dispatch!`, so every model variant gets every controller with no code here. Arrays are
-//! taken flat (row-major) from anything numpy converts; the library checks lengths and values
-//! and its `ParamError` becomes a `ValueError` naming the field.
+//! Arrays are taken flat (row-major) from anything numpy converts; the library checks lengths
+//! and values and its `ParamError` becomes a `ValueError` naming the field.
 
-use crate::controller::Controller;
 use crate::convert::flat_f64;
 use crate::dispatch;
 use crate::errors::{guard, param_err};
 use crate::model::Model;
-use flexcore::control::{
-    self, CollocatedPfl, ComputedTorque, EnergySwingUp, FlexibleJointBackstepping,
-    FlexibleJointParams, JointPd, LuenbergerObserver, NonCollocatedPfl, ObserverSpec, Saturated,
-    SeedBackstepping, Shaper, SingularPolicy, SwitchCondition, Switching,
-};
+use flexcore::control::{self, EnergySwingUp, Shaper, SwitchCondition};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use std::sync::Arc;
 
 /// Anything numpy converts, as a flat row-major float64 vector.
 fn flat(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
@@ -280,109 +272,6 @@ impl PySwitchCondition {
     }
 }
 
-/// Collocated joint PD `Kp (q_r - q_a) + Kd (qd_r - qd_a) [+ h(q, 0)_a]`.
-#[pyfunction]
-pub fn joint_pd(
-    model: &Model,
-    reference: &PyReference,
-    kp: &Bound<'_, PyAny>,
-    kd: &Bound<'_, PyAny>,
-    gravity_compensation: bool,
-) -> PyResult<Controller> {
-    let (kp, kd) = (flat(kp, "kp")?, flat(kd, "kd")?);
-    let r = reference.inner.clone();
-    guard(|| {
-        dispatch!(&*model.inner, m => Ok(Controller::new(
-            JointPd::new(m.clone(), r, kp, kd, gravity_compensation).map_err(param_err)?,
-            "joint_pd",
-        )))
-    })
-}
-
-/// A reference-tracking law `Ty::new(model, reference, kp, kd)` built for the concrete model
-/// behind `model` (one constructor body for the laws that take exactly these arguments).
-macro_rules! reference_pd {
-    ($model:expr, $reference:expr, $kp:expr, $kd:expr, $ty:ident, $name:literal) => {{
-        let (kp, kd) = (flat($kp, "kp")?, flat($kd, "kd")?);
-        let r = $reference.inner.clone();
-        guard(|| {
-            dispatch!(&*$model.inner, m => Ok(Controller::new(
-                $ty::new(m.clone(), r, kp, kd).map_err(param_err)?,
-                $name,
-            )))
-        })
-    }};
-}
-
-/// The seed's computed torque on the rigid model (`delta = 0`).
-#[pyfunction]
-pub fn computed_torque(
-    model: &Model,
-    reference: &PyReference,
-    kp: &Bound<'_, PyAny>,
-    kd: &Bound<'_, PyAny>,
-) -> PyResult<Controller> {
-    reference_pd!(model, reference, kp, kd, ComputedTorque, "computed_torque")
-}
-
-/// Collocated partial feedback linearization with an outer PD loop.
-#[pyfunction]
-pub fn collocated_pfl(
-    model: &Model,
-    reference: &PyReference,
-    kp: &Bound<'_, PyAny>,
-    kd: &Bound<'_, PyAny>,
-) -> PyResult<Controller> {
-    reference_pd!(model, reference, kp, kd, CollocatedPfl, "collocated_pfl")
-}
-
-/// Non-collocated partial feedback linearization; `policy` is `"zero"` or `"nan"`.
-#[pyfunction]
-pub fn non_collocated_pfl(
-    model: &Model,
-    reference: &PyReference,
-    kp: &Bound<'_, PyAny>,
-    kd: &Bound<'_, PyAny>,
-    det_min: f64,
-    policy: &str,
-) -> PyResult<Controller> {
-    let (kp, kd) = (flat(kp, "kp")?, flat(kd, "kd")?);
-    let policy = match policy {
-        "zero" => SingularPolicy::ZeroAndReport,
-        "nan" => SingularPolicy::Nan,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "singular = {other:?} is invalid: expected 'zero' or 'nan'"
-            )))
-        }
-    };
-    let r = reference.inner.clone();
-    guard(|| {
-        dispatch!(&*model.inner, m => Ok(Controller::new(
-            NonCollocatedPfl::new(m.clone(), r, kp, kd, det_min, policy).map_err(param_err)?,
-            "non_collocated_pfl",
-        )))
-    })
-}
-
-/// Energy swing-up (Tedrake's form of Spong's law) with its torque limit.
-#[pyfunction]
-pub fn energy_swing_up(
-    model: &Model,
-    q_top: Vec<f64>,
-    k1: f64,
-    k2: f64,
-    k3: f64,
-    u_max: f64,
-) -> PyResult<Controller> {
-    guard(|| {
-        dispatch!(&*model.inner, m => Ok(Controller::new(
-            EnergySwingUp::new(m.clone(), &q_top, k1, k2, k3, u_max).map_err(param_err)?,
-            "energy_swing_up",
-        )))
-    })
-}
-
 /// The target energy `E_d` (J) of an energy swing-up at `q_top` on `model`.
 #[pyfunction]
 pub fn swing_up_target_energy(model: &Model, q_top: Vec<f64>) -> PyResult<f64> {
@@ -391,139 +280,6 @@ pub fn swing_up_target_energy(model: &Model, q_top: Vec<f64>) -> PyResult<f64> {
             EnergySwingUp::new(m.clone(), &q_top, 0.0, 0.0, 0.0, 1.0)
                 .map_err(param_err)?
                 .desired_energy()
-        ))
-    })
-}
-
-/// `clamp(inner(x), u_min, u_max)`.
-#[pyfunction]
-pub fn saturated(inner: &Controller, u_min: Vec<f64>, u_max: Vec<f64>) -> PyResult<Controller> {
-    guard(|| {
-        let c = Saturated::new(inner.inner.clone(), u_min, u_max).map_err(param_err)?;
-        Ok(Controller::new(c, "saturated"))
-    })
-}
-
-/// `first` until `condition` holds, then `second` (latched).
-#[pyfunction]
-pub fn switching(
-    first: &Controller,
-    second: &Controller,
-    condition: &PySwitchCondition,
-) -> PyResult<Controller> {
-    guard(|| {
-        let c = Switching::new(
-            first.inner.clone(),
-            second.inner.clone(),
-            condition.inner.clone(),
-        )
-        .map_err(param_err)?;
-        Ok(Controller::new(c, "switching"))
-    })
-}
-
-/// The seed's backstepping sketch; carries `lyapunov` and `errors` `[e1, e2, e3, e4]`.
-#[pyfunction]
-pub fn seed_backstepping(
-    model: &Model,
-    k1: f64,
-    k2: f64,
-    k3: f64,
-    k4: f64,
-) -> PyResult<Controller> {
-    guard(|| {
-        dispatch!(&*model.inner, m => {
-            let c = Arc::new(SeedBackstepping::new(m.clone(), k1, k2, k3, k4).map_err(param_err)?);
-            let (cv, ce) = (c.clone(), c.clone());
-            Ok(Controller::from_arc(c, "seed_backstepping")
-                .with_lyapunov(Arc::new(move |x| cv.lyapunov(x)))
-                .with_errors((4, Arc::new(move |x| ce.errors(x).to_vec()))))
-        })
-    })
-}
-
-/// Full backstepping for the single-link flexible-joint arm; `lyapunov` and `errors` (`z`).
-#[pyfunction]
-#[allow(clippy::too_many_arguments)]
-pub fn flexible_joint_backstepping(
-    link_inertia: f64,
-    motor_inertia: f64,
-    stiffness: f64,
-    mgl: f64,
-    gains: [f64; 4],
-    q1_ref: f64,
-) -> PyResult<Controller> {
-    guard(|| {
-        let p = FlexibleJointParams {
-            link_inertia,
-            motor_inertia,
-            stiffness,
-            mgl,
-        };
-        let c = Arc::new(FlexibleJointBackstepping::new(p, gains, q1_ref).map_err(param_err)?);
-        let (cv, ce) = (c.clone(), c.clone());
-        Ok(Controller::from_arc(c, "flexible_joint_backstepping")
-            .with_lyapunov(Arc::new(move |x| cv.lyapunov(x)))
-            .with_errors((4, Arc::new(move |x| ce.z(x).to_vec()))))
-    })
-}
-
-/// Luenberger observer with state feedback on the estimate (all matrices row-major).
-#[pyfunction]
-#[pyo3(signature = (*, nx, nu, a, b, c, l, c_meas, k, x_op, u_op, wrap, xhat0, u_min, u_max, noise_std, seed, period))]
-#[allow(clippy::too_many_arguments)]
-pub fn luenberger_observer(
-    nx: usize,
-    nu: usize,
-    a: &Bound<'_, PyAny>,
-    b: &Bound<'_, PyAny>,
-    c: &Bound<'_, PyAny>,
-    l: &Bound<'_, PyAny>,
-    c_meas: &Bound<'_, PyAny>,
-    k: &Bound<'_, PyAny>,
-    x_op: Vec<f64>,
-    u_op: Vec<f64>,
-    wrap: Vec<bool>,
-    xhat0: Vec<f64>,
-    u_min: Vec<f64>,
-    u_max: Vec<f64>,
-    noise_std: Vec<f64>,
-    seed: u64,
-    period: f64,
-) -> PyResult<Controller> {
-    let (a, ashape) = flat_f64(a, "A")?;
-    let (c, cshape) = flat_f64(c, "C")?;
-    if ashape.len() != 2 || cshape.len() != 2 {
-        return Err(PyValueError::new_err(format!(
-            "A and C must be 2-D, got shapes {ashape:?}, {cshape:?}"
-        )));
-    }
-    let (n, ny) = (ashape[0], cshape[0]);
-    let spec = ObserverSpec {
-        nx,
-        nu,
-        n,
-        ny,
-        a,
-        b: flat(b, "B")?,
-        c,
-        l: flat(l, "L")?,
-        c_meas: flat(c_meas, "C_meas")?,
-        k: flat(k, "K")?,
-        x_op,
-        u_op,
-        wrap,
-        xhat0,
-        u_min,
-        u_max,
-        noise_std,
-        seed,
-        period,
-    };
-    guard(|| {
-        Ok(Controller::new(
-            LuenbergerObserver::new(spec).map_err(param_err)?,
-            "luenberger_observer",
         ))
     })
 }

@@ -11,6 +11,7 @@ mod controllers_lib;
 mod convert;
 mod errors;
 mod model;
+mod registry;
 mod rollout;
 mod spec;
 
@@ -29,29 +30,17 @@ fn _flexpy(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::planar_chain, m)?)?;
     m.add_function(wrap_pyfunction!(model::flexible_joint_arm, m)?)?;
     m.add_function(wrap_pyfunction!(model::modal_parts, m)?)?;
-    m.add_function(wrap_pyfunction!(controller::zero_input, m)?)?;
-    m.add_function(wrap_pyfunction!(controller::open_loop, m)?)?;
-    m.add_function(wrap_pyfunction!(controller::state_feedback, m)?)?;
     m.add_class::<controllers_lib::PyReference>()?;
     m.add_class::<controllers_lib::PyShaper>()?;
     m.add_class::<controllers_lib::PySwitchCondition>()?;
-    m.add_function(wrap_pyfunction!(controllers_lib::joint_pd, m)?)?;
-    m.add_function(wrap_pyfunction!(controllers_lib::computed_torque, m)?)?;
-    m.add_function(wrap_pyfunction!(controllers_lib::collocated_pfl, m)?)?;
-    m.add_function(wrap_pyfunction!(controllers_lib::non_collocated_pfl, m)?)?;
-    m.add_function(wrap_pyfunction!(controllers_lib::energy_swing_up, m)?)?;
     m.add_function(wrap_pyfunction!(
         controllers_lib::swing_up_target_energy,
         m
     )?)?;
-    m.add_function(wrap_pyfunction!(controllers_lib::saturated, m)?)?;
-    m.add_function(wrap_pyfunction!(controllers_lib::switching, m)?)?;
-    m.add_function(wrap_pyfunction!(controllers_lib::seed_backstepping, m)?)?;
-    m.add_function(wrap_pyfunction!(
-        controllers_lib::flexible_joint_backstepping,
-        m
-    )?)?;
-    m.add_function(wrap_pyfunction!(controllers_lib::luenberger_observer, m)?)?;
+    m.add_function(wrap_pyfunction!(registry::build_controller, m)?)?;
+    m.add_function(wrap_pyfunction!(registry::controller_kinds, m)?)?;
+    m.add_function(wrap_pyfunction!(registry::check_controller_params, m)?)?;
+    m.add_function(wrap_pyfunction!(registry::controller_schema, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::rollout, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::recorded_bytes, m)?)?;
     Ok(())

@@ -1,8 +1,12 @@
 """Controllers: plain Python descriptions that build their Rust twins for a model.
 
 A controller object is independent of any model until `flexarm.rollout` calls its
-`build(model)`, which checks its sizes against the model and returns the native controller
-(model-based laws carry a copy of the model they were built for).
+`build(model)`, which returns the native controller (model-based laws carry a copy of the
+model they were built for). The native kinds are described once in Rust
+(`flexcore::control::KINDS`): each class here names its `kind`, and `Class.schema()` (or
+`flexarm._flexpy.controller_schema(kind)`) gives its parameters with units, defaults and
+bounds. One module per family, as in `flexcore::control`: `basic`, `pd`, `computed_torque`,
+`pfl`, `swing_up`, `backstepping`, `combinators`, `observer`, `shaping`.
 
 * Basic: `ZeroInput`, `OpenLoop(u)`, `StateFeedback(K, x_ref, u_ff, u_max, wrap_angles)`,
   `Callback(fn)` (a Python callable `(t, x (N, nx)) -> u (N, nu)` on the whole batch).
@@ -24,35 +28,16 @@ A controller object is independent of any model until `flexarm.rollout` calls it
 from __future__ import annotations
 
 from ..references import Reference, Shaper
-from ._basic import Callback, Controller, OpenLoop, StateFeedback, ZeroInput
-from ._library import (
-    CollocatedPFL,
-    ComputedTorque,
-    EnergySwingUp,
-    FlexibleJointBackstepping,
-    JointPD,
-    JointPDStrainFeedback,
-    NonCollocatedPFL,
-    Saturated,
-    SeedBackstepping,
-    SwitchCondition,
-    Switching,
-    ball,
-    quadratic,
-)
-from ._observer import LuenbergerObserver, Observer, observer_gain
-from ._swing_up import swing_up_and_balance
-
-
-def ZVShaper(omega_n: float, zeta: float = 0.0) -> Shaper:  # noqa: N802 - a class-like factory
-    """`Shaper.zv(omega_n, zeta)`: zero-vibration shaper for a mode (rad/s, damping ratio)."""
-    return Shaper.zv(omega_n, zeta)
-
-
-def ZVDShaper(omega_n: float, zeta: float = 0.0) -> Shaper:  # noqa: N802
-    """`Shaper.zvd(omega_n, zeta)`: zero-vibration-derivative shaper."""
-    return Shaper.zvd(omega_n, zeta)
-
+from ._base import Controller, NativeController
+from .backstepping import FlexibleJointBackstepping, SeedBackstepping
+from .basic import Callback, OpenLoop, StateFeedback, ZeroInput
+from .combinators import Saturated, SwitchCondition, Switching, ball, quadratic
+from .computed_torque import ComputedTorque
+from .observer import LuenbergerObserver, Observer, observer_gain
+from .pd import JointPD, JointPDStrainFeedback
+from .pfl import CollocatedPFL, NonCollocatedPFL
+from .shaping import ZVDShaper, ZVShaper
+from .swing_up import EnergySwingUp, swing_up_and_balance
 
 __all__ = [
     "Callback",
@@ -64,6 +49,7 @@ __all__ = [
     "JointPD",
     "JointPDStrainFeedback",
     "LuenbergerObserver",
+    "NativeController",
     "NonCollocatedPFL",
     "Observer",
     "OpenLoop",

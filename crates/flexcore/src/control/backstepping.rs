@@ -309,3 +309,120 @@ impl Controller for FlexibleJointBackstepping {
         Box::new(FlexJointInstance(self))
     }
 }
+
+use super::registry::{Bound, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use std::sync::Arc;
+
+/// Registry description of [`SeedBackstepping`].
+pub const SEED_BACKSTEPPING: KindSpec = KindSpec {
+    name: "seed_backstepping",
+    doc: "The seed's backstepping sketch for the Acrobot, as written (regulates theta2 only; \
+          cannot balance). Carries lyapunov and errors [e1, e2, e3, e4].",
+    needs_model: true,
+    params: &[
+        ParamSpec::new("k1", ParamType::Real, "1/s", "e2 = theta1' + k1 e1")
+            .default(ParamDefault::Real(1.0))
+            .bound(Bound::Above(0.0)),
+        ParamSpec::new(
+            "k2",
+            ParamType::Real,
+            "1/s",
+            "link-1 step gain (unused: link 1 has no actuator)",
+        )
+        .default(ParamDefault::Real(1.0))
+        .bound(Bound::Above(0.0)),
+        ParamSpec::new("k3", ParamType::Real, "1/s", "e4 = theta2' + k3 e3")
+            .default(ParamDefault::Real(10.0))
+            .bound(Bound::Above(0.0)),
+        ParamSpec::new("k4", ParamType::Real, "1/s", "tau = k4 e4 + compensation")
+            .default(ParamDefault::Real(10.0))
+            .bound(Bound::Above(0.0)),
+    ],
+};
+
+/// Builds [`SEED_BACKSTEPPING`] for `model`.
+pub fn build_seed_backstepping<M: Mechanism + Clone + 'static>(
+    model: &M,
+    p: &Params,
+) -> Result<Built, ParamError> {
+    let c = Arc::new(SeedBackstepping::new(
+        model.clone(),
+        p.real("k1")?,
+        p.real("k2")?,
+        p.real("k3")?,
+        p.real("k4")?,
+    )?);
+    let (cv, ce) = (c.clone(), c.clone());
+    Ok(Built {
+        controller: c,
+        lyapunov: Some(Arc::new(move |x| cv.lyapunov(x))),
+        errors: Some((4, Arc::new(move |x| ce.errors(x).to_vec()))),
+    })
+}
+
+/// Registry description of [`FlexibleJointBackstepping`].
+pub const FLEXIBLE_JOINT_BACKSTEPPING: KindSpec = KindSpec {
+    name: "flexible_joint_backstepping",
+    doc: "Full backstepping for Spong's single-link flexible-joint arm; global exponential \
+          convergence. Carries lyapunov and errors z.",
+    needs_model: false,
+    params: &[
+        ParamSpec::new("link_inertia", ParamType::Real, "kg m^2", "link inertia I")
+            .bound(Bound::Above(0.0)),
+        ParamSpec::new(
+            "motor_inertia",
+            ParamType::Real,
+            "kg m^2",
+            "motor rotor inertia J",
+        )
+        .bound(Bound::Above(0.0)),
+        ParamSpec::new("stiffness", ParamType::Real, "N m/rad", "joint stiffness k")
+            .bound(Bound::Above(0.0)),
+        ParamSpec::new(
+            "mgl",
+            ParamType::Real,
+            "N m",
+            "gravity torque amplitude m g l",
+        )
+        .bound(Bound::AtLeast(0.0)),
+        ParamSpec::new(
+            "gains",
+            ParamType::Vector,
+            "1/s",
+            "(c1, c2, c3, c4), each > 0",
+        )
+        .bound(Bound::Above(0.0)),
+        ParamSpec::new("q1_ref", ParamType::Real, "rad", "link set point")
+            .default(ParamDefault::Real(0.0))
+            .bound(Bound::Finite),
+    ],
+};
+
+/// Builds [`FLEXIBLE_JOINT_BACKSTEPPING`].
+pub fn build_flexible_joint_backstepping(p: &Params) -> Result<Built, ParamError> {
+    let g = p.vector("gains")?;
+    let gains: [f64; 4] = g.as_slice().try_into().map_err(|_| {
+        ParamError::new(
+            "gains",
+            format!("{} entries", g.len()),
+            "4 entries (c1, c2, c3, c4)",
+        )
+    })?;
+    let params = FlexibleJointParams {
+        link_inertia: p.real("link_inertia")?,
+        motor_inertia: p.real("motor_inertia")?,
+        stiffness: p.real("stiffness")?,
+        mgl: p.real("mgl")?,
+    };
+    let c = Arc::new(FlexibleJointBackstepping::new(
+        params,
+        gains,
+        p.real("q1_ref")?,
+    )?);
+    let (cv, ce) = (c.clone(), c.clone());
+    Ok(Built {
+        controller: c,
+        lyapunov: Some(Arc::new(move |x| cv.lyapunov(x))),
+        errors: Some((4, Arc::new(move |x| ce.z(x).to_vec()))),
+    })
+}

@@ -239,3 +239,97 @@ impl Controller for StateFeedback {
         Some(self)
     }
 }
+
+use super::registry::{Built, KindSpec, ParamSpec, ParamType, Params};
+
+/// Registry description of [`ZeroInput`].
+pub const ZERO_INPUT: KindSpec = KindSpec {
+    name: "zero_input",
+    doc: "u = 0: passive motion.",
+    needs_model: false,
+    params: &[
+        ParamSpec::new("nx", ParamType::Count, "", "state size"),
+        ParamSpec::new("nu", ParamType::Count, "", "input size"),
+    ],
+};
+
+/// Builds [`ZERO_INPUT`].
+pub fn build_zero_input(p: &Params) -> Result<Built, ParamError> {
+    Ok(Built::new(ZeroInput::new(
+        p.count("nx")? as usize,
+        p.count("nu")? as usize,
+    )))
+}
+
+/// Registry description of [`OpenLoop`].
+pub const OPEN_LOOP: KindSpec = KindSpec {
+    name: "open_loop",
+    doc: "Prescribed inputs, one row per rollout (or one shared), the last value held.",
+    needs_model: false,
+    params: &[
+        ParamSpec::new("nx", ParamType::Count, "", "state size"),
+        ParamSpec::new(
+            "u",
+            ParamType::Array,
+            "N m",
+            "inputs (1 or N, n_control_steps, nu)",
+        ),
+    ],
+};
+
+/// Builds [`OPEN_LOOP`].
+pub fn build_open_loop(p: &Params) -> Result<Built, ParamError> {
+    let (values, shape) = p.array("u")?;
+    let [rows, steps, nu] = shape else {
+        return Err(ParamError::new(
+            "u",
+            format!("shape {}", super::registry::shape_str(shape)),
+            "shape (N, n_control_steps, nu)",
+        ));
+    };
+    let c = OpenLoop::new(p.count("nx")? as usize, *nu, *rows, *steps, values.into())?;
+    Ok(Built::new(c))
+}
+
+/// Registry description of [`StateFeedback`].
+pub const STATE_FEEDBACK: KindSpec = KindSpec {
+    name: "state_feedback",
+    doc: "u = clamp(u_ff - K (x - x_ref), u_min, u_max), angle errors wrapped where asked.",
+    needs_model: false,
+    params: &[
+        ParamSpec::new("K", ParamType::Matrix, "N m per state unit", "K (nu, nx)"),
+        ParamSpec::new("x_ref", ParamType::Vector, "state units", "(nx,)"),
+        ParamSpec::new("u_ff", ParamType::Vector, "N m", "feedforward (nu,)"),
+        ParamSpec::new("u_min", ParamType::PerInput, "N m", "lower limit (nu,)"),
+        ParamSpec::new("u_max", ParamType::PerInput, "N m", "upper limit (nu,)"),
+        ParamSpec::new(
+            "wrap",
+            ParamType::Flags,
+            "",
+            "(nx,): wrap that state's error into [-pi, pi)",
+        ),
+    ],
+};
+
+/// Builds [`STATE_FEEDBACK`].
+pub fn build_state_feedback(p: &Params) -> Result<Built, ParamError> {
+    let (k, shape) = p.array("K")?;
+    let [nu, nx] = shape else {
+        return Err(ParamError::new(
+            "K",
+            format!("shape {}", super::registry::shape_str(shape)),
+            "shape (nu, nx)",
+        ));
+    };
+    let c = StateFeedback::new(
+        *nx,
+        *nu,
+        k.to_vec(),
+        p.vector("x_ref")?,
+        p.vector("u_ff")?,
+        p.per_input("u_min", *nu, f64::NEG_INFINITY)?,
+        p.per_input("u_max", *nu, f64::INFINITY)?,
+        p.flags("wrap")?,
+    )?;
+    Ok(Built::new(c))
+}

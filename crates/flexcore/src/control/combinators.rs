@@ -279,3 +279,79 @@ impl Controller for Switching {
         self.second.check_batch(n, steps)
     }
 }
+
+use super::registry::{Built, KindSpec, ParamSpec, ParamType, Params};
+
+/// Registry description of [`Saturated`].
+pub const SATURATED: KindSpec = KindSpec {
+    name: "saturated",
+    doc: "u = clamp(inner(x), u_min, u_max) elementwise.",
+    needs_model: false,
+    params: &[
+        ParamSpec::new(
+            "inner",
+            ParamType::Controller,
+            "",
+            "the controller whose output is limited",
+        ),
+        ParamSpec::new(
+            "u_max",
+            ParamType::PerInput,
+            "N m",
+            "upper limit; +inf where omitted",
+        )
+        .optional(),
+        ParamSpec::new(
+            "u_min",
+            ParamType::PerInput,
+            "N m",
+            "lower limit; -u_max where omitted",
+        )
+        .optional(),
+    ],
+};
+
+/// Builds [`SATURATED`].
+pub fn build_saturated(p: &Params) -> Result<Built, ParamError> {
+    let inner = p.controller("inner")?;
+    let nu = inner.nu();
+    let u_max = p.per_input("u_max", nu, f64::INFINITY)?;
+    let u_min = if p.has("u_min") {
+        p.per_input("u_min", nu, f64::NEG_INFINITY)?
+    } else {
+        u_max.iter().map(|v| -v).collect()
+    };
+    Ok(Built::new(Saturated::new(inner, u_min, u_max)?))
+}
+
+/// Registry description of [`Switching`].
+pub const SWITCHING: KindSpec = KindSpec {
+    name: "switching",
+    doc: "first until the state enters condition, then second for the rest of the rollout \
+          (latched; second is reset with the state at the switch).",
+    needs_model: false,
+    params: &[
+        ParamSpec::new(
+            "first",
+            ParamType::Controller,
+            "",
+            "the controller until the switch",
+        ),
+        ParamSpec::new(
+            "second",
+            ParamType::Controller,
+            "",
+            "the controller from the switch on",
+        ),
+        ParamSpec::new("condition", ParamType::Region, "", "where to hand over"),
+    ],
+};
+
+/// Builds [`SWITCHING`].
+pub fn build_switching(p: &Params) -> Result<Built, ParamError> {
+    Ok(Built::new(Switching::new(
+        p.controller("first")?,
+        p.controller("second")?,
+        p.region("condition")?,
+    )?))
+}

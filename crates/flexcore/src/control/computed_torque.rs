@@ -128,3 +128,42 @@ impl<M: Mechanism> Controller for ComputedTorque<M> {
         })
     }
 }
+
+use super::registry::{Built, KindSpec, ParamSpec, ParamType, Params};
+
+/// Registry description of [`ComputedTorque`].
+pub const COMPUTED_TORQUE: KindSpec = KindSpec {
+    name: "computed_torque",
+    doc: "The seed's computed torque on the rigid model (modal coordinates set to 0); every \
+          joint actuated.",
+    needs_model: true,
+    params: &[
+        ParamSpec::new("reference", ParamType::Reference, "rad", "over all joints"),
+        ParamSpec::new(
+            "kp",
+            ParamType::Gain,
+            "1/s^2",
+            "proportional gain: number, (n,) or (n, n)",
+        ),
+        ParamSpec::new(
+            "kd",
+            ParamType::Gain,
+            "1/s",
+            "derivative gain: number, (n,) or (n, n)",
+        ),
+    ],
+};
+
+/// Builds [`COMPUTED_TORQUE`] for `model`.
+pub fn build_computed_torque<M: Mechanism + Clone + 'static>(
+    model: &M,
+    p: &Params,
+) -> Result<Built, ParamError> {
+    let n = model.n_joints();
+    Ok(Built::new(ComputedTorque::new(
+        model.clone(),
+        p.reference("reference")?,
+        p.gain("kp", n)?,
+        p.gain("kd", n)?,
+    )?))
+}

@@ -22,6 +22,9 @@
 //! * [`observer`]: Luenberger observer output feedback with reproducible measurement noise.
 //! * [`combinators`]: saturation of any controller, latched switching between two.
 //! * [`StateFeedback`], [`OpenLoop`], [`ZeroInput`]: the basic laws.
+//! * [`registry`]: every kind's description (name, doc, parameters) and the generic
+//!   `build` / `build_free`; a new kind is one `KindSpec` and one `build` function next to its
+//!   law, and one line in the `registry!` below.
 //!
 //! Faults: an instance that meets a condition it cannot handle (singular coupling, a mass
 //! matrix that lost definiteness) records a [`ControlFault`], readable with
@@ -37,6 +40,7 @@ pub mod observer;
 pub mod pd;
 pub mod pfl;
 pub mod reference;
+pub mod registry;
 pub mod shaping;
 pub mod swing_up;
 
@@ -52,6 +56,69 @@ pub use shaping::Shaper;
 pub use swing_up::EnergySwingUp;
 
 use crate::error::{ModelError, ParamError};
+use crate::model::Mechanism;
+use registry::{Built, KindSpec, Params};
+
+/// The registry: one line per native controller kind, its description and its `build`.
+/// Model-free kinds are built from their parameters alone, model-based ones for a model.
+macro_rules! registry {
+    (free: [$($fs:path => $fb:path),* $(,)?], model: [$($ms:path => $mb:path),* $(,)?] $(,)?) => {
+        /// Every native controller kind, in registry order.
+        pub const KINDS: &[&KindSpec] = &[$(&$fs,)* $(&$ms,)*];
+
+        /// Builds a model-free kind from validated parameters.
+        pub fn build_free(p: &Params) -> Result<Built, ParamError> {
+            $(if p.kind.name == $fs.name {
+                return $fb(p);
+            })*
+            Err(ParamError::new("kind", p.kind.name, "a model-free controller kind"))
+        }
+
+        /// Builds a model-based kind for `model` from validated parameters.
+        pub fn build<M: Mechanism + Clone + 'static>(model: &M, p: &Params) -> Result<Built, ParamError> {
+            $(if p.kind.name == $ms.name {
+                return $mb(model, p);
+            })*
+            Err(ParamError::new("kind", p.kind.name, "a model-based controller kind"))
+        }
+    };
+}
+
+registry! {
+    free: [
+        basic::ZERO_INPUT => basic::build_zero_input,
+        basic::OPEN_LOOP => basic::build_open_loop,
+        basic::STATE_FEEDBACK => basic::build_state_feedback,
+        combinators::SATURATED => combinators::build_saturated,
+        combinators::SWITCHING => combinators::build_switching,
+        backstepping::FLEXIBLE_JOINT_BACKSTEPPING => backstepping::build_flexible_joint_backstepping,
+        observer::LUENBERGER_OBSERVER => observer::build_luenberger_observer,
+    ],
+    model: [
+        pd::JOINT_PD => pd::build_joint_pd,
+        computed_torque::COMPUTED_TORQUE => computed_torque::build_computed_torque,
+        pfl::COLLOCATED_PFL => pfl::build_collocated_pfl,
+        pfl::NON_COLLOCATED_PFL => pfl::build_non_collocated_pfl,
+        swing_up::ENERGY_SWING_UP => swing_up::build_energy_swing_up,
+        backstepping::SEED_BACKSTEPPING => backstepping::build_seed_backstepping,
+    ],
+}
+
+/// The description of the kind called `name`.
+pub fn kind(name: &str) -> Result<&'static KindSpec, ParamError> {
+    KINDS
+        .iter()
+        .copied()
+        .find(|k| k.name == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = KINDS.iter().map(|k| k.name).collect();
+            ParamError::new(
+                "kind",
+                format!("{name:?}"),
+                format!("one of {}", names.join(", ")),
+            )
+        })
+}
 
 /// A condition a controller instance met during a rollout and could not handle, e.g. a
 /// singular inertial coupling in non-collocated partial feedback linearization. The instance

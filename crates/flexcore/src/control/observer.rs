@@ -288,3 +288,108 @@ impl Controller for LuenbergerObserver {
         Box::new(self.make_instance())
     }
 }
+
+use super::registry::{Bound, Built, KindSpec, ParamSpec, ParamType, Params};
+
+/// Registry description of [`LuenbergerObserver`] (all matrices row-major).
+pub const LUENBERGER_OBSERVER: KindSpec = KindSpec {
+    name: "luenberger_observer",
+    doc: "Output feedback through a Luenberger observer in deviation coordinates, integrated \
+          exactly over each control period, with reproducible measurement noise.",
+    needs_model: false,
+    params: &[
+        ParamSpec::new("nx", ParamType::Count, "", "plant state size"),
+        ParamSpec::new("nu", ParamType::Count, "", "plant input size"),
+        ParamSpec::new("A", ParamType::Matrix, "1/s", "observer model (n, n)"),
+        ParamSpec::new("B", ParamType::Matrix, "", "observer model (n, nu)"),
+        ParamSpec::new("C", ParamType::Matrix, "", "observer outputs (ny, n)"),
+        ParamSpec::new("L", ParamType::Matrix, "", "observer gain (n, ny)"),
+        ParamSpec::new(
+            "C_meas",
+            ParamType::Matrix,
+            "",
+            "measurements of the plant state (ny, nx)",
+        ),
+        ParamSpec::new(
+            "K",
+            ParamType::Matrix,
+            "",
+            "state feedback on the estimate (nu, n)",
+        ),
+        ParamSpec::new(
+            "x_op",
+            ParamType::Vector,
+            "state units",
+            "plant operating point (nx,)",
+        ),
+        ParamSpec::new(
+            "u_op",
+            ParamType::Vector,
+            "N m",
+            "input operating point (nu,)",
+        ),
+        ParamSpec::new(
+            "wrap",
+            ParamType::Flags,
+            "",
+            "(nx,): wrap that deviation into [-pi, pi)",
+        ),
+        ParamSpec::new("xhat0", ParamType::Vector, "", "initial estimate (n,)"),
+        ParamSpec::new("u_min", ParamType::PerInput, "N m", "lower limit (nu,)"),
+        ParamSpec::new("u_max", ParamType::PerInput, "N m", "upper limit (nu,)"),
+        ParamSpec::new(
+            "noise_std",
+            ParamType::Vector,
+            "units of y",
+            "measurement noise (ny,)",
+        ),
+        ParamSpec::new("seed", ParamType::Count, "", "noise seed"),
+        ParamSpec::new(
+            "period",
+            ParamType::Real,
+            "s",
+            "control period control_every * dt",
+        )
+        .bound(Bound::Above(0.0)),
+    ],
+};
+
+/// Builds [`LUENBERGER_OBSERVER`].
+pub fn build_luenberger_observer(p: &Params) -> Result<Built, ParamError> {
+    let (a, ashape) = p.array("A")?;
+    let (c, cshape) = p.array("C")?;
+    let (&[n, _], &[ny, _]) = (ashape, cshape) else {
+        return Err(ParamError::new(
+            "A, C",
+            format!(
+                "shapes {}, {}",
+                super::registry::shape_str(ashape),
+                super::registry::shape_str(cshape)
+            ),
+            "2-D arrays",
+        ));
+    };
+    let nu = p.count("nu")? as usize;
+    let spec = ObserverSpec {
+        nx: p.count("nx")? as usize,
+        nu,
+        n,
+        ny,
+        a: a.to_vec(),
+        b: p.vector("B")?,
+        c: c.to_vec(),
+        l: p.vector("L")?,
+        c_meas: p.vector("C_meas")?,
+        k: p.vector("K")?,
+        x_op: p.vector("x_op")?,
+        u_op: p.vector("u_op")?,
+        wrap: p.flags("wrap")?,
+        xhat0: p.vector("xhat0")?,
+        u_min: p.per_input("u_min", nu, f64::NEG_INFINITY)?,
+        u_max: p.per_input("u_max", nu, f64::INFINITY)?,
+        noise_std: p.vector("noise_std")?,
+        seed: p.count("seed")?,
+        period: p.real("period")?,
+    };
+    Ok(Built::new(LuenbergerObserver::new(spec)?))
+}

@@ -102,3 +102,55 @@ impl<M: Mechanism> Controller for JointPd<M> {
         })
     }
 }
+
+use super::registry::{Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+
+/// Registry description of [`JointPd`].
+pub const JOINT_PD: KindSpec = KindSpec {
+    name: "joint_pd",
+    doc: "Collocated joint PD, one loop per input on the joint it drives, optional gravity \
+          compensation h(q, 0).",
+    needs_model: true,
+    params: &[
+        ParamSpec::new(
+            "reference",
+            ParamType::Reference,
+            "rad",
+            "over the nu actuated joints, in input order",
+        ),
+        ParamSpec::new(
+            "kp",
+            ParamType::PerInput,
+            "N m/rad",
+            "proportional gain, >= 0",
+        ),
+        ParamSpec::new(
+            "kd",
+            ParamType::PerInput,
+            "N m s/rad",
+            "derivative gain, >= 0",
+        ),
+        ParamSpec::new(
+            "gravity_compensation",
+            ParamType::Bool,
+            "",
+            "add the bias h(q, 0) on the actuated joints",
+        )
+        .default(ParamDefault::Bool(false)),
+    ],
+};
+
+/// Builds [`JOINT_PD`] for `model`.
+pub fn build_joint_pd<M: Mechanism + Clone + 'static>(
+    model: &M,
+    p: &Params,
+) -> Result<Built, ParamError> {
+    let nu = model.nu();
+    Ok(Built::new(JointPd::new(
+        model.clone(),
+        p.reference("reference")?,
+        p.per_input("kp", nu, 0.0)?,
+        p.per_input("kd", nu, 0.0)?,
+        p.flag("gravity_compensation")?,
+    )?))
+}

@@ -462,3 +462,110 @@ impl<M: Mechanism> Controller for NonCollocatedPfl<M> {
         })
     }
 }
+
+use super::registry::{Bound, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+
+/// Registry description of [`CollocatedPfl`].
+pub const COLLOCATED_PFL: KindSpec = KindSpec {
+    name: "collocated_pfl",
+    doc: "Collocated partial feedback linearization (Spong 1994) with an outer PD loop on the \
+          actuated joints.",
+    needs_model: true,
+    params: &[
+        ParamSpec::new(
+            "reference",
+            ParamType::Reference,
+            "rad",
+            "over the actuated joints, in input order",
+        ),
+        ParamSpec::new(
+            "kp",
+            ParamType::Gain,
+            "1/s^2",
+            "proportional gain: number, (nu,) or (nu, nu)",
+        ),
+        ParamSpec::new(
+            "kd",
+            ParamType::Gain,
+            "1/s",
+            "derivative gain: number, (nu,) or (nu, nu)",
+        ),
+    ],
+};
+
+/// Builds [`COLLOCATED_PFL`] for `model`.
+pub fn build_collocated_pfl<M: Mechanism + Clone + 'static>(
+    model: &M,
+    p: &Params,
+) -> Result<Built, ParamError> {
+    let n = model.nu();
+    Ok(Built::new(CollocatedPfl::new(
+        model.clone(),
+        p.reference("reference")?,
+        p.gain("kp", n)?,
+        p.gain("kd", n)?,
+    )?))
+}
+
+/// Registry description of [`NonCollocatedPfl`].
+pub const NON_COLLOCATED_PFL: KindSpec = KindSpec {
+    name: "non_collocated_pfl",
+    doc: "Non-collocated partial feedback linearization (Spong 1994): an outer PD loop on as \
+          many passive coordinates as inputs; needs M_pa invertible.",
+    needs_model: true,
+    params: &[
+        ParamSpec::new(
+            "reference",
+            ParamType::Reference,
+            "rad",
+            "over the passive coordinates",
+        ),
+        ParamSpec::new(
+            "kp",
+            ParamType::Gain,
+            "1/s^2",
+            "proportional gain: number, (nu,) or (nu, nu)",
+        ),
+        ParamSpec::new(
+            "kd",
+            ParamType::Gain,
+            "1/s",
+            "derivative gain: number, (nu,) or (nu, nu)",
+        ),
+        ParamSpec::new(
+            "det_min",
+            ParamType::Real,
+            "kg m^2 (two links)",
+            "singularity threshold on |det M_pa|",
+        )
+        .default(ParamDefault::Real(1e-9))
+        .bound(Bound::AtLeast(0.0)),
+        ParamSpec::new(
+            "singular",
+            ParamType::Choice(&["zero", "nan"]),
+            "",
+            "below det_min: output 0 for the period, or NaN (stops the rollout)",
+        )
+        .default(ParamDefault::Choice("zero")),
+    ],
+};
+
+/// Builds [`NON_COLLOCATED_PFL`] for `model`.
+pub fn build_non_collocated_pfl<M: Mechanism + Clone + 'static>(
+    model: &M,
+    p: &Params,
+) -> Result<Built, ParamError> {
+    let n = model.nu();
+    let policy = match p.text("singular")? {
+        "nan" => SingularPolicy::Nan,
+        _ => SingularPolicy::ZeroAndReport,
+    };
+    Ok(Built::new(NonCollocatedPfl::new(
+        model.clone(),
+        p.reference("reference")?,
+        p.gain("kp", n)?,
+        p.gain("kd", n)?,
+        p.real("det_min")?,
+        policy,
+    )?))
+}

@@ -137,3 +137,58 @@ impl<M: Mechanism> Controller for EnergySwingUp<M> {
         })
     }
 }
+
+use super::registry::{Bound, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+
+/// Registry description of [`EnergySwingUp`].
+pub const ENERGY_SWING_UP: KindSpec = KindSpec {
+    name: "energy_swing_up",
+    doc: "Energy swing-up of the Acrobot (Tedrake's form of Spong's law) with a torque limit; \
+          defaults are the gains tested on Spong's Acrobot.",
+    needs_model: true,
+    params: &[
+        ParamSpec::new(
+            "q_top",
+            ParamType::Vector,
+            "rad",
+            "the upright joint angles (2,)",
+        )
+        .default(ParamDefault::Optional),
+        ParamSpec::new("k1", ParamType::Real, "1/s^2", "elbow angle gain")
+            .default(ParamDefault::Real(20.0))
+            .bound(Bound::AtLeast(0.0)),
+        ParamSpec::new("k2", ParamType::Real, "1/s", "elbow rate gain")
+            .default(ParamDefault::Real(5.0))
+            .bound(Bound::AtLeast(0.0)),
+        ParamSpec::new("k3", ParamType::Real, "1/(J s)", "energy pumping gain")
+            .default(ParamDefault::Real(10.0))
+            .bound(Bound::AtLeast(0.0)),
+        ParamSpec::new("u_max", ParamType::Real, "N m", "torque limit")
+            .default(ParamDefault::Real(20.0))
+            .bound(Bound::Above(0.0)),
+    ],
+};
+
+/// `q_top`, `(pi, 0)` where omitted.
+fn q_top(p: &Params) -> Result<Vec<f64>, ParamError> {
+    if p.has("q_top") {
+        p.vector("q_top")
+    } else {
+        Ok(vec![std::f64::consts::PI, 0.0])
+    }
+}
+
+/// Builds [`ENERGY_SWING_UP`] for `model`.
+pub fn build_energy_swing_up<M: Mechanism + Clone + 'static>(
+    model: &M,
+    p: &Params,
+) -> Result<Built, ParamError> {
+    Ok(Built::new(EnergySwingUp::new(
+        model.clone(),
+        &q_top(p)?,
+        p.real("k1")?,
+        p.real("k2")?,
+        p.real("k3")?,
+        p.real("u_max")?,
+    )?))
+}

@@ -7,10 +7,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import _flexpy
 from .._validation import as_float_array, broadcast_bounds, positive_float, require_finite
 from ..models import Model
-from ._basic import Controller
+from ._base import NativeController
+from .basic import wrap_flags
 
 if TYPE_CHECKING:
     import control
@@ -54,7 +54,7 @@ def observer_gain(
     return np.ascontiguousarray(np.asarray(gain, dtype=float))
 
 
-class LuenbergerObserver(Controller):
+class LuenbergerObserver(NativeController):
     """Output feedback through a Luenberger observer, all in deviation coordinates:
 
     ```
@@ -72,6 +72,8 @@ class LuenbergerObserver(Controller):
     rollout, control step, output)`, so a batch is reproducible for any thread count.
     `wrap_angles=True` wraps the plant's joint-angle deviations to [-pi, pi).
     """
+
+    kind = "luenberger_observer"
 
     def __init__(
         self,
@@ -175,7 +177,7 @@ class LuenbergerObserver(Controller):
                 f"{period!r}"
             )
 
-    def build(self, model: Model) -> _flexpy.Controller:
+    def native_params(self, model: Model) -> dict[str, Any]:
         nx, nu, ny = model.nx, model.nu, self.C.shape[0]
         if self.B.shape[1] != nu:
             raise ValueError(f"B has {self.B.shape[1]} inputs; the model has nu = {nu}")
@@ -193,25 +195,25 @@ class LuenbergerObserver(Controller):
             if self.u_min is None
             else broadcast_bounds(self.u_min, "u_min", nu, -np.inf)
         )
-        return _flexpy.luenberger_observer(
-            nx=nx,
-            nu=nu,
-            a=self.A,
-            b=self.B,
-            c=self.C,
-            l=self.L,
-            c_meas=c_meas,
-            k=self.K,
-            x_op=[float(v) for v in x_op],
-            u_op=[float(v) for v in self.u_op],
-            wrap=[self.wrap_angles and i < model.n_joints for i in range(nx)],
-            xhat0=[float(v) for v in self.xhat0],
-            u_min=u_min,
-            u_max=u_max,
-            noise_std=[float(v) for v in self.noise_std],
-            seed=self.seed,
-            period=self.period,
-        )
+        return {
+            "nx": nx,
+            "nu": nu,
+            "A": self.A,
+            "B": self.B,
+            "C": self.C,
+            "L": self.L,
+            "C_meas": c_meas,
+            "K": self.K,
+            "x_op": x_op,
+            "u_op": self.u_op,
+            "wrap": wrap_flags(model, self.wrap_angles),
+            "xhat0": self.xhat0,
+            "u_min": u_min,
+            "u_max": u_max,
+            "noise_std": self.noise_std,
+            "seed": self.seed,
+            "period": self.period,
+        }
 
 
 Observer = LuenbergerObserver

@@ -1,4 +1,5 @@
-"""`swing_up_and_balance`: energy swing-up with a latched LQR catch."""
+"""Energy swing-up of the Acrobot (`flexcore::control::swing_up`): `EnergySwingUp`, and
+`swing_up_and_balance` (the swing-up with a latched LQR catch)."""
 
 from __future__ import annotations
 
@@ -7,10 +8,45 @@ from typing import Any
 
 import numpy as np
 
+from .. import _flexpy
 from .._validation import as_float_array, require_finite
 from ..models import Model
-from ._basic import StateFeedback
-from ._library import EnergySwingUp, Switching, quadratic
+from ._base import NativeController
+from .basic import StateFeedback
+from .combinators import Switching, quadratic
+
+
+class EnergySwingUp(NativeController):
+    """Energy swing-up of the Acrobot (R. Tedrake, *Underactuated Robotics* ch. 3, after Spong
+    1995): `E~ = E(x) - E(x_top)`, `v = -k1 wrap(q2) - k2 q2' + k3 q1' E~`, collocated PFL
+    `tau = Mbar v + hbar`, `u = clamp(tau, -u_max, u_max)`.
+
+    Defaults are the tested gains on Spong's Acrobot (`k1 = 20 /s^2`, `k2 = 5 /s`, `k3 = 10
+    /(J s)`, `u_max = 20 N m`). It only pumps energy; see `swing_up_and_balance` for the
+    LQR catch.
+    """
+
+    kind = "energy_swing_up"
+
+    def __init__(
+        self,
+        k1: float = 20.0,
+        k2: float = 5.0,
+        k3: float = 10.0,
+        u_max: float = 20.0,
+        q_top: Any = (math.pi, 0.0),
+    ) -> None:
+        self._check(k1=k1, k2=k2, k3=k3, u_max=u_max)
+        self.k1, self.k2, self.k3, self.u_max = float(k1), float(k2), float(k3), float(u_max)
+        self.q_top = [float(v) for v in as_float_array(q_top, "q_top").reshape(-1)]
+
+    def native_params(self, model: Model) -> dict[str, Any]:
+        return {"q_top": self.q_top, "k1": self.k1, "k2": self.k2, "k3": self.k3,
+                "u_max": self.u_max}  # fmt: skip
+
+    def target_energy(self, model: Model) -> float:
+        """`E_d = E(q_top, 0)` on `model` (J)."""
+        return _flexpy.swing_up_target_energy(model.native, self.q_top)
 
 
 def swing_up_and_balance(
@@ -72,4 +108,4 @@ def swing_up_and_balance(
     return ctrl
 
 
-__all__ = ["swing_up_and_balance"]
+__all__ = ["EnergySwingUp", "swing_up_and_balance"]

@@ -1,9 +1,10 @@
-"""Controllers: plain Python descriptions that build their Rust twins for a model.
+"""The basic laws (`flexcore::control::basic`): `ZeroInput`, `OpenLoop`, `StateFeedback`, and
+`Callback` (a Python callable, not native).
 
 A controller object is independent of any model until `flexarm.rollout` calls its
-`build(model)`, which checks its sizes against the model and returns the native controller.
-`Callback` wraps a Python callable `(t, x (N, nx)) -> u (N, nu)` evaluated once per control
-period on the whole batch (for prototyping; native controllers are much faster).
+`build(model)`, which returns the native controller. `Callback` wraps a Python callable
+`(t, x (N, nx)) -> u (N, nu)` evaluated once per control period on the whole batch (for
+prototyping; native controllers are much faster).
 """
 
 from __future__ import annotations
@@ -13,32 +14,31 @@ from typing import Any
 
 import numpy as np
 
-from .. import _flexpy
 from .._validation import as_float_array, broadcast_bounds, require_finite
 from ..models import Model
+from ._base import Controller, NativeController
 
 
-class Controller:
-    """Base class: `build(model)` returns the native controller (or a callable)."""
-
-    def build(self, model: Model) -> Any:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-    def check_period(self, period: float) -> None:
-        """Checks that the controller can run with control period `period` (s, `control_every
-        * dt` of the rollout); `ValueError` if not. Most laws work at any period."""
+def wrap_flags(model: Model, wrap_angles: bool) -> list[bool]:
+    """`(nx,)` flags marking the joint angles of `model` when `wrap_angles` (the native laws
+    wrap those errors into [-pi, pi))."""
+    return [bool(wrap_angles) and i < model.n_joints for i in range(model.nx)]
 
 
-class ZeroInput(Controller):
+class ZeroInput(NativeController):
     """`u = 0`: passive motion."""
 
-    def build(self, model: Model) -> _flexpy.Controller:
-        return _flexpy.zero_input(model.nx, model.nu)
+    kind = "zero_input"
+
+    def native_params(self, model: Model) -> dict[str, Any]:
+        return {"nx": model.nx, "nu": model.nu}
 
 
-class OpenLoop(Controller):
+class OpenLoop(NativeController):
     """Prescribed inputs `u` of shape `(N, T, nu)` (one row per rollout), `(T, nu)` or `(T,)`
     (shared by all rollouts); `T` control periods, the last value held past the end (N m)."""
+
+    kind = "open_loop"
 
     def __init__(self, u: Any) -> None:
         arr = as_float_array(u, "u")
@@ -51,15 +51,15 @@ class OpenLoop(Controller):
         require_finite(arr, "u")
         self.u = np.ascontiguousarray(arr)
 
-    def build(self, model: Model) -> _flexpy.Controller:
+    def native_params(self, model: Model) -> dict[str, Any]:
         if self.u.shape[2] != model.nu:
             raise ValueError(
                 f"u has {self.u.shape[2]} inputs per step; the model has nu = {model.nu}"
             )
-        return _flexpy.open_loop(model.nx, self.u)
+        return {"nx": model.nx, "u": self.u}
 
 
-class StateFeedback(Controller):
+class StateFeedback(NativeController):
     """`u = clamp(u_ff - K (x - x_ref), u_min, u_max)`.
 
     `K` `(nu, nx)` (a gain from `flexarm.lqr` or `control.place`), `x_ref` `(nx,)`, `u_ff`
@@ -67,6 +67,8 @@ class StateFeedback(Controller):
     `-u_max`). `wrap_angles=True` wraps joint-angle errors into [-pi, pi), so the upright is
     reached from any winding of the joints.
     """
+
+    kind = "state_feedback"
 
     def __init__(
         self,
@@ -90,7 +92,7 @@ class StateFeedback(Controller):
         self.u_min = u_min
         self.wrap_angles = bool(wrap_angles)
 
-    def build(self, model: Model) -> _flexpy.Controller:
+    def native_params(self, model: Model) -> dict[str, Any]:
         nu, nx = self.K.shape
         if (nu, nx) != (model.nu, model.nx):
             raise ValueError(
@@ -112,10 +114,14 @@ class StateFeedback(Controller):
         for i, (lo, hi) in enumerate(zip(u_min, u_max, strict=True)):
             if lo > hi:
                 raise ValueError(f"u_min[{i}] = {lo} > u_max[{i}] = {hi}")
-        wrap = [self.wrap_angles and i < model.n_joints for i in range(nx)]
-        return _flexpy.state_feedback(
-            self.K, [float(v) for v in x_ref], [float(v) for v in u_ff], u_min, u_max, wrap
-        )
+        return {
+            "K": self.K,
+            "x_ref": x_ref,
+            "u_ff": u_ff,
+            "u_min": u_min,
+            "u_max": u_max,
+            "wrap": wrap_flags(model, self.wrap_angles),
+        }
 
 
 class Callback(Controller):
@@ -131,4 +137,4 @@ class Callback(Controller):
         return self.fn
 
 
-__all__ = ["Callback", "Controller", "OpenLoop", "StateFeedback", "ZeroInput"]
+__all__ = ["Callback", "Controller", "OpenLoop", "StateFeedback", "ZeroInput", "wrap_flags"]

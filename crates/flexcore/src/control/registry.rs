@@ -1,0 +1,459 @@
+//! The controller registry: every native controller kind described once, next to its law.
+//!
+//! A kind is a [`KindSpec`]: its name (e.g. `joint_pd`), a doc line, and its parameters
+//! ([`ParamSpec`]: name, unit, doc, [`ParamType`], default or required, lower bound). Its
+//! family module also has a `build` function taking the validated [`Params`] (and the model,
+//! for model-based laws). `control::KINDS` lists every kind and `control::build` /
+//! `control::build_free` build one by name, so a binding needs one generic entry point and the
+//! schema (`KindSpec`) is what documentation, the Python classes and the CLI read.
+//!
+//! [`Params::new`] validates what the description says (unknown and missing names, choices,
+//! bounds); the law's constructor validates what needs the model or other parameters (sizes,
+//! definiteness). Errors are [`ParamError`]s naming the field and the value.
+
+use super::combinators::SwitchCondition;
+use super::reference::Reference;
+use super::shaping::Shaper;
+use super::Controller;
+use crate::error::ParamError;
+use std::fmt::Write as _;
+use std::sync::Arc;
+
+/// What a parameter holds. Arrays are row-major `f64`; shapes are checked by the accessor
+/// that reads them (the size often comes from the model).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamType {
+    /// A number.
+    Real,
+    /// A non-negative integer (a size or a seed).
+    Count,
+    Bool,
+    /// One of the listed strings.
+    Choice(&'static [&'static str]),
+    /// A number (broadcast) or one value per input, `(nu,)`.
+    PerInput,
+    /// A gain: a number (broadcast to a diagonal), a diagonal `(n,)` or a matrix `(n, n)`.
+    Gain,
+    /// A 1-D array.
+    Vector,
+    /// One flag per state component, `(nx,)`.
+    Flags,
+    /// A 2-D array.
+    Matrix,
+    /// An array of any rank (e.g. open-loop inputs `(N, T, nu)`).
+    Array,
+    /// A joint reference (`Reference`).
+    Reference,
+    /// An input shaper (`Shaper`).
+    Shaper,
+    /// A native controller (for combinators).
+    Controller,
+    /// A switching region (`SwitchCondition`).
+    Region,
+}
+
+impl ParamType {
+    /// The name used in schemas.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ParamType::Real => "real",
+            ParamType::Count => "count",
+            ParamType::Bool => "bool",
+            ParamType::Choice(_) => "choice",
+            ParamType::PerInput => "per_input",
+            ParamType::Gain => "gain",
+            ParamType::Vector => "vector",
+            ParamType::Flags => "flags",
+            ParamType::Matrix => "matrix",
+            ParamType::Array => "array",
+            ParamType::Reference => "reference",
+            ParamType::Shaper => "shaper",
+            ParamType::Controller => "controller",
+            ParamType::Region => "region",
+        }
+    }
+}
+
+/// The default of a parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ParamDefault {
+    /// Must be given.
+    Required,
+    /// May be omitted; the law then uses the value given in the doc.
+    Optional,
+    Real(f64),
+    Count(u64),
+    Bool(bool),
+    Choice(&'static str),
+}
+
+/// A lower bound on every entry of a numeric parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Bound {
+    /// Any finite number.
+    Finite,
+    /// Finite and `>= value`.
+    AtLeast(f64),
+    /// Finite and `> value`.
+    Above(f64),
+}
+
+impl Bound {
+    fn holds(&self, v: f64) -> bool {
+        match *self {
+            Bound::Finite => v.is_finite(),
+            Bound::AtLeast(b) => v.is_finite() && v >= b,
+            Bound::Above(b) => v.is_finite() && v > b,
+        }
+    }
+    /// What the bound expects, as in error messages (`"a finite number > 0"`).
+    pub fn expected(&self) -> String {
+        match *self {
+            Bound::Finite => "a finite number".into(),
+            Bound::AtLeast(b) => format!("a finite number >= {b}"),
+            Bound::Above(b) => format!("a finite number > {b}"),
+        }
+    }
+}
+
+/// One parameter of a controller kind.
+#[derive(Debug, Clone, Copy)]
+pub struct ParamSpec {
+    pub name: &'static str,
+    /// SI unit (`""` for dimensionless or non-numeric).
+    pub unit: &'static str,
+    pub doc: &'static str,
+    pub ty: ParamType,
+    pub default: ParamDefault,
+    /// Checked on every entry by [`Params::new`] (`None`: not checked here).
+    pub bound: Option<Bound>,
+}
+
+impl ParamSpec {
+    /// A parameter with no default and no bound; refine with the `const` builders below.
+    pub const fn new(
+        name: &'static str,
+        ty: ParamType,
+        unit: &'static str,
+        doc: &'static str,
+    ) -> Self {
+        Self {
+            name,
+            unit,
+            doc,
+            ty,
+            default: ParamDefault::Required,
+            bound: None,
+        }
+    }
+    pub const fn default(mut self, d: ParamDefault) -> Self {
+        self.default = d;
+        self
+    }
+    pub const fn optional(self) -> Self {
+        self.default(ParamDefault::Optional)
+    }
+    pub const fn bound(mut self, b: Bound) -> Self {
+        self.bound = Some(b);
+        self
+    }
+}
+
+/// A native controller kind.
+#[derive(Debug, Clone, Copy)]
+pub struct KindSpec {
+    /// The registry name (`joint_pd`).
+    pub name: &'static str,
+    pub doc: &'static str,
+    /// Whether the law is built for a model (`control::build`) or from its parameters alone
+    /// (`control::build_free`).
+    pub needs_model: bool,
+    pub params: &'static [ParamSpec],
+}
+
+impl KindSpec {
+    pub fn param(&self, name: &str) -> Option<&'static ParamSpec> {
+        self.params.iter().find(|p| p.name == name)
+    }
+}
+
+/// A parameter value, as converted by a binding.
+#[derive(Clone)]
+pub enum Value {
+    Real(f64),
+    Count(u64),
+    Bool(bool),
+    Text(String),
+    /// Row-major data and shape (`[]` for a scalar).
+    Array(Vec<f64>, Vec<usize>),
+    Flags(Vec<bool>),
+    Reference(Reference),
+    Shaper(Shaper),
+    Controller(Arc<dyn Controller>),
+    Region(SwitchCondition),
+}
+
+/// A scalar function of the state (a design's Lyapunov function).
+pub type ScalarFn = Arc<dyn Fn(&[f64]) -> f64 + Send + Sync>;
+/// A vector function of the state (a design's error coordinates) and its output size.
+pub type VectorFn = (usize, Arc<dyn Fn(&[f64]) -> Vec<f64> + Send + Sync>);
+
+/// A built controller with the diagnostics its design carries.
+pub struct Built {
+    pub controller: Arc<dyn Controller>,
+    pub lyapunov: Option<ScalarFn>,
+    pub errors: Option<VectorFn>,
+}
+
+impl Built {
+    pub fn new(c: impl Controller + 'static) -> Self {
+        Self {
+            controller: Arc::new(c),
+            lyapunov: None,
+            errors: None,
+        }
+    }
+}
+
+/// The validated parameters of one kind: every declared name has a value or is optional.
+pub struct Params {
+    pub kind: &'static KindSpec,
+    values: Vec<Option<Value>>,
+}
+
+fn unknown(kind: &KindSpec, name: &str) -> ParamError {
+    let known: Vec<&str> = kind.params.iter().map(|p| p.name).collect();
+    ParamError::new(
+        name,
+        "given",
+        format!(
+            "one of the parameters of {}: {}",
+            kind.name,
+            known.join(", ")
+        ),
+    )
+}
+
+fn type_error(p: &ParamSpec, got: &str) -> ParamError {
+    ParamError::new(p.name, got, format!("a value of type {}", p.ty.name()))
+}
+
+impl Params {
+    /// Checks `given` against `kind`'s description: names known, required ones present,
+    /// values of the declared type, choices among the listed ones, numbers within bounds.
+    /// Missing parameters take their defaults.
+    pub fn new(kind: &'static KindSpec, given: Vec<(String, Value)>) -> Result<Self, ParamError> {
+        let mut values: Vec<Option<Value>> = vec![None; kind.params.len()];
+        for (name, value) in given {
+            let Some(i) = kind.params.iter().position(|p| p.name == name) else {
+                return Err(unknown(kind, &name));
+            };
+            values[i] = Some(value);
+        }
+        for (p, v) in kind.params.iter().zip(values.iter_mut()) {
+            if v.is_none() {
+                *v = match p.default {
+                    ParamDefault::Required => {
+                        return Err(ParamError::new(p.name, "missing", "a value (required)"))
+                    }
+                    ParamDefault::Optional => None,
+                    ParamDefault::Real(x) => Some(Value::Real(x)),
+                    ParamDefault::Count(x) => Some(Value::Count(x)),
+                    ParamDefault::Bool(x) => Some(Value::Bool(x)),
+                    ParamDefault::Choice(x) => Some(Value::Text(x.into())),
+                };
+            }
+            if let Some(v) = v {
+                check(p, v)?;
+            }
+        }
+        Ok(Self { kind, values })
+    }
+
+    /// Checks only the values in `given` (names, types, choices, bounds): what can be
+    /// validated before the model is known, e.g. when a description object is made.
+    pub fn check_given(
+        kind: &'static KindSpec,
+        given: &[(String, Value)],
+    ) -> Result<(), ParamError> {
+        for (name, value) in given {
+            match kind.param(name) {
+                Some(p) => check(p, value)?,
+                None => return Err(unknown(kind, name)),
+            }
+        }
+        Ok(())
+    }
+
+    fn get(&self, name: &str) -> Option<&Value> {
+        let i = self.kind.params.iter().position(|p| p.name == name);
+        // A law asking for a parameter its own description lacks is a bug of the registry.
+        let i = i.unwrap_or_else(|| panic!("{} has no parameter {name}", self.kind.name));
+        self.values[i].as_ref()
+    }
+    fn missing(&self, name: &str) -> ParamError {
+        ParamError::new(name, "missing", "a value (required)")
+    }
+    pub fn has(&self, name: &str) -> bool {
+        self.get(name).is_some()
+    }
+    pub fn real(&self, name: &str) -> Result<f64, ParamError> {
+        match self.get(name) {
+            Some(Value::Real(x)) => Ok(*x),
+            _ => Err(self.missing(name)),
+        }
+    }
+    pub fn count(&self, name: &str) -> Result<u64, ParamError> {
+        match self.get(name) {
+            Some(Value::Count(x)) => Ok(*x),
+            _ => Err(self.missing(name)),
+        }
+    }
+    pub fn flag(&self, name: &str) -> Result<bool, ParamError> {
+        match self.get(name) {
+            Some(Value::Bool(x)) => Ok(*x),
+            _ => Err(self.missing(name)),
+        }
+    }
+    pub fn text(&self, name: &str) -> Result<&str, ParamError> {
+        match self.get(name) {
+            Some(Value::Text(x)) => Ok(x),
+            _ => Err(self.missing(name)),
+        }
+    }
+    /// An array's data and shape.
+    pub fn array(&self, name: &str) -> Result<(&[f64], &[usize]), ParamError> {
+        match self.get(name) {
+            Some(Value::Array(d, s)) => Ok((d, s)),
+            _ => Err(self.missing(name)),
+        }
+    }
+    /// An array's data, flat.
+    pub fn vector(&self, name: &str) -> Result<Vec<f64>, ParamError> {
+        Ok(self.array(name)?.0.to_vec())
+    }
+    /// A per-input value: a number broadcast to `n`, or `(n,)`; `fill` where omitted.
+    pub fn per_input(&self, name: &str, n: usize, fill: f64) -> Result<Vec<f64>, ParamError> {
+        if !self.has(name) {
+            return Ok(vec![fill; n]);
+        }
+        let (d, s) = self.array(name)?;
+        match s {
+            [] => Ok(vec![d[0]; n]),
+            [m] if *m == n => Ok(d.to_vec()),
+            _ => Err(ParamError::new(
+                name,
+                format!("shape {}", shape_str(s)),
+                format!("a number or shape ({n},)"),
+            )),
+        }
+    }
+    /// A gain: a number broadcast to `(n,)`, or `(n,)`, or `(n, n)`; flat.
+    pub fn gain(&self, name: &str, n: usize) -> Result<Vec<f64>, ParamError> {
+        let (d, s) = self.array(name)?;
+        match s {
+            [] => Ok(vec![d[0]; n]),
+            [m] if *m == n => Ok(d.to_vec()),
+            [r, c] if *r == n && *c == n => Ok(d.to_vec()),
+            _ => Err(ParamError::new(
+                name,
+                format!("shape {}", shape_str(s)),
+                format!("a number, shape ({n},) or ({n}, {n})"),
+            )),
+        }
+    }
+    pub fn flags(&self, name: &str) -> Result<Vec<bool>, ParamError> {
+        match self.get(name) {
+            Some(Value::Flags(x)) => Ok(x.clone()),
+            _ => Err(self.missing(name)),
+        }
+    }
+    pub fn reference(&self, name: &str) -> Result<Reference, ParamError> {
+        match self.get(name) {
+            Some(Value::Reference(x)) => Ok(x.clone()),
+            _ => Err(self.missing(name)),
+        }
+    }
+    pub fn shaper(&self, name: &str) -> Result<Shaper, ParamError> {
+        match self.get(name) {
+            Some(Value::Shaper(x)) => Ok(x.clone()),
+            _ => Err(self.missing(name)),
+        }
+    }
+    pub fn controller(&self, name: &str) -> Result<Arc<dyn Controller>, ParamError> {
+        match self.get(name) {
+            Some(Value::Controller(x)) => Ok(x.clone()),
+            _ => Err(self.missing(name)),
+        }
+    }
+    pub fn region(&self, name: &str) -> Result<SwitchCondition, ParamError> {
+        match self.get(name) {
+            Some(Value::Region(x)) => Ok(x.clone()),
+            _ => Err(self.missing(name)),
+        }
+    }
+}
+
+/// `(2, 3)`, `(2,)`, `()`: numpy's spelling of a shape.
+pub fn shape_str(s: &[usize]) -> String {
+    let mut out = String::from("(");
+    for (i, n) in s.iter().enumerate() {
+        let _ = write!(out, "{n}");
+        if i + 1 < s.len() || s.len() == 1 {
+            out.push(',');
+        }
+        if i + 1 < s.len() {
+            out.push(' ');
+        }
+    }
+    out.push(')');
+    out
+}
+
+fn check(p: &ParamSpec, v: &Value) -> Result<(), ParamError> {
+    let ok_type = matches!(
+        (p.ty, v),
+        (ParamType::Real, Value::Real(_))
+            | (ParamType::Count, Value::Count(_))
+            | (ParamType::Bool, Value::Bool(_))
+            | (ParamType::Choice(_), Value::Text(_))
+            | (
+                ParamType::PerInput
+                    | ParamType::Gain
+                    | ParamType::Vector
+                    | ParamType::Matrix
+                    | ParamType::Array,
+                Value::Array(..)
+            )
+            | (ParamType::Flags, Value::Flags(_))
+            | (ParamType::Reference, Value::Reference(_))
+            | (ParamType::Shaper, Value::Shaper(_))
+            | (ParamType::Controller, Value::Controller(_))
+            | (ParamType::Region, Value::Region(_))
+    );
+    if !ok_type {
+        return Err(type_error(p, "a value of another type"));
+    }
+    if let (ParamType::Choice(options), Value::Text(s)) = (p.ty, v) {
+        if !options.contains(&s.as_str()) {
+            let quoted: Vec<String> = options.iter().map(|o| format!("'{o}'")).collect();
+            return Err(ParamError::new(
+                p.name,
+                format!("'{s}'"),
+                quoted.join(" or "),
+            ));
+        }
+    }
+    if let Some(b) = p.bound {
+        match v {
+            Value::Real(x) if !b.holds(*x) => return Err(ParamError::new(p.name, x, b.expected())),
+            Value::Array(d, _) => {
+                if let Some((i, x)) = d.iter().enumerate().find(|(_, x)| !b.holds(**x)) {
+                    return Err(ParamError::new(format!("{}[{i}]", p.name), x, b.expected()));
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,57 @@
+"""The controller base classes: `Controller` (anything `flexarm.rollout` runs) and
+`NativeController` (a kind of the native registry, `flexcore::control::KINDS`)."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from .. import _flexpy
+from ..models import Model
+
+
+class Controller:
+    """Base class: `build(model)` returns the native controller (or a callable)."""
+
+    def build(self, model: Model) -> Any:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def check_period(self, period: float) -> None:
+        """Checks that the controller can run with control period `period` (s, `control_every
+        * dt` of the rollout); `ValueError` if not. Most laws work at any period."""
+
+
+class NativeController(Controller):
+    """A controller kind of the native registry: the class states its `kind` and turns its
+    arguments into the kind's parameters (`native_params(model)`); Rust validates them (types,
+    choices and bounds when the object is made, sizes when it is built for a model) and builds
+    the law. `schema()` is the kind's description: name, doc, and each parameter's unit, doc,
+    type, default and bound."""
+
+    kind: ClassVar[str]
+
+    def _check(self, **given: Any) -> None:
+        """Rust's checks of the values known before a model is (names, types, bounds)."""
+        _flexpy.check_controller_params(self.kind, given)
+
+    def native_params(self, model: Model) -> dict[str, Any]:  # pragma: no cover - abstract
+        """The kind's parameters for `model`, as `controller_schema(kind)` names them."""
+        raise NotImplementedError
+
+    def build(self, model: Model) -> _flexpy.Controller:
+        return _flexpy.build_controller(self.kind, self.native_params(model), model.native)
+
+    @classmethod
+    def schema(cls) -> dict[str, Any]:
+        """The native description of this kind (`flexarm._flexpy.controller_schema`)."""
+        return _flexpy.controller_schema(cls.kind)
+
+
+def native_inner(ctrl: Controller, model: Model, message: str) -> _flexpy.Controller:
+    """`ctrl` built for `model`; `TypeError(message)` if it is not native (a `Callback`)."""
+    inner = ctrl.build(model)
+    if not isinstance(inner, _flexpy.Controller):
+        raise TypeError(message)
+    return inner
+
+
+__all__ = ["Controller", "NativeController", "native_inner"]

@@ -1,0 +1,40 @@
+"""The seed's computed torque on the rigid model (`flexcore::control::computed_torque`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..models import Model
+from ._gains import Tracking, check_reference, gain
+
+
+class ComputedTorque(Tracking):
+    """The seed's computed torque on the rigid model (modal coordinates and rates set to 0):
+
+    `u = M11(q, 0) (qdd_r + Kd (qd_r - qd) + Kp (q_r - q)) + f1(q, qd) + h1(q, 0)`.
+
+    On a fully actuated rigid arm the error `e = q_r - q` obeys `e'' + Kd e' + Kp e = 0`
+    (exactly in continuous time; the zero-order hold adds an error of about `0.3 dt` per unit
+    of the tracking torque's rate, first order in `dt`). On a flexible arm it is the rigid
+    design, blind to the modes (control spillover). `reference` over all joints; `kp`
+    (1/s^2), `kd` (1/s): scalar, diagonal `(n,)` or `(n, n)`. Needs every joint actuated.
+    """
+
+    kind = "computed_torque"
+
+    def native_params(self, model: Model) -> dict[str, Any]:
+        n = model.n_joints
+        if model.nu != n:
+            raise ValueError(
+                f"ComputedTorque needs every joint actuated: the model has nu = {model.nu} "
+                f"inputs for {n} joints (use CollocatedPFL for an underactuated arm)"
+            )
+        check_reference(self.reference, n, "one per joint")
+        return {
+            "reference": self.reference.native,
+            "kp": gain(self.kp, "kp", n),
+            "kd": gain(self.kd, "kd", n),
+        }
+
+
+__all__ = ["ComputedTorque"]
