@@ -21,6 +21,10 @@ bounds. One module per family, as in `flexcore::control`: `basic`, `pd`, `comput
   `ball(...)` / `quadratic(...)` regions.
 * Output feedback: `LuenbergerObserver` (alias `Observer`), `observer_gain` (python-control
   `place` / `lqe`), `LuenbergerObserver.from_statespace(sys, plant, K, ...)`.
+* Gain design: `actuated_joints(model)`, `pd_gains(w, z, n, inertia)`, `joint_inertia(model,
+  q, joints)`, `select_joints`, `JointPD.from_natural_frequency`,
+  `ComputedTorque.from_natural_frequency`, `CollocatedPFL.from_natural_frequency`,
+  `StateFeedback.lqr(model, x_eq, Q, R)`, `Saturated.limit(ctrl, u_max, nu)`.
 * Input shaping: `Shaper`, `ZVShaper(omega_n, zeta)`, `ZVDShaper(omega_n, zeta)`; shape a
   reference with `reference.shaped(shaper)`.
 """
@@ -29,8 +33,9 @@ from __future__ import annotations
 
 from ..references import Reference, Shaper
 from ._base import Controller, NativeController
+from ._gains import actuated_joints, joint_inertia, pd_gains, select_joints
 from .backstepping import FlexibleJointBackstepping, SeedBackstepping
-from .basic import Callback, OpenLoop, StateFeedback, ZeroInput
+from .basic import Callback, OpenLoop, StateFeedback, ZeroInput, equilibrium_residual
 from .combinators import Saturated, SwitchCondition, Switching, ball, quadratic
 from .computed_torque import ComputedTorque
 from .observer import LuenbergerObserver, Observer, observer_gain
@@ -63,8 +68,13 @@ __all__ = [
     "ZVDShaper",
     "ZVShaper",
     "ZeroInput",
+    "actuated_joints",
     "ball",
+    "equilibrium_residual",
+    "joint_inertia",
     "observer_gain",
+    "pd_gains",
     "quadratic",
+    "select_joints",
     "swing_up_and_balance",
 ]

@@ -1,5 +1,6 @@
-"""Shape normalisation of gains and references shared by the tracking laws (values are checked
-by Rust)."""
+"""Gain design and shape normalisation shared by the tracking laws (values are checked by
+Rust): which joint each input drives, PD gains from a natural frequency and damping ratio, the
+joint inertia they are scaled by, selecting a reference's entries for the driven joints."""
 
 from __future__ import annotations
 
@@ -8,8 +9,42 @@ from typing import Any
 import numpy as np
 
 from .._validation import as_float_array, require_finite
+from ..models import Model
 from ..references import Reference, as_reference
 from ._base import NativeController
+
+
+def actuated_joints(model: Model) -> list[int]:
+    """The joint each input drives, in input order, read off `B(q)` at rest (the largest
+    entry of each column over the joint rows)."""
+    b = np.asarray(model.input_matrix(np.zeros(model.nq))).reshape(model.nq, model.nu)
+    return [int(np.argmax(np.abs(b[: model.n_joints, k]))) for k in range(model.nu)]
+
+
+def select_joints(value: Any, joints: list[int]) -> Any:
+    """`[value[j] for j in joints]` for a per-joint list; a number (or `None`) unchanged."""
+    return value if not isinstance(value, list) else [value[j] for j in joints]
+
+
+def joint_inertia(model: Model, q: Any, joints: list[int]) -> np.ndarray:
+    """The diagonal entries `M[j, j](q)` (kg m^2) of the mass matrix at `q (nq,)` for
+    `joints`: the inertia a torque-level PD loop on joint `j` sees, to first order."""
+    m = model.mass_matrix(np.asarray(q, dtype=np.float64)[: model.nq])
+    return np.array([m[j, j] for j in joints])
+
+
+def pd_gains(
+    natural_frequency: Any, damping_ratio: float, n: int, inertia: Any = None
+) -> tuple[list[float], list[float]]:
+    """PD gains placing each loop `J e'' + kd e' + kp e = 0` at natural frequency `w` (rad/s,
+    a number or `(n,)`) and damping ratio `z`: `kp = J w^2`, `kd = 2 z w J`, with `J` the
+    joint inertia `(n,)` (kg m^2, torque-level laws such as `JointPD`; gains in N m/rad and
+    N m s/rad) or 1 when `inertia` is `None` (acceleration-level laws such as
+    `ComputedTorque`, `CollocatedPFL`; gains in 1/s^2 and 1/s). Returns `(kp, kd)` as lists of
+    `n` floats."""
+    w = np.broadcast_to(np.asarray(natural_frequency, dtype=np.float64), (n,))
+    j = np.ones(n) if inertia is None else np.asarray(inertia, dtype=np.float64)
+    return (j * w**2).tolist(), (2.0 * damping_ratio * w * j).tolist()
 
 
 def gain(value: Any, name: str, n: int) -> np.ndarray:
@@ -55,4 +90,14 @@ class Tracking(NativeController):
         self.kd = kd
 
 
-__all__ = ["Tracking", "check_reference", "gain", "per_input", "real"]
+__all__ = [
+    "Tracking",
+    "actuated_joints",
+    "check_reference",
+    "gain",
+    "joint_inertia",
+    "pd_gains",
+    "per_input",
+    "real",
+    "select_joints",
+]

@@ -92,6 +92,22 @@ class StateFeedback(NativeController):
         self.u_min = u_min
         self.wrap_angles = bool(wrap_angles)
 
+    @classmethod
+    def lqr(
+        cls, model: Model, x_eq: Any, Q: Any, R: Any, *, tol: float = 1e-9, **kwargs: Any
+    ) -> StateFeedback:
+        """LQR balance at the equilibrium `x_eq (nx,)`: `K = flexarm.lqr(model, x_eq, Q, R)`
+        on the exact linearization, `x_ref = x_eq`; other keyword arguments go to the
+        constructor. `ValueError` if `x_eq` is not an equilibrium of the unforced model
+        (`max |xdot| > tol`). The gain is the attribute `.K`."""
+        from ..linear import lqr  # deferred: linear imports the models, as this package does
+
+        x_eq = np.asarray(x_eq, dtype=np.float64)
+        residual = equilibrium_residual(model, x_eq)
+        if residual > tol:
+            raise ValueError(f"x_eq is not an equilibrium of the model (|xdot| = {residual:.3g})")
+        return cls(lqr(model, x_eq, Q, R), x_ref=x_eq, **kwargs)
+
     def native_params(self, model: Model) -> dict[str, Any]:
         nu, nx = self.K.shape
         if (nu, nx) != (model.nu, model.nx):
@@ -124,6 +140,11 @@ class StateFeedback(NativeController):
         }
 
 
+def equilibrium_residual(model: Model, x: Any) -> float:
+    """`max |xdot|` of the unforced model at the state `x (nx,)`: 0 at an equilibrium."""
+    return float(np.abs(model.forward_dynamics(x)).max())
+
+
 class Callback(Controller):
     """A Python callable `fn(t, x) -> u` with `x (N, nx)` and `u (N, nu)`, called once per
     control period for the whole batch (the batch advances in lockstep)."""
@@ -137,4 +158,12 @@ class Callback(Controller):
         return self.fn
 
 
-__all__ = ["Callback", "Controller", "OpenLoop", "StateFeedback", "ZeroInput", "wrap_flags"]
+__all__ = [
+    "Callback",
+    "Controller",
+    "OpenLoop",
+    "StateFeedback",
+    "ZeroInput",
+    "equilibrium_residual",
+    "wrap_flags",
+]

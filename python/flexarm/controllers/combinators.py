@@ -30,6 +30,14 @@ class Saturated(NativeController):
         self.u_max = u_max
         self.u_min = u_min
 
+    @classmethod
+    def limit(cls, inner: Controller, u_max: Any, nu: int) -> Controller:
+        """`inner` limited to `|u| <= u_max` (N m, a number broadcast to the `nu` inputs or a
+        list of `nu`), or `inner` itself when `u_max` is `None`."""
+        if u_max is None:
+            return inner
+        return cls(inner, u_max if isinstance(u_max, list) else [float(u_max)] * nu)
+
     def native_params(self, model: Model) -> dict[str, Any]:
         nu = model.nu
         u_max = broadcast_bounds(self.u_max, "u_max", nu, np.inf)

@@ -12,7 +12,15 @@ import numpy as np
 from .. import _flexpy
 from ..models import Model
 from ._base import Controller
-from ._gains import Tracking, check_reference, per_input, real
+from ._gains import (
+    Tracking,
+    actuated_joints,
+    check_reference,
+    joint_inertia,
+    pd_gains,
+    per_input,
+    real,
+)
 from .basic import StateFeedback
 
 
@@ -32,6 +40,28 @@ class JointPD(Tracking):
     ) -> None:
         super().__init__(reference, kp, kd)
         self.gravity_compensation = bool(gravity_compensation)
+
+    @classmethod
+    def from_natural_frequency(
+        cls,
+        model: Model,
+        reference: Any,
+        natural_frequency: Any,
+        damping_ratio: float = 1.0,
+        *,
+        q: Any = None,
+        gravity_compensation: bool = False,
+    ) -> JointPD:
+        """Gains from a closed-loop natural frequency `w` (rad/s, a number or `(nu,)`) and
+        damping ratio `z`: `kp = J w^2` (N m/rad), `kd = 2 z w J` (N m s/rad), `J` the
+        diagonal entry of the mass matrix at `q` (`(nq,)` or a state `(nx,)`; default rest)
+        for the joint each input drives (`actuated_joints`)."""
+        joints = actuated_joints(model)
+        q = np.zeros(model.nq) if q is None else q
+        kp, kd = pd_gains(
+            natural_frequency, damping_ratio, len(joints), joint_inertia(model, q, joints)
+        )
+        return cls(reference, kp, kd, gravity_compensation=gravity_compensation)
 
     def native_params(self, model: Model) -> dict[str, Any]:
         check_reference(self.reference, model.nu, "one per input")

@@ -6,7 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..models import Model
-from ._gains import Tracking, check_reference, gain
+from ._gains import Tracking, check_reference, gain, pd_gains
 
 
 class CollocatedPFL(Tracking):
@@ -20,6 +20,16 @@ class CollocatedPFL(Tracking):
     """
 
     kind = "collocated_pfl"
+
+    @classmethod
+    def from_natural_frequency(
+        cls, model: Model, reference: Any, natural_frequency: Any, damping_ratio: float = 1.0
+    ) -> CollocatedPFL:
+        """Outer-loop gains from a closed-loop natural frequency `w` (rad/s, a number or one
+        per loop) and damping ratio `z`: `kp = w^2` (1/s^2), `kd = 2 z w` (1/s), one loop per
+        actuated joint (`model.nu` loops)."""
+        kp, kd = pd_gains(natural_frequency, damping_ratio, model.nu)
+        return cls(reference, kp, kd)
 
     def native_params(self, model: Model) -> dict[str, Any]:
         n = model.nu
