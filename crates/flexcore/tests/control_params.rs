@@ -373,3 +373,50 @@ fn references() {
         "omega[0]"
     );
 }
+
+/// The registry: unique kind and parameter names, every one documented; a kind built through
+/// it computes what the law built directly computes; names, defaults and bounds are checked.
+#[test]
+fn registry() {
+    use flexcore::control::registry::{Params, Value};
+    use flexcore::control::{build, build_free, kind, KINDS};
+    let mut names: Vec<&str> = KINDS.iter().map(|k| k.name).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), KINDS.len());
+    for k in KINDS {
+        assert!(!k.doc.is_empty(), "{}", k.name);
+        for (i, p) in k.params.iter().enumerate() {
+            assert!(!p.doc.is_empty(), "{}.{}", k.name, p.name);
+            assert!(k.params[..i].iter().all(|q| q.name != p.name));
+        }
+    }
+    let given = |kp: f64| {
+        vec![
+            ("reference".to_string(), Value::Reference(sp(1))),
+            ("kp".to_string(), Value::Array(vec![kp], vec![])),
+            ("kd".to_string(), Value::Array(vec![2.0], vec![1])),
+        ]
+    };
+    let p = Params::new(kind("joint_pd").unwrap(), given(3.0)).unwrap();
+    let via = build(&acrobot(), &p).unwrap().controller;
+    let direct = JointPd::new(acrobot(), sp(1), vec![3.0], vec![2.0], false).unwrap();
+    let x = [0.3, -0.2, 0.1, 0.4];
+    let (mut a, mut b) = ([0.0], [0.0]);
+    via.instance().control(0, 0.0, &x, &mut a);
+    direct.instance().control(0, 0.0, &x, &mut b);
+    assert_eq!(a[0].to_bits(), b[0].to_bits());
+    assert!(build_free(&p).is_err());
+    let nan = Params::new(kind("joint_pd").unwrap(), given(f64::NAN)).unwrap();
+    assert!(field(build(&acrobot(), &nan).map(|_| ())).starts_with("kp"));
+    let short = vec![("reference".to_string(), Value::Reference(sp(1)))];
+    assert_eq!(field(Params::new(kind("joint_pd").unwrap(), short)), "kp");
+    assert_eq!(field(kind("pid")), "kind");
+    let seed = Params::new(kind("seed_backstepping").unwrap(), vec![]).unwrap();
+    assert_eq!(seed.real("k3").unwrap(), 10.0);
+    let bad = vec![("k4".to_string(), Value::Real(-1.0))];
+    assert_eq!(
+        field(Params::new(kind("seed_backstepping").unwrap(), bad)),
+        "k4"
+    );
+}
