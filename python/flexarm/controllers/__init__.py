@@ -1,8 +1,12 @@
 """Controllers: plain Python descriptions that build their Rust twins for a model.
 
 A controller object is independent of any model until `flexarm.rollout` calls its
-`build(model)`, which checks its sizes against the model and returns the native controller
-(model-based laws carry a copy of the model they were built for).
+`build(model)`, which returns the native controller (model-based laws carry a copy of the
+model they were built for). The native kinds are described once in Rust
+(`flexcore::control::KINDS`): each class here names its `kind`, and `Class.schema()` (or
+`flexarm._flexpy.controller_schema(kind)`) gives its parameters with units, defaults and
+bounds. One module per family, as in `flexcore::control`: `basic`, `pd`, `computed_torque`,
+`pfl`, `swing_up`, `backstepping`, `combinators`, `observer`, `shaping`.
 
 * Basic: `ZeroInput`, `OpenLoop(u)`, `StateFeedback(K, x_ref, u_ff, u_max, wrap_angles)`,
   `Callback(fn)` (a Python callable `(t, x (N, nx)) -> u (N, nu)` on the whole batch).
@@ -17,6 +21,10 @@ A controller object is independent of any model until `flexarm.rollout` calls it
   `ball(...)` / `quadratic(...)` regions.
 * Output feedback: `LuenbergerObserver` (alias `Observer`), `observer_gain` (python-control
   `place` / `lqe`), `LuenbergerObserver.from_statespace(sys, plant, K, ...)`.
+* Gain design: `actuated_joints(model)`, `pd_gains(w, z, n, inertia)`, `joint_inertia(model,
+  q, joints)`, `select_joints`, `JointPD.from_natural_frequency`,
+  `ComputedTorque.from_natural_frequency`, `CollocatedPFL.from_natural_frequency`,
+  `StateFeedback.lqr(model, x_eq, Q, R)`, `Saturated.limit(ctrl, u_max, nu)`.
 * Input shaping: `Shaper`, `ZVShaper(omega_n, zeta)`, `ZVDShaper(omega_n, zeta)`; shape a
   reference with `reference.shaped(shaper)`.
 """
@@ -24,35 +32,17 @@ A controller object is independent of any model until `flexarm.rollout` calls it
 from __future__ import annotations
 
 from ..references import Reference, Shaper
-from ._basic import Callback, Controller, OpenLoop, StateFeedback, ZeroInput
-from ._library import (
-    CollocatedPFL,
-    ComputedTorque,
-    EnergySwingUp,
-    FlexibleJointBackstepping,
-    JointPD,
-    JointPDStrainFeedback,
-    NonCollocatedPFL,
-    Saturated,
-    SeedBackstepping,
-    SwitchCondition,
-    Switching,
-    ball,
-    quadratic,
-)
-from ._observer import LuenbergerObserver, Observer, observer_gain
-from ._swing_up import swing_up_and_balance
-
-
-def ZVShaper(omega_n: float, zeta: float = 0.0) -> Shaper:  # noqa: N802 - a class-like factory
-    """`Shaper.zv(omega_n, zeta)`: zero-vibration shaper for a mode (rad/s, damping ratio)."""
-    return Shaper.zv(omega_n, zeta)
-
-
-def ZVDShaper(omega_n: float, zeta: float = 0.0) -> Shaper:  # noqa: N802
-    """`Shaper.zvd(omega_n, zeta)`: zero-vibration-derivative shaper."""
-    return Shaper.zvd(omega_n, zeta)
-
+from ._base import Controller, NativeController
+from ._gains import actuated_joints, joint_inertia, pd_gains, select_joints
+from .backstepping import FlexibleJointBackstepping, SeedBackstepping
+from .basic import Callback, OpenLoop, StateFeedback, ZeroInput, equilibrium_residual
+from .combinators import Saturated, SwitchCondition, Switching, ball, quadratic
+from .computed_torque import ComputedTorque
+from .observer import LuenbergerObserver, Observer, observer_gain
+from .pd import JointPD, JointPDStrainFeedback
+from .pfl import CollocatedPFL, NonCollocatedPFL
+from .shaping import ZVDShaper, ZVShaper
+from .swing_up import EnergySwingUp, swing_up_and_balance
 
 __all__ = [
     "Callback",
@@ -64,6 +54,7 @@ __all__ = [
     "JointPD",
     "JointPDStrainFeedback",
     "LuenbergerObserver",
+    "NativeController",
     "NonCollocatedPFL",
     "Observer",
     "OpenLoop",
@@ -77,8 +68,13 @@ __all__ = [
     "ZVDShaper",
     "ZVShaper",
     "ZeroInput",
+    "actuated_joints",
     "ball",
+    "equilibrium_residual",
+    "joint_inertia",
     "observer_gain",
+    "pd_gains",
     "quadratic",
+    "select_joints",
     "swing_up_and_balance",
 ]
