@@ -132,7 +132,6 @@ from .controllers import (
     CONTROLLERS,
     BuildContext,
     ControllerEntry,
-    actuated_joints,
 )
 from .fields import (
     NAMED_STATES,
@@ -214,7 +213,6 @@ __all__ = [
     "SWEEP_KINDS",
     "SpecError",
     "TOP_LEVEL",
-    "actuated_joints",
     "boolean",
     "build_model",
     "check_table",

@@ -11,6 +11,13 @@ from typing import Any
 import numpy as np
 
 import flexarm as fa
+from flexarm.controllers import (
+    actuated_joints,
+    equilibrium_residual,
+    joint_inertia,
+    pd_gains,
+    select_joints,
+)
 
 from .fields import (
     Field,
@@ -111,7 +118,7 @@ def _build_state_feedback(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, 
     else:
         eq_key = join(ctx.key, "equilibrium")
         x_eq = ctx.target if cfg["equilibrium"] is None else ctx.state(cfg["equilibrium"], eq_key)
-        residual = float(np.abs(model.forward_dynamics(x_eq)).max())
+        residual = equilibrium_residual(model, x_eq)
         if residual > 1e-9:
             raise SpecError(
                 eq_key,
@@ -146,16 +153,6 @@ def _build_state_feedback(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, 
     return ctrl, resolved
 
 
-def actuated_joints(model: fa.Model) -> list[int]:
-    """The joint each input drives (input order), read off `B(q)` at rest."""
-    b = np.asarray(model.input_matrix(np.zeros(model.nq))).reshape(model.nq, model.nu)
-    return [int(np.argmax(np.abs(b[: model.n_joints, k]))) for k in range(model.nu)]
-
-
-def _select(value: Any, joints: list[int]) -> Any:
-    return value if not isinstance(value, list) else [value[j] for j in joints]
-
-
 def _joint_reference(ctx: BuildContext, joints: list[int]) -> tuple[Any, dict[str, Any]]:
     """The spec's reference over `joints` (a set point: the target's joint angles)."""
     ref = ctx.reference
@@ -164,7 +161,7 @@ def _joint_reference(ctx: BuildContext, joints: list[int]) -> tuple[Any, dict[st
         shaper = None if ref is None else ref["shaper"]
     else:
         values = _reference_joints(ref, ctx.model)
-        resolved = {k: _select(v, joints) for k, v in values.items()}
+        resolved = {k: select_joints(v, joints) for k, v in values.items()}
         shaper = ref["shaper"]
     resolved["joints"] = joints
     resolved["shaper"] = shaper
@@ -204,10 +201,8 @@ def _pd_gains(
         return out[0], out[1], {}
     w = _bounds(cfg["natural_frequency"], n, join(ctx.key, "natural_frequency"))
     w = np.broadcast_to(np.asarray(w, dtype=np.float64), (n,))
-    z = cfg["damping_ratio"]
-    j = np.ones(n) if inertia is None else inertia
-    design = {"natural_frequency": w.tolist(), "damping_ratio": z}
-    return (j * w**2).tolist(), (2.0 * z * w * j).tolist(), design
+    kp, kd = pd_gains(w, cfg["damping_ratio"], n, inertia)
+    return kp, kd, {"natural_frequency": w.tolist(), "damping_ratio": cfg["damping_ratio"]}
 
 
 def _limited(ctrl: Any, cfg: dict[str, Any], ctx: BuildContext) -> Any:
@@ -228,8 +223,8 @@ def _checked(ctrl: Any, ctx: BuildContext) -> Any:
 def _build_joint_pd(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
     joints = actuated_joints(ctx.model)
     ref, ref_resolved = _joint_reference(ctx, joints)
-    m = ctx.model.mass_matrix(ctx.target[: ctx.model.nq])
-    kp, kd, design = _pd_gains(ctx, cfg, len(joints), np.array([m[j, j] for j in joints]))
+    inertia = joint_inertia(ctx.model, ctx.target, joints)
+    kp, kd, design = _pd_gains(ctx, cfg, len(joints), inertia)
     inner = fa.controllers.JointPD(ref, kp, kd, gravity_compensation=cfg["gravity_compensation"])
     ctrl = _checked(_limited(inner, cfg, ctx), ctx)
     return ctrl, {
@@ -284,7 +279,7 @@ def _build_swing_up(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
     if (model.nx, model.nu) != (4, 1):
         raise SpecError(ctx.key, "swing_up needs a two-link arm with one input (an Acrobot); "
                         f"the model has nx = {model.nx}, nu = {model.nu}")  # fmt: skip
-    residual = float(np.abs(model.forward_dynamics(ctx.target)).max())
+    residual = equilibrium_residual(model, ctx.target)
     if residual > 1e-9:
         raise SpecError("reference.state", f"the balance point is not an equilibrium of the "
                         f"model (|xdot| = {residual:.3g})")  # fmt: skip
