@@ -36,6 +36,8 @@ __all__ = [
     "luenberger_observer",
     "rollout",
     "recorded_bytes",
+    "split_output",
+    "output_labels",
 ]
 
 __version__: str
@@ -275,8 +277,18 @@ def rollout(
     state_bound: float = 1e6,
     threads: int | None = None,
     progress: Callable[[int, int], Any] | None = None,
+    outputs: Sequence[str] = [],
 ) -> dict[str, Any]:
     """Returns `x (N, T, nx)`, `u (N, T, nu)`, `x_final (N, nx)`, `status (N,) uint8`,
-    `fail_step (N,) int64`."""
+    `fail_step (N,) int64`, `y (N, T, ny)` (the recorded `outputs`) and `output_names`
+    (`ny` labels)."""
 
-def recorded_bytes(n: int, steps: int, record_every: int, nx: int, nu: int) -> int | None: ...
+def recorded_bytes(
+    n: int, steps: int, record_every: int, nx: int, nu: int, ny: int = 0
+) -> int | None: ...
+def split_output(name: object) -> tuple[str, int | None]:
+    """`'joint:0'` -> `('joint', 0)`; `'point:0.5'` -> `('point:0.5', None)`."""
+
+def output_labels(model: Model, names: Sequence[str]) -> list[str]:
+    """Labels of the `ny` columns `rollout(..., outputs=names)` records for `model`."""
+

@@ -3,6 +3,8 @@
 ```python
 res = fa.rollout(model, controller, x0, dt=0.002, steps=2500)
 res.t, res.x, res.u, res.status      # (T,), (N, T, nx), (N, T, nu), (N,)
+res = fa.rollout(model, controller, x0, dt=0.002, steps=2500, outputs=["tip_position", "energy"])
+res.y, res.output_names              # (N, T, ny) recorded outputs, their ny labels
 ```
 
 `model` is one model (shared by the batch) or a list of `N` models of one kind (per-rollout
@@ -10,6 +12,13 @@ parameters, for Monte Carlo studies). `x0` is `(nx,)` or `(N, nx)`. Timing: the 
 in sample intervals `dt` (s); the controller is evaluated every `control_every` intervals and
 held (zero-order hold); every `record_every` intervals the state and input are recorded
 (`record_every=0`: only `x_final`, in constant memory). `x[:, 0]` is `x0`.
+
+`outputs` are recorded by the engine at the same records as `x` (MuJoCo's `sensordata`):
+any model output (`joint`, `tip_position`, `tip_angle`, `reflected_tip`, `point:<alpha>`)
+and `energy` (kinetic, potential; J), each with an optional component `:<i>`
+(`"tip_angle:0"`). `y[i, k]` equals `model.output(x[i, k], name)` (and `model.energy(x[i, k])`)
+bit for bit; labels as `Model.output_names` gives them (`tip_x`, `tip_y`, `tip_angle[0]`,
+`kinetic_energy`, `potential_energy`).
 
 A rollout that fails (non-finite values, a state beyond `state_bound`, a mass matrix that
 lost definiteness, an adaptive-step failure) stops with its `status` set and the step index in
@@ -42,7 +51,8 @@ class RolloutResult:
     t: `(T,)` record times (s). x: `(N, T, nx)` states. u: `(N, T, nu)` inputs (N m) applied
     from each record time on. x_final: `(N, nx)` final (or last good) states. status: `(N,)`
     strings from `STATUS_NAMES`. fail_step: `(N,)` int, the sample index where a rollout
-    stopped (-1 if ok).
+    stopped (-1 if ok). y: `(N, T, ny)` the recorded `outputs` (NaN after a failure, as `x`);
+    output_names: their `ny` labels.
     """
 
     t: np.ndarray
@@ -53,6 +63,8 @@ class RolloutResult:
     fail_step: np.ndarray
     dt: float
     record_every: int
+    y: np.ndarray
+    output_names: tuple[str, ...]
 
     @property
     def ok(self) -> np.ndarray:
@@ -91,11 +103,13 @@ def rollout(
     state_bound: float = 1e6,
     threads: int | None = None,
     progress: Callable[[int, int], Any] | None = None,
+    outputs: Sequence[str] = (),
 ) -> RolloutResult:
     """Runs a batch of rollouts (see the module docstring). `dt` in s; `rtol`/`atol` are the
     tolerances of `integrator="dopri5"`; `threads=None` uses every core; `progress(done,
     total)` is called from time to time. `integrator="rosenbrock"` (RODAS3, L-stable) takes
-    one linearly implicit step per `dt` and stays stable for stiff flexible modes."""
+    one linearly implicit step per `dt` and stays stable for stiff flexible modes. `outputs`:
+    names of the outputs recorded into `y`."""
     natives = native_models(model)
     first = model if isinstance(model, Model) else model[0]
     dt = positive_float(dt, "dt")
@@ -122,7 +136,11 @@ def rollout(
     if len(natives) not in (1, n):
         raise ValueError(f"got {len(natives)} models for {n} initial states: pass 1 or {n}")
 
-    needed = _flexpy.recorded_bytes(n, steps, record_every, first.nx, first.nu)
+    if isinstance(outputs, str):
+        outputs = [outputs]
+    outputs = list(outputs)
+    ny = len(_flexpy.output_labels(natives[0], outputs))
+    needed = _flexpy.recorded_bytes(n, steps, record_every, first.nx, first.nu, ny)
     available = _available_memory()
     if needed is None or (available is not None and needed > available):
         size = "more than the address space" if needed is None else f"{needed / 2**30:.2f} GiB"
@@ -146,7 +164,7 @@ def rollout(
         natives, native_ctrl, x0,
         dt=dt, steps=steps, control_every=control_every, record_every=record_every,
         integrator=integrator, rtol=rtol, atol=atol, state_bound=state_bound,
-        threads=threads, progress=progress,
+        threads=threads, progress=progress, outputs=outputs,
     )  # fmt: skip
     t_count = out["x"].shape[1]
     return RolloutResult(
@@ -158,6 +176,8 @@ def rollout(
         fail_step=out["fail_step"],
         dt=dt,
         record_every=record_every,
+        y=out["y"],
+        output_names=tuple(out["output_names"]),
     )
 
 

@@ -46,6 +46,120 @@ pub fn state_jacobians<M: Mechanism>(
     Ok((a, b))
 }
 
+/// Allocation-free exact Jacobian `df/dx (nx, nx)` of `xdot = f(x, u)` for the implicit
+/// integrators: a workspace made once per worker, evaluated at every step.
+///
+/// `f = [qdot, qdd]` with `M(q) qdd + h(q, qdot) = B(q) u`, so
+/// `df/dx = [[0, I], [M^-1 d(B u - h - M qdd)/dx]]` (`qdd` held at its value in `f`). One
+/// dual-number pass of `h` per column, plus `M` and `B` for the `q` columns; one `f64`
+/// Cholesky of `M` for all columns. Exact to rounding, like [`state_jacobians`], at about half
+/// its cost (no dual-number solve per column, no mass matrix for the velocity columns); the
+/// two differ in the last bits, so each keeps its own callers (integrators here, analysis and
+/// gain design there) and their results stay what they were.
+pub struct DynamicsJacobian<M: Mechanism> {
+    data: M::Data<Dual64>,
+    q: Vec<Dual64>,
+    qd: Vec<Dual64>,
+    /// `(nq, nq)` dual `M(q)`, `(nq, nu)` dual `B(q)`, `(nq,)` dual `h(q, qdot)`.
+    mass: DMatrix<Dual64>,
+    input: DMatrix<Dual64>,
+    bias: Vec<Dual64>,
+    /// `(nq, nq)` `M(q)` and its Cholesky factor in place.
+    mass_f64: DMatrix<f64>,
+    /// `(nq, nx)`: `d(B u - h - M qdd)/dx`, then `d qdd / dx`.
+    rhs: DMatrix<f64>,
+}
+
+impl<M: Mechanism> DynamicsJacobian<M> {
+    /// Allocates the workspace for `model` (not for the hot loop).
+    pub fn new(model: &M) -> Self {
+        let (nq, nu) = (model.nq(), model.nu());
+        let zero = Dual64::from_re(0.0);
+        Self {
+            data: model.make_data(),
+            q: vec![zero; nq],
+            qd: vec![zero; nq],
+            mass: DMatrix::from_element(nq, nq, zero),
+            input: DMatrix::from_element(nq, nu, zero),
+            bias: vec![zero; nq],
+            mass_f64: DMatrix::zeros(nq, nq),
+            rhs: DMatrix::zeros(nq, 2 * nq),
+        }
+    }
+
+    /// Writes `df/dx` at `x` (row-major `(nx, nx)`) into `jac`, given `f = f(x, u)` already
+    /// evaluated; `data` is the model's `f64` workspace.
+    pub fn eval(
+        &mut self,
+        model: &M,
+        data: &mut M::Data<f64>,
+        x: &[f64],
+        f: &[f64],
+        u: &[f64],
+        jac: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let w = self;
+        let nq = model.nq();
+        let nx = 2 * nq;
+        let (q, qd) = x.split_at(nq);
+        let qdd = &f[nq..];
+        for i in 0..nq {
+            w.q[i] = Dual64::from_re(q[i]);
+            w.qd[i] = Dual64::from_re(qd[i]);
+        }
+        for j in 0..nx {
+            if j < nq {
+                w.q[j].eps = 1.0;
+            } else {
+                w.qd[j - nq].eps = 1.0;
+            }
+            model.bias(&mut w.data, &w.q, &w.qd, &mut w.bias);
+            for i in 0..nq {
+                w.rhs[(i, j)] = -w.bias[i].eps;
+            }
+            if j < nq {
+                model.mass_matrix(&mut w.data, &w.q, &mut w.mass);
+                model.input_matrix(&mut w.data, &w.q, &mut w.input);
+                for i in 0..nq {
+                    let mut s = 0.0;
+                    for (k, &a) in qdd.iter().enumerate() {
+                        s += w.mass[(i, k)].eps * a;
+                    }
+                    for (k, &uk) in u.iter().enumerate() {
+                        s -= w.input[(i, k)].eps * uk;
+                    }
+                    w.rhs[(i, j)] -= s;
+                }
+                w.q[j].eps = 0.0;
+            } else {
+                w.qd[j - nq].eps = 0.0;
+            }
+        }
+        model.mass_matrix(data, q, &mut w.mass_f64);
+        let mass = std::mem::take(&mut w.mass_f64);
+        match nalgebra::Cholesky::new(mass) {
+            Some(factor) => {
+                factor.solve_mut(&mut w.rhs);
+                w.mass_f64 = factor.unpack_dirty();
+            }
+            None => {
+                // Allocates, on the error path only (the rollout stops).
+                w.mass_f64 = DMatrix::zeros(nq, nq);
+                return Err(ModelError::MassMatrixNotPositiveDefinite);
+            }
+        }
+        for i in 0..nq {
+            let row = &mut jac[i * nx..(i + 1) * nx];
+            row.fill(0.0);
+            row[nq + i] = 1.0;
+            for j in 0..nx {
+                jac[(nq + i) * nx + j] = w.rhs[(i, j)];
+            }
+        }
+        Ok(())
+    }
+}
+
 /// `xdot = f(x, u)` in `f64`, with a fresh workspace (not for hot loops).
 pub fn state_derivative<M: Mechanism>(
     model: &M,

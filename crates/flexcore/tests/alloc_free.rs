@@ -174,6 +174,7 @@ fn rollouts_do_not_allocate() {
                     u: &mut rec_u,
                     x_final: &mut x_final,
                     status: &mut status,
+                    y: &mut [],
                 },
                 &mut x,
                 &mut u,

@@ -81,6 +81,7 @@ fn via_scalar(
             u: &mut b.u[i * t * nu..(i + 1) * t * nu],
             x_final: &mut b.xf[i * 4..(i + 1) * 4],
             status: &mut b.st[i],
+            y: &mut [],
         };
         run_one(
             &mut stepper,

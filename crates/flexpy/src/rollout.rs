@@ -8,11 +8,13 @@
 
 use crate::controller::Controller;
 use crate::convert::flat_f64;
+use crate::dispatch;
 use crate::errors::{guard, panic_message, param_err, InternalError};
 use crate::model::{AnyModel, Model};
 use flexcore::integrate::{DopriOptions, IntegratorKind};
 use flexcore::rollout::{
-    run_batch, thread_pool, BatchOutput, Lockstep, RolloutConfig, RolloutStatus,
+    run_batch_recording, thread_pool, BatchOutput, Lockstep, OutputSet, RolloutConfig,
+    RolloutStatus,
 };
 use flexcore::Mechanism;
 use numpy::{PyArray1, PyArrayMethods};
@@ -29,11 +31,14 @@ struct Outputs {
     u: Vec<f64>,
     x_final: Vec<f64>,
     status: Vec<RolloutStatus>,
+    y: Vec<f64>,
 }
 
+#[allow(clippy::too_many_arguments)]
 fn to_dict<'py>(
     py: Python<'py>,
     out: Outputs,
+    recorded: &OutputSet,
     n: usize,
     t: usize,
     nx: usize,
@@ -42,6 +47,11 @@ fn to_dict<'py>(
     let d = PyDict::new(py);
     d.set_item("x", PyArray1::from_vec(py, out.x).reshape([n, t, nx])?)?;
     d.set_item("u", PyArray1::from_vec(py, out.u).reshape([n, t, nu])?)?;
+    d.set_item(
+        "y",
+        PyArray1::from_vec(py, out.y).reshape([n, t, recorded.ny()])?,
+    )?;
+    d.set_item("output_names", recorded.labels().to_vec())?;
     d.set_item(
         "x_final",
         PyArray1::from_vec(py, out.x_final).reshape([n, nx])?,
@@ -184,14 +194,17 @@ fn run_native<M: Mechanism>(
     controller: &Controller,
     x0: &[f64],
     cfg: &RolloutConfig,
+    names: &[String],
     threads: Option<usize>,
     progress_cb: Option<&Py<PyAny>>,
-) -> PyResult<Outputs> {
+) -> PyResult<(Outputs, OutputSet)> {
+    let recorded = OutputSet::new(names, models).map_err(param_err)?;
     let nx = models[0].nx();
     let nu = controller.inner.nu();
+    let ny = recorded.ny();
     let n = x0.len() / nx.max(1);
     let t = cfg.n_records();
-    let size = n.checked_mul(t).and_then(|v| v.checked_mul(nx + nu));
+    let size = n.checked_mul(t).and_then(|v| v.checked_mul(nx + nu + ny));
     if size.is_none() {
         return Err(PyValueError::new_err(
             "the requested batch is too large to address",
@@ -202,13 +215,14 @@ fn run_native<M: Mechanism>(
         u: vec![0.0; n * t * nu],
         x_final: vec![0.0; n * nx],
         status: vec![RolloutStatus::OK; n],
+        y: vec![0.0; n * t * ny],
     };
     let cancel = AtomicBool::new(false);
     let progress = AtomicUsize::new(0);
     let ctrl = controller.inner.clone();
     let work_size = n.saturating_mul(cfg.steps).saturating_mul(nx);
     let result = run_released(py, &cancel, &progress, n, work_size, progress_cb, || {
-        run_batch(
+        run_batch_recording(
             models,
             &*ctrl,
             x0,
@@ -219,13 +233,14 @@ fn run_native<M: Mechanism>(
                 x_final: &mut out.x_final,
                 status: &mut out.status,
             },
+            (&recorded, &mut out.y),
             threads,
             &cancel,
             &progress,
         )
     })?;
     result.map_err(param_err)?;
-    Ok(out)
+    Ok((out, recorded))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -236,9 +251,11 @@ fn run_lockstep<M: Mechanism>(
     nu: usize,
     x0: &[f64],
     cfg: &RolloutConfig,
+    names: &[String],
     threads: Option<usize>,
     progress_cb: Option<&Py<PyAny>>,
-) -> PyResult<Outputs> {
+) -> PyResult<(Outputs, OutputSet)> {
+    let recorded = OutputSet::new(names, models).map_err(param_err)?;
     let nx = models[0].nx();
     let mut lock = Lockstep::new(models, nu, x0, *cfg).map_err(param_err)?;
     let n = lock.n_rollouts();
@@ -273,20 +290,28 @@ fn run_lockstep<M: Mechanism>(
             }
         }
     }
-    let (x, u, x_final, status) = lock.finish();
-    Ok(Outputs {
-        x,
-        u,
-        x_final,
-        status,
-    })
+    let ((x, u, x_final, status), y) = py.detach(|| match &pool {
+        Some(p) => p.install(|| lock.finish_recording(&recorded)),
+        None => lock.finish_recording(&recorded),
+    });
+    Ok((
+        Outputs {
+            x,
+            u,
+            x_final,
+            status,
+            y,
+        },
+        recorded,
+    ))
 }
 
 /// Runs a batch. `controller` is a native `Controller` or a callable `(t, x (N, nx)) -> (N, nu)`.
 /// Returns a dict with `x (N, T, nx)`, `u (N, T, nu)`, `x_final (N, nx)`, `status (N,) uint8`,
-/// `fail_step (N,) int64` (-1 for ok).
+/// `fail_step (N,) int64` (-1 for ok), `y (N, T, ny)` (the recorded `outputs`) and
+/// `output_names` (`ny` labels).
 #[pyfunction]
-#[pyo3(signature = (models, controller, x0, *, dt, steps, control_every=1, record_every=1, integrator="rk4", rtol=1e-8, atol=1e-10, state_bound=1e6, threads=None, progress=None))]
+#[pyo3(signature = (models, controller, x0, *, dt, steps, control_every=1, record_every=1, integrator="rk4", rtol=1e-8, atol=1e-10, state_bound=1e6, threads=None, progress=None, outputs=Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 pub fn rollout<'py>(
     py: Python<'py>,
@@ -303,6 +328,7 @@ pub fn rollout<'py>(
     state_bound: f64,
     threads: Option<usize>,
     progress: Option<Py<PyAny>>,
+    outputs: Vec<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if models.is_empty() {
         return Err(PyValueError::new_err(
@@ -358,29 +384,58 @@ pub fn rollout<'py>(
         ($variant:ident) => {{
             let ms = typed_models!(models, $variant)?;
             match &native {
-                Some(c) => run_native(py, &ms, c, &x0, &cfg, threads, prog),
-                None => run_lockstep(py, &ms, controller, nu, &x0, &cfg, threads, prog),
+                Some(c) => run_native(py, &ms, c, &x0, &cfg, &outputs, threads, prog),
+                None => run_lockstep(py, &ms, controller, nu, &x0, &cfg, &outputs, threads, prog),
             }
         }};
     }
-    let out = guard(|| match &*models[0] {
+    let (out, recorded) = guard(|| match &*models[0] {
         AnyModel::TwoLink(_) => run_typed!(TwoLink),
         AnyModel::FlexibleLink(_) => run_typed!(FlexibleLink),
         AnyModel::PlanarChain(_) => run_typed!(PlanarChain),
         AnyModel::FlexibleJointArm(_) => run_typed!(FlexibleJointArm),
     })?;
-    to_dict(py, out, n, t, nx, nu)
+    to_dict(py, out, &recorded, n, t, nx, nu)
 }
 
-/// Bytes the recorded arrays of a batch would take (for up-front memory checks).
+/// Splits an output name into `(base, component)`: `"joint:0"` -> `("joint", 0)`,
+/// `"point:0.5"` -> `("point:0.5", None)` (the one parser of output names, see `rollout`'s
+/// `outputs`).
 #[pyfunction]
+pub fn split_output(name: &Bound<'_, PyAny>) -> PyResult<(String, Option<usize>)> {
+    let name: String = name.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "output name must be a string, got {}",
+            name.get_type()
+                .name()
+                .map_or_else(|_| "?".to_string(), |n| n.to_string())
+        ))
+    })?;
+    let (base, index) = flexcore::rollout::split_output("output", &name).map_err(param_err)?;
+    Ok((base.to_string(), index))
+}
+
+/// Labels of the columns `rollout(model, ..., outputs=names)` records, `ny` of them
+/// (`tip_x`, `tip_y`, `tip_angle[0]`, `kinetic_energy`, ...); checks the names against `model`.
+#[pyfunction]
+pub fn output_labels(model: PyRef<'_, Model>, names: Vec<String>) -> PyResult<Vec<String>> {
+    let set = dispatch!(&*model.inner, m => OutputSet::new(&names, std::slice::from_ref(m)))
+        .map_err(param_err)?;
+    Ok(set.labels().to_vec())
+}
+
+/// Bytes the recorded arrays of a batch would take (for up-front memory checks); `ny`
+/// recorded outputs per record.
+#[pyfunction]
+#[pyo3(signature = (n, steps, record_every, nx, nu, ny=0))]
 pub fn recorded_bytes(
     n: usize,
     steps: usize,
     record_every: usize,
     nx: usize,
     nu: usize,
+    ny: usize,
 ) -> Option<usize> {
     let t = steps.checked_div(record_every).map_or(0, |v| v + 1);
-    n.checked_mul(t)?.checked_mul(nx + nu)?.checked_mul(8)
+    n.checked_mul(t)?.checked_mul(nx + nu + ny)?.checked_mul(8)
 }

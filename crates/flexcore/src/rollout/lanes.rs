@@ -18,12 +18,14 @@
 // Index loops on purpose: they mirror the scalar code line for line (same operation order).
 #![allow(clippy::needless_range_loop)]
 
+use super::outputs::OutputSet;
 use super::{
     first_unwritten_record, poison_records, RolloutConfig, RolloutSlot, RolloutStatus, StatusCode,
 };
 use crate::control::{wrap_angle, StateFeedback};
 use crate::integrate::{tableau::RK4, IntegratorKind};
 use crate::model::two_link::{TwoLinkArm, TwoLinkConstants};
+use crate::model::Mechanism;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use wide::f64x4;
@@ -333,6 +335,7 @@ pub(super) fn run(
     ctrl: &StateFeedback,
     x0: &[f64],
     cfg: &RolloutConfig,
+    outputs: &OutputSet,
     slots: &mut [RolloutSlot<'_>],
     min_groups_per_task: usize,
     cancel: &AtomicBool,
@@ -342,14 +345,30 @@ pub(super) fn run(
         .par_chunks_mut(LANES)
         .enumerate()
         .with_min_len(min_groups_per_task)
-        .for_each(|(g, group)| {
-            let first = g * LANES;
-            let index = |l: usize| (first + l).min(first + group.len() - 1);
-            let model_of = |l: usize| models[if models.len() == 1 { 0 } else { index(l) }];
-            let state_of = |l: usize| &x0[index(l) * 4..index(l) * 4 + 4];
-            let lane_models = [model_of(0), model_of(1), model_of(2), model_of(3)];
-            let lane_x0 = [state_of(0), state_of(1), state_of(2), state_of(3)];
-            run_group(lane_models, ctrl, cfg, lane_x0, group, cancel);
-            progress.fetch_add(group.len(), Ordering::Relaxed);
-        });
+        .for_each_init(
+            || vec![0.0; outputs.scratch_len()],
+            |out_scratch, (g, group)| {
+                let first = g * LANES;
+                let index = |l: usize| (first + l).min(first + group.len() - 1);
+                let model_of = |l: usize| models[if models.len() == 1 { 0 } else { index(l) }];
+                let state_of = |l: usize| &x0[index(l) * 4..index(l) * 4 + 4];
+                let lane_models = [model_of(0), model_of(1), model_of(2), model_of(3)];
+                let lane_x0 = [state_of(0), state_of(1), state_of(2), state_of(3)];
+                run_group(lane_models, ctrl, cfg, lane_x0, group, cancel);
+                // Outputs from the recorded states, by the scalar model code (as the scalar path).
+                for (l, slot) in group.iter_mut().enumerate() {
+                    let model = lane_models[l];
+                    outputs.record(
+                        model,
+                        &mut model.make_data::<f64>(),
+                        out_scratch,
+                        cfg,
+                        *slot.status,
+                        slot.x,
+                        slot.y,
+                    );
+                }
+                progress.fetch_add(group.len(), Ordering::Relaxed);
+            },
+        );
 }

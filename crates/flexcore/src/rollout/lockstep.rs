@@ -4,6 +4,7 @@
 //! The stepping code is the same [`Stepper`] as in [`run_batch`](super::run_batch), so both modes
 //! give the same trajectories for the same inputs.
 
+use super::outputs::OutputSet;
 use super::{
     check_batch, first_unwritten_record, poison_records, BatchOutput, RolloutConfig, RolloutStatus,
     StatusCode, Stepper,
@@ -11,6 +12,9 @@ use super::{
 use crate::error::ParamError;
 use crate::model::Mechanism;
 use rayon::prelude::*;
+
+/// `(x (N, T, nx), u (N, T, nu), x_final (N, nx), status (N,))` of a finished batch.
+pub type Recorded = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<RolloutStatus>);
 
 /// Per-rollout state of a lockstep batch.
 struct Lane<'m, M: Mechanism> {
@@ -176,8 +180,30 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
         self.step = cfg.steps;
     }
 
+    /// [`finish`](Self::finish), then the recorded `outputs`, `y (N, T, ny)`, evaluated from
+    /// the recorded states (in parallel over rollouts, in the current rayon pool).
+    pub fn finish_recording(self, outputs: &OutputSet) -> (Recorded, Vec<f64>) {
+        let (cfg, nx, t, ny) = (self.cfg, self.nx, self.n_records, outputs.ny());
+        let models: Vec<&'m M> = self.lanes.iter().map(|l| l.stepper.model()).collect();
+        let recorded = self.finish();
+        let mut y = vec![0.0; models.len() * t * ny];
+        if t > 0 && ny > 0 {
+            let (x, status) = (&recorded.0, &recorded.3);
+            y.par_chunks_mut(t * ny)
+                .zip(x.par_chunks(t * nx))
+                .enumerate()
+                .for_each_init(
+                    || (models[0].make_data(), vec![0.0; outputs.scratch_len()]),
+                    |(data, scratch), (i, (yi, xi))| {
+                        outputs.record(models[i], data, scratch, &cfg, status[i], xi, yi);
+                    },
+                );
+        }
+        (recorded, y)
+    }
+
     /// Writes the final records and returns `(x (N,T,nx), u (N,T,nu), x_final (N,nx), status)`.
-    pub fn finish(mut self) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<RolloutStatus>) {
+    pub fn finish(mut self) -> Recorded {
         let (cfg, nx, nu, t) = (self.cfg, self.nx, self.nu, self.n_records);
         let mut x_final = vec![0.0; self.lanes.len() * nx];
         let mut status = Vec::with_capacity(self.lanes.len());

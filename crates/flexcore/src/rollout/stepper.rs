@@ -1,0 +1,215 @@
+//! The per-rollout stepping machinery: one model workspace and one integrator, advancing a
+//! state under a held input, recording and checking each step.
+
+use super::{RolloutConfig, RolloutStatus, StatusCode};
+use crate::error::ModelError;
+use crate::integrate::{Integrator, IntegratorKind, OdeRhs, StepError};
+use crate::linearize::DynamicsJacobian;
+use crate::model::Mechanism;
+
+/// The per-rollout stepping machinery, shared by the Rust-controller and the lockstep
+/// (Python-callback) modes.
+pub struct Stepper<'m, M: Mechanism> {
+    model: &'m M,
+    data: M::Data<f64>,
+    integrator: Integrator,
+    /// Dual-number workspace for Jacobians, made only for an implicit integrator.
+    jacobian: Option<DynamicsJacobian<M>>,
+}
+
+/// The ODE right-hand side of a model under a held input, with its Jacobian when a dual-number
+/// workspace is given.
+pub(super) struct ModelRhs<'a, M: Mechanism> {
+    pub(super) model: &'a M,
+    pub(super) data: &'a mut M::Data<f64>,
+    pub(super) u: &'a [f64],
+    pub(super) jacobian: Option<&'a mut DynamicsJacobian<M>>,
+}
+
+impl<M: Mechanism> OdeRhs for ModelRhs<'_, M> {
+    #[inline(always)]
+    fn eval(&mut self, x: &[f64], xdot: &mut [f64]) -> Result<(), ModelError> {
+        self.model.state_derivative(self.data, x, self.u, xdot)
+    }
+
+    /// The exact Jacobian of [`DynamicsJacobian`], for the implicit integrators.
+    fn jacobian(&mut self, x: &[f64], f: &[f64], jac: &mut [f64]) -> Result<bool, ModelError> {
+        let Some(w) = self.jacobian.as_deref_mut() else {
+            return Ok(false);
+        };
+        w.eval(self.model, self.data, x, f, self.u, jac)?;
+        Ok(true)
+    }
+}
+
+impl<'m, M: Mechanism> Stepper<'m, M> {
+    pub fn new(model: &'m M, kind: IntegratorKind) -> Self {
+        let nq = model.nq();
+        let integrator = Integrator::new(kind, nq, 2 * nq);
+        let jacobian = integrator
+            .needs_jacobian()
+            .then(|| DynamicsJacobian::new(model));
+        Self {
+            model,
+            data: model.make_data(),
+            integrator,
+            jacobian,
+        }
+    }
+
+    /// Rebinds to another model of the same type and sizes (per-rollout parameter sets).
+    pub fn set_model(&mut self, model: &'m M) {
+        self.model = model;
+    }
+
+    /// The model this stepper advances.
+    pub fn model(&self) -> &'m M {
+        self.model
+    }
+
+    pub fn reset(&mut self) {
+        self.integrator.reset();
+    }
+
+    /// Advances `x` from step `from` to step `to` under the constant input `u`, recording at
+    /// steps that are multiples of `record_every` (before stepping). On failure returns the
+    /// status; `x` then holds the last good state.
+    pub fn run_steps(
+        &mut self,
+        cfg: &RolloutConfig,
+        x: &mut [f64],
+        u: &[f64],
+        from: usize,
+        to: usize,
+        rec_x: &mut [f64],
+        rec_u: &mut [f64],
+        scratch: &mut [f64],
+    ) -> Result<(), RolloutStatus> {
+        let nx = x.len();
+        let nu = u.len();
+        let model = self.model;
+        let data = &mut self.data;
+        for step in from..to {
+            if cfg.record_every != 0 && step % cfg.record_every == 0 {
+                let j = step / cfg.record_every;
+                rec_x[j * nx..(j + 1) * nx].copy_from_slice(x);
+                rec_u[j * nu..(j + 1) * nu].copy_from_slice(u);
+            }
+            scratch[..nx].copy_from_slice(x);
+            let mut rhs = ModelRhs {
+                model,
+                data: &mut *data,
+                u,
+                jacobian: self.jacobian.as_mut(),
+            };
+            let result = self
+                .integrator
+                .advance(&mut rhs, &mut scratch[..nx], cfg.dt);
+            let failed_at = step + 1;
+            match result {
+                Ok(_) => {}
+                Err(StepError::Model(_)) => {
+                    return Err(RolloutStatus {
+                        code: StatusCode::ModelError,
+                        step: failed_at,
+                    })
+                }
+                Err(_) => {
+                    return Err(RolloutStatus {
+                        code: StatusCode::StepFailure,
+                        step: failed_at,
+                    })
+                }
+            }
+            let mut code = StatusCode::Ok;
+            for &v in scratch[..nx].iter() {
+                if !v.is_finite() {
+                    code = StatusCode::NonFinite;
+                    break;
+                }
+                if v.abs() > cfg.state_bound {
+                    code = StatusCode::Diverged;
+                }
+            }
+            if code != StatusCode::Ok {
+                return Err(RolloutStatus {
+                    code,
+                    step: failed_at,
+                });
+            }
+            x.copy_from_slice(&scratch[..nx]);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::beam::{BoundaryCondition, UniformBeam};
+    use crate::integrate::IntegratorKind;
+    use crate::linearize::state_jacobians;
+    use crate::model::chain_link::Link;
+    use crate::model::flexible_joint::{ElasticJoint, FlexibleJointArm};
+    use crate::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
+    use crate::model::planar_chain::PlanarChain;
+
+    fn check_jacobian<M: Mechanism>(model: &M, u: &[f64]) {
+        let nx = model.nx();
+        let mut stepper = Stepper::new(model, IntegratorKind::Rosenbrock);
+        let x: Vec<f64> = (0..nx).map(|i| 0.37 * ((i * 7 % 5) as f64) - 0.6).collect();
+        let mut jac = vec![0.0; nx * nx];
+        let mut rhs = ModelRhs {
+            model,
+            data: &mut stepper.data,
+            u,
+            jacobian: stepper.jacobian.as_mut(),
+        };
+        let mut f = vec![0.0; nx];
+        rhs.eval(&x, &mut f).unwrap();
+        assert!(rhs.jacobian(&x, &f, &mut jac).unwrap());
+        let (a, _) = state_jacobians(model, &x, u).unwrap();
+        let scale = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for i in 0..nx {
+            for j in 0..nx {
+                let d = (jac[i * nx + j] - a[(i, j)]).abs();
+                assert!(d <= 1e-13 * scale, "({i}, {j}): {d:e} of {scale:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn stepper_jacobian_is_the_exact_linearization() {
+        // The implicit method's structured Jacobian (dual numbers of `M`, `h`, `B`, one `f64`
+        // solve) equals `linearize::state_jacobians` (dual numbers through the whole forward
+        // dynamics) to rounding: 1e-13 relative to the largest entry, for the closed-form link,
+        // a flexible two-link chain with a passive joint and the flexible-joint arm.
+        let beam = UniformBeam::new(1.0, 1.0, 10.0).unwrap();
+        let modal = |n| {
+            beam.modal_data(n, BoundaryCondition::ClampedFree, 0.01)
+                .unwrap()
+        };
+        let params = FlexibleLinkParams {
+            hub_inertia: 0.1,
+            tip_mass: 0.1,
+            ..Default::default()
+        };
+        let link = FlexibleLink::new(modal(3), params).unwrap();
+        check_jacobian(&link, &[0.7]);
+        let chain = PlanarChain::new(
+            vec![
+                Link::flexible(modal(2)).with_tip(0.2, 0.01),
+                Link::flexible(modal(2)).passive(),
+            ],
+            [0.0, -9.81],
+        )
+        .unwrap();
+        check_jacobian(&chain, &[0.7]);
+        let arm =
+            FlexibleJointArm::single_link(1.0, 1.0, 0.5, 0.1, 9.81, ElasticJoint::new(0.1, 50.0))
+                .unwrap();
+        check_jacobian(&arm, &[0.3]);
+        // Explicit methods get no dual workspace.
+        assert!(Stepper::new(&link, IntegratorKind::Rk4).jacobian.is_none());
+    }
+}
