@@ -277,7 +277,7 @@ def rollout(
     state_bound: float = 1e6,
     threads: int | None = None,
     progress: Callable[[int, int], Any] | None = None,
-    outputs: Sequence[str] = [],
+    outputs: Sequence[str] = ...,
 ) -> dict[str, Any]:
     """Returns `x (N, T, nx)`, `u (N, T, nu)`, `x_final (N, nx)`, `status (N,) uint8`,
     `fail_step (N,) int64`, `y (N, T, ny)` (the recorded `outputs`) and `output_names`
@@ -291,4 +291,3 @@ def split_output(name: object) -> tuple[str, int | None]:
 
 def output_labels(model: Model, names: Sequence[str]) -> list[str]:
     """Labels of the `ny` columns `rollout(..., outputs=names)` records for `model`."""
-

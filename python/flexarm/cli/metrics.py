@@ -112,36 +112,34 @@ def final_error(x: np.ndarray, x_ref: np.ndarray, n_joints: int) -> np.ndarray:
     return np.linalg.norm(e, axis=1)
 
 
-def tip_vibration(
-    x: np.ndarray, output: Callable[[int, np.ndarray], np.ndarray], window: float
-) -> np.ndarray:
+def tip_vibration(tip: np.ndarray, window: float) -> np.ndarray:
     """`(N,)` residual tip vibration (m): over the last `window` fraction of the records
-    (`k >= floor((1 - window) (T - 1))`), the RMS distance of the tip position
-    `p(t) = output(i, x_i(t))` (model output `tip_position`, m) from its mean over the window:
-    `sqrt(mean_t ||p(t) - mean_t p||^2)`. NaN if the window holds a NaN record."""
-    n, n_t, _ = x.shape
+    (`k >= floor((1 - window) (T - 1))`), the RMS distance of the tip position `p(t)`
+    (`tip (N, T, 2)`, the recorded model output `tip_position`, m) from its mean over the
+    window: `sqrt(mean_t ||p(t) - mean_t p||^2)`. NaN if the window holds a NaN record."""
+    n, n_t, _ = tip.shape
     start = int(np.floor((1.0 - window) * (n_t - 1)))
     out = np.full(n, np.nan)
     for i in range(n):
-        seg = x[i, start:]
-        if not np.isfinite(seg).all():
+        p = np.ascontiguousarray(tip[i, start:])
+        if not np.isfinite(p).all():
             continue
-        p = np.array([output(i, s) for s in seg])
         out[i] = np.sqrt(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean())
     return out
 
 
-def energy_drift(x: np.ndarray, energy: Callable[[int, np.ndarray], float]) -> np.ndarray:
-    """`(N,)` `max_t |E(t) - E(0)| / |E(0)|` with `E = kinetic + potential` (J) from the model
-    on each recorded state: the relative energy error of a passive (unforced) run, a check of
-    the integrator (with friction it also measures the dissipated energy). NaN if `E(0) = 0` or
-    a record is NaN."""
-    n = x.shape[0]
+def energy_drift(energy: np.ndarray) -> np.ndarray:
+    """`(N,)` `max_t |E(t) - E(0)| / |E(0)|` with `E = kinetic + potential` (J), `energy
+    (N, T, 2)` the recorded model output `energy` (kinetic, potential): the relative energy
+    error of a passive (unforced) run, a check of the integrator (with friction it also
+    measures the dissipated energy). NaN if `E(0) = 0` or a record is NaN."""
+    n = energy.shape[0]
     out = np.full(n, np.nan)
+    total = energy[..., 0] + energy[..., 1]
     for i in range(n):
-        if not np.isfinite(x[i]).all():
+        e = total[i]
+        if not np.isfinite(e).all():
             continue
-        e = np.array([energy(i, s) for s in x[i]])
         if e[0] != 0.0:
             out[i] = np.abs(e - e[0]).max() / abs(e[0])
     return out
@@ -179,12 +177,12 @@ def compute(
     nq: int,
     n_joints: int,
     options: Mapping[str, Any],
-    tip: Callable[[int, np.ndarray], np.ndarray] | None = None,
-    energy: Callable[[int, np.ndarray], float] | None = None,
+    tip: np.ndarray | None = None,
+    energy: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
-    """Every metric per rollout (columns of the metrics table). `tip(i, x)` gives rollout
-    `i`'s tip position (omitted for models without one), `energy(i, x)` its total energy
-    (given for passive runs only)."""
+    """Every metric per rollout (columns of the metrics table). `tip (N, T, 2)`: the recorded
+    tip positions (omitted for models without one); `energy (N, T, 2)`: the recorded kinetic
+    and potential energy (given for passive runs only)."""
     err = angle_error_norm(x, x_ref, n_joints)
     out = {
         "success": success(
@@ -198,9 +196,9 @@ def compute(
         "final_error": final_error(x, x_ref, n_joints),
     }
     if tip is not None:
-        out["tip_vibration"] = tip_vibration(x, tip, options["tip_window"])
+        out["tip_vibration"] = tip_vibration(tip, options["tip_window"])
     if energy is not None:
-        out["energy_drift"] = energy_drift(x, energy)
+        out["energy_drift"] = energy_drift(energy)
     return out
 
 

@@ -31,7 +31,10 @@ from .._io import atomic_write, load_npz, save_npz
 from . import metrics as mx
 from .spec import Resolved, SpecError, load
 
-ARRAYS = ("x", "u", "x_final", "status", "fail_step")
+ARRAYS = ("x", "u", "x_final", "status", "fail_step", "y")
+# Columns of `y` (the outputs the engine records for the metrics) by output name.
+OUTPUT_COLUMNS = {"tip_position": ("tip_x", "tip_y"),
+                  "energy": ("kinetic_energy", "potential_energy")}  # fmt: skip
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -118,11 +121,22 @@ class Progress:
         self.bar.close()
 
 
+def recorded_outputs(r: Resolved) -> list[str]:
+    """The outputs the metrics need: the tip position (if the model has one) and, for a
+    passive run, the energy."""
+    try:
+        r.model.output(r.target, "tip_position")
+        names = ["tip_position"]
+    except (ValueError, RuntimeError):
+        names = []
+    return names + (["energy"] if r.passive else [])
+
+
 def _run_chunk(r: Resolved, lo: int, hi: int, threads: int | None, cb: Any) -> dict[str, Any]:
     try:
         res = fa.rollout(
             r.models_for(lo, hi), r.controller, r.x0[lo:hi], threads=threads, progress=cb,
-            **r.rollout_kwargs,
+            outputs=recorded_outputs(r), **r.rollout_kwargs,
         )  # fmt: skip
     except (ValueError, TypeError, MemoryError) as exc:
         from . import UsageError
@@ -135,6 +149,8 @@ def _run_chunk(r: Resolved, lo: int, hi: int, threads: int | None, cb: Any) -> d
         "x_final": res.x_final,
         "status": res.status.astype("U16"),
         "fail_step": res.fail_step,
+        "y": res.y,
+        "output_names": np.array(res.output_names, dtype="U32"),
     }
 
 
@@ -222,25 +238,27 @@ def run_batch(
         pieces.append(arrays)
     merged = {k: np.concatenate([p[k] for p in pieces]) for k in ARRAYS}
     merged["t"] = pieces[0]["t"]
+    merged["output_names"] = pieces[0]["output_names"]
     return merged
+
+
+def output_of(arrays: dict[str, np.ndarray], name: str) -> np.ndarray | None:
+    """`(N, T, k)` recorded output `name` (`tip_position`, `energy`) from `y`, if recorded."""
+    labels = [str(v) for v in arrays.get("output_names", [])]
+    columns = OUTPUT_COLUMNS[name]
+    if columns[0] not in labels:
+        return None
+    first = labels.index(columns[0])
+    return arrays["y"][..., first : first + len(columns)]
 
 
 def compute_metrics(r: Resolved, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     model = r.model
-    models = r.models
-
-    def model_of(i: int) -> fa.Model:
-        return model if models is None else models[i]
-
-    try:
-        model.output(r.target, "tip_position")
-        tip = lambda i, s: model_of(i).output(s, "tip_position")  # noqa: E731
-    except (ValueError, RuntimeError):
-        tip = None
-    energy = (lambda i, s: sum(model_of(i).energy(s))) if r.passive else None  # noqa: E731
+    energy = output_of(arrays, "energy") if r.passive else None
     return mx.compute(
         arrays["t"], arrays["x"], arrays["u"], arrays["status"], r.target,
-        nq=model.nq, n_joints=model.n_joints, options=r.spec["metrics"], tip=tip, energy=energy,
+        nq=model.nq, n_joints=model.n_joints, options=r.spec["metrics"],
+        tip=output_of(arrays, "tip_position"), energy=energy,
     )  # fmt: skip
 
 
@@ -275,7 +293,7 @@ def write_results(
     if r.sweep_values is not None:
         extra["sweep_values"] = r.sweep_values
     extra.update({f"metric_{k}": v for k, v in values.items()})
-    save_npz(out, metadata, **{k: arrays[k] for k in ("t", *ARRAYS)}, **extra)
+    save_npz(out, metadata, **{k: arrays[k] for k in ("t", *ARRAYS, "output_names")}, **extra)
     return out, pq_path
 
 
