@@ -1,6 +1,6 @@
 """Batch rollout speed of the flexible models (not a test: timings are never asserted).
 
-Models: the single flexible link of DESIGN.md (L = 1 m, rho = 1 kg/m, EI = 10 N m^2, hub
+Models: the single flexible link of docs/design.md (L = 1 m, rho = 1 kg/m, EI = 10 N m^2, hub
 0.1 kg m^2, tip 0.1 kg, clamped-mass modes, 1 % modal damping) with 1, 2, 3, 4, 6 and 8 modes,
 a two-link flexible chain (2 modes per link, gravity), and a stiff link (EI = 1000 N m^2,
 3 and 6 modes: highest mode ~3e3 and ~9e3 rad/s). Batch N = 1024 from random initial

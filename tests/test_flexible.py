@@ -10,7 +10,7 @@ from scipy.optimize import brentq
 
 import flexarm as fa
 
-# The link of DESIGN.md's first-cut example: L = 1 m, rho = 1 kg/m, EI = 10 N m^2.
+# The link of docs/design.md's first-cut example: L = 1 m, rho = 1 kg/m, EI = 10 N m^2.
 L, RHO, EI, J_HUB, M_TIP = 1.0, 1.0, 10.0, 0.1, 0.1
 
 

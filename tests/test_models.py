@@ -11,7 +11,7 @@ import flexarm as fa
 
 
 def test_seed_m_c_g_with_the_angle_shift(seed_acrobot: fa.TwoLinkArm) -> None:
-    # The seed's G holds for angles phi measured from the upright (DESIGN.md slip 1):
+    # The seed's G holds for angles phi measured from the upright (docs/design.md slip 1):
     # theta = phi + (pi, 0). M and C are unchanged by the shift.
     rng = np.random.default_rng(1)
     for _ in range(50):

@@ -12,7 +12,7 @@ heavier = [link.replace(tip_mass=m) for m in (0.1, 0.2, 0.4)]   # per-rollout pa
 
 Every model is a `flexarm.Model` (dynamics, energies, outputs, exact Jacobians, rollouts) with
 `replace(**changes)`, `state_names()`, `modal_frequencies()`, `modal_info()`,
-`natural_frequencies()` and `deformed_shape(x, k)`. Conventions (DESIGN.md): SI units; angles
+`natural_frequencies()` and `deformed_shape(x, k)`. Conventions (docs/design.md): SI units; angles
 from the downward vertical (-y), counterclockwise; later joint angles relative to the previous
 link's tip tangent; `q = [joint angles, modal coordinates link by link]`.
 

@@ -1,7 +1,7 @@
 """Independent pure-numpy reference models implementing the analysis model protocol.
 
 * :class:`SeedAcrobot` -- the seed text's Acrobot (point masses m1 = m2 = 8 kg at the link ends,
-  l1 = 0.5 m, l2 = 1 m, g = 10 m/s^2), angles from hanging down (DESIGN.md convention), so the
+  l1 = 0.5 m, l2 = 1 m, g = 10 m/s^2), angles from hanging down (docs/design.md convention), so the
   seed's example equilibrium is the upright ``theta = (pi, 0)``.
 * :class:`LumpedBeam` -- a linear fake flexible link: a pinned (hub-actuated) beam of length L
   lumped into ``n_seg`` rigid segments with point masses at their ends joined by torsional

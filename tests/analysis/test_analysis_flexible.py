@@ -1,6 +1,6 @@
 """The analysis layer on the native flexible models (issue 4).
 
-The link is DESIGN.md's example: L = 1 m, rho = 1 kg/m, EI = 10 N m^2, hub inertia 0.1 kg m^2,
+The link is docs/design.md's example: L = 1 m, rho = 1 kg/m, EI = 10 N m^2, hub inertia 0.1 kg m^2,
 tip mass 0.1 kg, horizontal (gravity 0), clamped-mass assumed modes, undamped or with 1 %
 modal damping.  Exact continuum references (`beam_exact`) are independent of the Rust basis.
 Every tolerance says where it comes from; the measured values are in the comments and in the

@@ -18,7 +18,7 @@ def analyze(tmp_path, text, *extra):
 
 
 def test_seed_acrobot_upright(tmp_path):
-    """DESIGN.md (2): with y = theta1 the seed Acrobot's zeros are +-sqrt(80/12) = +-2.582
+    """docs/design.md (2): with y = theta1 the seed Acrobot's zeros are +-sqrt(80/12) = +-2.582
     (non-minimum phase); relative degree 2; poles those of the exact linearization."""
     text = '[model]\npreset = "acrobot.seed"\n[analysis]\nequilibrium = "upright"\n'
     proc = analyze(tmp_path, text + 'outputs = ["joint:0", "tip_position"]\n', "--json")

@@ -144,6 +144,8 @@ def bad_runs(tmp_path_factory):
         (folder / "bad.toml").write_text(text)
         return name, (run_cli("rollout", "bad.toml", cwd=folder), folder)
 
+    # The base folder is made lazily and not thread-safely: make it before the threads.
+    tmp_path_factory.getbasetemp()
     with ThreadPoolExecutor(max_workers=4) as pool:
         return dict(pool.map(one, CASES))
 

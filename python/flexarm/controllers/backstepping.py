@@ -23,7 +23,7 @@ class SeedBackstepping(NativeController):
     """The seed text's backstepping sketch for the Acrobot, implemented as it is written.
 
     In flexarm's angles the seed's equilibrium `theta = 0` is the upright `(pi, 0)`
-    (DESIGN.md slip 1). Errors (angle errors wrapped): `e1 = theta1 - pi`, `e2 = theta1' + k1
+    (docs/design.md slip 1). Errors (angle errors wrapped): `e1 = theta1 - pi`, `e2 = theta1' + k1
     e1`, `e3 = theta2`, `e4 = theta2' + k3 e3`; `tau = k4 e4 + dynamic compensation`, where the
     compensation is the collocated PFL torque that imposes a commanded elbow acceleration
     (slip 4), `v = -k3 theta2' - e3 - k4 e4`, so `(e3, e4)` obeys `e3' = e4 - k3 e3`, `e4' = -e3

@@ -15,7 +15,7 @@ class CollocatedPFL(Tracking):
     `tau = Mbar v + hbar` with `Mbar = M_aa - M_ap M_pp^-1 M_pa`, `hbar = h_a - M_ap M_pp^-1
     h_p` imposes `qdd_a = v` on the actuated joints exactly, `v = qdd_r + Kd (qd_r - qd_a) +
     Kp (q_r - q_a)`. This is the torque the seed's "dynamic compensation" `-M^-1 (C qd + G)`
-    (an acceleration, DESIGN.md slip 4) should have been. Any joint-torque model; the passive
+    (an acceleration, docs/design.md slip 4) should have been. Any joint-torque model; the passive
     coordinates (unactuated joints, modes) follow their own dynamics.
     """
 
@@ -49,7 +49,7 @@ class NonCollocatedPFL(Tracking):
     Where `|det M_pa| < det_min` (kg m^2 for a two-link arm), `singular="zero"` outputs 0 for
     that period, `singular="nan"` stops the rollout (`non_finite`). Holding the Acrobot's
     `theta1` leaves link 2 to the zero dynamics of the output `theta1`: for the seed's arm
-    `12 th2'' = 80 th2` about the upright (DESIGN.md slip 2), rate `sqrt(80/12) = 2.582 /s`.
+    `12 th2'' = 80 th2` about the upright (docs/design.md slip 2), rate `sqrt(80/12) = 2.582 /s`.
     """
 
     kind = "non_collocated_pfl"

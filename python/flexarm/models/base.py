@@ -7,7 +7,7 @@ CLI): sizes `nq`, `nu`, `nx`, `n_joints`; `mass_matrix(q) (nq, nq)`, `bias(q, qd
 `output(x, name)`, exact Jacobians `linearization(x, u) -> (A, B)` and
 `output_jacobian(x, name) (ny, nx)`, and names for states, inputs and outputs.
 
-Conventions (DESIGN.md): SI units; the first joint angle from the downward vertical,
+Conventions (docs/design.md): SI units; the first joint angle from the downward vertical,
 counterclockwise positive (hanging down 0, upright pi); later joint angles relative to the
 previous link's tip tangent; `q = [joint angles, modal coordinates]`, `x = [q, qdot]`.
 

@@ -64,7 +64,7 @@ class FlexibleLink(LinkedModel):
     (Cannon and Schmitz 1984; De Luca and Siciliano) moves in a horizontal plane, and the
     model neglects the axial foreshortening through which gravity would stiffen or soften a
     vertical link, so a vertical link under gravity is only approximate here. (`PlanarChain`
-    defaults to `(0, -9.81)` as DESIGN.md asks.) Defaults and the `classic` preset come from
+    defaults to `(0, -9.81)` as docs/design.md asks.) Defaults and the `classic` preset come from
     the Rust schema; Rust checks every value.
 
     State `x = [theta, delta_1..delta_n, thetadot, deltadot_1..]`; one input, the hub torque.

@@ -3,7 +3,7 @@
 //!
 //! # (a) The seed's design ([`SeedBackstepping`])
 //!
-//! The seed's equilibrium `theta = 0` is our upright `theta = (pi, 0)` (DESIGN.md, slip 1), so
+//! The seed's equilibrium `theta = 0` is our upright `theta = (pi, 0)` (docs/design.md, slip 1), so
 //! its errors are, with angle errors wrapped to `[-pi, pi)`:
 //!
 //! ```text
@@ -26,7 +26,7 @@
 //! actual minus target (as the seed's `e1 = theta1`), so the restoring term is `-k4 e4` inside
 //! `v`; the seed's `+k4 e4` matches its computed-torque convention `e = q_r - q`.
 //!
-//! What it does (DESIGN.md, slip 5): this is PD on link 2 over feedback linearization. Link 2
+//! What it does (docs/design.md, slip 5): this is PD on link 2 over feedback linearization. Link 2
 //! converges; link 1 is left to its zero dynamics for the output `theta2`, with `theta2 = 0`
 //! frozen: `M11(0) theta1'' + G1(theta1, 0) = 0`, for the seed's arm
 //! `20 phi1'' - 160 sin phi1 = 0` about the upright, unstable with rate `sqrt(8) = 2.83 /s`.

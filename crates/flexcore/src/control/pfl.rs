@@ -13,7 +13,7 @@
 //!   `Mbar qdd_a + hbar = tau` with `Mbar = M_aa - M_ap M_pp^-1 M_pa`,
 //!   `hbar = h_a - M_ap M_pp^-1 h_p`; `tau = Mbar v + hbar` imposes `qdd_a = v` exactly, for
 //!   any `v`. Always possible (`M_pp` is SPD). This is the "dynamic compensation" the seed
-//!   writes as `-M^-1 (C + G)`: that expression is an acceleration, not a torque (DESIGN.md,
+//!   writes as `-M^-1 (C + G)`: that expression is an acceleration, not a torque (docs/design.md,
 //!   slip 4); the torque that imposes an acceleration under underactuation is this one.
 //! * **Non-collocated** ([`NonCollocatedPfl`]): commanding `qdd_p = v_p` requires solving the
 //!   passive rows for `qdd_a = -M_pa^-1 (M_pp v_p + h_p)`, so `M_pa` must be square and

@@ -11,7 +11,7 @@
 //! ```
 //!
 //! with `M`, `h` those of the rigid [`PlanarChain`] (gravity, Coriolis, link-side friction) and
-//! `B_m` motor viscous friction. Coordinates (as `DESIGN.md` asks joint angles to come first):
+//! `B_m` motor viscous friction. Coordinates (as `docs/design.md` asks joint angles to come first):
 //! `q = [q1 (link angles, n), q2 (motor angles, n)]`, both in the joint convention (link 1 from
 //! the -y axis, later links relative to the previous link); `n_joints() = n` counts the link
 //! angles. Every motor is an input: `B = [0; I]`. The single link is the classic strict-feedback

@@ -3,7 +3,7 @@
 //! # Model
 //!
 //! A link of length `L` is clamped to a hub of inertia `J_h` turning about the base origin; the
-//! hub angle `theta` is measured from the -y axis, counterclockwise (`DESIGN.md`). In the frame
+//! hub angle `theta` is measured from the -y axis, counterclockwise (`docs/design.md`). In the frame
 //! turning with the hub, `e1 = (sin theta, -cos theta)` along the undeformed link and
 //! `e2 = (cos theta, sin theta)` normal to it, a point `x` of the link is at
 //! `r(x) = x e1 + w(x) e2` with `w(x) = sum_i phi_i(x) delta_i` ([`ModalData`]). A tip payload
@@ -116,7 +116,7 @@ pub struct FlexibleLinkParams {
 }
 
 impl Default for FlexibleLinkParams {
-    /// No hub inertia, payload or friction, gravity `(0, -9.81)` (`DESIGN.md`), no stiffening.
+    /// No hub inertia, payload or friction, gravity `(0, -9.81)` (`docs/design.md`), no stiffening.
     /// (The schema's default, [`FLEXIBLE_LINK`], is horizontal instead: see there.)
     fn default() -> Self {
         Self {

@@ -6,7 +6,7 @@
 //! worker by [`Mechanism::make_data`]. Every hot function is `f(&model, &mut data, ...)` and
 //! allocates nothing.
 //!
-//! Conventions (see `DESIGN.md`): SI units; the arm moves in the x-y plane; the first joint
+//! Conventions (see `docs/design.md`): SI units; the arm moves in the x-y plane; the first joint
 //! angle is measured from the downward vertical (-y), counterclockwise positive, so hanging
 //! down is 0 and upright is pi; later joint angles are relative to the previous link's tip
 //! tangent. Coordinates `q = [joint angles, modal coordinates link by link]`, state

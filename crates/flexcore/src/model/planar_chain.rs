@@ -15,7 +15,7 @@
 //!
 //! Every `phi_i` is a *linear* function of `q` with constant coefficients
 //! (`phi_i = sum_{j<=i} theta_j + sum_{j<i} phi_j'(L_j)^T delta_j`). Coordinates
-//! `q = [theta_0..theta_{n-1}, delta_0, delta_1, ...]` (`DESIGN.md`).
+//! `q = [theta_0..theta_{n-1}, delta_0, delta_1, ...]` (`docs/design.md`).
 //!
 //! # Dynamics (Lagrange, in the Kane/d'Alembert form)
 //!
@@ -642,7 +642,7 @@ impl Mechanism for PlanarChain {
 // ---------------------------------------------------------------------------------------------
 // Parameters described once (see `crate::schema`).
 
-/// The gravity vector of the chain models, default `(0, -9.81)` (`DESIGN.md`).
+/// The gravity vector of the chain models, default `(0, -9.81)` (`docs/design.md`).
 pub(crate) const CHAIN_GRAVITY: Param = Param {
     name: "gravity",
     unit: "m/s^2",

@@ -1,7 +1,7 @@
 //! The rigid two-link planar arm in closed form: Acrobot, Pendubot, or fully actuated.
 //!
 //! Link `i` has mass `m_i`, length `l_i`, centre of mass at `lc_i` from its joint and rotary
-//! inertia `I_i` about its centre of mass. Angles follow the convention of `DESIGN.md`:
+//! inertia `I_i` about its centre of mass. Angles follow the convention of `docs/design.md`:
 //! `theta1` from the downward vertical, `theta2` relative to link 1, counterclockwise
 //! positive; hanging down is `(0, 0)`, upright `(pi, 0)`. With gravity `g = (g_x, g_y)`:
 //!

@@ -205,9 +205,15 @@ mod tests {
         )
         .unwrap();
         check_jacobian(&chain, &[0.7]);
-        let arm =
-            FlexibleJointArm::single_link(1.0, 1.0, 0.5, 0.1, 9.81, ElasticJoint::new(0.1, 50.0))
-                .unwrap();
+        let arm = FlexibleJointArm::single_link(
+            1.0,
+            1.0,
+            0.5,
+            0.1,
+            [0.0, -9.81],
+            ElasticJoint::new(0.1, 50.0),
+        )
+        .unwrap();
         check_jacobian(&arm, &[0.3]);
         // Explicit methods get no dual workspace.
         assert!(Stepper::new(&link, IntegratorKind::Rk4).jacobian.is_none());

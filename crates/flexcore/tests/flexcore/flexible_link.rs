@@ -153,7 +153,7 @@ fn convergence(bc: BoundaryCondition, p: FlexibleLinkParams, exact: &[f64]) -> V
 }
 
 /// Assumed-modes frequencies converge monotonically from above (Rayleigh-Ritz) to the exact
-/// hub-pinned ones. For the DESIGN.md example link (hub 0.1, tip mass 0.1, no tip inertia) five
+/// hub-pinned ones. For the docs/design.md example link (hub 0.1, tip mass 0.1, no tip inertia) five
 /// clamped-free modes give the first frequency within 0.1 % and the second within 1 %.
 ///
 /// A tip *rotary* inertia is different: clamped-free shapes have `phi''(L) = 0`, but the exact

@@ -37,7 +37,7 @@ fn mass_matrix_is_spd_everywhere() {
 
 #[test]
 fn reproduces_the_seed_m_c_g_with_upright_angles() {
-    // The seed's G holds for angles from the upright (DESIGN.md, slip 1): phi = theta - (pi, 0).
+    // The seed's G holds for angles from the upright (docs/design.md, slip 1): phi = theta - (pi, 0).
     let arm = seed_arm();
     let mut rng = SplitMix(2);
     let mut m = DMatrix::zeros(2, 2);

@@ -160,6 +160,8 @@ from .models import (
     LINK_KINDS,
     MODELS,
     ModelEntry,
+    cli_defaults,
+    schema_fields,
 )
 from .references import (
     REFERENCE_COMMON,
@@ -215,6 +217,7 @@ __all__ = [
     "TOP_LEVEL",
     "boolean",
     "build_model",
+    "cli_defaults",
     "check_table",
     "choice",
     "integer",
@@ -232,6 +235,7 @@ __all__ = [
     "resolve",
     "resolve_state",
     "resolve_target",
+    "schema_fields",
     "show",
     "spec_digest",
     "state",

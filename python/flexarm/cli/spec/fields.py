@@ -86,7 +86,9 @@ class Field:
     """One accepted key: its `check(value, key) -> value`, default and documentation.
 
     `required=True` fields have no default. `expected` describes the accepted values in
-    error messages ("a number > 0").
+    error messages ("a number > 0"). `model_default` is the default the model itself applies
+    when the key is absent (from the Rust schema; validation leaves such keys `None`, so that a
+    preset keeps its own values).
     """
 
     check: Callable[[Any, str], Any]
@@ -94,6 +96,7 @@ class Field:
     required: bool = False
     default: Any = None
     doc: str = ""
+    model_default: Any = None
 
 
 def _fail(key: str, expected: str, value: Any) -> SpecError:

@@ -9,8 +9,21 @@ from typing import Any
 import numpy as np
 
 import flexarm as fa
+from flexarm import _flexpy
 
-from .fields import Field, SpecError, _fail, _kinded, boolean, choice, integer, number, number_list
+from .fields import (
+    Field,
+    SpecError,
+    _fail,
+    _kinded,
+    boolean,
+    choice,
+    integer,
+    number,
+    number_list,
+    number_or_list,
+    show,
+)
 
 
 # -------------------------------------------------------------------------------------------
@@ -35,30 +48,65 @@ class ModelEntry:
     doc: str = ""
 
 
-def _two_link_fields(with_actuation: bool) -> dict[str, Field]:
-    f = {
-        "m1": number(gt=0, doc="mass of link 1 (kg)"),
-        "m2": number(gt=0, doc="mass of link 2 (kg)"),
-        "l1": number(gt=0, doc="length of link 1 (m)"),
-        "l2": number(gt=0, doc="length of link 2 (m)"),
-        "lc1": number(ge=0, doc="joint 1 to centre of mass of link 1 (m)"),
-        "lc2": number(ge=0, doc="joint 2 to centre of mass of link 2 (m)"),
-        "I1": number(ge=0, doc="inertia of link 1 about its centre of mass (kg m^2)"),
-        "I2": number(ge=0, doc="inertia of link 2 about its centre of mass (kg m^2)"),
-        "b1": number(ge=0, doc="viscous friction at joint 1 (N m s/rad)"),
-        "b2": number(ge=0, doc="viscous friction at joint 2 (N m s/rad)"),
-        "gravity": number_list(length=2, doc="gravity vector (m/s^2)"),
+def _bound_kwargs(bounds: str) -> dict[str, float]:
+    """The schema's bound (`"> 0"`, `">= 0"`, `"finite"`, ...) as `number(...)` keywords
+    (a whole number stays an `int`, so messages read `> 0` as the schema writes it)."""
+    for prefix, key in ((">= ", "ge"), ("> ", "gt")):
+        if bounds.startswith(prefix):
+            value = float(bounds[len(prefix) :])
+            return {key: int(value) if value.is_integer() else value}
+    return {}
+
+
+def _field(param: Mapping[str, Any], fill_default: bool) -> Field:
+    """The spec field of one Rust schema parameter (type, bound, doc and unit from Rust).
+
+    `fill_default`: whether validation fills in the Rust default. Top-level model keys do not
+    (an absent key leaves the model, or the preset, its own value); link tables do."""
+    doc = param["doc"] + (f" ({param['unit']})" if param["unit"] else "")
+    if param["default_doc"]:
+        doc += f"; default {param['default_doc']}"
+    elif param["default"] is not None:
+        doc += f"; default {show(param['default'])}"
+    kw: dict[str, Any] = {"doc": doc, "model_default": param["default"]}
+    if param["required"]:
+        kw["required"] = True
+    elif fill_default:
+        kw["default"] = param["default"]
+    kind = param["type"]
+    if kind == "real":
+        return number(**_bound_kwargs(param["bounds"]), **kw)
+    if kind == "integer":
+        return integer(ge=int(_bound_kwargs(param["bounds"]).get("ge", 0)), **kw)
+    if kind == "bool":
+        return boolean(**kw)
+    if kind == "choice":
+        return choice(tuple(param["choices"]), **kw)
+    if kind == "vector2":
+        return number_list(length=2, **kw)
+    if kind == "real_or_list":
+        return number_or_list(**kw)
+    if kind == "bool_list":
+        return Field(_check_booleans, "a list of booleans", **kw)
+    raise ValueError(f"no spec field for schema type {kind!r} ({param['name']})")
+
+
+def schema_fields(
+    params: list[Mapping[str, Any]], skip: tuple[str, ...] = (), fill_default: bool = False
+) -> dict[str, Field]:
+    """Spec fields built from Rust schema parameters (`flexarm._flexpy.schema(kind)["params"]`),
+    in schema order, without `skip`, nested tables, explicit modal arrays (not expressible in
+    TOML) and parameters a model kind fixes (the Acrobot's actuation)."""
+    return {
+        p["name"]: _field(p, fill_default)
+        for p in params
+        if p["name"] not in skip and p["type"] not in ("tables", "modal") and p["bounds"] != "fixed"
     }
-    if with_actuation:
-        f["actuated"] = Field(_check_actuated, "a list of 2 booleans", doc="actuated joints")
-    return f
 
 
-def _check_actuated(value: Any, key: str) -> list[bool]:
-    if not (
-        isinstance(value, list) and len(value) == 2 and all(isinstance(v, bool) for v in value)
-    ):
-        raise _fail(key, "a list of 2 booleans", value)
+def _check_booleans(value: Any, key: str) -> list[bool]:
+    if not (isinstance(value, list) and value and all(isinstance(v, bool) for v in value)):
+        raise _fail(key, "a list of booleans", value)
     return list(value)
 
 
@@ -82,7 +130,7 @@ def _tuple_params(params: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _two_link_entry(cls: type[fa.TwoLinkArm], with_actuation: bool, doc: str) -> ModelEntry:
+def _two_link_entry(cls: type[fa.TwoLinkArm], doc: str) -> ModelEntry:
     def build(**params: Any) -> fa.Model:
         return cls(**_tuple_params(params))
 
@@ -93,37 +141,13 @@ def _two_link_entry(cls: type[fa.TwoLinkArm], with_actuation: bool, doc: str) ->
         return make
 
     return ModelEntry(
-        params=_two_link_fields(with_actuation),
+        params=schema_fields(_flexpy.schema(cls._KIND)["params"]),
         build=build,
-        presets={name: preset(name) for name in ("seed", "spong1995", "gymnasium")},
+        presets={name: preset(name) for name in _flexpy.schema(cls._KIND)["presets"]},
         resolved=_two_link_resolved,
         geometry=_two_link_geometry,
         doc=doc,
     )
-
-
-def _flexible_link_fields() -> dict[str, Field]:
-    return {
-        "length": number(gt=0, doc="link length (m)"),
-        "linear_density": number(gt=0, doc="mass per length (kg/m)"),
-        "flexural_rigidity": number(gt=0, doc="EI (N m^2)"),
-        "hub_inertia": number(ge=0, doc="hub/motor inertia about the joint (kg m^2)"),
-        "tip_mass": number(ge=0, doc="payload mass at the tip (kg)"),
-        "tip_inertia": number(ge=0, doc="payload rotary inertia (kg m^2)"),
-        "modes": integer(ge=0, doc="number of assumed modes"),
-        "damping_ratio": number(ge=0, doc="modal damping ratio, every mode"),
-        "gravity": number(ge=0, doc="gravity along -y (m/s^2); 0 for a horizontal arm"),
-        "boundary": choice(("clamped_mass", "clamped_free"), doc="assumed-mode shapes"),
-        "hub_friction": number(ge=0, doc="viscous friction at the hub (N m s/rad)"),
-    }
-
-
-# The flexible link of DESIGN.md's first cut: 1 m, 1 kg/m, EI = 10 N m^2, hub 0.1 kg m^2,
-# payload 0.1 kg; three clamped-mass modes with 1 % damping, horizontal.
-_FLEXIBLE_CLASSIC = dict(
-    length=1.0, linear_density=1.0, flexural_rigidity=10.0, hub_inertia=0.1, tip_mass=0.1,
-    modes=3, damping_ratio=0.01,
-)  # fmt: skip
 
 
 def _flexible_link_resolved(model: fa.Model) -> dict[str, Any]:
@@ -140,28 +164,34 @@ def _flexible_link_geometry(params: Mapping[str, Any]) -> dict[str, Any]:
 
 
 # --- planar_chain: links as an array of tables -------------------------------------------
-_LINK_COMMON = {
-    "joint_inertia": number(ge=0, default=0.0, doc="rotor inertia at the link's joint (kg m^2)"),
-    "tip_mass": number(ge=0, default=0.0, doc="payload mass at the link's tip (kg)"),
-    "tip_inertia": number(ge=0, default=0.0, doc="payload rotary inertia (kg m^2)"),
-    "joint_friction": number(ge=0, default=0.0, doc="viscous friction at the joint (N m s/rad)"),
-    "actuated": boolean(default=True, doc="the joint has a motor (one input)"),
-}
+def _link_params() -> list[Mapping[str, Any]]:
+    chain = _flexpy.schema("planar_chain")["params"]
+    return next(p for p in chain if p["name"] == "links")["schema"]["params"]
+
+
+# Which of the link schema's parameters each `kind` of link table takes (the schema lists
+# them flat, with `body` choosing; types, bounds, defaults and docs all come from Rust).
+_LINK_GROUPS = {
+    "rigid": ("mass", "length", "com", "inertia"),
+    "flexible": ("length", "linear_density", "flexural_rigidity", "modes", "boundary",
+                 "damping_ratio"),
+}  # fmt: skip
+_LINK_FIELDS = schema_fields(_link_params(), skip=("body",), fill_default=True)
+_REQUIRED = {"rigid": ("mass", "length"), "flexible": ("length", "linear_density",
+             "flexural_rigidity")}  # fmt: skip
 LINK_KINDS: dict[str, dict[str, Field]] = {
-    "rigid": {
-        "mass": number(gt=0, required=True, doc="link mass (kg)"),
-        "length": number(gt=0, required=True, doc="link length (m)"),
-        "com": number(ge=0, doc="joint to centre of mass (m), default length / 2"),
-        "inertia": number(ge=0, doc="inertia about the centre of mass, default m l^2 / 12"),
-    },
-    "flexible": {
-        "length": number(gt=0, required=True, doc="link length (m)"),
-        "linear_density": number(gt=0, required=True, doc="mass per length (kg/m)"),
-        "flexural_rigidity": number(gt=0, required=True, doc="EI (N m^2)"),
-        "modes": integer(ge=0, default=2, doc="number of assumed modes"),
-        "boundary": choice(("clamped_free", "clamped_mass"), default="clamped_free"),
-        "damping_ratio": number(ge=0, default=0.0, doc="modal damping ratio, every mode"),
-    },
+    kind: {
+        name: dataclasses.replace(_LINK_FIELDS[name], required=True, default=None)
+        if name in _REQUIRED[kind]
+        else _LINK_FIELDS[name]
+        for name in names
+    }
+    for kind, names in _LINK_GROUPS.items()
+}
+_LINK_COMMON = {
+    name: field
+    for name, field in _LINK_FIELDS.items()
+    if not any(name in names for names in _LINK_GROUPS.values())
 }
 
 
@@ -240,13 +270,16 @@ def _chain_geometry(params: Mapping[str, Any]) -> dict[str, Any]:
 
 
 MODELS: dict[str, ModelEntry] = {
-    "acrobot": _two_link_entry(fa.Acrobot, False, "rigid two-link arm actuated at the elbow"),
-    "pendubot": _two_link_entry(fa.Pendubot, False, "rigid two-link arm actuated at the shoulder"),
-    "two_link": _two_link_entry(fa.TwoLinkArm, True, "rigid two-link arm, any actuation"),
+    "acrobot": _two_link_entry(fa.Acrobot, "rigid two-link arm actuated at the elbow"),
+    "pendubot": _two_link_entry(fa.Pendubot, "rigid two-link arm actuated at the shoulder"),
+    "two_link": _two_link_entry(fa.TwoLinkArm, "rigid two-link arm, any actuation"),
     "flexible_link": ModelEntry(
-        params=_flexible_link_fields(),
+        # centrifugal stiffening is not a spec key yet: runs use the model's default (off)
+        params=schema_fields(
+            _flexpy.schema("flexible_link")["params"], skip=("centrifugal_stiffening",)
+        ),
         build=lambda **params: fa.FlexibleLink(**params),
-        presets={"classic": lambda **params: fa.FlexibleLink(**{**_FLEXIBLE_CLASSIC, **params})},
+        presets={"classic": lambda **params: fa.FlexibleLink.classic(**params)},
         resolved=_flexible_link_resolved,
         geometry=_flexible_link_geometry,
         doc="one flexible link (Euler-Bernoulli, assumed modes) on an actuated hub",
@@ -254,7 +287,7 @@ MODELS: dict[str, ModelEntry] = {
     "planar_chain": ModelEntry(
         params={
             "links": Field(_check_links, "an array of link tables", doc="[[model.links]]"),
-            "gravity": number_list(length=2, doc="gravity vector (m/s^2), default [0, -9.81]"),
+            **schema_fields(_flexpy.schema("planar_chain")["params"]),
         },
         build=_chain_build,
         presets={},
@@ -263,3 +296,18 @@ MODELS: dict[str, ModelEntry] = {
         doc="a planar chain of rigid and flexible links (assumed modes per link)",
     ),
 }
+
+
+def cli_defaults(kind: str) -> dict[str, Any]:
+    """`{key: default}` of the `[model]` keys of `kind` as a spec applies them: the value
+    validation fills in, else the model's own default (both from the Rust schema; the test
+    `tests/test_schema.py` checks them against it). Empty for a model kind that specs do not
+    offer (yet: `flexible_joint_arm`)."""
+    if kind not in MODELS:
+        return {}
+    fields = MODELS[kind].params
+    return {
+        name: field.default if field.default is not None else field.model_default
+        for name, field in fields.items()
+        if name != "links"
+    }
