@@ -7,9 +7,9 @@
 
 use crate::convert::flat_f64;
 use crate::errors::guard;
+use crate::errors::{type_error, value_error};
 use flexcore::control;
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::Arc;
 
@@ -27,7 +27,7 @@ pub struct Controller {
 fn states(x: &Bound<'_, PyAny>, nx: usize) -> PyResult<(Vec<f64>, Vec<usize>)> {
     let (data, shape) = flat_f64(x, "x")?;
     if shape.last() != Some(&nx) {
-        return Err(PyValueError::new_err(format!(
+        return Err(value_error(format!(
             "x must have shape (..., {nx}), got {shape:?}"
         )));
     }
@@ -66,7 +66,7 @@ impl Controller {
         let (nx, nu) = (self.inner.nx(), self.inner.nu());
         let (data, lead) = states(x, nx)?;
         if lead.len() > 1 {
-            return Err(PyValueError::new_err(format!(
+            return Err(value_error(format!(
                 "x must have shape ({nx},) or (N, {nx}), got {lead:?} + ({nx},)"
             )));
         }
@@ -92,7 +92,7 @@ impl Controller {
     /// The design's Lyapunov function at `x` `(..., nx)`; returns shape `(...)`.
     fn lyapunov<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let f = self.lyapunov.as_ref().ok_or_else(|| {
-            PyTypeError::new_err(format!("controller {} has no Lyapunov function", self.name))
+            type_error(format!("controller {} has no Lyapunov function", self.name))
         })?;
         let nx = self.inner.nx();
         let (data, lead) = states(x, nx)?;
@@ -107,7 +107,7 @@ impl Controller {
     /// The design's error coordinates at `x` `(..., nx)`; returns shape `(..., ne)`.
     fn errors<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let (ne, f) = self.errors.as_ref().ok_or_else(|| {
-            PyTypeError::new_err(format!("controller {} has no error coordinates", self.name))
+            type_error(format!("controller {} has no error coordinates", self.name))
         })?;
         let nx = self.inner.nx();
         let (data, mut lead) = states(x, nx)?;

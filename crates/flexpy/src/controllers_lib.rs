@@ -6,11 +6,11 @@
 
 use crate::convert::flat_f64;
 use crate::dispatch;
+use crate::errors::value_error;
 use crate::errors::{guard, param_err};
 use crate::model::Model;
 use flexcore::control::{self, EnergySwingUp, Shaper, SwitchCondition};
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// Anything numpy converts, as a flat row-major float64 vector.
@@ -256,7 +256,7 @@ impl PySwitchCondition {
         };
         let (data, shape) = flat_f64(x, "x")?;
         if shape.last() != Some(&nx) || shape.len() > 2 {
-            return Err(PyValueError::new_err(format!(
+            return Err(value_error(format!(
                 "x must have shape ({nx},) or (N, {nx}), got {shape:?}"
             )));
         }

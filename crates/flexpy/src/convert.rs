@@ -1,7 +1,7 @@
 //! numpy <-> Rust conversions with shape checks that name the argument.
 
+use crate::errors::{type_error, value_error};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// A float64 array as a flat row-major Vec plus its shape. Accepts anything numpy converts.
@@ -11,15 +11,13 @@ pub fn flat_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, Vec<u
     let arr = np
         .call_method1("ascontiguousarray", (obj, "float64"))
         .map_err(|e| {
-            pyo3::exceptions::PyTypeError::new_err(format!(
-                "{name}: cannot convert to a float64 array ({e})"
-            ))
+            pyo3::exceptions::type_error(format!("{name}: cannot convert to a float64 array ({e})"))
         })?;
     let arr: PyReadonlyArrayDyn<'_, f64> = arr.extract()?;
     let shape = arr.shape().to_vec();
     let data = arr
         .as_slice()
-        .map_err(|e| PyValueError::new_err(format!("{name}: {e}")))?
+        .map_err(|e| value_error(format!("{name}: {e}")))?
         .to_vec();
     Ok((data, shape))
 }
@@ -28,7 +26,7 @@ pub fn flat_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, Vec<u
 pub fn vector(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
     let (data, shape) = flat_f64(obj, name)?;
     if shape.len() > 1 || data.len() != n {
-        return Err(PyValueError::new_err(format!(
+        return Err(value_error(format!(
             "{name} must have shape ({n},), got {shape:?}"
         )));
     }

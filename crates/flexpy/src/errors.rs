@@ -55,8 +55,6 @@ pub fn value_error(message: impl Into<String>) -> PyErr {
 }
 
 /// `flexarm.ParameterTypeError` (a `TypeError`) with `message`, which names the argument.
-// Not yet called: the bindings still raise `PyTypeError` directly until they move over.
-#[allow(dead_code)]
 pub fn type_error(message: impl Into<String>) -> PyErr {
     raise(&PARAMETER_TYPE_ERROR, "ParameterTypeError", message.into())
 }

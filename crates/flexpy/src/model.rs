@@ -3,6 +3,7 @@
 //! model type) and a rollout runs fully monomorphised code for the model it is given.
 
 use crate::convert::{to_array1, to_array2, vector};
+use crate::errors::value_error;
 use crate::errors::{guard, model_err, param_err};
 use crate::spec;
 use flexcore::beam::ModalData;
@@ -18,7 +19,6 @@ use flexcore::ParamError;
 use flexcore::{Mechanism, OutputKind};
 use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::sync::Arc;
@@ -97,16 +97,16 @@ pub fn parse_output(name: &str) -> PyResult<OutputKind> {
         _ => {
             if let Some(a) = name.strip_prefix("point:") {
                 let alpha: f64 = a.parse().map_err(|_| {
-                    PyValueError::new_err(format!("output {name:?}: alpha {a:?} is not a number"))
+                    value_error(format!("output {name:?}: alpha {a:?} is not a number"))
                 })?;
                 if !(-1.0..=1.0).contains(&alpha) {
-                    return Err(PyValueError::new_err(format!(
+                    return Err(value_error(format!(
                         "output {name:?}: alpha = {alpha} must be in [-1, 1]"
                     )));
                 }
                 Ok(OutputKind::Point(alpha))
             } else {
-                Err(PyValueError::new_err(format!(
+                Err(value_error(format!(
                     "unknown output {name:?}: expected 'joint', 'tip_position', 'tip_angle', 'reflected_tip' or 'point:<alpha>'"
                 )))
             }
@@ -258,7 +258,7 @@ impl Model {
         let x = vector(x, "x", 2 * self.inner.nq())?;
         guard(|| {
             let y = dispatch!(&*self.inner, m => output_value(m, kind, &x)).ok_or_else(|| {
-                PyValueError::new_err(format!(
+                value_error(format!(
                     "this {} model has no output {name:?}",
                     self.inner.kind()
                 ))
@@ -297,7 +297,7 @@ impl Model {
         guard(|| {
             let c =
                 dispatch!(&*self.inner, m => output_jacobian(m, kind, &x)).ok_or_else(|| {
-                    PyValueError::new_err(format!(
+                    value_error(format!(
                         "this {} model has no output {name:?}",
                         self.inner.kind()
                     ))
@@ -316,7 +316,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let q = vector(q, "q", self.inner.nq())?;
         if k < 2 {
-            return Err(PyValueError::new_err(format!(
+            return Err(value_error(format!(
                 "k = {k} is invalid: expected an integer >= 2 (points per link)"
             )));
         }
@@ -328,7 +328,7 @@ impl Model {
                     a.chain().deformed_shape(&q[..a.chain().n_links()], k)
                 }
                 AnyModel::TwoLink(_) => {
-                    return Err(PyValueError::new_err(
+                    return Err(value_error(
                         "this two_link model has no deformed shape (it has no link geometry \
                          beyond l1, l2; build a PlanarChain of rigid links for one)",
                     ))
@@ -345,7 +345,7 @@ impl Model {
     /// `damping_ratio`; rigid links have `n_modes = 0` and empty arrays.
     fn modal_info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let links = self.inner.modal_links().ok_or_else(|| {
-            PyValueError::new_err(format!(
+            value_error(format!(
                 "this {} model has no modal data (no flexible links)",
                 self.inner.kind()
             ))
@@ -383,17 +383,17 @@ impl Model {
     /// The complete modal description of link `link` (the `ModalParts` fields).
     fn modal_parts<'py>(&self, py: Python<'py>, link: usize) -> PyResult<Bound<'py, PyDict>> {
         let links = self.inner.modal_links().ok_or_else(|| {
-            PyValueError::new_err(format!(
+            value_error(format!(
                 "this {} model has no modal data (no flexible links)",
                 self.inner.kind()
             ))
         })?;
         match links.get(link) {
             Some(Some(m)) => spec::parts_dict(py, m),
-            Some(None) => Err(PyValueError::new_err(format!(
+            Some(None) => Err(value_error(format!(
                 "link = {link} is a rigid link (no modal data)"
             ))),
-            None => Err(PyValueError::new_err(format!(
+            None => Err(value_error(format!(
                 "link = {link} is out of range ({} links)",
                 links.len()
             ))),

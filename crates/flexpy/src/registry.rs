@@ -10,12 +10,12 @@ use crate::controllers_lib::{PyReference, PyShaper, PySwitchCondition};
 use crate::convert::flat_f64;
 use crate::dispatch;
 use crate::errors::{guard, param_err};
+use crate::errors::{type_error, value_error};
 use crate::model::Model;
 use flexcore::control::registry::{
     Bound as LowerBound, KindSpec, ParamDefault, ParamSpec, ParamType, Params, Value,
 };
 use flexcore::control::{self};
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString};
 
@@ -27,7 +27,7 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 }
 
 fn wrong_type(p: &ParamSpec, what: &str, obj: &Bound<'_, PyAny>) -> PyErr {
-    PyTypeError::new_err(format!("{} must be {what}, got {}", p.name, type_name(obj)))
+    type_error(format!("{} must be {what}, got {}", p.name, type_name(obj)))
 }
 
 /// `obj` as the value `p` declares.
@@ -51,7 +51,7 @@ fn convert(p: &ParamSpec, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
                 .extract()
                 .map_err(|_| wrong_type(p, "an integer", obj))?;
             let v = u64::try_from(v).map_err(|_| {
-                PyValueError::new_err(format!(
+                value_error(format!(
                     "{} = {v} is invalid: expected an integer >= 0",
                     p.name
                 ))
@@ -155,9 +155,8 @@ pub fn build_controller(
     let p = self::params(spec, params)?;
     guard(|| {
         let built = if spec.needs_model {
-            let model = model.ok_or_else(|| {
-                PyTypeError::new_err(format!("controller kind {kind} needs a model"))
-            })?;
+            let model =
+                model.ok_or_else(|| type_error(format!("controller kind {kind} needs a model")))?;
             dispatch!(&*model.inner, m => control::build(m, &p)).map_err(param_err)?
         } else {
             control::build_free(&p).map_err(param_err)?

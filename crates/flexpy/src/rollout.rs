@@ -10,6 +10,7 @@ use crate::controller::Controller;
 use crate::convert::flat_f64;
 use crate::dispatch;
 use crate::errors::{guard, internal_error, panic_message, param_err};
+use crate::errors::{type_error, value_error};
 use crate::model::{AnyModel, Model};
 use flexcore::integrate::{DopriOptions, IntegratorKind};
 use flexcore::rollout::{
@@ -18,7 +19,6 @@ use flexcore::rollout::{
 };
 use flexcore::Mechanism;
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -78,7 +78,7 @@ fn config(
     state_bound: f64,
 ) -> PyResult<RolloutConfig> {
     let kind = IntegratorKind::from_name(integrator, DopriOptions { rtol, atol, max_steps: 100_000 }).ok_or_else(|| {
-        PyValueError::new_err(format!(
+        value_error(format!(
             "integrator = {integrator:?} is unknown: expected 'euler', 'semi_implicit_euler', 'rk4', 'dopri5' or 'rosenbrock'"
         ))
     })?;
@@ -176,7 +176,7 @@ macro_rules! typed_models {
                 #[allow(unreachable_patterns)]
                 match &**m {
                     AnyModel::$variant(inner) => Ok(inner.clone()),
-                    other => Err(PyTypeError::new_err(format!(
+                    other => Err(type_error(format!(
                         "models: every model of a batch must be of one kind; got {} and {}",
                         $models[0].kind(),
                         other.kind()
@@ -206,9 +206,7 @@ fn run_native<M: Mechanism>(
     let t = cfg.n_records();
     let size = n.checked_mul(t).and_then(|v| v.checked_mul(nx + nu + ny));
     if size.is_none() {
-        return Err(PyValueError::new_err(
-            "the requested batch is too large to address",
-        ));
+        return Err(value_error("the requested batch is too large to address"));
     }
     let mut out = Outputs {
         x: vec![0.0; n * t * nx],
@@ -276,7 +274,7 @@ fn run_lockstep<M: Mechanism>(
         let (u, shape) = flat_f64(&u_obj, "controller output")?;
         if u.len() != n * nu || (shape.len() != 2 && !(shape.len() == 1 && nu == 1)) {
             lock.cancel();
-            return Err(PyValueError::new_err(format!(
+            return Err(value_error(format!(
                 "the controller callable returned shape {shape:?}; expected ({n}, {nu}) at t = {t}"
             )));
         }
@@ -331,12 +329,10 @@ pub fn rollout<'py>(
     outputs: Vec<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if models.is_empty() {
-        return Err(PyValueError::new_err(
-            "models: at least one model is needed",
-        ));
+        return Err(value_error("models: at least one model is needed"));
     }
     if threads == Some(0) {
-        return Err(PyValueError::new_err(
+        return Err(value_error(
             "threads = 0 is invalid: expected an integer >= 1 or None",
         ));
     }
@@ -354,7 +350,7 @@ pub fn rollout<'py>(
     let nx = 2 * models[0].nq();
     let (x0, shape) = flat_f64(x0, "x0")?;
     if shape.len() != 2 || shape[1] != nx || shape[0] == 0 {
-        return Err(PyValueError::new_err(format!(
+        return Err(value_error(format!(
             "x0 must have shape (N >= 1, nx = {nx}), got {shape:?}"
         )));
     }
@@ -366,7 +362,7 @@ pub fn rollout<'py>(
     };
     if let Some(c) = &native {
         if c.inner.nu() != models[0].nu() {
-            return Err(PyValueError::new_err(format!(
+            return Err(value_error(format!(
                 "controller {} produces nu = {} inputs but the model has nu = {}",
                 c.name,
                 c.inner.nu(),
@@ -374,7 +370,7 @@ pub fn rollout<'py>(
             )));
         }
     } else if !controller.is_callable() {
-        return Err(PyTypeError::new_err(
+        return Err(type_error(
             "controller must be a flexarm controller or a callable (t, x) -> u",
         ));
     }
@@ -404,7 +400,7 @@ pub fn rollout<'py>(
 #[pyfunction]
 pub fn split_output(name: &Bound<'_, PyAny>) -> PyResult<(String, Option<usize>)> {
     let name: String = name.extract().map_err(|_| {
-        PyTypeError::new_err(format!(
+        type_error(format!(
             "output name must be a string, got {}",
             name.get_type()
                 .name()

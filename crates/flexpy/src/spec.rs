@@ -5,17 +5,17 @@
 //! are errors too, so a misspelt parameter never silently takes its default.
 
 use crate::convert::flat_f64;
+use crate::errors::value_error;
 use flexcore::beam::{BoundaryCondition, ModalData, ModalParts, UniformBeam};
 use flexcore::ParamError;
 use nalgebra::DMatrix;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// `ParamError` with its field put under `prefix` (e.g. `links[1].`), as a `ValueError`.
 pub fn prefixed(prefix: &str, mut e: ParamError) -> PyErr {
     e.field = format!("{prefix}{}", e.field);
-    PyValueError::new_err(e.to_string())
+    value_error(e.to_string())
 }
 
 fn invalid(prefix: &str, key: &str, value: impl std::fmt::Display, expected: &str) -> PyErr {
@@ -32,7 +32,7 @@ impl<'py> Spec<'py> {
     pub fn new(obj: &Bound<'py, PyAny>, prefix: &str, allowed: &[&str]) -> PyResult<Self> {
         let name = prefix.trim_end_matches('.');
         let dict = obj.cast::<PyDict>().map_err(|_| {
-            PyValueError::new_err(format!(
+            value_error(format!(
                 "{} must be a dict, got {}",
                 if name.is_empty() {
                     "the description"
@@ -46,11 +46,11 @@ impl<'py> Spec<'py> {
             ))
         })?;
         for key in dict.keys() {
-            let k: String = key.extract().map_err(|_| {
-                PyValueError::new_err(format!("{name}: keys must be strings, got {key}"))
-            })?;
+            let k: String = key
+                .extract()
+                .map_err(|_| value_error(format!("{name}: keys must be strings, got {key}")))?;
             if !allowed.contains(&k.as_str()) {
-                return Err(PyValueError::new_err(format!(
+                return Err(value_error(format!(
                     "{prefix}{k} is not a known parameter: expected one of {allowed:?}"
                 )));
             }
@@ -70,9 +70,8 @@ impl<'py> Spec<'py> {
     }
 
     fn required(&self, key: &str) -> PyResult<Bound<'py, PyAny>> {
-        self.item(key)?.ok_or_else(|| {
-            PyValueError::new_err(format!("{}{key} is missing (required)", self.prefix))
-        })
+        self.item(key)?
+            .ok_or_else(|| value_error(format!("{}{key} is missing (required)", self.prefix)))
     }
 
     /// A float (bools are rejected: `True` is not a length).
@@ -115,7 +114,7 @@ impl<'py> Spec<'py> {
     pub fn vector(&self, key: &str) -> PyResult<Vec<f64>> {
         let v = self.required(key)?;
         let (data, shape) = flat_f64(&v, &format!("{}{key}", self.prefix))
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            .map_err(|e| value_error(e.to_string()))?;
         if shape.len() != 1 {
             return Err(invalid(
                 &self.prefix,
@@ -131,7 +130,7 @@ impl<'py> Spec<'py> {
     pub fn matrix(&self, key: &str) -> PyResult<DMatrix<f64>> {
         let v = self.required(key)?;
         let (data, shape) = flat_f64(&v, &format!("{}{key}", self.prefix))
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            .map_err(|e| value_error(e.to_string()))?;
         if shape.len() != 2 {
             return Err(invalid(
                 &self.prefix,
@@ -321,7 +320,7 @@ use flexcore::schema::{DefaultRule, Params, Schema, Type, Value};
 use pyo3::types::{PyBool, PyList};
 
 fn param_error(e: ParamError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    value_error(e.to_string())
 }
 
 /// A parameter dict as `Params` (types converted as the schema says; bounds, defaults and
@@ -329,7 +328,7 @@ fn param_error(e: ParamError) -> PyErr {
 pub fn params_from_dict(obj: &Bound<'_, PyAny>, schema: &Schema, prefix: &str) -> PyResult<Params> {
     let name = prefix.trim_end_matches('.');
     let dict = obj.cast::<PyDict>().map_err(|_| {
-        PyValueError::new_err(format!(
+        value_error(format!(
             "{} must be a dict of parameters, got {}",
             if name.is_empty() { "params" } else { name },
             obj.get_type()
@@ -341,7 +340,7 @@ pub fn params_from_dict(obj: &Bound<'_, PyAny>, schema: &Schema, prefix: &str) -
     let mut out = Params::new();
     for (key, value) in dict.iter() {
         let k: String = key.extract().map_err(|_| {
-            PyValueError::new_err(format!(
+            value_error(format!(
                 "{name}: parameter names must be strings, got {key}"
             ))
         })?;
