@@ -204,6 +204,38 @@ pub struct Param {
     pub default: DefaultRule,
 }
 
+impl Param {
+    /// A parameter of any type (usable in `const` schema tables).
+    pub const fn new(
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        ty: Type,
+        bound: Bound,
+        default: DefaultRule,
+    ) -> Param {
+        Param {
+            name,
+            unit,
+            doc,
+            ty,
+            bound,
+            default,
+        }
+    }
+
+    /// A real-valued parameter.
+    pub const fn real(
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        bound: Bound,
+        default: DefaultRule,
+    ) -> Param {
+        Param::new(name, unit, doc, Type::Real, bound, default)
+    }
+}
+
 /// A named parameter set of a model.
 #[derive(Debug, Clone, Copy)]
 pub struct Preset {

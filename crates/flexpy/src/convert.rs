@@ -10,9 +10,7 @@ pub fn flat_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, Vec<u
     let np = py.import("numpy")?;
     let arr = np
         .call_method1("ascontiguousarray", (obj, "float64"))
-        .map_err(|e| {
-            pyo3::exceptions::type_error(format!("{name}: cannot convert to a float64 array ({e})"))
-        })?;
+        .map_err(|e| type_error(format!("{name}: cannot convert to a float64 array ({e})")))?;
     let arr: PyReadonlyArrayDyn<'_, f64> = arr.extract()?;
     let shape = arr.shape().to_vec();
     let data = arr

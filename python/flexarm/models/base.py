@@ -1,20 +1,7 @@
-"""The model protocol shared by every flexarm model (mirrors `flexcore::model`).
-
-
-Every model offers the same protocol (used by `flexarm.rollout`, `flexarm.analysis` and the
-CLI): sizes `nq`, `nu`, `nx`, `n_joints`; `mass_matrix(q) (nq, nq)`, `bias(q, qd) (nq,)`,
-`input_matrix(q) (nq, nu)`, `forward_dynamics(x, u) (nx,)`, `energy(x) -> (kinetic, potential)`,
-`output(x, name)`, exact Jacobians `linearization(x, u) -> (A, B)` and
-`output_jacobian(x, name) (ny, nx)`, and names for states, inputs and outputs.
-
-Conventions (docs/design.md): SI units; the first joint angle from the downward vertical,
-counterclockwise positive (hanging down 0, upright pi); later joint angles relative to the
-previous link's tip tangent; `q = [joint angles, modal coordinates]`, `x = [q, qdot]`.
-
-Output names: `joint`, `tip_position`, `tip_angle`, `reflected_tip`, `point:<alpha>`
-(alpha in [-1, 1]); a suffix `:<i>` selects component `i` (`joint:0` is the first joint angle,
-`point:0.5:1` the second link's point output).
-"""
+"""The model protocol shared by every flexarm model (mirrors `flexcore::model`): the base
+class `Model` (sizes, dynamics, energies, outputs, exact Jacobians, names; the protocol and
+the conventions are described in the `flexarm.models` package docstring), `split_output` and
+`native_models`."""
 
 from __future__ import annotations
 

@@ -135,24 +135,6 @@ fn is_rigid(p: &Params) -> bool {
     p.choice("body").is_ok_and(|b| b == "rigid")
 }
 
-const fn link_param(
-    name: &'static str,
-    unit: &'static str,
-    doc: &'static str,
-    ty: Type,
-    bound: Bound,
-    default: DefaultRule,
-) -> Param {
-    Param {
-        name,
-        unit,
-        doc,
-        ty,
-        bound,
-        default,
-    }
-}
-
 const LINK_PARAMS: [Param; 16] = {
     let [length, linear_density, flexural_rigidity, modes, boundary, damping_ratio, modal] =
         beam_params(
@@ -162,7 +144,7 @@ const LINK_PARAMS: [Param; 16] = {
         );
     let zero = DefaultRule::Value(Fixed::Real(0.0));
     [
-        link_param(
+        Param::new(
             "body",
             "",
             "'rigid', or 'flexible' (a uniform beam, or explicit modal arrays)",
@@ -171,7 +153,7 @@ const LINK_PARAMS: [Param; 16] = {
             DefaultRule::Value(Fixed::Choice("rigid")),
         ),
         length,
-        link_param(
+        Param::new(
             "mass",
             "kg",
             "mass of a rigid link",
@@ -179,7 +161,7 @@ const LINK_PARAMS: [Param; 16] = {
             Bound::Positive,
             DefaultRule::Optional("required for a rigid link"),
         ),
-        link_param(
+        Param::new(
             "com",
             "m",
             "distance of a rigid link's centre of mass from its joint, along the link",
@@ -193,7 +175,7 @@ const LINK_PARAMS: [Param; 16] = {
                 },
             },
         ),
-        link_param(
+        Param::new(
             "inertia",
             "kg m^2",
             "rotary inertia of a rigid link about its centre of mass",
@@ -214,7 +196,7 @@ const LINK_PARAMS: [Param; 16] = {
         boundary,
         damping_ratio,
         modal,
-        link_param(
+        Param::new(
             "joint_inertia",
             "kg m^2",
             "rotary inertia at the joint turning with the link's base (hub, rotor)",
@@ -222,7 +204,7 @@ const LINK_PARAMS: [Param; 16] = {
             Bound::NonNegative,
             zero,
         ),
-        link_param(
+        Param::new(
             "tip_mass",
             "kg",
             "point mass at the link's tip (for a link followed by another: the next joint's)",
@@ -230,7 +212,7 @@ const LINK_PARAMS: [Param; 16] = {
             Bound::NonNegative,
             zero,
         ),
-        link_param(
+        Param::new(
             "tip_inertia",
             "kg m^2",
             "rotary inertia of the tip payload, turning with the tip tangent",
@@ -238,7 +220,7 @@ const LINK_PARAMS: [Param; 16] = {
             Bound::NonNegative,
             zero,
         ),
-        link_param(
+        Param::new(
             "joint_friction",
             "N m s/rad",
             "viscous friction of the joint",
@@ -246,7 +228,7 @@ const LINK_PARAMS: [Param; 16] = {
             Bound::NonNegative,
             zero,
         ),
-        link_param(
+        Param::new(
             "actuated",
             "",
             "whether the joint has a motor (inputs are ordered by joint)",

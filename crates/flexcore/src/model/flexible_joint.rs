@@ -256,51 +256,34 @@ impl Mechanism for FlexibleJointArm {
 // ---------------------------------------------------------------------------------------------
 // Parameters described once (see `crate::schema`).
 
-const fn joint_param(
-    name: &'static str,
-    unit: &'static str,
-    doc: &'static str,
-    bound: Bound,
-    default: DefaultRule,
-) -> Param {
-    Param {
-        name,
-        unit,
-        doc,
-        ty: Type::Real,
-        bound,
-        default,
-    }
-}
-
 /// One elastic transmission (a nested table of [`FLEXIBLE_JOINT_ARM`]).
 pub static ELASTIC_JOINT: Schema = Schema {
     kind: "elastic_joint",
     title: "ElasticJoint",
     doc: "the elastic transmission of one joint: motor, spring and damper",
     params: &[
-        joint_param(
+        Param::real(
             "motor_inertia",
             "kg m^2",
             "motor (rotor) inertia reflected to the joint side",
             Bound::Positive,
             DefaultRule::Required,
         ),
-        joint_param(
+        Param::real(
             "stiffness",
             "N m/rad",
             "torsional stiffness",
             Bound::Positive,
             DefaultRule::Required,
         ),
-        joint_param(
+        Param::real(
             "damping",
             "N m s/rad",
             "torsional damping",
             Bound::NonNegative,
             DefaultRule::Value(Fixed::Real(0.0)),
         ),
-        joint_param(
+        Param::real(
             "motor_friction",
             "N m s/rad",
             "motor viscous friction",

@@ -397,23 +397,6 @@ fn rod_inertia(p: &Params, m: &str, l: &str) -> Option<Value> {
     Some(Value::Real(m * (l * l) / 12.0))
 }
 
-const fn real(
-    name: &'static str,
-    unit: &'static str,
-    doc: &'static str,
-    bound: Bound,
-    default: DefaultRule,
-) -> Param {
-    Param {
-        name,
-        unit,
-        doc,
-        ty: Type::Real,
-        bound,
-        default,
-    }
-}
-
 const ELBOW: &[bool] = &[false, true];
 const SHOULDER: &[bool] = &[true, false];
 
@@ -421,35 +404,35 @@ const SHOULDER: &[bool] = &[true, false];
 const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12] {
     use DefaultRule::{Derived, Value as V};
     [
-        real(
+        Param::real(
             "m1",
             "kg",
             "mass of link 1",
             Bound::Positive,
             V(Fixed::Real(1.0)),
         ),
-        real(
+        Param::real(
             "m2",
             "kg",
             "mass of link 2",
             Bound::Positive,
             V(Fixed::Real(1.0)),
         ),
-        real(
+        Param::real(
             "l1",
             "m",
             "length of link 1",
             Bound::Positive,
             V(Fixed::Real(1.0)),
         ),
-        real(
+        Param::real(
             "l2",
             "m",
             "length of link 2",
             Bound::Positive,
             V(Fixed::Real(1.0)),
         ),
-        real(
+        Param::real(
             "lc1",
             "m",
             "distance from joint 1 to the centre of mass of link 1",
@@ -459,7 +442,7 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12]
                 rule: |p| half_length(p, "l1"),
             },
         ),
-        real(
+        Param::real(
             "lc2",
             "m",
             "distance from joint 2 to the centre of mass of link 2",
@@ -469,7 +452,7 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12]
                 rule: |p| half_length(p, "l2"),
             },
         ),
-        real(
+        Param::real(
             "I1",
             "kg m^2",
             "rotary inertia of link 1 about its centre of mass",
@@ -479,7 +462,7 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12]
                 rule: |p| rod_inertia(p, "m1", "l1"),
             },
         ),
-        real(
+        Param::real(
             "I2",
             "kg m^2",
             "rotary inertia of link 2 about its centre of mass",
@@ -489,14 +472,14 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12]
                 rule: |p| rod_inertia(p, "m2", "l2"),
             },
         ),
-        real(
+        Param::real(
             "b1",
             "N m s/rad",
             "viscous friction of joint 1",
             Bound::NonNegative,
             V(Fixed::Real(0.0)),
         ),
-        real(
+        Param::real(
             "b2",
             "N m s/rad",
             "viscous friction of joint 2",
