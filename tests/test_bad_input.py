@@ -155,9 +155,9 @@ def test_model_methods_check_shapes(seed_acrobot) -> None:
         seed_acrobot.mass_matrix([0.0])
     with pytest.raises(ValueError, match=r"x must have shape \(4,\)"):
         seed_acrobot.energy(np.zeros(5))
-    with pytest.raises(ValueError, match="unknown output 'elbow'"):
+    with pytest.raises(ValueError, match='output = "elbow" is invalid: expected joint'):
         seed_acrobot.output(np.zeros(4), "elbow")
-    with pytest.raises(ValueError, match=r"alpha = 2 must be in \[-1, 1\]"):
+    with pytest.raises(ValueError, match=r'"point:2" is invalid: .*alpha a number in \[-1, 1\]'):
         seed_acrobot.output(np.zeros(4), "point:2")
 
 

@@ -68,7 +68,7 @@ def test_bad_output_name(tmp_path):
     proc = analyze(tmp_path, '[model]\npreset = "acrobot.seed"\n[analysis]\noutputs = ["elbow"]\n')
     assert proc.returncode == 2
     assert proc.stderr.startswith("flexarm: error: ")
-    assert "a.toml: key 'analysis.outputs[0]': unknown output 'elbow'" in proc.stderr
+    assert """a.toml: key 'analysis.outputs[0]': output = "elbow" is invalid""" in proc.stderr
 
 
 def test_closed_loop_poles_of_the_spec_gain(tmp_path):

@@ -14,6 +14,7 @@ use flexcore::model::flexible_joint::FlexibleJointArm;
 use flexcore::model::flexible_link::FlexibleLink;
 use flexcore::model::planar_chain::PlanarChain;
 use flexcore::model::two_link::TwoLinkArm;
+use flexcore::rollout::{OutputName, Quantity};
 use flexcore::schema::Params;
 use flexcore::ParamError;
 use flexcore::{Mechanism, OutputKind};
@@ -86,31 +87,20 @@ impl AnyModel {
     }
 }
 
-/// Parses an output name: `joint`, `tip_position`, `tip_angle`, `reflected_tip`,
-/// `point:<alpha>` with alpha in [-1, 1].
+/// Parses a model output name (`joint`, `tip_position`, `tip_angle`, `reflected_tip`,
+/// `point:<alpha>`) with the engine's one parser (`flexcore::rollout::OutputName`); `energy`
+/// is a recorded quantity, not a model output (`Model.energy` gives it).
 pub fn parse_output(name: &str) -> PyResult<OutputKind> {
-    match name {
-        "joint" => Ok(OutputKind::Joint),
-        "tip_position" => Ok(OutputKind::TipPosition),
-        "tip_angle" => Ok(OutputKind::TIP_ANGLE),
-        "reflected_tip" => Ok(OutputKind::REFLECTED_TIP),
-        _ => {
-            if let Some(a) = name.strip_prefix("point:") {
-                let alpha: f64 = a.parse().map_err(|_| {
-                    value_error(format!("output {name:?}: alpha {a:?} is not a number"))
-                })?;
-                if !(-1.0..=1.0).contains(&alpha) {
-                    return Err(value_error(format!(
-                        "output {name:?}: alpha = {alpha} must be in [-1, 1]"
-                    )));
-                }
-                Ok(OutputKind::Point(alpha))
-            } else {
-                Err(value_error(format!(
-                    "unknown output {name:?}: expected 'joint', 'tip_position', 'tip_angle', 'reflected_tip' or 'point:<alpha>'"
-                )))
-            }
-        }
+    let parsed = OutputName::parse("output", name).map_err(param_err)?;
+    match (parsed.quantity, parsed.index) {
+        (Quantity::Model(kind), None) => Ok(kind),
+        (Quantity::Energy, _) => Err(value_error(format!(
+            "output = {name:?} is not a model output: the energy is `energy(x)` (a rollout \
+             records it with outputs=[\"energy\"])"
+        ))),
+        (_, Some(_)) => Err(value_error(format!(
+            "output = {name:?}: give the base name here (the component is picked by the caller)"
+        ))),
     }
 }
 

@@ -17,15 +17,12 @@ from typing import Any
 
 import numpy as np
 
-
-def wrap(angle: np.ndarray) -> np.ndarray:
-    """Angles wrapped into [-pi, pi) (rad)."""
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+from ..angles import wrap_angle
 
 
 def angle_error(x: np.ndarray, x_ref: np.ndarray, n_joints: int) -> np.ndarray:
-    """`(N, T, nj)` wrapped joint-angle errors `wrap(theta - theta_ref)` (rad)."""
-    return wrap(x[..., :n_joints] - x_ref[:n_joints])
+    """`(N, T, nj)` wrapped joint-angle errors `wrap_angle(theta - theta_ref)` (rad)."""
+    return wrap_angle(x[..., :n_joints] - x_ref[:n_joints])
 
 
 def velocity_error(x: np.ndarray, x_ref: np.ndarray, nq: int, n_joints: int) -> np.ndarray:
@@ -34,7 +31,7 @@ def velocity_error(x: np.ndarray, x_ref: np.ndarray, nq: int, n_joints: int) -> 
 
 
 def angle_error_norm(x: np.ndarray, x_ref: np.ndarray, n_joints: int) -> np.ndarray:
-    """`(N, T)` largest wrapped joint-angle error `max_i |wrap(theta_i - theta_ref,i)|` (rad);
+    """`(N, T)` largest wrapped joint-angle error `max_i |wrap_angle(theta_i - theta_ref,i)|` (rad);
     NaN where the record is NaN."""
     e = np.abs(angle_error(x, x_ref, n_joints))
     out = e.max(axis=-1)
@@ -52,10 +49,10 @@ def success(
     velocity_tol: float,
 ) -> np.ndarray:
     """`(N,)` bool: the rollout ran to the end (`status == "ok"`) and its final recorded
-    state is in the terminal region `|wrap(theta_i - theta_ref,i)| <= angle_tol` (rad) and
+    state is in the terminal region `|wrap_angle(theta_i - theta_ref,i)| <= angle_tol` (rad) and
     `|thetadot_i - thetadot_ref,i| <= velocity_tol` (rad/s) for every joint `i`."""
     final = x[:, -1]
-    ea = np.abs(wrap(final[:, :n_joints] - x_ref[:n_joints]))
+    ea = np.abs(wrap_angle(final[:, :n_joints] - x_ref[:n_joints]))
     ev = np.abs(final[:, nq : nq + n_joints] - x_ref[nq : nq + n_joints])
     inside = (ea <= angle_tol).all(axis=1) & (ev <= velocity_tol).all(axis=1)
     return inside & (status == "ok")
@@ -105,10 +102,10 @@ def control_energy(t: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def final_error(x: np.ndarray, x_ref: np.ndarray, n_joints: int) -> np.ndarray:
     """`(N,)` Euclidean norm of the final state error, joint angles wrapped:
-    `|| [wrap(theta - theta_ref), q_flex - q_flex,ref, qdot - qdot_ref] ||` at the last
+    `|| [wrap_angle(theta - theta_ref), q_flex - q_flex,ref, qdot - qdot_ref] ||` at the last
     record (rad and rad/s mixed, as in the LQR state)."""
     e = x[:, -1] - x_ref
-    e[:, :n_joints] = wrap(e[:, :n_joints])
+    e[:, :n_joints] = wrap_angle(e[:, :n_joints])
     return np.linalg.norm(e, axis=1)
 
 

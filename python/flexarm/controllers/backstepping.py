@@ -11,12 +11,9 @@ import numpy as np
 
 from .. import _flexpy
 from .._validation import as_float_array
+from ..angles import wrap_angle
 from ..models import Model
 from ._base import NativeController
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 class SeedBackstepping(NativeController):
@@ -60,8 +57,8 @@ class SeedBackstepping(NativeController):
         if x.shape[-1:] != (4,):
             raise ValueError(f"x must have shape (..., 4), got {x.shape}")
         k1, _, k3, _ = self.k
-        e1 = _wrap(x[..., 0] - np.pi)
-        e3 = _wrap(x[..., 1])
+        e1 = wrap_angle(x[..., 0] - np.pi)
+        e3 = wrap_angle(x[..., 1])
         return np.stack([e1, x[..., 2] + k1 * e1, e3, x[..., 3] + k3 * e3], axis=-1)
 
     def lyapunov(self, x: Any) -> np.ndarray:

@@ -13,29 +13,12 @@ import numpy as np
 from .. import _flexpy
 from .._validation import as_float_array, require_finite
 
-_BASE_OUTPUTS = ("joint", "tip_position", "tip_angle", "reflected_tip")
-
 
 def split_output(name: str) -> tuple[str, int | None]:
-    """`'joint:0'` -> `('joint', 0)`; `'point:0.5'` -> `('point:0.5', None)`."""
-    if not isinstance(name, str):
-        raise TypeError(f"output name must be a string, got {type(name).__name__}")
-    parts = name.split(":")
-    base = parts[0]
-    if base in _BASE_OUTPUTS:
-        if len(parts) == 1:
-            return base, None
-        if len(parts) == 2 and parts[1].isdigit():
-            return base, int(parts[1])
-    elif base == "point" and len(parts) in (2, 3):
-        if len(parts) == 2:
-            return name, None
-        if parts[2].isdigit():
-            return f"point:{parts[1]}", int(parts[2])
-    raise ValueError(
-        f"unknown output {name!r}: expected joint, tip_position, tip_angle, reflected_tip or "
-        "point:<alpha>, optionally followed by :<index>"
-    )
+    """`'joint:0'` -> `('joint', 0)`; `'point:0.5'` -> `('point:0.5', None)`; `'point:0.5:1'`
+    -> `('point:0.5', 1)`. The engine's one parser of output names (Rust); `ParameterError`
+    naming the name for an unknown one, `ParameterTypeError` for a non-string."""
+    return _flexpy.split_output(name)
 
 
 class Model:
