@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .._io import atomic_write
+from ..angles import wrap_angle
 from . import metrics as mx
 
 Drawer = Callable[
@@ -232,7 +233,7 @@ def overview(arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any], path
     if "metric_success" in arrays:
         ok = arrays["metric_success"].astype(bool)
         x0 = arrays["x0"] - target
-        x0[:, :nj] = mx.wrap(x0[:, :nj])
+        x0[:, :nj] = wrap_angle(x0[:, :nj])
         if sv is not None:
             px, py, xl, yl = sv, x0[:, 0], sweep["parameter"], f"initial {names[0]} error (rad)"
         else:
