@@ -133,11 +133,11 @@ class FlexibleJointBackstepping(NativeController):
         return np.array([r, r + p["mgl"] / p["stiffness"] * math.sin(r), 0.0, 0.0])
 
     def build(self, model: Model) -> _flexpy.Controller:
-        if (model.nx, model.nu) != (4, 1) or model.native.kind != "flexible_joint_arm":
+        if (model.nx, model.nu) != (4, 1) or model.native.family != "flexible_joint_arm":
             raise ValueError(
                 f"FlexibleJointBackstepping needs a single flexible joint (a "
                 f"fa.FlexibleJointArm with nx = 4, nu = 1); the model is a "
-                f"{model.native.kind} with nx = {model.nx}, nu = {model.nu}"
+                f"{model.native.family} with nx = {model.nx}, nu = {model.nu}"
             )
         return self._native
 
