@@ -59,7 +59,7 @@ def test_saturated_limit_broadcasts_a_number_and_passes_none() -> None:
 NATIVE = [
     C.ZeroInput, C.OpenLoop, C.StateFeedback, C.JointPD, C.ComputedTorque, C.CollocatedPFL,
     C.NonCollocatedPFL, C.EnergySwingUp, C.Saturated, C.Switching, C.SeedBackstepping,
-    C.FlexibleJointBackstepping, C.LuenbergerObserver,
+    C.FlexibleJointBackstepping, C.LuenbergerObserver, C.MLP, C.Fuzzy, C.Population,
 ]  # fmt: skip
 
 

@@ -103,6 +103,22 @@ fn convert(p: &ParamSpec, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
                 .inner
                 .clone(),
         ),
+        ParamType::Controllers => {
+            let list = obj
+                .cast::<PyList>()
+                .map_err(|_| wrong_type(p, "a list of native controllers", obj))?;
+            let mut members = Vec::with_capacity(list.len());
+            for item in list.iter() {
+                members.push(
+                    item.cast::<Controller>()
+                        .map_err(|_| wrong_type(p, "a list of native controllers", obj))?
+                        .get()
+                        .inner
+                        .clone(),
+                );
+            }
+            Value::Controllers(members)
+        }
         ParamType::Region => Value::Region(
             obj.cast::<PySwitchCondition>()
                 .map_err(|_| wrong_type(p, "a native SwitchCondition", obj))?

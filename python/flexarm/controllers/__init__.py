@@ -25,6 +25,10 @@ bounds. One module per family, as in `flexcore::control`: `basic`, `pd`, `comput
   q, joints)`, `select_joints`, `JointPD.from_natural_frequency`,
   `ComputedTorque.from_natural_frequency`, `CollocatedPFL.from_natural_frequency`,
   `StateFeedback.lqr(model, x_eq, Q, R)`, `Saturated.limit(ctrl, u_max, nu)`.
+* Intelligent: `MLP` (neural-network policy, weights from numpy, `.npz` load/save), `Fuzzy`
+  (Takagi-Sugeno / Mamdani rule bases as arrays), `triangular_partition`.
+* `Population(members, rollouts_per_member)`: one member per group of rollouts (a tuner's
+  generation in one batch).
 * Input shaping: `Shaper`, `ZVShaper(omega_n, zeta)`, `ZVDShaper(omega_n, zeta)`; shape a
   reference with `reference.shaped(shaper)`.
 """
@@ -38,9 +42,12 @@ from .backstepping import FlexibleJointBackstepping, SeedBackstepping
 from .basic import Callback, OpenLoop, StateFeedback, ZeroInput, equilibrium_residual
 from .combinators import Saturated, SwitchCondition, Switching, ball, quadratic
 from .computed_torque import ComputedTorque
+from .fuzzy import Fuzzy, triangular_partition
+from .mlp import MLP
 from .observer import LuenbergerObserver, Observer, observer_gain
 from .pd import JointPD, JointPDStrainFeedback
 from .pfl import CollocatedPFL, NonCollocatedPFL
+from .population import Population
 from .shaping import ZVDShaper, ZVShaper
 from .swing_up import EnergySwingUp, swing_up_and_balance
 
@@ -51,13 +58,16 @@ __all__ = [
     "Controller",
     "EnergySwingUp",
     "FlexibleJointBackstepping",
+    "Fuzzy",
     "JointPD",
     "JointPDStrainFeedback",
     "LuenbergerObserver",
+    "MLP",
     "NativeController",
     "NonCollocatedPFL",
     "Observer",
     "OpenLoop",
+    "Population",
     "Reference",
     "Saturated",
     "SeedBackstepping",
@@ -77,4 +87,5 @@ __all__ = [
     "quadratic",
     "select_joints",
     "swing_up_and_balance",
+    "triangular_partition",
 ]

@@ -35,10 +35,13 @@ pub mod backstepping;
 mod basic;
 pub mod combinators;
 pub mod computed_torque;
+pub mod fuzzy;
 mod linalg;
+pub mod mlp;
 pub mod observer;
 pub mod pd;
 pub mod pfl;
+pub mod population;
 pub mod reference;
 pub mod registry;
 pub mod shaping;
@@ -48,6 +51,8 @@ pub use backstepping::{FlexibleJointBackstepping, FlexibleJointParams, SeedBacks
 pub use basic::{OpenLoop, StateFeedback, ZeroInput};
 pub use combinators::{Saturated, SwitchCondition, Switching};
 pub use computed_torque::ComputedTorque;
+pub use fuzzy::Fuzzy;
+pub use mlp::Mlp;
 pub use observer::{counter_gaussian, LuenbergerObserver, ObserverSpec};
 pub use pd::JointPd;
 pub use pfl::{CollocatedPfl, NonCollocatedPfl, SingularPolicy};
@@ -93,6 +98,9 @@ registry! {
         combinators::SWITCHING => combinators::build_switching,
         backstepping::FLEXIBLE_JOINT_BACKSTEPPING => backstepping::build_flexible_joint_backstepping,
         observer::LUENBERGER_OBSERVER => observer::build_luenberger_observer,
+        mlp::MLP => mlp::build_mlp,
+        fuzzy::FUZZY => fuzzy::build_fuzzy,
+        population::POPULATION => population::build_population,
     ],
     model: [
         pd::JOINT_PD => pd::build_joint_pd,

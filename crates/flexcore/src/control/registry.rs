@@ -50,6 +50,8 @@ pub enum ParamType {
     Controller,
     /// A switching region (`SwitchCondition`).
     Region,
+    /// A list of native controllers (a population).
+    Controllers,
 }
 
 impl ParamType {
@@ -70,6 +72,7 @@ impl ParamType {
             ParamType::Shaper => "shaper",
             ParamType::Controller => "controller",
             ParamType::Region => "region",
+            ParamType::Controllers => "controllers",
         }
     }
 }
@@ -191,6 +194,7 @@ pub enum Value {
     Shaper(Shaper),
     Controller(Arc<dyn Controller>),
     Region(SwitchCondition),
+    Controllers(Vec<Arc<dyn Controller>>),
 }
 
 /// A scalar function of the state (a design's Lyapunov function).
@@ -386,6 +390,12 @@ impl Params {
             _ => Err(self.missing(name)),
         }
     }
+    pub fn controllers(&self, name: &str) -> Result<Vec<Arc<dyn Controller>>, ParamError> {
+        match self.get(name) {
+            Some(Value::Controllers(x)) => Ok(x.clone()),
+            _ => Err(self.missing(name)),
+        }
+    }
     pub fn region(&self, name: &str) -> Result<SwitchCondition, ParamError> {
         match self.get(name) {
             Some(Value::Region(x)) => Ok(x.clone()),
@@ -430,6 +440,7 @@ fn check(p: &ParamSpec, v: &Value) -> Result<(), ParamError> {
             | (ParamType::Shaper, Value::Shaper(_))
             | (ParamType::Controller, Value::Controller(_))
             | (ParamType::Region, Value::Region(_))
+            | (ParamType::Controllers, Value::Controllers(_))
     );
     if !ok_type {
         return Err(type_error(p, "a value of another type"));

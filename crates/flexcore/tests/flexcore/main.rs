@@ -11,6 +11,7 @@ mod alloc_free;
 mod beam_modes;
 mod control_backstepping;
 mod control_computed_torque;
+mod control_intelligent;
 mod control_flexible;
 mod control_no_alloc;
 mod control_observer;

@@ -1,0 +1,126 @@
+//! A population of controllers in one batch: rollout `i` is driven by member
+//! `i / rollouts_per_member`, so a tuner evaluates a whole generation of candidate parameters
+//! (each on the same set of plants) in one batch rollout call.
+//!
+//! Each worker's instance holds one instance of every member (made once, in `instance`), so
+//! `reset` only picks the member and `control` forwards to it without allocating. The member
+//! sees the rollout's index in the whole batch (so per-rollout noise streams stay distinct).
+
+use super::registry::{Built, KindSpec, ParamSpec, ParamType, Params};
+use super::{Controller, ControllerInstance};
+use crate::error::ParamError;
+use std::sync::Arc;
+
+/// Members sharing `nx` and `nu`, each for `per_member` consecutive rollouts.
+pub struct Population {
+    members: Vec<Arc<dyn Controller>>,
+    per_member: usize,
+}
+
+impl Population {
+    pub fn new(members: Vec<Arc<dyn Controller>>, per_member: usize) -> Result<Self, ParamError> {
+        let Some(first) = members.first() else {
+            return Err(ParamError::new("members", "empty", "at least one controller"));
+        };
+        if per_member == 0 {
+            return Err(ParamError::new("rollouts_per_member", 0, "an integer >= 1"));
+        }
+        let (nx, nu) = (first.nx(), first.nu());
+        for (i, m) in members.iter().enumerate() {
+            if m.nx() != nx || m.nu() != nu {
+                return Err(ParamError::new(
+                    format!("members[{i}]"),
+                    format!("nx = {}, nu = {}", m.nx(), m.nu()),
+                    format!("the sizes of members[0] (nx = {nx}, nu = {nu})"),
+                ));
+            }
+        }
+        Ok(Self {
+            members,
+            per_member,
+        })
+    }
+}
+
+struct PopulationInstance<'a> {
+    members: Vec<Box<dyn ControllerInstance + 'a>>,
+    per_member: usize,
+    active: usize,
+}
+
+impl ControllerInstance for PopulationInstance<'_> {
+    fn reset(&mut self, rollout: usize, x0: &[f64]) {
+        self.active = (rollout / self.per_member).min(self.members.len() - 1);
+        self.members[self.active].reset(rollout, x0);
+    }
+    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
+        self.members[self.active].control(k, t, x, u);
+    }
+    fn fault(&self) -> Option<super::ControlFault> {
+        self.members[self.active].fault()
+    }
+}
+
+impl Controller for Population {
+    fn nx(&self) -> usize {
+        self.members[0].nx()
+    }
+    fn nu(&self) -> usize {
+        self.members[0].nu()
+    }
+    fn instance(&self) -> Box<dyn ControllerInstance + '_> {
+        Box::new(PopulationInstance {
+            members: self.members.iter().map(|m| m.instance()).collect(),
+            per_member: self.per_member,
+            active: 0,
+        })
+    }
+    fn check_batch(&self, n_rollouts: usize, n_control_steps: usize) -> Result<(), ParamError> {
+        let want = self.members.len() * self.per_member;
+        if n_rollouts != want {
+            return Err(ParamError::new(
+                "N",
+                n_rollouts,
+                format!(
+                    "{want} rollouts ({} members x rollouts_per_member = {})",
+                    self.members.len(),
+                    self.per_member
+                ),
+            ));
+        }
+        for m in &self.members {
+            m.check_batch(n_rollouts, n_control_steps)?;
+        }
+        Ok(())
+    }
+}
+
+/// Registry description of [`Population`].
+pub const POPULATION: KindSpec = KindSpec {
+    name: "population",
+    doc: "Rollout i is driven by members[i // rollouts_per_member]: a generation of candidates in one batch.",
+    needs_model: false,
+    params: &[
+        ParamSpec::new(
+            "members",
+            ParamType::Controllers,
+            "",
+            "native controllers with equal nx and nu",
+        ),
+        ParamSpec::new(
+            "rollouts_per_member",
+            ParamType::Count,
+            "",
+            "consecutive rollouts per member (the batch has len(members) x this)",
+        ),
+    ],
+};
+
+/// Builds [`POPULATION`].
+pub fn build_population(p: &Params) -> Result<Built, ParamError> {
+    let c = Population::new(
+        p.controllers("members")?,
+        p.count("rollouts_per_member")? as usize,
+    )?;
+    Ok(Built::new(c))
+}
