@@ -11,9 +11,10 @@
 
 from __future__ import annotations
 
+from . import compare
 from .families import FAMILIES, family
 from .task import SPLITS, Evaluation, PlantSet, Task
 from .tasks import TASKS, task, tip_reference
 
-__all__ = ["FAMILIES", "SPLITS", "TASKS", "Evaluation", "PlantSet", "Task", "family", "task",
+__all__ = ["FAMILIES", "compare", "SPLITS", "TASKS", "Evaluation", "PlantSet", "Task", "family", "task",
            "tip_reference"]  # fmt: skip

@@ -14,6 +14,11 @@ from .errors import UsageError
 
 SUBCOMMANDS = [demo, rollout, analyze, plot, animate]
 
+# issue 15: the controller benchmark (`flexarm bench`).
+from . import bench as _bench  # noqa: E402
+
+SUBCOMMANDS.append(_bench)
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
