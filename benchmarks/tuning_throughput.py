@@ -85,10 +85,18 @@ def callback_costs(task, fn, n_candidates: int, threads: int | None) -> np.ndarr
     plants = task.plants("train")
     models = list(plants.models) * n_candidates
     x0 = np.tile(plants.x0, (n_candidates, 1))
-    res = fa.rollout(models, fa.controllers.Callback(fn), x0, dt=task.dt, steps=task.steps,
-                     integrator=task.integrator, control_every=task.control_every,
-                     record_every=task.record_every, threads=threads,
-                     outputs=list(task.outputs))  # fmt: skip
+    res = fa.rollout(
+        models,
+        fa.controllers.Callback(fn),
+        x0,
+        dt=task.dt,
+        steps=task.steps,
+        integrator=task.integrator,
+        control_every=task.control_every,
+        record_every=task.record_every,
+        threads=threads,
+        outputs=list(task.outputs),
+    )
     tiled = bench.PlantSet(tuple(models), x0, {})
     metrics = task.metrics(res, tiled)
     return task.cost(metrics, res.ok).reshape(n_candidates, -1).mean(axis=1)
@@ -111,9 +119,11 @@ def main() -> None:
     if args.quick:
         task = task.replace(steps=100)
     fam = bench.family(task, args.family)
-    es = cma.CMAEvolutionStrategy(fam.to_unit(fam.start), 0.25,
-                                  {"bounds": [0, 1], "popsize": args.population, "seed": 1,
-                                   "verbose": -9})  # fmt: skip
+    es = cma.CMAEvolutionStrategy(
+        fam.to_unit(fam.start),
+        0.25,
+        {"bounds": [0, 1], "popsize": args.population, "seed": 1, "verbose": -9},
+    )
     t_native = t_callback = t_looped = 0.0
     n = args.population * args.plants
     worst = 0.0
@@ -132,13 +142,16 @@ def main() -> None:
         t0 = time.perf_counter()
         looped = callback_costs(task, per_rollout(fn), args.population, args.threads)
         t_looped += time.perf_counter() - t0
-        worst = max(worst, float(np.max(np.abs(slow - native))),
-                    float(np.max(np.abs(looped - native))))
+        worst = max(
+            worst, float(np.max(np.abs(slow - native))), float(np.max(np.abs(looped - native)))
+        )
         es.tell(list(z), native.tolist())
         print(f"generation {g}: best cost {native.min():.4g}")
     total = n * args.generations
-    print(f"family {args.family}, population {args.population} x {args.plants} plants, "
-          f"{args.generations} generations, {task.steps} steps per rollout")
+    print(
+        f"family {args.family}, population {args.population} x {args.plants} plants, "
+        f"{args.generations} generations, {task.steps} steps per rollout"
+    )
     print(f"native:   {total / t_native:10.1f} rollouts/s ({t_native:.2f} s)")
     print(f"callback: {total / t_callback:10.1f} rollouts/s ({t_callback:.2f} s)")
     print(f"callback, row by row: {total / t_looped:10.1f} rollouts/s ({t_looped:.2f} s)")

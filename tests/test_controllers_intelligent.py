@@ -38,8 +38,15 @@ def test_mlp_equals_numpy_forward_pass(act, out, hidden) -> None:
     mean = rng.normal(size=model.nx)
     scale = rng.uniform(0.5, 2.0, model.nx)
     wrap = np.arange(model.nx) == 0
-    opts = dict(activation=act, output=out, input_mean=mean, input_scale=scale,
-                wrap=list(wrap), output_scale=3.0, u_max=2.5)  # fmt: skip
+    opts = dict(
+        activation=act,
+        output=out,
+        input_mean=mean,
+        input_scale=scale,
+        wrap=list(wrap),
+        output_scale=3.0,
+        u_max=2.5,
+    )
     ctrl = C.MLP(weights, biases, **opts)
     x = rng.normal(scale=3.0, size=(200, model.nx))
     got = ctrl.build(model).control(0.0, x)
@@ -53,12 +60,19 @@ def test_mlp_equals_numpy_forward_pass(act, out, hidden) -> None:
 
 def test_mlp_npz_round_trip(tmp_path) -> None:
     rng = np.random.default_rng(3)
-    ctrl = C.MLP([rng.normal(size=(8, 4)), rng.normal(size=(1, 8))], activation="relu",
-                 input_mean=[np.pi, 0, 0, 0], wrap=[True, True, False, False], u_max=20.0)  # fmt: skip
+    ctrl = C.MLP(
+        [rng.normal(size=(8, 4)), rng.normal(size=(1, 8))],
+        activation="relu",
+        input_mean=[np.pi, 0, 0, 0],
+        wrap=[True, True, False, False],
+        u_max=20.0,
+    )
     ctrl.save(tmp_path / "policy.npz")
     back = C.MLP.load(tmp_path / "policy.npz")
     x = rng.normal(size=(50, 4))
-    np.testing.assert_array_equal(back.build(ACRO).control(0.0, x), ctrl.build(ACRO).control(0.0, x))
+    np.testing.assert_array_equal(
+        back.build(ACRO).control(0.0, x), ctrl.build(ACRO).control(0.0, x)
+    )
     assert back.activation == "relu" and back.wrap == ctrl.wrap
 
 
@@ -171,12 +185,24 @@ def test_mamdani_equals_a_direct_implementation(tnorm, defuzz) -> None:
     nx, n_in = 4, 2
     c_mat = rng.normal(size=(n_in, nx))
     sets, rules = random_rule_base(rng, n_in, 3)
-    out_sets = [(0, "triangular", [-3.0, -2.0, 0.0]), (0, "gaussian", [0.5, 0.7]),
-                (0, "trapezoidal", [0.0, 1.0, 2.0, 3.5])]  # fmt: skip
+    out_sets = [
+        (0, "triangular", [-3.0, -2.0, 0.0]),
+        (0, "gaussian", [0.5, 0.7]),
+        (0, "trapezoidal", [0.0, 1.0, 2.0, 3.5]),
+    ]
     rule_outputs = rng.integers(0, 3, size=(rules.shape[0], 1)).astype(float)
-    ctrl = C.Fuzzy(c_mat, sets, rules, method="mamdani", inference=tnorm,
-                   defuzzification=defuzz, out_sets=out_sets, rule_outputs=rule_outputs,
-                   universe=[-4.0, 4.0], resolution=401)  # fmt: skip
+    ctrl = C.Fuzzy(
+        c_mat,
+        sets,
+        rules,
+        method="mamdani",
+        inference=tnorm,
+        defuzzification=defuzz,
+        out_sets=out_sets,
+        rule_outputs=rule_outputs,
+        universe=[-4.0, 4.0],
+        resolution=401,
+    )
     x = rng.normal(scale=0.8, size=(100, nx))
     got = ctrl.build(ACRO).control(0.0, x)[:, 0]
     z = x @ c_mat.T
@@ -207,16 +233,32 @@ def test_mamdani_min_centroid_equals_scikit_fuzzy() -> None:
     fuzz = pytest.importorskip("skfuzzy")
     rng = np.random.default_rng(5)
     universe = np.linspace(-4.0, 4.0, 161)
-    sets = [(0, "triangular", [-2.0, -1.0, 0.5]), (0, "trapezoidal", [-0.5, 0.0, 0.5, 1.5]),
-            (0, "gaussian", [1.2, 0.6]), (1, "triangular", [-1.5, 0.0, 1.5]),
-            (1, "gaussian", [0.8, 0.5])]  # fmt: skip
+    sets = [
+        (0, "triangular", [-2.0, -1.0, 0.5]),
+        (0, "trapezoidal", [-0.5, 0.0, 0.5, 1.5]),
+        (0, "gaussian", [1.2, 0.6]),
+        (1, "triangular", [-1.5, 0.0, 1.5]),
+        (1, "gaussian", [0.8, 0.5]),
+    ]
     rules = np.array([[0, 3], [1, 4], [2, -1], [1, 3], [0, 4]], dtype=float)
-    out_sets = [(0, "triangular", [-3.0, -2.0, 0.0]), (0, "trapezoidal", [-1.0, 0.0, 0.5, 1.0]),
-                (0, "gaussian", [2.0, 0.8])]  # fmt: skip
+    out_sets = [
+        (0, "triangular", [-3.0, -2.0, 0.0]),
+        (0, "trapezoidal", [-1.0, 0.0, 0.5, 1.0]),
+        (0, "gaussian", [2.0, 0.8]),
+    ]
     rule_outputs = np.array([[0], [1], [2], [1], [0]], dtype=float)
-    ctrl = C.Fuzzy(np.eye(2, 4), sets, rules, method="mamdani", inference="min",
-                   defuzzification="centroid", out_sets=out_sets, rule_outputs=rule_outputs,
-                   universe=[-4.0, 4.0], resolution=161)  # fmt: skip
+    ctrl = C.Fuzzy(
+        np.eye(2, 4),
+        sets,
+        rules,
+        method="mamdani",
+        inference="min",
+        defuzzification="centroid",
+        out_sets=out_sets,
+        rule_outputs=rule_outputs,
+        universe=[-4.0, 4.0],
+        resolution=161,
+    )
     x = np.zeros((60, 4))
     x[:, :2] = rng.uniform(-1.5, 1.5, size=(60, 2))
     got = ctrl.build(ACRO).control(0.0, x)[:, 0]
@@ -251,13 +293,15 @@ def test_fuzzy_rejects_an_empty_rule_base_and_bad_arrays() -> None:
     with pytest.raises(ValueError, match=r"rules\[0, 0\] = 5 is invalid"):
         C.Fuzzy(np.eye(1, 4), sets, [[5]], consequents=np.zeros((1, 1, 2))).build(ACRO)
     with pytest.raises(ValueError, match=r"sets\[0\] = \[2.0, 1.0, 0.0\] is invalid"):
-        C.Fuzzy(np.eye(1, 4), [(0, "triangular", [2, 1, 0])], [[0]],
-                consequents=np.zeros((1, 1, 2))).build(ACRO)  # fmt: skip
+        C.Fuzzy(
+            np.eye(1, 4), [(0, "triangular", [2, 1, 0])], [[0]], consequents=np.zeros((1, 1, 2))
+        ).build(ACRO)
     with pytest.raises(ValueError, match=r"shape = 'bell' is invalid"):
         C.Fuzzy(np.eye(1, 4), [(0, "bell", [0, 1])], [[0]])
     with pytest.raises(ValueError, match=r"defuzzification"):
-        C.Fuzzy(np.eye(1, 4), sets, [[0]], defuzzification="centroid",
-                consequents=np.zeros((1, 1, 2))).build(ACRO)  # fmt: skip
+        C.Fuzzy(
+            np.eye(1, 4), sets, [[0]], defuzzification="centroid", consequents=np.zeros((1, 1, 2))
+        ).build(ACRO)
 
 
 def test_triangular_partition_sums_to_one_and_runs_in_a_rollout() -> None:
@@ -275,8 +319,13 @@ def test_triangular_partition_sums_to_one_and_runs_in_a_rollout() -> None:
     cons[:, 0, 2] = [-(a - 1) * 2.0 - (b - 1) * 0.5 for a in range(3) for b in range(3)]
     x_ref = np.zeros(nx)
     x_ref[0] = 0.5
-    res = fa.rollout(LINK, C.Fuzzy(c_mat, sets, rules, consequents=cons, x_ref=x_ref, u_max=2.0),
-                     np.zeros(nx), dt=1e-3, steps=3000)  # fmt: skip
+    res = fa.rollout(
+        LINK,
+        C.Fuzzy(c_mat, sets, rules, consequents=cons, x_ref=x_ref, u_max=2.0),
+        np.zeros(nx),
+        dt=1e-3,
+        steps=3000,
+    )
     assert res.ok.all()
     # The hub moves toward the set point (the fuzzy PD's sign and scale are right).
     assert abs(res.x[0, -1, 0] - 0.5) < 0.5 * 0.5

@@ -43,26 +43,70 @@ def test_balance_pulses_are_the_velocity_jump_of_the_impulse() -> None:
 
 def test_comparison_report_and_command(tmp_path, capsys) -> None:
     out = tmp_path / "cmp"
-    argv = ["bench", "run", "flexible_rest_to_rest", "--controllers", "pd,fuzzy", "--budget",
-            "16", "--seeds", "0", "1", "--n-train", "2", "--n-eval", "3", "-o", str(out),
-            "--quiet", "--threads", "1"]  # fmt: skip
+    argv = [
+        "bench",
+        "run",
+        "flexible_rest_to_rest",
+        "--controllers",
+        "pd,fuzzy",
+        "--budget",
+        "16",
+        "--seeds",
+        "0",
+        "1",
+        "--n-train",
+        "2",
+        "--n-eval",
+        "3",
+        "-o",
+        str(out),
+        "--quiet",
+        "--threads",
+        "1",
+    ]
     assert main(argv) == 0
     table = pq.read_table(out / "rollouts.parquet").to_pydict()
     # untuned + 2 seeds, 3 evaluation rollouts each, for 2 families
     assert len(table["cost"]) == 2 * 3 * 3
     assert set(table["controller"]) == {"pd", "fuzzy"}
     assert set(table["seed"]) == {-1, 0, 1} and set(table["tuning_budget"]) == {0, 16}
-    for col in ("task", "stage", "rollout", "settling_time", "tip_vibration", "peak_torque",
-                "success", "status", "plant_tip_mass"):  # fmt: skip
+    for col in (
+        "task",
+        "stage",
+        "rollout",
+        "settling_time",
+        "tip_vibration",
+        "peak_torque",
+        "success",
+        "status",
+        "plant_tip_mass",
+    ):
         assert col in table
     summary = pq.read_table(out / "summary.parquet").to_pylist()
     assert {(r["controller"], r["stage"]) for r in summary} == {
-        ("pd", "untuned"), ("pd", "tuned"), ("fuzzy", "untuned"), ("fuzzy", "tuned")}
+        ("pd", "untuned"),
+        ("pd", "tuned"),
+        ("fuzzy", "untuned"),
+        ("fuzzy", "tuned"),
+    }
     for name in ("summary.md", "tuning.json", "metrics.png", "trajectories.png"):
         assert (out / name).stat().st_size > 0
     assert "| pd | tuned |" in capsys.readouterr().out
     assert main(["bench", "run", "nope", "--controllers", "pd"]) == 2
-    assert main(["bench", "run", "flexible_rest_to_rest", "--controllers", "lqr", "-o",
-                 str(out), "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "bench",
+                "run",
+                "flexible_rest_to_rest",
+                "--controllers",
+                "lqr",
+                "-o",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "not defined for task" in capsys.readouterr().err
     assert main(["bench", "list"]) == 0

@@ -38,8 +38,12 @@ def test_same_seed_gives_the_same_result_bit_for_bit_for_any_thread_count(method
     task = small_link(n_train=2, steps=300)
     fam = bench.family(task, "strain_pd")
     pop = 5
-    runs = [tune(fam, task, 2 * pop * 2, method=method, seed=7, population=pop, threads=t,
-                 progress=False) for t in (1, 2, 1)]  # fmt: skip
+    runs = [
+        tune(
+            fam, task, 2 * pop * 2, method=method, seed=7, population=pop, threads=t, progress=False
+        )
+        for t in (1, 2, 1)
+    ]
     for r in runs[1:]:
         np.testing.assert_array_equal(r.candidates, runs[0].candidates)
         np.testing.assert_array_equal(r.costs, runs[0].costs)
@@ -66,8 +70,9 @@ def test_the_evaluation_set_is_never_touched_while_tuning(monkeypatch) -> None:
         return original(self, split)
 
     monkeypatch.setattr(Task, "plants", spy)
-    spied = tune(fam, task.replace(seed=task.seed), 16, method="cma", seed=3, population=4,
-                 progress=False)  # fmt: skip
+    spied = tune(
+        fam, task.replace(seed=task.seed), 16, method="cma", seed=3, population=4, progress=False
+    )
     np.testing.assert_array_equal(spied.best, ref.best)
 
 
@@ -102,8 +107,9 @@ def test_a_stopped_run_resumes_to_the_same_result(tmp_path, monkeypatch) -> None
         return original(self, controllers, split, **kw)
 
     monkeypatch.setattr(Task, "run", counting)
-    resumed = tune(fam, task, 24, method="cma", seed=1, population=4, progress=False,
-                   checkpoint=path)  # fmt: skip
+    resumed = tune(
+        fam, task, 24, method="cma", seed=1, population=4, progress=False, checkpoint=path
+    )
     assert calls == ["train"] * 2  # generations 2 and 3 only
     np.testing.assert_array_equal(resumed.candidates, full.candidates)
     np.testing.assert_array_equal(resumed.best, full.best)
@@ -114,8 +120,11 @@ def test_a_stopped_run_resumes_to_the_same_result(tmp_path, monkeypatch) -> None
 def test_bad_input_is_refused() -> None:
     task = small_link(n_train=2, steps=50)
     fam = bench.family(task, "pd")
-    with pytest.raises(ParameterError, match=r"bounds\[1\] = \(2.0, 1.0\) is invalid: expected "
-                                             "lower <= upper"):  # fmt: skip
+    with pytest.raises(
+        ParameterError,
+        match=r"bounds\[1\] = \(2.0, 1.0\) is invalid: expected "
+        "lower <= upper",
+    ):
         Family("x", [0.0, 1.5], [0.0, 2.0], [1.0, 1.0], lambda p: C.ZeroInput())
     with pytest.raises(ParameterError, match=r"start\[0\] = 5.0 is invalid"):
         Family("x", [5.0], [0.0], [1.0], lambda p: C.ZeroInput())
@@ -123,8 +132,9 @@ def test_bad_input_is_refused() -> None:
         Family("x", [0.0], [0.0], [np.inf], lambda p: C.ZeroInput())
     with pytest.raises(ParameterError, match="budget = 0 is invalid"):
         tune(fam, task, 0, progress=False)
-    with pytest.raises(ParameterError, match="budget = 3 is invalid: expected at least one "
-                                             "generation"):  # fmt: skip
+    with pytest.raises(
+        ParameterError, match="budget = 3 is invalid: expected at least one generation"
+    ):
         tune(fam, task, 3, method="cma", progress=False)
     with pytest.raises(ParameterError, match="method = 'bfgs' is invalid"):
         tune(fam, task, 100, method="bfgs", progress=False)

@@ -16,5 +16,15 @@ from .families import FAMILIES, family
 from .task import SPLITS, Evaluation, PlantSet, Task
 from .tasks import TASKS, task, tip_reference
 
-__all__ = ["FAMILIES", "compare", "SPLITS", "TASKS", "Evaluation", "PlantSet", "Task", "family", "task",
-           "tip_reference"]  # fmt: skip
+__all__ = [
+    "FAMILIES",
+    "compare",
+    "SPLITS",
+    "TASKS",
+    "Evaluation",
+    "PlantSet",
+    "Task",
+    "family",
+    "task",
+    "tip_reference",
+]

@@ -32,15 +32,21 @@ from .families import family
 from .task import Evaluation, Task
 
 
-def _rows(task: Task, name: str, stage: str, method: str, budget: int, seed: int,
-          ev: Evaluation) -> dict[str, list[Any]]:  # fmt: skip
+def _rows(
+    task: Task, name: str, stage: str, method: str, budget: int, seed: int, ev: Evaluation
+) -> dict[str, list[Any]]:
     plants = task.plants("eval")
     n = len(plants)
     cols: dict[str, list[Any]] = {
-        "task": [task.name] * n, "task_version": [task.version] * n, "controller": [name] * n,
-        "stage": [stage] * n, "method": [method] * n, "tuning_budget": [budget] * n,
-        "seed": [seed] * n, "rollout": list(range(n)),
-    }  # fmt: skip
+        "task": [task.name] * n,
+        "task_version": [task.version] * n,
+        "controller": [name] * n,
+        "stage": [stage] * n,
+        "method": [method] * n,
+        "tuning_budget": [budget] * n,
+        "seed": [seed] * n,
+        "rollout": list(range(n)),
+    }
     for k, v in plants.params.items():
         cols[f"plant_{k}"] = [float(a) for a in v]
     for k, v in ev.metrics.items():
@@ -79,8 +85,10 @@ def summarize(table: dict[str, list[Any]], metric_names: Sequence[str]) -> list[
                 p5, p50, p95 = np.percentile(v, [5, 50, 95]) if v.size else (np.nan,) * 3
                 row.update({f"median_{m}": p50, f"p5_{m}": p5, f"p95_{m}": p95})
             row["success_rate"] = float(np.mean(np.asarray(table["success"])[sel]))
-            per_seed = [np.median(np.asarray(table["cost"])[sel & (seed == k)])
-                        for k in np.unique(seed[sel])]  # fmt: skip
+            per_seed = [
+                np.median(np.asarray(table["cost"])[sel & (seed == k)])
+                for k in np.unique(seed[sel])
+            ]
             row["seed_cost_min"], row["seed_cost_max"] = min(per_seed), max(per_seed)
             rows.append(row)
     return rows
@@ -126,8 +134,9 @@ def compare(
         ev = task.run(fam.build(fam.start), "eval", threads=threads)
         tables.append(_rows(task, name, "untuned", "none", 0, -1, ev))
         for seed in seeds:
-            res: TuneResult = tune(fam, task, budget, method=method, seed=seed, threads=threads,
-                                   progress=progress)  # fmt: skip
+            res: TuneResult = tune(
+                fam, task, budget, method=method, seed=seed, threads=threads, progress=progress
+            )
             results[(name, seed)] = res
             ev = task.run(fam.build(res.best), "eval", threads=threads)
             evals[(name, seed)] = ev
@@ -141,10 +150,17 @@ def compare(
     return {"table": table, "summary": summary, "results": results}
 
 
-def _write(out: Path, task: Task, table: dict[str, list[Any]], summary: list[dict[str, Any]],
-           metric_names: list[str], results: dict[tuple[str, int], TuneResult],
-           evals: dict[tuple[str, int], Evaluation], families: dict[str, Any],
-           plots: bool) -> None:  # fmt: skip
+def _write(
+    out: Path,
+    task: Task,
+    table: dict[str, list[Any]],
+    summary: list[dict[str, Any]],
+    metric_names: list[str],
+    results: dict[tuple[str, int], TuneResult],
+    evals: dict[tuple[str, int], Evaluation],
+    families: dict[str, Any],
+    plots: bool,
+) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -155,13 +171,17 @@ def _write(out: Path, task: Task, table: dict[str, list[Any]], summary: list[dic
     (out / "summary.md").write_text(text)
     tuning = {
         f"{name}/seed{seed}": {
-            "method": r.method, "budget": r.budget, "population": r.population,
-            "generations": r.generations, "n_rollouts": r.n_rollouts,
-            "train_cost": r.best_cost, "best": families[name].describe(r.best),
+            "method": r.method,
+            "budget": r.budget,
+            "population": r.population,
+            "generations": r.generations,
+            "n_rollouts": r.n_rollouts,
+            "train_cost": r.best_cost,
+            "best": families[name].describe(r.best),
             "history_best": r.history[:, 0].tolist(),
         }
         for (name, seed), r in results.items()
-    }  # fmt: skip
+    }
     (out / "tuning.json").write_text(json.dumps(tuning, indent=1))
     if plots:
         from .plots import plot_metrics, plot_trajectories

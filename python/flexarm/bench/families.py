@@ -51,22 +51,27 @@ def pd(task: Task) -> Family:
         ref = _target(task)
     start = np.r_[np.full(nj, 2.0), np.full(nj, 1.0)]
     return Family(
-        "pd", start, np.zeros(2 * nj), np.r_[np.full(nj, 30.0), np.full(nj, 6.0)],
+        "pd",
+        start,
+        np.zeros(2 * nj),
+        np.r_[np.full(nj, 30.0), np.full(nj, 6.0)],
         lambda p: C.JointPD(ref, list(p[:nj]), list(p[nj:])),
         names=[f"kp{i} (N m/rad)" for i in range(nj)] + [f"kd{i} (N m s/rad)" for i in range(nj)],
         doc="joint PD",
-    )  # fmt: skip
+    )
 
 
 def strain_pd(task: Task) -> Family:
     target = float(task.x_ref[0])
     return Family(
-        "strain_pd", np.array([2.0, 1.0, 0.0, 0.0]), np.array([0.0, 0.0, -20.0, -5.0]),
+        "strain_pd",
+        np.array([2.0, 1.0, 0.0, 0.0]),
+        np.array([0.0, 0.0, -20.0, -5.0]),
         np.array([30.0, 6.0, 20.0, 5.0]),
         lambda p: C.JointPDStrainFeedback(target, p[0], p[1], p[2], p[3]),
         names=["kp (N m/rad)", "kd (N m s/rad)", "ks (N m/rad)", "ksd (N m s/rad)"],
         doc="joint PD with tip-deflection feedback",
-    )  # fmt: skip
+    )
 
 
 def computed_torque(task: Task) -> Family:
@@ -79,36 +84,49 @@ def computed_torque(task: Task) -> Family:
         ref = _target(task)
     start = np.r_[np.full(nj, 4.0), np.full(nj, 4.0)]
     return Family(
-        "computed_torque", start, np.zeros(2 * nj), np.r_[np.full(nj, 100.0), np.full(nj, 20.0)],
+        "computed_torque",
+        start,
+        np.zeros(2 * nj),
+        np.r_[np.full(nj, 100.0), np.full(nj, 20.0)],
         lambda p: C.ComputedTorque(ref, list(p[:nj]), list(p[nj:])),
         names=[f"kp{i} (1/s^2)" for i in range(nj)] + [f"kd{i} (1/s)" for i in range(nj)],
         doc="computed torque on the rigid model",
-    )  # fmt: skip
+    )
 
 
 def _lqr(task: Task, p: np.ndarray) -> C.StateFeedback:
-    return C.StateFeedback.lqr(task.nominal, TOP, np.diag(10.0 ** p[:4]), np.eye(1) * 10.0 ** p[4],
-                               wrap_angles=True)  # fmt: skip
+    return C.StateFeedback.lqr(
+        task.nominal, TOP, np.diag(10.0 ** p[:4]), np.eye(1) * 10.0 ** p[4], wrap_angles=True
+    )
 
 
 def lqr(task: Task) -> Family:
     return Family(
-        "lqr", _LQR_START.copy(), np.full(5, -2.0), np.full(5, 3.0), lambda p: _lqr(task, p),
-        names=[f"log10 Q{i}" for i in range(4)] + ["log10 R"], doc="LQR at the upright",
-    )  # fmt: skip
+        "lqr",
+        _LQR_START.copy(),
+        np.full(5, -2.0),
+        np.full(5, 3.0),
+        lambda p: _lqr(task, p),
+        names=[f"log10 Q{i}" for i in range(4)] + ["log10 R"],
+        doc="LQR at the upright",
+    )
 
 
 def swing_up_lqr(task: Task) -> Family:
     def build(p: np.ndarray) -> C.Controller:
-        return C.swing_up_and_balance(task.nominal, task.u_max, k1=p[0], k2=p[1], k3=p[2],
-                                      level=10.0 ** p[3])  # fmt: skip
+        return C.swing_up_and_balance(
+            task.nominal, task.u_max, k1=p[0], k2=p[1], k3=p[2], level=10.0 ** p[3]
+        )
 
     return Family(
-        "swing_up_lqr", np.array([20.0, 5.0, 10.0, 3.0]), np.array([1.0, 0.5, 0.5, 1.0]),
-        np.array([60.0, 20.0, 40.0, 4.0]), build,
+        "swing_up_lqr",
+        np.array([20.0, 5.0, 10.0, 3.0]),
+        np.array([1.0, 0.5, 0.5, 1.0]),
+        np.array([60.0, 20.0, 40.0, 4.0]),
+        build,
         names=["k1 (1/s^2)", "k2 (1/s)", "k3 (1/(J s))", "log10 level"],
         doc="energy swing-up switching to LQR",
-    )  # fmt: skip
+    )
 
 
 MLP_HIDDEN = 8
@@ -123,12 +141,26 @@ def mlp(task: Task) -> Family:
     u_max = [task.u_max] * model.nu
 
     def build(p: np.ndarray) -> C.Controller:
-        return C.MLP.from_flat(sizes, p, activation="tanh", output="tanh",
-                               input_mean=task.x_ref, input_scale=scale, wrap=wrap,
-                               output_scale=u_max)  # fmt: skip
+        return C.MLP.from_flat(
+            sizes,
+            p,
+            activation="tanh",
+            output="tanh",
+            input_mean=task.x_ref,
+            input_scale=scale,
+            wrap=wrap,
+            output_scale=u_max,
+        )
 
-    return Family("mlp", np.zeros(d), np.full(d, -3.0), np.full(d, 3.0), build,
-                  names=[f"w{i}" for i in range(d)], doc=f"MLP {sizes}")  # fmt: skip
+    return Family(
+        "mlp",
+        np.zeros(d),
+        np.full(d, -3.0),
+        np.full(d, 3.0),
+        build,
+        names=[f"w{i}" for i in range(d)],
+        doc=f"MLP {sizes}",
+    )
 
 
 def _fuzzy_gains(task: Task) -> tuple[np.ndarray, np.ndarray]:
@@ -155,13 +187,20 @@ def fuzzy(task: Task) -> Family:
         s1, s2, cons = p[0], p[1], p[2:]
         sets = C.triangular_partition(0, [-s1, 0.0, s1]) + C.triangular_partition(1, [-s2, 0.0, s2])
         rules = np.array([[a, 3 + b] for a in range(3) for b in range(3)], dtype=float)
-        return C.Fuzzy(c_mat, sets, rules, consequents=np.c_[np.zeros((9, 2)), cons][:, None, :],
-                       x_ref=task.x_ref, wrap=wrap)  # fmt: skip
+        return C.Fuzzy(
+            c_mat,
+            sets,
+            rules,
+            consequents=np.c_[np.zeros((9, 2)), cons][:, None, :],
+            x_ref=task.x_ref,
+            wrap=wrap,
+        )
 
     s_start = np.array([0.5 * u, 0.5 * u])
     centres = np.array([-1.0, 0.0, 1.0])
-    cons0 = np.array([-(centres[a] * s_start[0] + centres[b] * s_start[1])
-                      for a in range(3) for b in range(3)])  # fmt: skip
+    cons0 = np.array(
+        [-(centres[a] * s_start[0] + centres[b] * s_start[1]) for a in range(3) for b in range(3)]
+    )
     start = np.r_[s_start, np.clip(cons0, -u, u)]
     lower = np.r_[0.02 * u, 0.02 * u, np.full(9, -u)]
     upper = np.r_[2.0 * u, 2.0 * u, np.full(9, u)]
@@ -183,8 +222,10 @@ def family(task: Task, name: str) -> Family:
     """The family `name` on `task` (`ValueError` listing the task's families if unknown)."""
     options = FAMILIES.get(task.name, {})
     if name not in options:
-        raise ValueError(f"controller family {name!r} is not defined for task {task.name}: "
-                         f"expected one of {sorted(options)}")  # fmt: skip
+        raise ValueError(
+            f"controller family {name!r} is not defined for task {task.name}: "
+            f"expected one of {sorted(options)}"
+        )
     return options[name](task)
 
 

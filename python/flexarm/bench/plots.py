@@ -11,8 +11,9 @@ from ..cli import metrics as M
 from .task import Evaluation, Task
 
 
-def plot_metrics(table: dict[str, list[Any]], metric_names: list[str], path: Path,
-                 title: str) -> None:  # fmt: skip
+def plot_metrics(
+    table: dict[str, list[Any]], metric_names: list[str], path: Path, title: str
+) -> None:
     """One panel per metric (and the cost): per controller, the untuned start and the tuned
     controllers (all seeds pooled) as box plots of the evaluation rollouts."""
     import matplotlib
@@ -43,7 +44,7 @@ def plot_metrics(table: dict[str, list[Any]], metric_names: list[str], path: Pat
         unit = M.UNITS.get(m, "")
         ax.set_title(f"{m} ({unit})" if unit else m, fontsize=9)
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(names):]:
+    for ax in list(axes.flat)[len(names) :]:
         ax.axis("off")
     fig.suptitle(f"{title}: evaluation set (boxes 25-75 %, whiskers 5-95 %)", fontsize=10)
     fig.tight_layout()

@@ -130,12 +130,20 @@ class Task:
         models = list(plants.models) * len(members)
         x0 = np.tile(plants.x0, (len(members), 1))
         res = rollout(
-            models, ctrl, x0, dt=self.dt, steps=self.steps, integrator=self.integrator,
-            control_every=self.control_every, record_every=self.record_every,
-            threads=threads, outputs=list(self.outputs),
-        )  # fmt: skip
-        tiled = PlantSet(tuple(models), x0, {k: np.tile(v, len(members))
-                                             for k, v in plants.params.items()})  # fmt: skip
+            models,
+            ctrl,
+            x0,
+            dt=self.dt,
+            steps=self.steps,
+            integrator=self.integrator,
+            control_every=self.control_every,
+            record_every=self.record_every,
+            threads=threads,
+            outputs=list(self.outputs),
+        )
+        tiled = PlantSet(
+            tuple(models), x0, {k: np.tile(v, len(members)) for k, v in plants.params.items()}
+        )
         metrics = self.metrics(res, tiled)
         return Evaluation(metrics, self.cost(metrics, res.ok), self.succeeded(metrics), res)
 

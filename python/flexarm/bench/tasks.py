@@ -31,8 +31,9 @@ _LINK_BAND = 0.02  # rad, tip-angle settling band
 
 
 def _link(tip_mass: float, ei: float, zeta: float, friction: float) -> FlexibleLink:
-    return FlexibleLink.classic(modes=2, tip_mass=tip_mass, flexural_rigidity=ei,
-                                damping_ratio=zeta, hub_friction=friction)  # fmt: skip
+    return FlexibleLink.classic(
+        modes=2, tip_mass=tip_mass, flexural_rigidity=ei, damping_ratio=zeta, hub_friction=friction
+    )
 
 
 def _sample_link(rng: np.random.Generator, n: int, start_spread: float) -> PlantSet:
@@ -44,9 +45,17 @@ def _sample_link(rng: np.random.Generator, n: int, start_spread: float) -> Plant
     models = tuple(_link(*p) for p in zip(tip, ei, zeta, fr, strict=True))
     x0 = np.zeros((n, models[0].nx))
     x0[:, 0] = theta0
-    return PlantSet(models, x0, {"tip_mass": tip, "flexural_rigidity": ei,
-                                 "damping_ratio": zeta, "hub_friction": fr,
-                                 "theta0": theta0})  # fmt: skip
+    return PlantSet(
+        models,
+        x0,
+        {
+            "tip_mass": tip,
+            "flexural_rigidity": ei,
+            "damping_ratio": zeta,
+            "hub_friction": fr,
+            "theta0": theta0,
+        },
+    )
 
 
 _LABELS = {"tip": ("tip_x", "tip_y"), "tip_angle": ("tip_angle[0]",)}
@@ -169,8 +178,9 @@ def flexible_tip_tracking() -> Task:
 _TOP = np.array([math.pi, 0.0, 0.0, 0.0])
 
 
-def _sample_arm(make: Callable[..., object], rng: np.random.Generator, n: int, *,
-                hanging: bool) -> PlantSet:  # fmt: skip
+def _sample_arm(
+    make: Callable[..., object], rng: np.random.Generator, n: int, *, hanging: bool
+) -> PlantSet:
     m2 = rng.uniform(0.9, 1.1, n)
     b = rng.uniform(0.0, 0.05, n)
     models = tuple(make(m2=float(a), b1=float(f), b2=float(f)) for a, f in zip(m2, b, strict=True))
@@ -186,8 +196,11 @@ def _sample_arm(make: Callable[..., object], rng: np.random.Generator, n: int, *
         impulse = rng.uniform(-0.3, 0.3, (n, 2))
         for i, model in enumerate(models):
             x0[i, 2:] = np.linalg.solve(model.mass_matrix(x0[i, :2]), impulse[i])  # type: ignore[attr-defined]
-    return PlantSet(models, x0, {"m2": m2, "friction": b, "impulse_1": impulse[:, 0],
-                                 "impulse_2": impulse[:, 1]})  # fmt: skip
+    return PlantSet(
+        models,
+        x0,
+        {"m2": m2, "friction": b, "impulse_1": impulse[:, 0], "impulse_2": impulse[:, 1]},
+    )
 
 
 def _balance_metrics(res: RolloutResult, plants: PlantSet) -> dict[str, np.ndarray]:
@@ -282,8 +295,14 @@ _CHAIN_TARGET = np.array([0.8, -0.6])  # rad
 
 
 def _chain(tip_mass: float, ei_scale: float) -> PlanarChain:
-    link = Link.flexible(length=0.5, linear_density=1.0, flexural_rigidity=5.0 * ei_scale,
-                         modes=1, joint_inertia=0.05, damping_ratio=0.02)  # fmt: skip
+    link = Link.flexible(
+        length=0.5,
+        linear_density=1.0,
+        flexural_rigidity=5.0 * ei_scale,
+        modes=1,
+        joint_inertia=0.05,
+        damping_ratio=0.02,
+    )
     return PlanarChain([link, link.replace(tip_mass=tip_mass)], gravity=(0.0, 0.0))
 
 

@@ -22,8 +22,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     lst.set_defaults(run=run_list)
     r = bsub.add_parser("run", help="tune every family, evaluate, write tables and plots")
     r.add_argument("task", help="task name (see `flexarm bench list`)")
-    r.add_argument("--controllers", required=True,
-                   help="comma-separated family names, e.g. pd,strain_pd,mlp,fuzzy")  # fmt: skip
+    r.add_argument(
+        "--controllers",
+        required=True,
+        help="comma-separated family names, e.g. pd,strain_pd,mlp,fuzzy",
+    )
     r.add_argument("--budget", type=int, default=2048, help="tuning rollouts per family and seed")
     r.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="tuning seeds")
     r.add_argument("--method", default="cma", choices=["cma", "de", "random"])
@@ -62,14 +65,27 @@ def run_bench(args: argparse.Namespace) -> int:
     task = task.replace(**changes)
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     try:
-        out = compare.compare(task, names, budget=args.budget, seeds=args.seeds,
-                              method=args.method, out=args.out, threads=args.threads,
-                              progress=not args.quiet, plots=not args.no_plot)  # fmt: skip
+        out = compare.compare(
+            task,
+            names,
+            budget=args.budget,
+            seeds=args.seeds,
+            method=args.method,
+            out=args.out,
+            threads=args.threads,
+            progress=not args.quiet,
+            plots=not args.no_plot,
+        )
     except ValueError as exc:
         raise UsageError(str(exc)) from exc
-    metric_names = [k[len("median_"):] for k in out["summary"][0]
-                    if k.startswith("median_") and k != "median_cost"]  # fmt: skip
+    metric_names = [
+        k[len("median_") :]
+        for k in out["summary"][0]
+        if k.startswith("median_") and k != "median_cost"
+    ]
     print(format_summary(out["summary"], metric_names))
-    print(f"wrote {args.out}/rollouts.parquet, summary.md, tuning.json"
-          + ("" if args.no_plot else ", metrics.png, trajectories.png"))  # fmt: skip
+    print(
+        f"wrote {args.out}/rollouts.parquet, summary.md, tuning.json"
+        + ("" if args.no_plot else ", metrics.png, trajectories.png")
+    )
     return 0

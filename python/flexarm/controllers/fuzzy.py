@@ -42,16 +42,20 @@ def _set_arrays(rows: Sequence[Any], what: str) -> tuple[np.ndarray, np.ndarray,
         except (TypeError, ValueError):
             raise ValueError(f"{what}[{i}] must be (index, shape, points), got {row!r}") from None
         if shape not in SHAPES:
-            raise ValueError(f"{what}[{i}] shape = {shape!r} is invalid: expected one of "
-                             f"{sorted(SHAPES)}")  # fmt: skip
+            raise ValueError(
+                f"{what}[{i}] shape = {shape!r} is invalid: expected one of {sorted(SHAPES)}"
+            )
         p = as_float_array(pts, f"{what}[{i}] points").reshape(-1)
         if p.size > 4:
             raise ValueError(f"{what}[{i}] has {p.size} points: expected at most 4")
         owners.append(float(owner))
         codes.append(float(SHAPES[shape]))
         points.append(np.r_[p, np.zeros(4 - p.size)])
-    return (np.asarray(owners), np.asarray(codes),
-            np.asarray(points, dtype=np.float64).reshape(-1, 4))  # fmt: skip
+    return (
+        np.asarray(owners),
+        np.asarray(codes),
+        np.asarray(points, dtype=np.float64).reshape(-1, 4),
+    )
 
 
 def triangular_partition(input_index: int, centres: Sequence[float]) -> list[tuple]:
@@ -99,19 +103,28 @@ class Fuzzy(NativeController):
         self.method = method
         self.inference = inference
         self.defuzzification = defuzzification
-        self.consequents = None if consequents is None else as_float_array(consequents,
-                                                                           "consequents")
+        self.consequents = (
+            None if consequents is None else as_float_array(consequents, "consequents")
+        )
         self.out_sets = None if out_sets is None else _set_arrays(out_sets, "out_sets")
-        self.rule_outputs = (None if rule_outputs is None
-                             else as_float_array(rule_outputs, "rule_outputs").reshape(-1, nu))
+        self.rule_outputs = (
+            None
+            if rule_outputs is None
+            else as_float_array(rule_outputs, "rule_outputs").reshape(-1, nu)
+        )
         self.universe = None if universe is None else as_float_array(universe, "universe")
         self.resolution = resolution
         self.nu = nu
         self.x_ref = None if x_ref is None else as_float_array(x_ref, "x_ref")
         self.wrap = None if wrap is None else [bool(w) for w in wrap]
         self.u_max = u_max
-        self._check(method=method, inference=inference, defuzzification=defuzzification,
-                    resolution=resolution, nu=nu)  # fmt: skip
+        self._check(
+            method=method,
+            inference=inference,
+            defuzzification=defuzzification,
+            resolution=resolution,
+            nu=nu,
+        )
 
     def native_params(self, model: Model) -> dict[str, Any]:
         p: dict[str, Any] = {

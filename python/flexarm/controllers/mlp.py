@@ -52,14 +52,14 @@ class MLP(NativeController):
         output_scale: Any = None,
         u_max: Any = None,
     ) -> None:
-        self.weights = [np.atleast_2d(as_float_array(w, f"weights[{i}]")) for i, w in
-                        enumerate(weights)]  # fmt: skip
+        self.weights = [
+            np.atleast_2d(as_float_array(w, f"weights[{i}]")) for i, w in enumerate(weights)
+        ]
         if not self.weights:
             raise ValueError("weights is empty: expected at least one (n_out, n_in) matrix")
         if biases is None:
             biases = [np.zeros(w.shape[0]) for w in self.weights]
-        self.biases = [as_float_array(b, f"biases[{i}]").reshape(-1) for i, b in
-                       enumerate(biases)]  # fmt: skip
+        self.biases = [as_float_array(b, f"biases[{i}]").reshape(-1) for i, b in enumerate(biases)]
         if len(self.biases) != len(self.weights):
             raise ValueError(
                 f"biases has {len(self.biases)} vectors; weights has {len(self.weights)} layers"
@@ -100,8 +100,9 @@ class MLP(NativeController):
 
     def flat(self) -> np.ndarray:
         """All weights as the native layout: per layer `W` row-major then `b`."""
-        return np.concatenate([np.r_[w.ravel(), b] for w, b in
-                               zip(self.weights, self.biases, strict=True)])  # fmt: skip
+        return np.concatenate(
+            [np.r_[w.ravel(), b] for w, b in zip(self.weights, self.biases, strict=True)]
+        )
 
     @classmethod
     def from_flat(cls, sizes: Sequence[int], flat: Any, **options: Any) -> MLP:
@@ -172,13 +173,15 @@ class MLP(NativeController):
         """The policy saved by `save` (`ValueError` if a layer is missing)."""
         with np.load(path, allow_pickle=False) as data:
             n = sum(1 for k in data.files if k.startswith("W"))
-            if n == 0 or any(f"W{i}" not in data.files or f"b{i}" not in data.files
-                             for i in range(n)):  # fmt: skip
+            if n == 0 or any(
+                f"W{i}" not in data.files or f"b{i}" not in data.files for i in range(n)
+            ):
                 raise ValueError(f"{path}: expected arrays W0, b0, W1, b1, ... (got {data.files})")
             opts: dict[str, Any] = {
-                name: data[name] for name in ("input_mean", "input_scale", "output_scale", "u_max")
+                name: data[name]
+                for name in ("input_mean", "input_scale", "output_scale", "u_max")
                 if name in data.files
-            }  # fmt: skip
+            }
             if "wrap" in data.files:
                 opts["wrap"] = [bool(v) for v in data["wrap"]]
             return cls(

@@ -33,8 +33,10 @@ class Population(NativeController):
 
     def native_params(self, model: Model) -> dict[str, Any]:
         design = self.design_model if self.design_model is not None else model
-        built = [native_inner(m, design, "population members must be native controllers")
-                 for m in self.members]  # fmt: skip
+        built = [
+            native_inner(m, design, "population members must be native controllers")
+            for m in self.members
+        ]
         return {"members": built, "rollouts_per_member": self.rollouts_per_member}
 
 

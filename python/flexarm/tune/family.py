@@ -37,12 +37,15 @@ class Family:
             raise ParameterError(f"family {self.name}: start is empty: expected >= 1 parameter")
         for what, arr in (("lower", lower), ("upper", upper)):
             if arr.size != d:
-                raise ParameterError(f"family {self.name}: {what} has {arr.size} entries; "
-                                     f"start has {d}")  # fmt: skip
+                raise ParameterError(
+                    f"family {self.name}: {what} has {arr.size} entries; start has {d}"
+                )
             if not np.isfinite(arr).all():
                 i = int(np.flatnonzero(~np.isfinite(arr))[0])
-                raise ParameterError(f"family {self.name}: {what}[{i}] = {arr[i]} is invalid: "
-                                     "expected a finite bound")  # fmt: skip
+                raise ParameterError(
+                    f"family {self.name}: {what}[{i}] = {arr[i]} is invalid: "
+                    "expected a finite bound"
+                )
         bad = np.flatnonzero(lower > upper)
         if bad.size:
             i = int(bad[0])
@@ -59,8 +62,9 @@ class Family:
             )
         names = list(self.names) or [f"p{i}" for i in range(d)]
         if len(names) != d:
-            raise ParameterError(f"family {self.name}: names has {len(names)} entries; "
-                                 f"start has {d}")  # fmt: skip
+            raise ParameterError(
+                f"family {self.name}: names has {len(names)} entries; start has {d}"
+            )
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "lower", lower)
         object.__setattr__(self, "upper", upper)

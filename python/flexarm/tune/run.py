@@ -72,8 +72,15 @@ def _int(value: Any, name: str, minimum: int) -> int:
 class _Evaluator:
     """Evaluates generations (one batch each), replaying a checkpoint where it has them."""
 
-    def __init__(self, family: Family, task: Any, header: dict[str, Any], threads: int | None,
-                 checkpoint: Path | None, bar: Any) -> None:  # fmt: skip
+    def __init__(
+        self,
+        family: Family,
+        task: Any,
+        header: dict[str, Any],
+        threads: int | None,
+        checkpoint: Path | None,
+        bar: Any,
+    ) -> None:
         self.family, self.task, self.header = family, task, header
         self.threads, self.checkpoint, self.bar = threads, checkpoint, bar
         self.params: list[np.ndarray] = []
@@ -113,8 +120,10 @@ class _Evaluator:
         return costs
 
     def _save(self) -> None:
-        arrays: dict[str, Any] = {"header": np.array(json.dumps(self.header)),
-                                  "n": np.array(len(self.params))}  # fmt: skip
+        arrays: dict[str, Any] = {
+            "header": np.array(json.dumps(self.header)),
+            "n": np.array(len(self.params)),
+        }
         for g, (p, c) in enumerate(zip(self.params, self.costs, strict=True)):
             arrays[f"p{g}"], arrays[f"c{g}"] = p, c
         tmp = self.checkpoint.with_name(self.checkpoint.name + ".tmp.npz")
@@ -140,8 +149,9 @@ def tune(
     fit the budget). `ParameterError` for a budget below one generation of the method's
     smallest population, an unknown method or bad sizes."""
     if not isinstance(family, Family):
-        raise ParameterTypeError(f"family must be a flexarm.tune.Family, got "
-                                 f"{type(family).__name__}")  # fmt: skip
+        raise ParameterTypeError(
+            f"family must be a flexarm.tune.Family, got {type(family).__name__}"
+        )
     if method not in METHODS:
         raise ParameterError(f"method = {method!r} is invalid: expected one of {METHODS}")
     budget = _int(budget, "budget", 1)
@@ -159,14 +169,28 @@ def tune(
     if not (math.isfinite(sigma0) and sigma0 > 0):
         raise ParameterError(f"sigma0 = {sigma0} is invalid: expected a finite number > 0")
     generations = budget // (population * n_train)
-    header = {"family": family.name, "task": task.label, "method": method, "seed": seed,
-              "budget": budget, "population": population, "dim": family.dim,
-              "sigma0": sigma0, "n_train": n_train, "task_seed": task.seed}  # fmt: skip
+    header = {
+        "family": family.name,
+        "task": task.label,
+        "method": method,
+        "seed": seed,
+        "budget": budget,
+        "population": population,
+        "dim": family.dim,
+        "sigma0": sigma0,
+        "n_train": n_train,
+        "task_seed": task.seed,
+    }
     from tqdm.auto import tqdm
 
     path = None if checkpoint is None else Path(checkpoint)
-    with tqdm(total=generations * population * n_train, unit="rollout",
-              desc=f"{family.name}/{method}", disable=not progress, leave=False) as bar:  # fmt: skip
+    with tqdm(
+        total=generations * population * n_train,
+        unit="rollout",
+        desc=f"{family.name}/{method}",
+        disable=not progress,
+        leave=False,
+    ) as bar:
         ev = _Evaluator(family, task, header, threads, path, bar)
         _OPTIMISERS[method](ev, family, generations, population, seed, sigma0)
     params = np.concatenate(ev.params)
@@ -174,29 +198,51 @@ def tune(
     best_i = int(np.argmin(costs))
     best_so_far = np.minimum.accumulate([c.min() for c in ev.costs])
     history = np.column_stack([best_so_far, [np.median(c) for c in ev.costs]])
-    return TuneResult(family.name, task.label, method, seed, budget, population,
-                      len(ev.costs), int(costs.size * n_train), params[best_i].copy(),
-                      float(costs[best_i]), history, params, costs)  # fmt: skip
+    return TuneResult(
+        family.name,
+        task.label,
+        method,
+        seed,
+        budget,
+        population,
+        len(ev.costs),
+        int(costs.size * n_train),
+        params[best_i].copy(),
+        float(costs[best_i]),
+        history,
+        params,
+        costs,
+    )
 
 
-def _cma(ev: _Evaluator, family: Family, generations: int, population: int, seed: int,
-         sigma0: float) -> None:  # fmt: skip
+def _cma(
+    ev: _Evaluator, family: Family, generations: int, population: int, seed: int, sigma0: float
+) -> None:
     try:
         import cma
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError("method='cma' needs the cma package: pip install flexarm[tune]") from exc
     # cma treats seed 0 as "from the clock": derive a positive one from the run's seed.
     cma_seed = int(np.random.SeedSequence(seed).generate_state(1)[0] % (2**31 - 1)) + 1
-    opts = {"bounds": [0.0, 1.0], "popsize": population, "seed": cma_seed, "verbose": -9,
-            "tolx": 0.0, "tolfun": 0.0, "tolfunhist": 0.0, "tolstagnation": 10**9}  # fmt: skip
+    opts = {
+        "bounds": [0.0, 1.0],
+        "popsize": population,
+        "seed": cma_seed,
+        "verbose": -9,
+        "tolx": 0.0,
+        "tolfun": 0.0,
+        "tolfunhist": 0.0,
+        "tolstagnation": 10**9,
+    }
     es = cma.CMAEvolutionStrategy(family.to_unit(family.start), sigma0, opts)
     for _ in range(generations):
         z = np.asarray(es.ask(), dtype=np.float64)
         es.tell(list(z), ev(z).tolist())
 
 
-def _de(ev: _Evaluator, family: Family, generations: int, population: int, seed: int,
-        sigma0: float) -> None:  # fmt: skip
+def _de(
+    ev: _Evaluator, family: Family, generations: int, population: int, seed: int, sigma0: float
+) -> None:
     from scipy.optimize import differential_evolution
 
     rng = np.random.default_rng(seed)
@@ -205,14 +251,22 @@ def _de(ev: _Evaluator, family: Family, generations: int, population: int, seed:
     if generations == 0:  # pragma: no cover - excluded by the budget check
         return
     differential_evolution(
-        lambda x: ev(np.ascontiguousarray(np.atleast_2d(x.T))), [(0.0, 1.0)] * family.dim,
-        init=init, maxiter=generations - 1, vectorized=True, updating="deferred",
-        polish=False, tol=0.0, atol=0.0, rng=rng,
-    )  # fmt: skip
+        lambda x: ev(np.ascontiguousarray(np.atleast_2d(x.T))),
+        [(0.0, 1.0)] * family.dim,
+        init=init,
+        maxiter=generations - 1,
+        vectorized=True,
+        updating="deferred",
+        polish=False,
+        tol=0.0,
+        atol=0.0,
+        rng=rng,
+    )
 
 
-def _random(ev: _Evaluator, family: Family, generations: int, population: int, seed: int,
-            sigma0: float) -> None:  # fmt: skip
+def _random(
+    ev: _Evaluator, family: Family, generations: int, population: int, seed: int, sigma0: float
+) -> None:
     rng = np.random.default_rng(seed)
     for g in range(generations):
         z = rng.uniform(size=(population, family.dim))

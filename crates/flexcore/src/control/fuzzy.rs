@@ -45,7 +45,8 @@ pub enum Membership {
 impl Membership {
     /// From a shape code (`0`, `1`, `2`) and four points; `field` names the row in errors.
     pub fn from_row(code: f64, p: &[f64], field: &str) -> Result<Self, ParamError> {
-        let ordered = |v: &[f64]| v.windows(2).all(|w| w[0] <= w[1]) && !v.iter().any(|x| x.is_nan());
+        let ordered =
+            |v: &[f64]| v.windows(2).all(|w| w[0] <= w[1]) && !v.iter().any(|x| x.is_nan());
         let m = if code == 0.0 {
             for (i, v) in p[..3].iter().enumerate() {
                 require_finite(&format!("{field}[{i}]"), *v)?;
@@ -298,7 +299,10 @@ impl Fuzzy {
                     return Err(ParamError::new(
                         "consequents",
                         format!("{} values", consequents.len()),
-                        format!("shape (n_rules = {n_rules}, nu = {nu}, n_in + 1 = {})", n_in + 1),
+                        format!(
+                            "shape (n_rules = {n_rules}, nu = {nu}, n_in + 1 = {})",
+                            n_in + 1
+                        ),
                     ));
                 }
                 for (i, v) in consequents.iter().enumerate() {
@@ -314,7 +318,11 @@ impl Fuzzy {
                     ));
                 };
                 if m.sets.is_empty() {
-                    return Err(ParamError::new("out_sets", "empty", "at least one output set"));
+                    return Err(ParamError::new(
+                        "out_sets",
+                        "empty",
+                        "at least one output set",
+                    ));
                 }
                 if let Some((s, o)) = m.set_output.iter().enumerate().find(|(_, o)| **o >= nu) {
                     return Err(ParamError::new(
@@ -408,7 +416,11 @@ impl Fuzzy {
             tnorm,
             method,
             consequents,
-            mamdani: if method == FuzzyMethod::Mamdani { mamdani } else { None },
+            mamdani: if method == FuzzyMethod::Mamdani {
+                mamdani
+            } else {
+                None
+            },
             u_max,
         })
     }
@@ -441,7 +453,10 @@ impl Fuzzy {
         let mut total = 0.0;
         for r in 0..self.n_rules {
             let mut w = 1.0;
-            for (i, s) in self.rules[r * self.n_in..(r + 1) * self.n_in].iter().enumerate() {
+            for (i, s) in self.rules[r * self.n_in..(r + 1) * self.n_in]
+                .iter()
+                .enumerate()
+            {
                 if let Some(s) = s {
                     w = self.tnorm(w, self.sets[*s].degree(buf.z[i]));
                 }
@@ -455,7 +470,8 @@ impl Fuzzy {
                 for (k, out) in u.iter_mut().enumerate() {
                     let mut num = 0.0;
                     for r in 0..self.n_rules {
-                        let c = &self.consequents[r * stride + k * (self.n_in + 1)..][..self.n_in + 1];
+                        let c =
+                            &self.consequents[r * stride + k * (self.n_in + 1)..][..self.n_in + 1];
                         let mut y = c[self.n_in];
                         for i in 0..self.n_in {
                             y += c[i] * buf.z[i];
@@ -693,8 +709,18 @@ fn membership_rows(
     }
     let mut out = Vec::with_capacity(n);
     for s in 0..n {
-        let Some(o) = index(owners[s], n_owner, &format!("{owner}[{s}]"), "an input/output")? else {
-            return Err(ParamError::new(format!("{owner}[{s}]"), -1, "an index >= 0"));
+        let Some(o) = index(
+            owners[s],
+            n_owner,
+            &format!("{owner}[{s}]"),
+            "an input/output",
+        )?
+        else {
+            return Err(ParamError::new(
+                format!("{owner}[{s}]"),
+                -1,
+                "an index >= 0",
+            ));
         };
         let m = Membership::from_row(codes[s], &pts[4 * s..4 * s + 4], &format!("{points}[{s}]"))?;
         out.push((o, m));
@@ -786,9 +812,18 @@ pub fn build_fuzzy(p: &Params) -> Result<Built, ParamError> {
             consequents = d.to_vec();
         }
         FuzzyMethod::Mamdani => {
-            for name in ["out_sets", "out_set_shape", "out_set_output", "rule_outputs"] {
+            for name in [
+                "out_sets",
+                "out_set_shape",
+                "out_set_output",
+                "rule_outputs",
+            ] {
                 if !p.has(name) {
-                    return Err(ParamError::new(name, "missing", "a value for a Mamdani rule base"));
+                    return Err(ParamError::new(
+                        name,
+                        "missing",
+                        "a value for a Mamdani rule base",
+                    ));
                 }
             }
             let out = membership_rows(p, "out_sets", "out_set_shape", "out_set_output", nu)?;

@@ -75,7 +75,9 @@ impl Mlp {
             return Err(ParamError::new(
                 "weights",
                 format!("{} values", weights.len()),
-                format!("{want} values (W (n_out, n_in) then b (n_out,) per layer) for sizes {sizes:?}"),
+                format!(
+                    "{want} values (W (n_out, n_in) then b (n_out,) per layer) for sizes {sizes:?}"
+                ),
             ));
         }
         for (i, w) in weights.iter().enumerate() {
@@ -270,11 +272,7 @@ pub fn build_mlp(p: &Params) -> Result<Built, ParamError> {
     let mut sizes = Vec::with_capacity(raw.len());
     for (i, s) in raw.iter().enumerate() {
         if !(s.is_finite() && *s >= 1.0 && s.fract() == 0.0 && *s < 1e9) {
-            return Err(ParamError::new(
-                format!("sizes[{i}]"),
-                s,
-                "an integer >= 1",
-            ));
+            return Err(ParamError::new(format!("sizes[{i}]"), s, "an integer >= 1"));
         }
         sizes.push(*s as usize);
     }

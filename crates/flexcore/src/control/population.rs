@@ -20,7 +20,11 @@ pub struct Population {
 impl Population {
     pub fn new(members: Vec<Arc<dyn Controller>>, per_member: usize) -> Result<Self, ParamError> {
         let Some(first) = members.first() else {
-            return Err(ParamError::new("members", "empty", "at least one controller"));
+            return Err(ParamError::new(
+                "members",
+                "empty",
+                "at least one controller",
+            ));
         };
         if per_member == 0 {
             return Err(ParamError::new("rollouts_per_member", 0, "an integer >= 1"));

@@ -32,7 +32,12 @@ fn mlp_matches_a_hand_computed_network() {
     let x = [0.3, -0.7];
     let h = [(0.3 + 0.7 + 0.1_f64).tanh(), (0.15 - 1.4 - 0.2_f64).tanh()];
     let want = 3.0 * h[0] - 4.0 * h[1] + 0.5;
-    let c = mlp(vec![2, 2, 1], w.clone(), Activation::Tanh, OutputMap::Linear);
+    let c = mlp(
+        vec![2, 2, 1],
+        w.clone(),
+        Activation::Tanh,
+        OutputMap::Linear,
+    );
     let mut u = [0.0];
     c.instance().control(0, 0.0, &x, &mut u);
     assert!((u[0] - want).abs() < 1e-15, "{} vs {want}", u[0]);
@@ -141,7 +146,10 @@ fn sugeno_with_a_partition_of_unity_is_the_weighted_average() {
 
 #[test]
 fn mamdani_centroid_of_one_symmetric_set_is_its_centre() {
-    let sets = vec![(0, Membership::Trapezoidal(f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0, 1.0))];
+    let sets = vec![(
+        0,
+        Membership::Trapezoidal(f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0, 1.0),
+    )];
     let c = Fuzzy::new(
         1,
         1,
@@ -190,7 +198,10 @@ fn fuzzy_rejects_an_empty_rule_base_and_foreign_sets() {
         )
     };
     assert_eq!(make(vec![], sets.clone()).unwrap_err().field, "rules");
-    assert_eq!(make(vec![None], sets.clone()).unwrap_err().field, "rules[0]");
+    assert_eq!(
+        make(vec![None], sets.clone()).unwrap_err().field,
+        "rules[0]"
+    );
     assert_eq!(make(vec![Some(0)], vec![]).unwrap_err().field, "sets");
     assert!(Membership::from_row(0.0, &[1.0, 0.0, 2.0, 0.0], "sets[0]").is_err());
     assert!(Membership::from_row(2.0, &[0.0, 0.0, 0.0, 0.0], "sets[0]").is_err());
@@ -201,7 +212,9 @@ fn fuzzy_rejects_an_empty_rule_base_and_foreign_sets() {
 fn mlp_and_fuzzy_do_not_allocate_in_control() {
     let mut rng = SplitMix::new(7);
     let sizes = vec![4, 16, 8, 1];
-    let w: Vec<f64> = (0..weight_count(&sizes)).map(|_| rng.uniform(-1.0, 1.0)).collect();
+    let w: Vec<f64> = (0..weight_count(&sizes))
+        .map(|_| rng.uniform(-1.0, 1.0))
+        .collect();
     let m = mlp(sizes, w, Activation::Relu, OutputMap::Tanh);
     let f = sugeno();
     for c in [&m as &dyn Controller, &f as &dyn Controller] {
