@@ -144,3 +144,14 @@ def test_bad_input_is_refused() -> None:
         bench.family(task, "lqr")
     with pytest.raises(ValueError, match="task = 'nope' is unknown"):
         bench.task("nope")
+
+
+@pytest.mark.parametrize("method", ["cma", "de", "random"])
+def test_the_start_is_evaluated_so_tuning_never_returns_worse(method) -> None:
+    task = small_link(n_train=2, steps=300)
+    fam = bench.family(task, "pd")
+    res = tune(fam, task, 2 * 5 * 2, method=method, seed=0, population=5, progress=False)
+    np.testing.assert_array_equal(res.candidates[0], fam.start)
+    start_cost = task.run(fam.build(fam.start), "train").cost.mean()
+    assert res.costs[0] == start_cost
+    assert res.best_cost <= start_cost

@@ -7,7 +7,8 @@ failed rollouts cost `failure_penalty`). The optimisers work in the unit box of 
 bounds:
 
 * `"cma"`: CMA-ES (the `cma` package, `pip install flexarm[tune]`), started at the family's
-  `start` with step size `sigma0` (in the unit box), box-constrained;
+  `start` with step size `sigma0` (in the unit box), box-constrained; the start is the first
+  candidate of the first generation;
 * `"de"`: scipy's differential evolution (`vectorized=True`, deferred updating, no polish),
   the initial population uniform in the box with the start as its first member;
 * `"random"`: uniform random search (the start is the first candidate), the baseline.
@@ -83,6 +84,7 @@ class _Evaluator:
     ) -> None:
         self.family, self.task, self.header = family, task, header
         self.threads, self.checkpoint, self.bar = threads, checkpoint, bar
+        self.unit_start = family.to_unit(family.start)
         self.params: list[np.ndarray] = []
         self.costs: list[np.ndarray] = []
         self.stored: list[tuple[np.ndarray, np.ndarray]] = []
@@ -98,7 +100,15 @@ class _Evaluator:
                 self.stored = [(data[f"p{g}"], data[f"c{g}"]) for g in range(n)]
 
     def __call__(self, unit: np.ndarray) -> np.ndarray:
-        params = np.stack([self.family.from_unit(z) for z in unit])
+        # The start maps back to itself exactly (the optimisers' scalings may move it by ulps).
+        params = np.stack(
+            [
+                self.family.start
+                if np.max(np.abs(z - self.unit_start)) <= 1e-12
+                else self.family.from_unit(z)
+                for z in unit
+            ]
+        )
         g = len(self.params)
         if g < len(self.stored):
             stored_p, stored_c = self.stored[g]
@@ -235,6 +245,9 @@ def _cma(
         "tolstagnation": 10**9,
     }
     es = cma.CMAEvolutionStrategy(family.to_unit(family.start), sigma0, opts)
+    # The start itself is the first candidate of the first generation (as for the other
+    # methods), so the best candidate is never worse than the start on the training set.
+    es.inject([family.to_unit(family.start)], force=True)
     for _ in range(generations):
         z = np.asarray(es.ask(), dtype=np.float64)
         es.tell(list(z), ev(z).tolist())

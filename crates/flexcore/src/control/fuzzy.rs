@@ -445,8 +445,8 @@ impl Fuzzy {
         for (j, z) in buf.z.iter_mut().enumerate() {
             let row = &self.input_matrix[j * self.nx..(j + 1) * self.nx];
             let mut acc = 0.0;
-            for i in 0..self.nx {
-                acc += row[i] * buf.e[i];
+            for (c, e) in row.iter().zip(&buf.e) {
+                acc += c * e;
             }
             *z = acc;
         }
@@ -473,8 +473,8 @@ impl Fuzzy {
                         let c =
                             &self.consequents[r * stride + k * (self.n_in + 1)..][..self.n_in + 1];
                         let mut y = c[self.n_in];
-                        for i in 0..self.n_in {
-                            y += c[i] * buf.z[i];
+                        for (a, z) in c[..self.n_in].iter().zip(&buf.z) {
+                            y += a * z;
                         }
                         num += buf.w[r] * y;
                     }

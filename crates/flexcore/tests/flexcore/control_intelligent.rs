@@ -131,9 +131,9 @@ fn sugeno_with_a_partition_of_unity_is_the_weighted_average() {
     let me = [0.0, 0.7, 0.3];
     let md = [0.6, 0.4, 0.0];
     let mut want = 0.0;
-    for a in 0..3 {
-        for b in 0..3 {
-            want += me[a] * md[b] * (-2.0 * e - 0.5 * ed + 0.1 * (a as f64 - b as f64));
+    for (a, ma) in me.iter().enumerate() {
+        for (b, mb) in md.iter().enumerate() {
+            want += ma * mb * (-2.0 * e - 0.5 * ed + 0.1 * (a as f64 - b as f64));
         }
     }
     let mut u = [0.0];
