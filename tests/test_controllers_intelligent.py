@@ -329,3 +329,24 @@ def test_triangular_partition_sums_to_one_and_runs_in_a_rollout() -> None:
     assert res.ok.all()
     # The hub moves toward the set point (the fuzzy PD's sign and scale are right).
     assert abs(res.x[0, -1, 0] - 0.5) < 0.5 * 0.5
+
+
+def test_population_drives_each_group_with_its_member_bit_for_bit() -> None:
+    gains = [[[1.0, 0.0, 0.5, 0.0, 0.0, 0.0]], [[3.0, 0.0, 1.0, 0.0, 0.0, 0.0]]]
+    gains = [np.asarray(k)[:, : LINK.nx] for k in gains]
+    members = [C.StateFeedback(k, x_ref=np.r_[0.5, np.zeros(LINK.nx - 1)]) for k in gains]
+    x0 = np.zeros((3, LINK.nx))
+    x0[:, 0] = [0.0, 0.1, -0.1]
+    pop = C.Population(members, 3)
+    res = fa.rollout(LINK, pop, np.tile(x0, (2, 1)), dt=1e-3, steps=200, threads=2)
+    for j, m in enumerate(members):
+        alone = fa.rollout(LINK, m, x0, dt=1e-3, steps=200, threads=1)
+        np.testing.assert_array_equal(res.x[3 * j : 3 * j + 3], alone.x)
+    with pytest.raises(ValueError, match=r"N = 5 is invalid: expected 6 rollouts"):
+        fa.rollout(LINK, pop, np.zeros((5, LINK.nx)), dt=1e-3, steps=2)
+    with pytest.raises(ValueError, match=r"members\[1\] = nx = 4, nu = 1 is invalid"):
+        C.Population([C.ZeroInput(), C.MLP([np.ones((1, 4))])], 1).build(LINK)
+    with pytest.raises(ValueError, match="members = empty is invalid"):
+        C.Population([], 1).build(LINK)
+    with pytest.raises(ValueError, match="rollouts_per_member = 0 is invalid"):
+        C.Population([C.ZeroInput()], 0).build(LINK)
