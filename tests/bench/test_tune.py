@@ -155,3 +155,13 @@ def test_the_start_is_evaluated_so_tuning_never_returns_worse(method) -> None:
     start_cost = task.run(fam.build(fam.start), "train").cost.mean()
     assert res.costs[0] == start_cost
     assert res.best_cost <= start_cost
+
+
+def test_a_start_on_the_bounds_is_evaluated_exactly() -> None:
+    # The fuzzy family's start has consequents on their bounds (+-u_max).
+    task = bench.task("acrobot_balance").replace(n_train=2, steps=100)
+    fam = bench.family(task, "fuzzy")
+    assert np.any((fam.start == fam.lower) | (fam.start == fam.upper))
+    res = tune(fam, task, 2 * 2 * 2, method="cma", seed=0, population=2, progress=False)
+    np.testing.assert_array_equal(res.candidates[0], fam.start)
+    assert res.costs[0] == task.run(fam.build(fam.start), "train").cost.mean()

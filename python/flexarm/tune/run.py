@@ -245,11 +245,13 @@ def _cma(
         "tolstagnation": 10**9,
     }
     es = cma.CMAEvolutionStrategy(family.to_unit(family.start), sigma0, opts)
-    # The start itself is the first candidate of the first generation (as for the other
-    # methods), so the best candidate is never worse than the start on the training set.
-    es.inject([family.to_unit(family.start)], force=True)
-    for _ in range(generations):
+    for g in range(generations):
         z = np.asarray(es.ask(), dtype=np.float64)
+        if g == 0:
+            # The start itself is the first candidate (as for the other methods, so the best is
+            # never worse than the start on the training set). Not `es.inject`: its bound
+            # handling moves a start that lies on a bound.
+            z[0] = family.to_unit(family.start)
         es.tell(list(z), ev(z).tolist())
 
 
