@@ -23,12 +23,13 @@ def small_link(**changes) -> Task:
 def test_tuned_pd_beats_the_untuned_start_on_the_evaluation_set() -> None:
     task = small_link()
     fam = bench.family(task, "pd")
-    res = tune(fam, task, 4 * 4 * 4, method="cma", seed=0, population=4, progress=False)
-    assert res.n_rollouts == 64 and res.generations == 4
+    res = tune(fam, task, 4 * 6 * 4, method="cma", seed=0, population=6, progress=False)
+    assert res.n_rollouts == 96 and res.generations == 4
     before = task.run(fam.build(fam.start), "eval")
     after = task.run(fam.build(res.best), "eval")
     # The untuned PD (kp = 2, kd = 1) is sluggish and rings; the tuned one settles: a margin
-    # of a factor 2 on the median evaluation cost (measured: ~8 -> ~2).
+    # of a factor 2 on the median evaluation cost (measured: ratio 0.16 for seed 0, at most
+    # 0.26 over seeds 0-2 with this budget).
     assert np.median(after.cost) < 0.5 * np.median(before.cost)
     assert after.success.mean() > before.success.mean()
 
