@@ -66,6 +66,7 @@ __all__ = [
     "analysis",
     "controllers",
     "design",
+    "inversion",
     "linearize",
     "lqr",
     "modal_parts",
@@ -75,7 +76,7 @@ __all__ = [
 
 # `analysis` and `design` pull in python-control and scipy (about 1.5 s of imports): they load
 # on first use (PEP 562), so `import flexarm` and the command line start quickly.
-_LAZY_MODULES = {"analysis", "design"}
+_LAZY_MODULES = {"analysis", "design", "inversion"}
 
 
 def __getattr__(name: str) -> Any:

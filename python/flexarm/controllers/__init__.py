@@ -25,6 +25,9 @@ bounds. One module per family, as in `flexcore::control`: `basic`, `pd`, `comput
   q, joints)`, `select_joints`, `JointPD.from_natural_frequency`,
   `ComputedTorque.from_natural_frequency`, `CollocatedPFL.from_natural_frequency`,
   `StateFeedback.lqr(model, x_eq, Q, R)`, `Saturated.limit(ctrl, u_max, nu)`.
+* Tip tracking (issue 16): `TrajectoryTracking` (feedforward plus feedback along a stable
+  inverse from `flexarm.inversion`), `OutputLinearization` (`y'' = v` on `y = C q`), `LQI`
+  (integral action with anti-windup), `Disturbed(inner, [Step, Pulse, Noise], seed)`.
 * Input shaping: `Shaper`, `ZVShaper(omega_n, zeta)`, `ZVDShaper(omega_n, zeta)`; shape a
   reference with `reference.shaped(shaper)`.
 """
@@ -38,33 +41,44 @@ from .backstepping import FlexibleJointBackstepping, SeedBackstepping
 from .basic import Callback, OpenLoop, StateFeedback, ZeroInput, equilibrium_residual
 from .combinators import Saturated, SwitchCondition, Switching, ball, quadratic
 from .computed_torque import ComputedTorque
+from .disturbance import Disturbed, Noise, Pulse, Step
+from .integral import LQI
+from .io_linearization import OutputLinearization, output_map
 from .observer import LuenbergerObserver, Observer, observer_gain
 from .pd import JointPD, JointPDStrainFeedback
 from .pfl import CollocatedPFL, NonCollocatedPFL
 from .shaping import ZVDShaper, ZVShaper
 from .swing_up import EnergySwingUp, swing_up_and_balance
+from .tracking import TrajectoryTracking
 
 __all__ = [
     "Callback",
     "CollocatedPFL",
     "ComputedTorque",
     "Controller",
+    "Disturbed",
     "EnergySwingUp",
     "FlexibleJointBackstepping",
     "JointPD",
     "JointPDStrainFeedback",
+    "LQI",
     "LuenbergerObserver",
     "NativeController",
+    "Noise",
     "NonCollocatedPFL",
     "Observer",
     "OpenLoop",
+    "OutputLinearization",
+    "Pulse",
     "Reference",
     "Saturated",
     "SeedBackstepping",
     "Shaper",
     "StateFeedback",
+    "Step",
     "SwitchCondition",
     "Switching",
+    "TrajectoryTracking",
     "ZVDShaper",
     "ZVShaper",
     "ZeroInput",
@@ -73,6 +87,7 @@ __all__ = [
     "equilibrium_residual",
     "joint_inertia",
     "observer_gain",
+    "output_map",
     "pd_gains",
     "quadratic",
     "select_joints",

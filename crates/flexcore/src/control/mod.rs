@@ -21,6 +21,9 @@
 //! * [`shaping`]: ZV / ZVD input shapers and their sensitivity curves.
 //! * [`observer`]: Luenberger observer output feedback with reproducible measurement noise.
 //! * [`combinators`]: saturation of any controller, latched switching between two.
+//! * [`tracking`]: feedforward plus feedback along a precomputed (stable-inversion) trajectory.
+//! * [`integral`]: LQI with anti-windup; [`disturbance`]: input and measurement disturbances.
+//! * [`io_linearization`]: `y'' = v` on an output `y = C q`.
 //! * [`StateFeedback`], [`OpenLoop`], [`ZeroInput`]: the basic laws.
 //! * [`registry`]: every kind's description (name, doc, parameters) and the generic
 //!   `build` / `build_free`; a new kind is one `KindSpec` and one `build` function next to its
@@ -35,6 +38,9 @@ pub mod backstepping;
 mod basic;
 pub mod combinators;
 pub mod computed_torque;
+pub mod disturbance;
+pub mod integral;
+pub mod io_linearization;
 mod linalg;
 pub mod observer;
 pub mod pd;
@@ -43,6 +49,7 @@ pub mod reference;
 pub mod registry;
 pub mod shaping;
 pub mod swing_up;
+pub mod tracking;
 
 pub use backstepping::{FlexibleJointBackstepping, FlexibleJointParams, SeedBackstepping};
 pub use basic::{OpenLoop, StateFeedback, ZeroInput};
@@ -54,6 +61,10 @@ pub use pfl::{CollocatedPfl, NonCollocatedPfl, SingularPolicy};
 pub use reference::Reference;
 pub use shaping::Shaper;
 pub use swing_up::EnergySwingUp;
+pub use disturbance::{Channel, Disturbance, Disturbed, Signal};
+pub use integral::{AntiWindup, Lqi};
+pub use io_linearization::OutputLinearization;
+pub use tracking::TrajectoryTracking;
 
 use crate::error::{ModelError, ParamError};
 use crate::model::Mechanism;
@@ -93,6 +104,9 @@ registry! {
         combinators::SWITCHING => combinators::build_switching,
         backstepping::FLEXIBLE_JOINT_BACKSTEPPING => backstepping::build_flexible_joint_backstepping,
         observer::LUENBERGER_OBSERVER => observer::build_luenberger_observer,
+        tracking::TRAJECTORY_TRACKING => tracking::build_trajectory_tracking,
+        integral::LQI => integral::build_lqi,
+        disturbance::DISTURBED => disturbance::build_disturbed,
     ],
     model: [
         pd::JOINT_PD => pd::build_joint_pd,
@@ -101,6 +115,7 @@ registry! {
         pfl::NON_COLLOCATED_PFL => pfl::build_non_collocated_pfl,
         swing_up::ENERGY_SWING_UP => swing_up::build_energy_swing_up,
         backstepping::SEED_BACKSTEPPING => backstepping::build_seed_backstepping,
+        io_linearization::OUTPUT_LINEARIZATION => io_linearization::build_output_linearization,
     ],
 }
 

@@ -1,0 +1,423 @@
+//! Disturbances for rollouts, as a combinator around any controller: input disturbances are
+//! added to the inner controller's output (a torque at a chosen input), measurement
+//! disturbances to the state the inner controller sees (a chosen state component).
+//!
+//! Each disturbance is a row of one of three tables, its first two columns the channel
+//! (`0`: input, `1`: measurement) and the index (an input `< nu` or a state component `< nx`):
+//!
+//! * `steps` `(k, 4)`: `[channel, index, t_on, amplitude]`, `amplitude` from `t_on` on.
+//! * `pulses` `(k, 5)`: `[channel, index, t_on, duration, amplitude]`, `amplitude` on
+//!   `[t_on, t_on + duration)`.
+//! * `noise` `(k, 4)`: `[channel, index, std, bandwidth]`: band-limited Gaussian noise, a
+//!   first-order low-pass (Ornstein-Uhlenbeck) process of standard deviation `std` and corner
+//!   frequency `bandwidth` (rad/s) sampled exactly at the control times
+//!   (`n_k = a n_{k-1} + sqrt(1 - a^2) std g_k`, `a = exp(-bandwidth (t_k - t_{k-1}))`, started
+//!   in its stationary distribution) and held over the control period. `g_k` depends only on
+//!   `(seed, rollout, k, row)` (`observer::counter_gaussian`), so every rollout of a batch has
+//!   its own reproducible realization, identical for any thread count.
+//!
+//! Amplitudes are in the units of the channel: N m for an input, the state's unit for a
+//! measurement. Times are rollout times (s).
+
+// Index loops read as the matrix algebra they implement.
+#![allow(clippy::needless_range_loop)]
+
+use super::linalg::check_finite_all;
+use super::observer::counter_gaussian;
+use super::registry::{shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use super::{ControlFault, Controller, ControllerInstance};
+use crate::error::ParamError;
+use std::sync::Arc;
+
+/// Where a disturbance acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Channel {
+    /// Added to input `index` (N m).
+    Input,
+    /// Added to state component `index` as the inner controller measures it.
+    Measurement,
+}
+
+/// One disturbance signal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Signal {
+    Step { t_on: f64, amplitude: f64 },
+    Pulse {
+        t_on: f64,
+        duration: f64,
+        amplitude: f64,
+    },
+    Noise { std: f64, bandwidth: f64 },
+}
+
+/// A disturbance: a signal on a channel's component.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disturbance {
+    pub channel: Channel,
+    pub index: usize,
+    pub signal: Signal,
+}
+
+/// `inner` with disturbances on its input and its measurement (see the module docs).
+#[derive(Clone)]
+pub struct Disturbed {
+    inner: Arc<dyn Controller>,
+    items: Vec<Disturbance>,
+    seed: u64,
+}
+
+impl Disturbed {
+    /// Checks each disturbance's index against the inner controller's sizes and its numbers.
+    pub fn new(
+        inner: Arc<dyn Controller>,
+        items: Vec<Disturbance>,
+        seed: u64,
+    ) -> Result<Self, ParamError> {
+        let (nu, nx) = (inner.nu(), inner.nx());
+        for (i, d) in items.iter().enumerate() {
+            let (limit, what) = match d.channel {
+                Channel::Input => (nu, "an input index < nu"),
+                Channel::Measurement => (nx, "a state index < nx"),
+            };
+            if d.index >= limit {
+                return Err(ParamError::new(
+                    format!("disturbance {i} index"),
+                    d.index,
+                    format!("{what} = {limit}"),
+                ));
+            }
+            match d.signal {
+                Signal::Step { t_on, amplitude } => {
+                    check_finite_all(&format!("disturbance {i} (step)"), &[t_on, amplitude])?
+                }
+                Signal::Pulse {
+                    t_on,
+                    duration,
+                    amplitude,
+                } => {
+                    check_finite_all(
+                        &format!("disturbance {i} (pulse)"),
+                        &[t_on, duration, amplitude],
+                    )?;
+                    if duration < 0.0 {
+                        return Err(ParamError::new(
+                            format!("disturbance {i} duration"),
+                            duration,
+                            "a finite number >= 0 (s)",
+                        ));
+                    }
+                }
+                Signal::Noise { std, bandwidth } => {
+                    if !(std.is_finite() && std >= 0.0) {
+                        return Err(ParamError::new(
+                            format!("disturbance {i} std"),
+                            std,
+                            "a finite number >= 0",
+                        ));
+                    }
+                    if !(bandwidth.is_finite() && bandwidth > 0.0) {
+                        return Err(ParamError::new(
+                            format!("disturbance {i} bandwidth"),
+                            bandwidth,
+                            "a finite number > 0 (rad/s)",
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(Self { inner, items, seed })
+    }
+}
+
+struct DisturbedInstance<'a> {
+    owner: &'a Disturbed,
+    inner: Box<dyn ControllerInstance + 'a>,
+    measured: Vec<f64>,
+    /// Current value of each noise item (0 for the others).
+    noise: Vec<f64>,
+    rollout: u64,
+    t_prev: f64,
+    started: bool,
+}
+
+impl DisturbedInstance<'_> {
+    /// Advances the noise processes to step `k` (time `t`).
+    fn advance_noise(&mut self, k: usize, t: f64) {
+        let o = self.owner;
+        for (row, d) in o.items.iter().enumerate() {
+            if let Signal::Noise { std, bandwidth } = d.signal {
+                let g = counter_gaussian(o.seed, self.rollout, k as u64, row as u64);
+                self.noise[row] = if self.started {
+                    let a = (-bandwidth * (t - self.t_prev)).exp();
+                    a * self.noise[row] + (1.0 - a * a).max(0.0).sqrt() * std * g
+                } else {
+                    std * g
+                };
+            }
+        }
+        self.t_prev = t;
+        self.started = true;
+    }
+
+    fn value(&self, row: usize, t: f64) -> f64 {
+        match self.owner.items[row].signal {
+            Signal::Step { t_on, amplitude } => {
+                if t >= t_on {
+                    amplitude
+                } else {
+                    0.0
+                }
+            }
+            Signal::Pulse {
+                t_on,
+                duration,
+                amplitude,
+            } => {
+                if t >= t_on && t < t_on + duration {
+                    amplitude
+                } else {
+                    0.0
+                }
+            }
+            Signal::Noise { .. } => self.noise[row],
+        }
+    }
+}
+
+impl ControllerInstance for DisturbedInstance<'_> {
+    fn reset(&mut self, rollout: usize, x0: &[f64]) {
+        self.rollout = rollout as u64;
+        self.noise.fill(0.0);
+        self.started = false;
+        self.inner.reset(rollout, x0);
+    }
+    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
+        self.advance_noise(k, t);
+        self.measured.copy_from_slice(x);
+        for row in 0..self.owner.items.len() {
+            let d = self.owner.items[row];
+            if d.channel == Channel::Measurement {
+                self.measured[d.index] += self.value(row, t);
+            }
+        }
+        self.inner.control(k, t, &self.measured, u);
+        for row in 0..self.owner.items.len() {
+            let d = self.owner.items[row];
+            if d.channel == Channel::Input {
+                u[d.index] += self.value(row, t);
+            }
+        }
+    }
+    fn fault(&self) -> Option<ControlFault> {
+        self.inner.fault()
+    }
+}
+
+impl Controller for Disturbed {
+    fn nx(&self) -> usize {
+        self.inner.nx()
+    }
+    fn nu(&self) -> usize {
+        self.inner.nu()
+    }
+    fn instance(&self) -> Box<dyn ControllerInstance + '_> {
+        Box::new(DisturbedInstance {
+            owner: self,
+            inner: self.inner.instance(),
+            measured: vec![0.0; self.inner.nx()],
+            noise: vec![0.0; self.items.len()],
+            rollout: 0,
+            t_prev: 0.0,
+            started: false,
+        })
+    }
+    fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
+        self.inner.check_batch(n, steps)
+    }
+}
+
+/// Registry description of [`Disturbed`].
+pub const DISTURBED: KindSpec = KindSpec {
+    name: "disturbed",
+    doc: "inner with disturbances: steps, pulses and band-limited noise added to its input \
+          (channel 0) or to the state it measures (channel 1), seeded per rollout.",
+    needs_model: false,
+    params: &[
+        ParamSpec::new(
+            "inner",
+            ParamType::Controller,
+            "",
+            "the disturbed controller",
+        ),
+        ParamSpec::new(
+            "steps",
+            ParamType::Matrix,
+            "s; channel units",
+            "(k, 4) rows [channel, index, t_on, amplitude]",
+        )
+        .optional(),
+        ParamSpec::new(
+            "pulses",
+            ParamType::Matrix,
+            "s; channel units",
+            "(k, 5) rows [channel, index, t_on, duration, amplitude]",
+        )
+        .optional(),
+        ParamSpec::new(
+            "noise",
+            ParamType::Matrix,
+            "channel units; rad/s",
+            "(k, 4) rows [channel, index, std, bandwidth]",
+        )
+        .optional(),
+        ParamSpec::new("seed", ParamType::Count, "", "noise seed (with the rollout index)")
+            .default(ParamDefault::Count(0)),
+    ],
+};
+
+fn rows<'a>(
+    p: &'a Params,
+    name: &'static str,
+    width: usize,
+) -> Result<Vec<&'a [f64]>, ParamError> {
+    if !p.has(name) {
+        return Ok(Vec::new());
+    }
+    let (d, s) = p.array(name)?;
+    match s {
+        [_, w] if *w == width => Ok(d.chunks(width).collect()),
+        [0] => Ok(Vec::new()),
+        _ => Err(ParamError::new(
+            name,
+            format!("shape {}", shape_str(s)),
+            format!("shape (k, {width})"),
+        )),
+    }
+}
+
+fn head(name: &str, i: usize, row: &[f64]) -> Result<(Channel, usize), ParamError> {
+    let channel = match row[0] {
+        c if c == 0.0 => Channel::Input,
+        c if c == 1.0 => Channel::Measurement,
+        c => {
+            return Err(ParamError::new(
+                format!("{name}[{i}, 0]"),
+                c,
+                "a channel: 0 (input) or 1 (measurement)",
+            ))
+        }
+    };
+    let index = row[1];
+    if !(index.is_finite() && index >= 0.0 && index.fract() == 0.0) {
+        return Err(ParamError::new(
+            format!("{name}[{i}, 1]"),
+            index,
+            "an index: an integer >= 0",
+        ));
+    }
+    Ok((channel, index as usize))
+}
+
+/// Builds [`DISTURBED`].
+pub fn build_disturbed(p: &Params) -> Result<Built, ParamError> {
+    let mut items = Vec::new();
+    for (i, r) in rows(p, "steps", 4)?.into_iter().enumerate() {
+        let (channel, index) = head("steps", i, r)?;
+        let signal = Signal::Step {
+            t_on: r[2],
+            amplitude: r[3],
+        };
+        items.push(Disturbance {
+            channel,
+            index,
+            signal,
+        });
+    }
+    for (i, r) in rows(p, "pulses", 5)?.into_iter().enumerate() {
+        let (channel, index) = head("pulses", i, r)?;
+        let signal = Signal::Pulse {
+            t_on: r[2],
+            duration: r[3],
+            amplitude: r[4],
+        };
+        items.push(Disturbance {
+            channel,
+            index,
+            signal,
+        });
+    }
+    for (i, r) in rows(p, "noise", 4)?.into_iter().enumerate() {
+        let (channel, index) = head("noise", i, r)?;
+        let signal = Signal::Noise {
+            std: r[2],
+            bandwidth: r[3],
+        };
+        items.push(Disturbance {
+            channel,
+            index,
+            signal,
+        });
+    }
+    Ok(Built::new(Disturbed::new(
+        p.controller("inner")?,
+        items,
+        p.count("seed")?,
+    )?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::ZeroInput;
+    use super::*;
+
+    #[test]
+    fn steps_and_pulses_add_to_the_input() {
+        let inner: Arc<dyn Controller> = Arc::new(ZeroInput::new(2, 1));
+        let items = vec![
+            Disturbance {
+                channel: Channel::Input,
+                index: 0,
+                signal: Signal::Step {
+                    t_on: 1.0,
+                    amplitude: 2.0,
+                },
+            },
+            Disturbance {
+                channel: Channel::Input,
+                index: 0,
+                signal: Signal::Pulse {
+                    t_on: 0.5,
+                    duration: 0.25,
+                    amplitude: -1.0,
+                },
+            },
+        ];
+        let c = Disturbed::new(inner, items, 0).unwrap();
+        let mut inst = c.instance();
+        inst.reset(0, &[0.0, 0.0]);
+        let mut u = [0.0];
+        let mut at = |k: usize, t: f64| {
+            inst.control(k, t, &[0.0, 0.0], &mut u);
+            u[0]
+        };
+        assert_eq!(at(0, 0.0), 0.0);
+        assert_eq!(at(1, 0.6), -1.0);
+        assert_eq!(at(2, 0.75), 0.0);
+        assert_eq!(at(3, 1.0), 2.0);
+    }
+
+    #[test]
+    fn an_index_out_of_range_is_named() {
+        let inner: Arc<dyn Controller> = Arc::new(ZeroInput::new(2, 1));
+        let items = vec![Disturbance {
+            channel: Channel::Input,
+            index: 1,
+            signal: Signal::Step {
+                t_on: 0.0,
+                amplitude: 1.0,
+            },
+        }];
+        let e = Disturbed::new(inner, items, 0).err().unwrap();
+        assert!(e.to_string().contains("disturbance 0 index"), "{e}");
+    }
+}
