@@ -45,10 +45,15 @@ def main(out: str = "tip_tracking.png") -> None:
                            hub_inertia=0.1, tip_mass=0.1, modes=3, damping_ratio=0.01)  # fmt: skip
     move = RestToRest(0.0, 0.5, 1.0, smoothness=2)
     runs, inv = compare_tip_tracking(link, move, u_max=3.0, alpha=0.7)
-    print(f"tip zeros (rad/s): {np.round(np.sort(inv.zeros.real[np.abs(inv.zeros.imag) < 1e-9]), 3)}")
+    print(
+        f"tip zeros (rad/s): {np.round(np.sort(inv.zeros.real[np.abs(inv.zeros.imag) < 1e-9]), 3)}"
+    )
     print(f"pre-actuation {inv.t_pre:.3f} s, post-actuation {inv.t_post:.3f} s (accuracy 1e-6)")
     for name, r in runs.items():
-        print(f"{LABELS[name]:40s} tip RMS error {r.rms:9.3g} rad, max |u| {np.max(np.abs(r.u)):.3g} N m")
+        print(
+            f"{LABELS[name]:40s} tip RMS error {r.rms:9.3g} rad, "
+            f"max |u| {np.max(np.abs(r.u)):.3g} N m"
+        )
 
     fig, ax = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     for name, r in runs.items():

@@ -30,7 +30,10 @@ def simulate_linear(A, B, u_of_t, x0, knots, per_piece: int, nodes: int = 8) -> 
         h = (b - a) / per_piece
         Phi = linalg.expm(A * h)
         s = 0.5 * h * (g + 1.0)
-        kernels = [linalg.expm(A * (h - sj)) @ B[:, 0] * (0.5 * h * wj) for sj, wj in zip(s, w, strict=True)]
+        kernels = [
+            linalg.expm(A * (h - sj)) @ B[:, 0] * (0.5 * h * wj)
+            for sj, wj in zip(s, w, strict=True)
+        ]
         starts = a + h * np.arange(per_piece)
         u = np.asarray(u_of_t((starts[:, None] + s[None, :]).reshape(-1))).reshape(per_piece, nodes)
         for i in range(per_piece):

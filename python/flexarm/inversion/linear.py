@@ -446,4 +446,3 @@ def preview_inversion(
         pre_error=0.0, post_error=0.0, kind="preview",
         _eval=lambda tt: inv.evaluate(tt, w_u=w_u(tt))[:2],
     )  # fmt: skip
-

@@ -251,8 +251,15 @@ def nonlinear_stable_inversion(
     idx = np.unique(np.r_[np.arange(0, t.size, max(1, mesh_every)), t.size - 1])
     guess = np.vstack([eta0.T, etad0.T])
     res = integrate.solve_bvp(
-        drv.rhs, bc, t[idx], guess[:, idx], fun_jac=drv.rhs_jacobian, bc_jac=bc_jac, tol=tol,
-        max_nodes=max_nodes, bc_tol=1e-10,
+        drv.rhs,
+        bc,
+        t[idx],
+        guess[:, idx],
+        fun_jac=drv.rhs_jacobian,
+        bc_jac=bc_jac,
+        tol=tol,
+        max_nodes=max_nodes,
+        bc_tol=1e-10,
     )
     if not res.success:
         raise NumericalError(

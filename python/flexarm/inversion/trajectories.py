@@ -169,4 +169,3 @@ def check_smoothness(trajectory: PiecewisePolynomial, relative_degree: int) -> N
                     f"t = {tb:g} s; an output of relative degree {r} needs {r} continuous "
                     f"derivatives (e.g. RestToRest(..., smoothness={max(r, 2)}))"
                 )
-

@@ -41,13 +41,19 @@ pub enum Channel {
 /// One disturbance signal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Signal {
-    Step { t_on: f64, amplitude: f64 },
+    Step {
+        t_on: f64,
+        amplitude: f64,
+    },
     Pulse {
         t_on: f64,
         duration: f64,
         amplitude: f64,
     },
-    Noise { std: f64, bandwidth: f64 },
+    Noise {
+        std: f64,
+        bandwidth: f64,
+    },
 }
 
 /// A disturbance: a signal on a channel's component.
@@ -270,16 +276,17 @@ pub const DISTURBED: KindSpec = KindSpec {
             "(k, 4) rows [channel, index, std, bandwidth]",
         )
         .optional(),
-        ParamSpec::new("seed", ParamType::Count, "", "noise seed (with the rollout index)")
-            .default(ParamDefault::Count(0)),
+        ParamSpec::new(
+            "seed",
+            ParamType::Count,
+            "",
+            "noise seed (with the rollout index)",
+        )
+        .default(ParamDefault::Count(0)),
     ],
 };
 
-fn rows<'a>(
-    p: &'a Params,
-    name: &'static str,
-    width: usize,
-) -> Result<Vec<&'a [f64]>, ParamError> {
+fn rows<'a>(p: &'a Params, name: &'static str, width: usize) -> Result<Vec<&'a [f64]>, ParamError> {
     if !p.has(name) {
         return Ok(Vec::new());
     }

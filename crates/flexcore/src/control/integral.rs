@@ -12,9 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::linalg::{check_finite_all, check_len, check_limits};
-use super::registry::{
-    shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params,
-};
+use super::registry::{shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
 use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
 
@@ -197,7 +195,12 @@ pub const LQI: KindSpec = KindSpec {
           integrated on the control grid; conditional-integration anti-windup.",
     needs_model: false,
     params: &[
-        ParamSpec::new("K", ParamType::Matrix, "N m per state unit", "state gain (nu, nx)"),
+        ParamSpec::new(
+            "K",
+            ParamType::Matrix,
+            "N m per state unit",
+            "state gain (nu, nx)",
+        ),
         ParamSpec::new(
             "Ki",
             ParamType::Matrix,
@@ -216,8 +219,13 @@ pub const LQI: KindSpec = KindSpec {
             "output units",
             "set point of C x (ny,)",
         ),
-        ParamSpec::new("x_ref", ParamType::Vector, "state units", "(nx,); 0 where omitted")
-            .optional(),
+        ParamSpec::new(
+            "x_ref",
+            ParamType::Vector,
+            "state units",
+            "(nx,); 0 where omitted",
+        )
+        .optional(),
         ParamSpec::new("u_ff", ParamType::Vector, "N m", "(nu,); 0 where omitted").optional(),
         ParamSpec::new(
             "u_max",

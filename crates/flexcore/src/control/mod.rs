@@ -55,15 +55,15 @@ pub use backstepping::{FlexibleJointBackstepping, FlexibleJointParams, SeedBacks
 pub use basic::{OpenLoop, StateFeedback, ZeroInput};
 pub use combinators::{Saturated, SwitchCondition, Switching};
 pub use computed_torque::ComputedTorque;
+pub use disturbance::{Channel, Disturbance, Disturbed, Signal};
+pub use integral::{AntiWindup, Lqi};
+pub use io_linearization::OutputLinearization;
 pub use observer::{counter_gaussian, LuenbergerObserver, ObserverSpec};
 pub use pd::JointPd;
 pub use pfl::{CollocatedPfl, NonCollocatedPfl, SingularPolicy};
 pub use reference::Reference;
 pub use shaping::Shaper;
 pub use swing_up::EnergySwingUp;
-pub use disturbance::{Channel, Disturbance, Disturbed, Signal};
-pub use integral::{AntiWindup, Lqi};
-pub use io_linearization::OutputLinearization;
 pub use tracking::TrajectoryTracking;
 
 use crate::error::{ModelError, ParamError};
