@@ -114,6 +114,15 @@ MISMATCHES = [
      lambda: C.LuenbergerObserver(A4, B4, C4, np.ones(4), np.ones((1, 4)), period=5e-3,
                                   C_meas=np.eye(1, 8)),
      r"period = 0.005 is invalid: .* control_every \* dt = 0.001"),
+    ("TrajectoryTracking", LINK,
+     lambda: C.TrajectoryTracking(0.0, 1e-3, np.zeros((3, 4)), np.zeros(3), np.ones((1, 4))),
+     r"x_d has 4 columns; the model has nx = 8"),
+    ("LQI", LINK, lambda: C.LQI(np.ones((1, 4)), np.ones((1, 1)), np.ones((1, 8)), [0.0]),
+     r"K has shape \(1, 4\); the model needs \(1, 8\)"),
+    ("OutputLinearization", LINK, lambda: C.OutputLinearization(np.ones((1, 3)), 0.0, 1.0, 1.0),
+     r"C has 3 columns: expected nq = 4"),
+    ("Disturbed", LINK, lambda: C.Disturbed(C.ZeroInput(), [C.Step(0.0, 1.0, index=1)]),
+     r"disturbance 0 index = 1 is invalid: expected an input index < nu = 1"),
 ]  # fmt: skip
 
 
@@ -147,6 +156,10 @@ def test_every_controller_kind_builds_for_a_model_of_the_right_size() -> None:
         (LINK, C.LuenbergerObserver(A4, B4, C4, np.ones(4), np.ones((1, 4)), period=1e-3,
                                     C_meas=np.eye(1, 8))),
         (CHAIN, C.JointPD([0.0, 0.0], 1.0, 1.0)),
+        (LINK, C.TrajectoryTracking(0.0, 1e-3, np.zeros((3, 8)), np.zeros(3), np.ones((1, 8)))),
+        (LINK, C.LQI(np.ones((1, 8)), np.ones((1, 1)), np.ones((1, 8)), [0.0])),
+        (LINK, C.OutputLinearization("point:0.5", 0.0, 1.0, 1.0)),
+        (LINK, C.Disturbed(C.ZeroInput(), [C.Noise(0.1, 10.0), C.Step(0.0, 1.0, 3, "measurement")])),
     ]  # fmt: skip
     for model, ctrl in kinds:
         assert roll(model, ctrl).status[0] in fa.STATUS_NAMES
@@ -192,6 +205,16 @@ def test_every_controller_kind_builds_for_a_model_of_the_right_size() -> None:
                                       seed=-1), ValueError, "seed = -1 is invalid"),
         (lambda: C.ZVShaper("fast"), TypeError, "omega_n must be a number, got str"),
         (lambda: C.ZVDShaper(10.0, None), TypeError, "zeta must be a number, got NoneType"),
+        (lambda: C.TrajectoryTracking(0.0, 1e-3, "x", np.zeros(3), np.ones((1, 8))), TypeError,
+         "x_d must be an array of numbers"),
+        (lambda: C.LQI("K", 1.0, 1.0, [0.0]), TypeError, "K must be an array of numbers"),
+        (lambda: C.LQI(np.ones((1, 8)), 1.0, 1.0, [0.0], anti_windup="soft"), ValueError,
+         "anti_windup = 'soft' is invalid"),
+        (lambda: C.Disturbed(3, []), TypeError, "inner must be a flexarm controller, got int"),
+        (lambda: C.Disturbed(C.ZeroInput(), [1.0]), TypeError,
+         "disturbances must be Step, Pulse or Noise, got float"),
+        (lambda: C.OutputLinearization("tip_angle", None, 1.0, 1.0), TypeError,
+         "reference must be a Reference"),
     ],
 )  # fmt: skip
 def test_wrong_types_name_the_argument(make, exc, match) -> None:

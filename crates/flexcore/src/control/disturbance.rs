@@ -304,8 +304,8 @@ fn rows<'a>(p: &'a Params, name: &'static str, width: usize) -> Result<Vec<&'a [
 
 fn head(name: &str, i: usize, row: &[f64]) -> Result<(Channel, usize), ParamError> {
     let channel = match row[0] {
-        c if c == 0.0 => Channel::Input,
-        c if c == 1.0 => Channel::Measurement,
+        0.0 => Channel::Input,
+        1.0 => Channel::Measurement,
         c => {
             return Err(ParamError::new(
                 format!("{name}[{i}, 0]"),

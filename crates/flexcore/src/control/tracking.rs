@@ -105,7 +105,8 @@ impl TrajectoryTracking {
     #[inline]
     fn locate(&self, t: f64) -> (usize, f64) {
         let r = t / self.dt;
-        if !(r > 0.0) || self.n == 1 {
+        // NaN (and t <= 0) holds the first sample.
+        if r.is_nan() || r <= 0.0 || self.n == 1 {
             return (0, 0.0);
         }
         let last = (self.n - 1) as f64;
