@@ -93,3 +93,28 @@ def test_output_linearization_rejects_a_nonlinear_output() -> None:
     law = C.OutputLinearization("tip_position", fa.references.setpoint([0.0]), 1.0, 1.0)
     with pytest.raises(fa.ParameterError, match=r"'tip_position' is not linear in q"):
         fa.rollout(model, law, np.zeros(model.nx), dt=1e-3, steps=2)
+
+
+def test_time_varying_gain_and_the_trajectory_ends() -> None:
+    # A time-varying gain (n, nu, nx) equal to the constant one gives the same rollout (up to
+    # the rounding of the interpolation (1 - w) K + w K); before its first sample and after
+    # its last the trajectory is held.
+    model = link(2, 0.01)
+    n = 50
+    x_d = np.zeros((n, model.nx))
+    x_d[:, 0] = np.linspace(0.0, 0.2, n)
+    u_ff = np.linspace(0.0, 0.1, n)
+    K = np.ones((1, model.nx))
+    const = C.TrajectoryTracking(-0.01, 1e-3, x_d, u_ff, K)
+    varying = C.TrajectoryTracking(-0.01, 1e-3, x_d, u_ff, np.repeat(K[None], n, axis=0))
+    a = fa.rollout(model, const, np.zeros(model.nx), dt=1e-3, steps=80)
+    b = fa.rollout(model, varying, np.zeros(model.nx), dt=1e-3, steps=80)
+    np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-14)
+    # At rollout step 0 the sample s = -0.01 s (index 0): u = u_ff[0] - K (x0 - x_d[0]).
+    assert a.u[0, 0, 0] == pytest.approx(0.0, abs=1e-15)
+    with pytest.raises(
+        ValueError,
+        match=r"K = shape \(3, 1, 6\) is invalid: expected shape \(1, 6\) or \(50, 1, 6\)",
+    ):
+        bad = C.TrajectoryTracking(0.0, 1e-3, x_d, u_ff, np.ones((3, 1, model.nx)))
+        fa.rollout(model, bad, np.zeros(model.nx), dt=1e-3, steps=2)
