@@ -159,7 +159,8 @@ def test_every_controller_kind_builds_for_a_model_of_the_right_size() -> None:
         (LINK, C.TrajectoryTracking(0.0, 1e-3, np.zeros((3, 8)), np.zeros(3), np.ones((1, 8)))),
         (LINK, C.LQI(np.ones((1, 8)), np.ones((1, 1)), np.ones((1, 8)), [0.0])),
         (LINK, C.OutputLinearization("point:0.5", 0.0, 1.0, 1.0)),
-        (LINK, C.Disturbed(C.ZeroInput(), [C.Noise(0.1, 10.0), C.Step(0.0, 1.0, 3, "measurement")])),
+        (LINK, C.Disturbed(C.ZeroInput(), [C.Noise(0.1, 10.0),
+                                           C.Step(0.0, 1.0, 3, "measurement")])),
     ]  # fmt: skip
     for model, ctrl in kinds:
         assert roll(model, ctrl).status[0] in fa.STATUS_NAMES
