@@ -26,6 +26,7 @@ nav:
       - guide/analysis.md
       - guide/cli.md
       - Benchmark and tuning: benchmark.md
+      - tip_tracking.md
   - Gallery: gallery/
   - API reference: reference/
   - Design notes: design.md

@@ -29,6 +29,9 @@ bounds. One module per family, as in `flexcore::control`: `basic`, `pd`, `comput
   (Takagi-Sugeno / Mamdani rule bases as arrays), `triangular_partition`.
 * `Population(members, rollouts_per_member)`: one member per group of rollouts (a tuner's
   generation in one batch).
+* Tip tracking (issue 16): `TrajectoryTracking` (feedforward plus feedback along a stable
+  inverse from `flexarm.inversion`), `OutputLinearization` (`y'' = v` on `y = C q`), `LQI`
+  (integral action with anti-windup), `Disturbed(inner, [Step, Pulse, Noise], seed)`.
 * Input shaping: `Shaper`, `ZVShaper(omega_n, zeta)`, `ZVDShaper(omega_n, zeta)`; shape a
   reference with `reference.shaped(shaper)`.
 """
@@ -44,37 +47,48 @@ from .combinators import Saturated, SwitchCondition, Switching, ball, quadratic
 from .computed_torque import ComputedTorque
 from .fuzzy import Fuzzy, triangular_partition
 from .mlp import MLP
+from .disturbance import Disturbed, Noise, Pulse, Step
+from .integral import LQI
+from .io_linearization import OutputLinearization, output_map
 from .observer import LuenbergerObserver, Observer, observer_gain
 from .pd import JointPD, JointPDStrainFeedback
 from .pfl import CollocatedPFL, NonCollocatedPFL
 from .population import Population
 from .shaping import ZVDShaper, ZVShaper
 from .swing_up import EnergySwingUp, swing_up_and_balance
+from .tracking import TrajectoryTracking
 
 __all__ = [
     "Callback",
     "CollocatedPFL",
     "ComputedTorque",
     "Controller",
+    "Disturbed",
     "EnergySwingUp",
     "FlexibleJointBackstepping",
     "Fuzzy",
     "JointPD",
     "JointPDStrainFeedback",
+    "LQI",
     "LuenbergerObserver",
     "MLP",
     "NativeController",
+    "Noise",
     "NonCollocatedPFL",
     "Observer",
     "OpenLoop",
+    "OutputLinearization",
     "Population",
+    "Pulse",
     "Reference",
     "Saturated",
     "SeedBackstepping",
     "Shaper",
     "StateFeedback",
+    "Step",
     "SwitchCondition",
     "Switching",
+    "TrajectoryTracking",
     "ZVDShaper",
     "ZVShaper",
     "ZeroInput",
@@ -83,6 +97,7 @@ __all__ = [
     "equilibrium_residual",
     "joint_inertia",
     "observer_gain",
+    "output_map",
     "pd_gains",
     "quadratic",
     "select_joints",

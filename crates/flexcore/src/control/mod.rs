@@ -21,6 +21,9 @@
 //! * [`shaping`]: ZV / ZVD input shapers and their sensitivity curves.
 //! * [`observer`]: Luenberger observer output feedback with reproducible measurement noise.
 //! * [`combinators`]: saturation of any controller, latched switching between two.
+//! * [`tracking`]: feedforward plus feedback along a precomputed (stable-inversion) trajectory.
+//! * [`integral`]: LQI with anti-windup; [`disturbance`]: input and measurement disturbances.
+//! * [`io_linearization`]: `y'' = v` on an output `y = C q`.
 //! * [`StateFeedback`], [`OpenLoop`], [`ZeroInput`]: the basic laws.
 //! * [`registry`]: every kind's description (name, doc, parameters) and the generic
 //!   `build` / `build_free`; a new kind is one `KindSpec` and one `build` function next to its
@@ -36,6 +39,9 @@ mod basic;
 pub mod combinators;
 pub mod computed_torque;
 pub mod fuzzy;
+pub mod disturbance;
+pub mod integral;
+pub mod io_linearization;
 mod linalg;
 pub mod mlp;
 pub mod observer;
@@ -46,6 +52,7 @@ pub mod reference;
 pub mod registry;
 pub mod shaping;
 pub mod swing_up;
+pub mod tracking;
 
 pub use backstepping::{FlexibleJointBackstepping, FlexibleJointParams, SeedBackstepping};
 pub use basic::{OpenLoop, StateFeedback, ZeroInput};
@@ -53,12 +60,16 @@ pub use combinators::{Saturated, SwitchCondition, Switching};
 pub use computed_torque::ComputedTorque;
 pub use fuzzy::Fuzzy;
 pub use mlp::Mlp;
+pub use disturbance::{Channel, Disturbance, Disturbed, Signal};
+pub use integral::{AntiWindup, Lqi};
+pub use io_linearization::OutputLinearization;
 pub use observer::{counter_gaussian, LuenbergerObserver, ObserverSpec};
 pub use pd::JointPd;
 pub use pfl::{CollocatedPfl, NonCollocatedPfl, SingularPolicy};
 pub use reference::Reference;
 pub use shaping::Shaper;
 pub use swing_up::EnergySwingUp;
+pub use tracking::TrajectoryTracking;
 
 use crate::error::{ModelError, ParamError};
 use crate::model::Mechanism;
@@ -101,6 +112,9 @@ registry! {
         mlp::MLP => mlp::build_mlp,
         fuzzy::FUZZY => fuzzy::build_fuzzy,
         population::POPULATION => population::build_population,
+        tracking::TRAJECTORY_TRACKING => tracking::build_trajectory_tracking,
+        integral::LQI => integral::build_lqi,
+        disturbance::DISTURBED => disturbance::build_disturbed,
     ],
     model: [
         pd::JOINT_PD => pd::build_joint_pd,
@@ -109,6 +123,7 @@ registry! {
         pfl::NON_COLLOCATED_PFL => pfl::build_non_collocated_pfl,
         swing_up::ENERGY_SWING_UP => swing_up::build_energy_swing_up,
         backstepping::SEED_BACKSTEPPING => backstepping::build_seed_backstepping,
+        io_linearization::OUTPUT_LINEARIZATION => io_linearization::build_output_linearization,
     ],
 }
 
