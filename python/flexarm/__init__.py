@@ -41,6 +41,7 @@ from .models import (
     modal_parts,
 )
 from .rollout import STATUS_NAMES, RolloutResult, rollout
+from .simulator import Simulator
 
 __all__ = [
     "STATUS_NAMES",
@@ -60,6 +61,7 @@ __all__ = [
     "ParameterTypeError",
     "PlanarChain",
     "RolloutResult",
+    "Simulator",
     "SpecError",
     "TwoLinkArm",
     "TwoLinkParams",

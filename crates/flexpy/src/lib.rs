@@ -13,6 +13,7 @@ mod errors;
 mod model;
 mod registry;
 mod rollout;
+mod simulator;
 mod spec;
 
 use pyo3::prelude::*;
@@ -23,6 +24,7 @@ fn _flexpy(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<model::Model>()?;
     m.add_class::<controller::Controller>()?;
+    m.add_class::<simulator::Simulator>()?;
     m.add_function(wrap_pyfunction!(model::model_kinds, m)?)?;
     m.add_function(wrap_pyfunction!(model::schema, m)?)?;
     m.add_function(wrap_pyfunction!(model::preset, m)?)?;

@@ -2,7 +2,7 @@
 //! [`AnyModel`] enum, so methods are written once (the `dispatch!` macro monomorphises them per
 //! model type) and a rollout runs fully monomorphised code for the model it is given.
 
-use crate::convert::{to_array1, to_array2, vector};
+use crate::convert::{flat_f64, to_array1, to_array2, vector};
 use crate::errors::value_error;
 use crate::errors::{guard, model_err, param_err};
 use crate::spec;
@@ -19,7 +19,7 @@ use flexcore::schema::Params;
 use flexcore::ParamError;
 use flexcore::{Mechanism, OutputKind};
 use nalgebra::DMatrix;
-use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::sync::Arc;
@@ -107,6 +107,64 @@ pub fn parse_output(name: &str) -> PyResult<OutputKind> {
 /// `(A, B)` as numpy arrays.
 type MatrixPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
+/// `(A (N, nx, nx), B (N, nx, nu))` as numpy arrays.
+type MatrixPairs<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray3<f64>>);
+
+/// `ValueError` naming the first non-finite entry, in the words of Python's checks
+/// (`x[2] = nan is not finite`, `x[0, 1] = inf is not finite`).
+fn require_finite(values: &[f64], name: &str, width: Option<usize>) -> PyResult<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => {
+            let v = values[i];
+            let shown = if v.is_nan() { "nan".to_string() } else { v.to_string() };
+            let index = match width {
+                Some(w) => format!("{}, {}", i / w, i % w),
+                None => i.to_string(),
+            };
+            Err(value_error(format!("{name}[{index}] = {shown} is not finite")))
+        }
+    }
+}
+
+/// A finite float64 vector of length `n` named `name`. A float64 C-contiguous numpy array
+/// is read in place (no conversion through numpy); anything else numpy converts.
+fn finite_vector(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
+    let fast = obj
+        .cast::<PyArray1<f64>>()
+        .ok()
+        .filter(|a| a.len() == n && a.is_c_contiguous())
+        .map(|a| a.readonly());
+    let v = match fast {
+        Some(a) => a.as_slice()?.to_vec(),
+        None => vector(obj, name, n)?,
+    };
+    require_finite(&v, name, None)?;
+    Ok(v)
+}
+
+/// Finite rows `(N, width)` named `name` (`N >= 1`) as a flat vector, and `N`.
+fn finite_rows(obj: &Bound<'_, PyAny>, name: &str, width: usize) -> PyResult<(Vec<f64>, usize)> {
+    let (data, shape) = flat_f64(obj, name)?;
+    if shape.len() != 2 || shape[1] != width || shape[0] == 0 {
+        return Err(value_error(format!(
+            "{name} must have shape (N >= 1, {width}), got {shape:?}"
+        )));
+    }
+    require_finite(&data, name, Some(width))?;
+    Ok((data, shape[0]))
+}
+
+/// Row-major copy of an `(r, c)` matrix into `out` (as `to_array2` lays it out).
+fn write_row_major(m: &DMatrix<f64>, out: &mut [f64]) {
+    let (r, c) = m.shape();
+    for i in 0..r {
+        for j in 0..c {
+            out[i * c + j] = m[(i, j)];
+        }
+    }
+}
+
 /// A native model (immutable, shareable across threads).
 #[pyclass(frozen, module = "flexarm._flexpy")]
 pub struct Model {
@@ -159,7 +217,7 @@ impl Model {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let nq = self.inner.nq();
-        let q = vector(q, "q", nq)?;
+        let q = finite_vector(q, "q", nq)?;
         guard(|| {
             let mut out = DMatrix::zeros(nq, nq);
             dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.mass_matrix(&mut d, &q, &mut out) });
@@ -175,7 +233,7 @@ impl Model {
         qd: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let nq = self.inner.nq();
-        let (q, qd) = (vector(q, "q", nq)?, vector(qd, "qd", nq)?);
+        let (q, qd) = (finite_vector(q, "q", nq)?, finite_vector(qd, "qd", nq)?);
         guard(|| {
             let mut out = vec![0.0; nq];
             dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.bias(&mut d, &q, &qd, &mut out) });
@@ -190,7 +248,7 @@ impl Model {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (nq, nu) = (self.inner.nq(), self.inner.nu());
-        let q = vector(q, "q", nq)?;
+        let q = finite_vector(q, "q", nq)?;
         guard(|| {
             let mut out = DMatrix::zeros(nq, nu);
             dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.input_matrix(&mut d, &q, &mut out) });
@@ -206,8 +264,8 @@ impl Model {
         u: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (x, u) = (
-            vector(x, "x", 2 * self.inner.nq())?,
-            vector(u, "u", self.inner.nu())?,
+            finite_vector(x, "x", 2 * self.inner.nq())?,
+            finite_vector(u, "u", self.inner.nu())?,
         );
         guard(|| {
             let xdot =
@@ -219,7 +277,7 @@ impl Model {
     /// `(kinetic, potential)` energy (J) at `x`.
     fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
         let nq = self.inner.nq();
-        let x = vector(x, "x", 2 * nq)?;
+        let x = finite_vector(x, "x", 2 * nq)?;
         guard(|| {
             let e = dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.energy(&mut d, &x[..nq], &x[nq..]) });
             Ok((e.kinetic, e.potential))
@@ -245,7 +303,7 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let kind = parse_output(name)?;
-        let x = vector(x, "x", 2 * self.inner.nq())?;
+        let x = finite_vector(x, "x", 2 * self.inner.nq())?;
         guard(|| {
             let y = dispatch!(&*self.inner, m => output_value(m, kind, &x)).ok_or_else(|| {
                 value_error(format!(
@@ -265,8 +323,8 @@ impl Model {
         u: &Bound<'py, PyAny>,
     ) -> PyResult<MatrixPair<'py>> {
         let (x, u) = (
-            vector(x, "x", 2 * self.inner.nq())?,
-            vector(u, "u", self.inner.nu())?,
+            finite_vector(x, "x", 2 * self.inner.nq())?,
+            finite_vector(u, "u", self.inner.nu())?,
         );
         guard(|| {
             let (a, b) =
@@ -283,7 +341,7 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let kind = parse_output(name)?;
-        let x = vector(x, "x", 2 * self.inner.nq())?;
+        let x = finite_vector(x, "x", 2 * self.inner.nq())?;
         guard(|| {
             let c =
                 dispatch!(&*self.inner, m => output_jacobian(m, kind, &x)).ok_or_else(|| {
@@ -293,6 +351,198 @@ impl Model {
                     ))
                 })?;
             to_array2(py, &c)
+        })
+    }
+
+    /// `forward_dynamics` of every row: `x (N, nx)`, `u (N, nu)` -> `(N, nx)`; the same bits
+    /// as `N` single calls, one workspace for all rows.
+    fn forward_dynamics_batch<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let (x, n) = finite_rows(x, "x", nx)?;
+        let (u, nu_rows) = finite_rows(u, "u", nu)?;
+        if nu_rows != n {
+            return Err(value_error(format!(
+                "u must have shape ({n}, {nu}) (one row per state), got ({nu_rows}, {nu})"
+            )));
+        }
+        guard(|| {
+            let mut out = vec![0.0; n * nx];
+            dispatch!(&*self.inner, m => {
+                let mut d = m.make_data::<f64>();
+                for i in 0..n {
+                    m.state_derivative(
+                        &mut d,
+                        &x[i * nx..(i + 1) * nx],
+                        &u[i * nu..(i + 1) * nu],
+                        &mut out[i * nx..(i + 1) * nx],
+                    )
+                    .map_err(model_err)?;
+                }
+            });
+            PyArray1::from_vec(py, out).reshape([n, nx])
+        })
+    }
+
+    /// `mass_matrix` of every row of `q (N, nq)` -> `(N, nq, nq)`.
+    fn mass_matrix_batch<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let nq = self.inner.nq();
+        let (q, n) = finite_rows(q, "q", nq)?;
+        guard(|| {
+            let mut out = vec![0.0; n * nq * nq];
+            let mut mass = DMatrix::zeros(nq, nq);
+            dispatch!(&*self.inner, m => {
+                let mut d = m.make_data::<f64>();
+                for i in 0..n {
+                    m.mass_matrix(&mut d, &q[i * nq..(i + 1) * nq], &mut mass);
+                    write_row_major(&mass, &mut out[i * nq * nq..(i + 1) * nq * nq]);
+                }
+            });
+            PyArray1::from_vec(py, out).reshape([n, nq, nq])
+        })
+    }
+
+    /// `input_matrix` of every row of `q (N, nq)` -> `(N, nq, nu)`.
+    fn input_matrix_batch<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let (nq, nu) = (self.inner.nq(), self.inner.nu());
+        let (q, n) = finite_rows(q, "q", nq)?;
+        guard(|| {
+            let mut out = vec![0.0; n * nq * nu];
+            let mut b = DMatrix::zeros(nq, nu);
+            dispatch!(&*self.inner, m => {
+                let mut d = m.make_data::<f64>();
+                for i in 0..n {
+                    m.input_matrix(&mut d, &q[i * nq..(i + 1) * nq], &mut b);
+                    write_row_major(&b, &mut out[i * nq * nu..(i + 1) * nq * nu]);
+                }
+            });
+            PyArray1::from_vec(py, out).reshape([n, nq, nu])
+        })
+    }
+
+    /// `bias` of every row: `q (N, nq)`, `qd (N, nq)` -> `(N, nq)`.
+    fn bias_batch<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let nq = self.inner.nq();
+        let (q, n) = finite_rows(q, "q", nq)?;
+        let (qd, n_qd) = finite_rows(qd, "qd", nq)?;
+        if n_qd != n {
+            return Err(value_error(format!(
+                "qd must have shape ({n}, {nq}) (as q), got ({n_qd}, {nq})"
+            )));
+        }
+        guard(|| {
+            let mut out = vec![0.0; n * nq];
+            dispatch!(&*self.inner, m => {
+                let mut d = m.make_data::<f64>();
+                for i in 0..n {
+                    let r = i * nq..(i + 1) * nq;
+                    m.bias(&mut d, &q[r.clone()], &qd[r.clone()], &mut out[r]);
+                }
+            });
+            PyArray1::from_vec(py, out).reshape([n, nq])
+        })
+    }
+
+    /// `energy` of every row of `x (N, nx)` -> `(N, 2)` (kinetic, potential; J).
+    fn energy_batch<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let nq = self.inner.nq();
+        let (x, n) = finite_rows(x, "x", 2 * nq)?;
+        guard(|| {
+            let mut out = vec![0.0; n * 2];
+            dispatch!(&*self.inner, m => {
+                let mut d = m.make_data::<f64>();
+                for (xi, oi) in x.chunks_exact(2 * nq).zip(out.chunks_exact_mut(2)) {
+                    let e = m.energy(&mut d, &xi[..nq], &xi[nq..]);
+                    oi[0] = e.kinetic;
+                    oi[1] = e.potential;
+                }
+            });
+            PyArray1::from_vec(py, out).reshape([n, 2])
+        })
+    }
+
+    /// Output `name` of every row of `x (N, nx)` -> `(N, ny)`.
+    fn output_batch<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        name: &str,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let kind = parse_output(name)?;
+        let nx = 2 * self.inner.nq();
+        let (x, n) = finite_rows(x, "x", nx)?;
+        let ny = dispatch!(&*self.inner, m => m.output_len(kind)).ok_or_else(|| {
+            value_error(format!(
+                "this {} model has no output {name:?}",
+                self.inner.kind()
+            ))
+        })?;
+        guard(|| {
+            let mut out = vec![0.0; n * ny];
+            dispatch!(&*self.inner, m => {
+                let mut d = m.make_data::<f64>();
+                for (xi, yi) in x.chunks_exact(nx).zip(out.chunks_exact_mut(ny)) {
+                    m.output(&mut d, kind, &xi[..nx / 2], yi);
+                }
+            });
+            PyArray1::from_vec(py, out).reshape([n, ny])
+        })
+    }
+
+    /// `linearization` of every row: `x (N, nx)`, `u (N, nu)` -> `(A (N, nx, nx), B (N, nx,
+    /// nu))`.
+    fn linearization_batch<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: &Bound<'py, PyAny>,
+    ) -> PyResult<MatrixPairs<'py>> {
+        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let (x, n) = finite_rows(x, "x", nx)?;
+        let (u, nu_rows) = finite_rows(u, "u", nu)?;
+        if nu_rows != n {
+            return Err(value_error(format!(
+                "u must have shape ({n}, {nu}) (one row per state), got ({nu_rows}, {nu})"
+            )));
+        }
+        guard(|| {
+            let mut a_out = vec![0.0; n * nx * nx];
+            let mut b_out = vec![0.0; n * nx * nu];
+            for i in 0..n {
+                let (a, b) = dispatch!(&*self.inner, m => state_jacobians(
+                    m,
+                    &x[i * nx..(i + 1) * nx],
+                    &u[i * nu..(i + 1) * nu],
+                ))
+                .map_err(model_err)?;
+                write_row_major(&a, &mut a_out[i * nx * nx..(i + 1) * nx * nx]);
+                write_row_major(&b, &mut b_out[i * nx * nu..(i + 1) * nx * nu]);
+            }
+            Ok((
+                PyArray1::from_vec(py, a_out).reshape([n, nx, nx])?,
+                PyArray1::from_vec(py, b_out).reshape([n, nx, nu])?,
+            ))
         })
     }
 

@@ -67,7 +67,7 @@ fn to_dict<'py>(
     Ok(d)
 }
 
-fn config(
+pub(crate) fn config(
     dt: f64,
     steps: usize,
     control_every: usize,

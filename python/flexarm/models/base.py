@@ -104,6 +104,9 @@ class Model:
         """`xdot = f(x, u)`, shape `(nx,)`; `u` defaults to zero. `x` and `u` must be finite
         (`ValueError` naming the entry; a NaN would otherwise surface as a failed Cholesky
         solve, i.e. as a misleading `NumericalError` about the mass matrix)."""
+        if _is_f64_vector(x, self.nx) and _is_f64_vector(u, self.nu):
+            # Already what the engine reads in place (it checks finiteness): no conversion.
+            return self._native.forward_dynamics(x, u)
         u = np.zeros(self.nu) if u is None else u
         return self._native.forward_dynamics(self._finite_x(x), self._finite_u(u))
 
@@ -150,6 +153,49 @@ class Model:
         u = np.zeros(self.nu) if u is None else u
         return self._native.linearization(self._finite_x(x), self._finite_u(u))
 
+    # Batches: `(N, ...)` rows in, `(N, ...)` out; each row the same bits as the single call.
+    def forward_dynamics_batch(self, x: Any, u: Any = None) -> np.ndarray:
+        """`f(x_i, u_i)` of every row: `x (N, nx)`, `u (N, nu)` (default zero) -> `(N, nx)`."""
+        x = as_float_array(x, "x")
+        u = np.zeros((x.shape[0] if x.ndim == 2 else 1, self.nu)) if u is None else u
+        return self._native.forward_dynamics_batch(x, self._u_rows(u))
+
+    def mass_matrix_batch(self, q: Any) -> np.ndarray:
+        """`M(q_i)` of every row of `q (N, nq)` -> `(N, nq, nq)`."""
+        return self._native.mass_matrix_batch(q)
+
+    def bias_batch(self, q: Any, qd: Any) -> np.ndarray:
+        """`h(q_i, qdot_i)` of every row: `q (N, nq)`, `qd (N, nq)` -> `(N, nq)`."""
+        return self._native.bias_batch(q, qd)
+
+    def input_matrix_batch(self, q: Any) -> np.ndarray:
+        """`B(q_i)` of every row of `q (N, nq)` -> `(N, nq, nu)`."""
+        return self._native.input_matrix_batch(q)
+
+    def energy_batch(self, x: Any) -> np.ndarray:
+        """`(kinetic, potential)` (J) of every row of `x (N, nx)` -> `(N, 2)`."""
+        return self._native.energy_batch(x)
+
+    def output_batch(self, x: Any, name: str) -> np.ndarray:
+        """Output `name` of every row of `x (N, nx)` -> `(N, ny)`."""
+        base, index = split_output(name)
+        y = self._native.output_batch(x, base)
+        if index is None:
+            return y
+        if index >= y.shape[1]:
+            raise ValueError(f"output {name!r}: index {index} out of range (size {y.shape[1]})")
+        return y[:, index : index + 1]
+
+    def linearization_batch(self, x: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Exact `(A (N, nx, nx), B (N, nx, nu))` at every row of `x (N, nx)`, `u (N, nu)`."""
+        x = as_float_array(x, "x")
+        u = np.zeros((x.shape[0] if x.ndim == 2 else 1, self.nu)) if u is None else u
+        return self._native.linearization_batch(x, self._u_rows(u))
+
+    def _u_rows(self, u: Any) -> np.ndarray:
+        arr = as_float_array(u, "u")
+        return arr[:, None] if arr.ndim == 1 and self.nu == 1 else arr
+
     # Names -------------------------------------------------------------------------------
     def coordinate_names(self) -> list[str]:
         return [f"theta{i + 1}" for i in range(self.n_joints)] + [
@@ -178,6 +224,10 @@ class Model:
         arr = self._x(x)
         require_finite(arr, name)
         return arr
+
+
+def _is_f64_vector(v: Any, n: int) -> bool:
+    return type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,)
 
 
 def schema_defaults(kind: str) -> dict[str, Any]:

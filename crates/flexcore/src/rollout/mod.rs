@@ -25,6 +25,7 @@ mod lanes;
 mod lockstep;
 mod outputs;
 mod pool;
+mod simulator;
 mod status;
 mod stepper;
 
@@ -35,5 +36,6 @@ pub use config::RolloutConfig;
 pub use lockstep::{Lockstep, Recorded};
 pub use outputs::{split_output, OutputName, OutputSet, Quantity};
 pub use pool::thread_pool;
+pub use simulator::Simulator;
 pub use status::{first_unwritten_record, poison_records, RolloutStatus, StatusCode};
 pub use stepper::Stepper;

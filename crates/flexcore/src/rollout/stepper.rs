@@ -87,60 +87,73 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
     ) -> Result<(), RolloutStatus> {
         let nx = x.len();
         let nu = u.len();
-        let model = self.model;
-        let data = &mut self.data;
         for step in from..to {
             if cfg.record_every != 0 && step % cfg.record_every == 0 {
                 let j = step / cfg.record_every;
                 rec_x[j * nx..(j + 1) * nx].copy_from_slice(x);
                 rec_u[j * nu..(j + 1) * nu].copy_from_slice(u);
             }
-            scratch[..nx].copy_from_slice(x);
-            let mut rhs = ModelRhs {
-                model,
-                data: &mut *data,
+            let rhs = ModelRhs {
+                model: self.model,
+                data: &mut self.data,
                 u,
                 jacobian: self.jacobian.as_mut(),
             };
-            let result = self
-                .integrator
-                .advance(&mut rhs, &mut scratch[..nx], cfg.dt);
-            let failed_at = step + 1;
-            match result {
-                Ok(_) => {}
-                Err(StepError::Model(_)) => {
-                    return Err(RolloutStatus {
-                        code: StatusCode::ModelError,
-                        step: failed_at,
-                    })
-                }
-                Err(_) => {
-                    return Err(RolloutStatus {
-                        code: StatusCode::StepFailure,
-                        step: failed_at,
-                    })
-                }
-            }
-            let mut code = StatusCode::Ok;
-            for &v in scratch[..nx].iter() {
-                if !v.is_finite() {
-                    code = StatusCode::NonFinite;
-                    break;
-                }
-                if v.abs() > cfg.state_bound {
-                    code = StatusCode::Diverged;
-                }
-            }
-            if code != StatusCode::Ok {
-                return Err(RolloutStatus {
-                    code,
-                    step: failed_at,
-                });
-            }
-            x.copy_from_slice(&scratch[..nx]);
+            advance_interval(rhs, &mut self.integrator, cfg, x, step, scratch)?;
         }
         Ok(())
     }
+}
+
+/// Advances `x` over the sample interval `step -> step + 1` with `integrator` and checks the
+/// new state (finite, within `state_bound`). On failure returns the status; `x` then holds the
+/// last good state. Shared by [`Stepper::run_steps`] and the persistent
+/// [`Simulator`](super::Simulator), so both give the same bits.
+pub(super) fn advance_interval<M: Mechanism>(
+    mut rhs: ModelRhs<'_, M>,
+    integrator: &mut Integrator,
+    cfg: &RolloutConfig,
+    x: &mut [f64],
+    step: usize,
+    scratch: &mut [f64],
+) -> Result<(), RolloutStatus> {
+    let nx = x.len();
+    scratch[..nx].copy_from_slice(x);
+    let result = integrator.advance(&mut rhs, &mut scratch[..nx], cfg.dt);
+    let failed_at = step + 1;
+    match result {
+        Ok(_) => {}
+        Err(StepError::Model(_)) => {
+            return Err(RolloutStatus {
+                code: StatusCode::ModelError,
+                step: failed_at,
+            })
+        }
+        Err(_) => {
+            return Err(RolloutStatus {
+                code: StatusCode::StepFailure,
+                step: failed_at,
+            })
+        }
+    }
+    let mut code = StatusCode::Ok;
+    for &v in scratch[..nx].iter() {
+        if !v.is_finite() {
+            code = StatusCode::NonFinite;
+            break;
+        }
+        if v.abs() > cfg.state_bound {
+            code = StatusCode::Diverged;
+        }
+    }
+    if code != StatusCode::Ok {
+        return Err(RolloutStatus {
+            code,
+            step: failed_at,
+        });
+    }
+    x.copy_from_slice(&scratch[..nx]);
+    Ok(())
 }
 
 #[cfg(test)]

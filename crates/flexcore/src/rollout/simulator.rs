@@ -1,0 +1,287 @@
+//! A persistent batch: `N` rollouts advanced one control period per call, with inputs that the
+//! caller supplies at every call (a reinforcement-learning agent, an MPC solver, a hardware
+//! rig), at the cost of the batch engine's inner loop.
+//!
+//! Everything a step needs (model workspaces, integrators and their buffers, dual-number
+//! Jacobian workspaces for the implicit methods) is made once in [`Simulator::new`]; a step
+//! allocates nothing. The states live in a caller-owned `(N, nx)` buffer (the binding keeps it
+//! in a numpy array that Python reads without a copy), so the simulator holds only what
+//! persists between calls besides them.
+//!
+//! The stepping is the batch engine's own ([`advance_interval`], the same integrator calls and
+//! checks as [`run_batch`](super::run_batch)): `T` calls of [`Simulator::step`] with the inputs
+//! an open-loop controller would apply give `fa.rollout`'s states bit for bit, for every
+//! integrator, including the adaptive one (its step-size memory persists between calls as it
+//! persists between control periods of a rollout), and a reset starts a rollout afresh as a
+//! new rollout would start.
+
+use super::outputs::OutputSet;
+use super::stepper::{advance_interval, ModelRhs};
+use super::{check_batch, BatchOutput, RolloutConfig, RolloutStatus, StatusCode};
+use crate::error::ParamError;
+use crate::integrate::Integrator;
+use crate::linearize::DynamicsJacobian;
+use crate::model::Mechanism;
+use rayon::prelude::*;
+
+/// What persists of one rollout between steps (its state is a row of the caller's buffer).
+struct Lane<M: Mechanism> {
+    data: M::Data<f64>,
+    integrator: Integrator,
+    jacobian: Option<DynamicsJacobian<M>>,
+    /// The held input of the current control period.
+    u: Vec<f64>,
+    scratch: Vec<f64>,
+    out_scratch: Vec<f64>,
+    status: RolloutStatus,
+    /// Sample intervals since the last reset (`status.step` counts from there).
+    step: usize,
+}
+
+/// `N` rollouts of one model type (one shared model or one per rollout), advanced by
+/// [`step`](Self::step) one control period (`cfg.control_every` sample intervals of `cfg.dt`)
+/// at a time under inputs held over the period (zero-order hold).
+pub struct Simulator<M: Mechanism> {
+    models: Vec<M>,
+    cfg: RolloutConfig,
+    nx: usize,
+    nu: usize,
+    outputs: OutputSet,
+    lanes: Vec<Lane<M>>,
+    /// `(N,)` stand-in output rows when there are no outputs.
+    spare: Vec<f64>,
+}
+
+impl<M: Mechanism> Simulator<M> {
+    /// Builds the simulator and checks everything once: `models` (1 or `N`, one size),
+    /// `cfg` (`steps` and `record_every` are not used: the caller decides how long to run),
+    /// `x0 (N, nx)` finite, and the `outputs` against every model. Writes nothing: the caller
+    /// copies `x0` into its state buffer.
+    pub fn new(
+        models: Vec<M>,
+        nu: usize,
+        x0: &[f64],
+        cfg: RolloutConfig,
+        outputs: OutputSet,
+    ) -> Result<Self, ParamError> {
+        let cfg = RolloutConfig {
+            steps: cfg.steps.max(1),
+            record_every: 0,
+            ..cfg
+        };
+        let nx = models.first().map_or(0, |m| m.nx());
+        let n_guess = x0.len().checked_div(nx).unwrap_or(0);
+        let mut x_final = vec![0.0; n_guess * nx];
+        let mut status = vec![RolloutStatus::OK; n_guess];
+        let n = check_batch(
+            &models,
+            &cfg,
+            x0,
+            nu,
+            &BatchOutput {
+                x: &mut [],
+                u: &mut [],
+                x_final: &mut x_final,
+                status: &mut status,
+            },
+        )?;
+        let nq = models[0].nq();
+        let lanes = (0..n)
+            .map(|i| {
+                let model = &models[if models.len() == 1 { 0 } else { i }];
+                let integrator = Integrator::new(cfg.integrator, nq, nx);
+                let jacobian = integrator
+                    .needs_jacobian()
+                    .then(|| DynamicsJacobian::new(model));
+                Lane {
+                    data: model.make_data(),
+                    integrator,
+                    jacobian,
+                    u: vec![0.0; nu],
+                    scratch: vec![0.0; nx],
+                    out_scratch: vec![0.0; outputs.scratch_len()],
+                    status: RolloutStatus::OK,
+                    step: 0,
+                }
+            })
+            .collect();
+        Ok(Self {
+            models,
+            cfg,
+            nx,
+            nu,
+            outputs,
+            lanes,
+            spare: vec![0.0; n],
+        })
+    }
+
+    pub fn n_rollouts(&self) -> usize {
+        self.lanes.len()
+    }
+    pub fn nx(&self) -> usize {
+        self.nx
+    }
+    pub fn nu(&self) -> usize {
+        self.nu
+    }
+    /// Outputs per rollout evaluated after every step (`ny`).
+    pub fn ny(&self) -> usize {
+        self.outputs.ny()
+    }
+    pub fn output_labels(&self) -> &[String] {
+        self.outputs.labels()
+    }
+    pub fn config(&self) -> &RolloutConfig {
+        &self.cfg
+    }
+
+    /// Status of rollout `i` (`step` counts sample intervals since its last reset).
+    pub fn status(&self, i: usize) -> RolloutStatus {
+        self.lanes[i].status
+    }
+
+    /// Sample intervals rollout `i` has advanced since its last reset.
+    pub fn steps_taken(&self, i: usize) -> usize {
+        self.lanes[i].step
+    }
+
+    /// Advances every live rollout by one control period under `u (N, nu)`, updating the
+    /// states `x (N, nx)` in place and writing the outputs `y (N, ny)` (NaN for a failed
+    /// rollout). A rollout whose input is not finite, or whose state fails (see
+    /// [`RolloutStatus`]), stops with its status set and keeps its last good state; the others
+    /// carry on. `parallel` spreads the rollouts over the current rayon pool (the results do
+    /// not depend on it).
+    pub fn step(&mut self, x: &mut [f64], u: &[f64], y: &mut [f64], parallel: bool) {
+        let (nx, nu, ny) = (self.nx, self.nu, self.outputs.ny());
+        let n = self.lanes.len();
+        assert!(x.len() == n * nx && u.len() == n * nu && y.len() == n * ny);
+        // Without outputs the rows come from `spare` (`chunks_mut` needs a non-zero size).
+        let (y, width) = if ny == 0 {
+            (&mut self.spare[..], 1)
+        } else {
+            (y, ny)
+        };
+        let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
+        let work = |(i, ((lane, xi), yi)): (usize, ((&mut Lane<M>, &mut [f64]), &mut [f64]))| {
+            let model = &models[if models.len() == 1 { 0 } else { i }];
+            step_lane(model, cfg, outputs, lane, xi, &u[i * nu..(i + 1) * nu], &mut yi[..ny]);
+        };
+        if parallel {
+            self.lanes
+                .par_iter_mut()
+                .zip(x.par_chunks_mut(nx))
+                .zip(y.par_chunks_mut(width))
+                .enumerate()
+                .for_each(work);
+        } else {
+            self.lanes
+                .iter_mut()
+                .zip(x.chunks_mut(nx))
+                .zip(y.chunks_mut(width))
+                .enumerate()
+                .for_each(work);
+        }
+    }
+
+    /// Starts rollouts afresh from `x0 (N, nx)`: every rollout, or those with `mask[i]`. The
+    /// selected rows of `x0` must be finite (checked before anything changes); they are
+    /// copied into `x` and their outputs into `y`.
+    pub fn reset(
+        &mut self,
+        x: &mut [f64],
+        x0: &[f64],
+        mask: Option<&[bool]>,
+        y: &mut [f64],
+    ) -> Result<(), ParamError> {
+        let (nx, ny, n) = (self.nx, self.outputs.ny(), self.lanes.len());
+        if x0.len() != n * nx {
+            return Err(ParamError::new(
+                "x0",
+                format!("{} values", x0.len()),
+                format!("shape (N = {n}, nx = {nx})"),
+            ));
+        }
+        if let Some(m) = mask {
+            if m.len() != n {
+                return Err(ParamError::new(
+                    "mask",
+                    format!("{} values", m.len()),
+                    format!("shape (N = {n},)"),
+                ));
+            }
+        }
+        let selected = |i: usize| mask.is_none_or(|m| m[i]);
+        if let Some(k) = (0..n * nx).find(|&k| selected(k / nx) && !x0[k].is_finite()) {
+            return Err(ParamError::new(
+                format!("x0[{}, {}]", k / nx, k % nx),
+                x0[k],
+                "a finite number",
+            ));
+        }
+        for (i, lane) in self.lanes.iter_mut().enumerate() {
+            if !selected(i) {
+                continue;
+            }
+            let model = &self.models[if self.models.len() == 1 { 0 } else { i }];
+            lane.integrator.reset();
+            lane.status = RolloutStatus::OK;
+            lane.step = 0;
+            lane.u.fill(0.0);
+            let xi = &mut x[i * nx..(i + 1) * nx];
+            xi.copy_from_slice(&x0[i * nx..(i + 1) * nx]);
+            self.outputs.eval(
+                model,
+                &mut lane.data,
+                xi,
+                &mut lane.out_scratch,
+                &mut y[i * ny..(i + 1) * ny],
+            );
+        }
+        Ok(())
+    }
+}
+
+/// One control period of one rollout (see [`Simulator::step`]).
+fn step_lane<M: Mechanism>(
+    model: &M,
+    cfg: &RolloutConfig,
+    outputs: &OutputSet,
+    lane: &mut Lane<M>,
+    x: &mut [f64],
+    u: &[f64],
+    y: &mut [f64],
+) {
+    if lane.status.code != StatusCode::Ok {
+        return;
+    }
+    lane.u.copy_from_slice(u);
+    if lane.u.iter().any(|v| !v.is_finite()) {
+        lane.status = RolloutStatus {
+            code: StatusCode::NonFinite,
+            step: lane.step,
+        };
+    } else {
+        let to = lane.step + cfg.control_every;
+        while lane.step < to {
+            let rhs = ModelRhs {
+                model,
+                data: &mut lane.data,
+                u: &lane.u,
+                jacobian: lane.jacobian.as_mut(),
+            };
+            if let Err(s) =
+                advance_interval(rhs, &mut lane.integrator, cfg, x, lane.step, &mut lane.scratch)
+            {
+                lane.status = s;
+                break;
+            }
+            lane.step += 1;
+        }
+    }
+    if lane.status.code == StatusCode::Ok {
+        outputs.eval(model, &mut lane.data, x, &mut lane.out_scratch, y);
+    } else {
+        y.fill(f64::NAN);
+    }
+}

@@ -1,0 +1,251 @@
+"""`fa.Simulator` (the persistent batch) against `fa.rollout` (the same engine in one call),
+bit for bit; the batched model queries against the single calls; bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import flexarm as fa
+from flexarm.controllers import OpenLoop
+from flexarm.rollout import INTEGRATORS
+
+
+def _flexible_link() -> fa.FlexibleLink:
+    return fa.FlexibleLink(1.0, 1.0, 10.0, hub_inertia=0.1, tip_mass=0.1, damping_ratio=0.02)
+
+
+def _models() -> list[fa.Model]:
+    link = _flexible_link()
+    return [
+        fa.Acrobot.gymnasium(),
+        link,
+        fa.PlanarChain(
+            [
+                fa.Link.flexible(1.0, 1.0, 10.0, modes=2, tip_mass=0.2, damping_ratio=0.01),
+                fa.Link.rigid(1.0, 0.5).passive(),
+            ]
+        ),
+        fa.FlexibleJointArm.single_link(1.0, 1.0, motor_inertia=0.1, stiffness=50.0),
+    ]
+
+
+def _stepped(sim: fa.Simulator, u: np.ndarray) -> np.ndarray:
+    """`(N, T + 1, nx)`: the initial states, then the state after each of the `T` steps."""
+    xs = [sim.state.copy()]
+    for k in range(u.shape[1]):
+        xs.append(sim.step(np.ascontiguousarray(u[:, k])).copy())
+    return np.stack(xs, axis=1)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_steps_equal_rollout_bit_for_bit(integrator: str) -> None:
+    # Per-rollout models (three acrobots of different masses) and a held input over three
+    # sample intervals per step: every recorded state of the one-call rollout equals the
+    # state after the same number of steps, to the last bit.
+    models = [fa.Acrobot.gymnasium(m2=m) for m in (1.0, 1.2, 0.8)]
+    rng = np.random.default_rng(1)
+    x0 = rng.uniform(-0.5, 0.5, (3, 4))
+    t, every = 40, 3
+    u = rng.uniform(-2.0, 2.0, (3, t, 1))
+    res = fa.rollout(models, OpenLoop(u), x0, dt=0.01, steps=t * every, control_every=every,
+                     record_every=every, integrator=integrator)  # fmt: skip
+    sim = fa.Simulator(models, x0, dt=0.01, control_every=every, integrator=integrator)
+    assert np.array_equal(_stepped(sim, u), res.x)
+    assert list(sim.status) == ["ok"] * 3
+    assert list(sim.steps_taken) == [t * every] * 3
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_every_model_kind_and_outputs_equal_rollout(index: int) -> None:
+    model = _models()[index]
+    rng = np.random.default_rng(index)
+    n, t = 2, 15
+    x0 = np.hstack([rng.uniform(-0.3, 0.3, (n, model.nq)), np.zeros((n, model.nq))])
+    u = rng.uniform(-0.5, 0.5, (n, t, model.nu))
+    names = ["tip_position", "energy", "joint:0"]
+    res = fa.rollout(model, OpenLoop(u), x0, dt=0.002, steps=t * 2, control_every=2,
+                     record_every=2, integrator="rosenbrock", outputs=names)  # fmt: skip
+    sim = fa.Simulator(model, x0, dt=0.002, control_every=2, integrator="rosenbrock",
+                       outputs=names)  # fmt: skip
+    assert sim.output_names == res.output_names
+    ys = [sim.outputs.copy()]
+    for k in range(t):
+        sim.step(np.ascontiguousarray(u[:, k]))
+        ys.append(sim.outputs.copy())
+    assert np.array_equal(sim.state, res.x_final)
+    assert np.array_equal(np.stack(ys, axis=1), res.y)
+
+
+def test_reset_in_the_middle_starts_a_fresh_rollout() -> None:
+    # After 10 steps rollouts 0 and 2 restart from new states; from there they follow the
+    # rollout that starts from those states (dopri5: its step-size memory is reset too),
+    # while rollout 1 carries on along its original trajectory.
+    model = fa.Acrobot.gymnasium()
+    rng = np.random.default_rng(7)
+    x0, x_new = rng.uniform(-0.4, 0.4, (2, 3, 4))
+    t, k0 = 25, 10
+    u = rng.uniform(-1.0, 1.0, (3, t, 1))
+    kw = dict(dt=0.02, control_every=2, integrator="dopri5")
+    sim = fa.Simulator(model, x0, **kw)
+    before = _stepped(sim, u[:, :k0])
+    mask = np.array([True, False, True])
+    sim.reset(x_new, mask=mask)
+    assert list(sim.steps_taken) == [0, 2 * k0, 0]
+    after = _stepped(sim, u[:, k0:])
+    original = fa.rollout(model, OpenLoop(u), x0, steps=2 * t, record_every=2, **kw).x
+    fresh = fa.rollout(model, OpenLoop(u[:, k0:]), x_new, steps=2 * (t - k0), record_every=2,
+                       **kw).x  # fmt: skip
+    assert np.array_equal(before, original[:, : k0 + 1])
+    assert np.array_equal(after[mask], fresh[mask])
+    assert np.array_equal(after[1], original[1, k0:])
+
+
+def test_large_batches_run_in_parallel_with_the_same_bits() -> None:
+    # N * control_every * nx = 1100 * 4 * 4 is above the threshold where the interpreter is
+    # released and the rollouts are spread over threads: the same bits as one thread and as
+    # the one-call rollout.
+    model = fa.Acrobot.gymnasium()
+    rng = np.random.default_rng(3)
+    n, t = 1100, 4
+    x0 = rng.uniform(-1.0, 1.0, (n, 4))
+    u = rng.uniform(-1.0, 1.0, (n, t, 1))
+    res = fa.rollout(model, OpenLoop(u), x0, dt=0.01, steps=4 * t, control_every=4,
+                     record_every=0)  # fmt: skip
+    finals = []
+    for threads in (1, 2):
+        sim = fa.Simulator(model, x0, dt=0.01, control_every=4, threads=threads)
+        for k in range(t):
+            sim.step(np.ascontiguousarray(u[:, k]))
+        finals.append(sim.state.copy())
+    assert np.array_equal(finals[0], res.x_final)
+    assert np.array_equal(finals[1], res.x_final)
+
+
+def test_status_as_rollout_and_reset_revives() -> None:
+    # A state bound that the fast rollout crosses: it stops as `fa.rollout` stops it (same
+    # status, same sample index, same last good state, NaN outputs) while the others go on;
+    # a NaN input stops its rollout before any integration; a reset revives both.
+    model = fa.Acrobot.gymnasium()
+    x0 = np.array([[0.1, 0.0, 0.0, 0.0], [0.1, 0.0, 8.0, 0.0], [0.2, 0.0, 0.0, 0.0]])
+    u = np.zeros((3, 30, 1))
+    u[1] = 100.0
+    res = fa.rollout(model, OpenLoop(u), x0, dt=0.01, steps=30, record_every=0, state_bound=9.0)
+    assert res.status[1] == "diverged" and 0 < res.fail_step[1] < 30
+    sim = fa.Simulator(model, x0, dt=0.01, state_bound=9.0, outputs=["joint"])
+    for k in range(29):
+        sim.step(np.ascontiguousarray(u[:, k]))
+    bad = np.ascontiguousarray(u[:, 29])
+    bad[2, 0] = np.nan
+    before = sim.state[2].copy()
+    sim.step(bad)
+    assert list(sim.status[:2]) == list(res.status[:2])
+    assert sim.fail_step[1] == res.fail_step[1] and res.status[1] == "diverged"
+    assert np.array_equal(sim.state[:2], res.x_final[:2])
+    assert np.isnan(sim.outputs[1]).all() and not np.isnan(sim.outputs[0]).any()
+    assert sim.status[2] == "non_finite" and sim.fail_step[2] == 29
+    assert np.array_equal(sim.state[2], before)
+    sim.reset(x0)
+    assert list(sim.status) == ["ok"] * 3 and np.array_equal(sim.state, x0)
+
+
+def test_state_is_a_read_only_live_view_and_out_copies() -> None:
+    model = fa.Acrobot.gymnasium()
+    sim = fa.Simulator(model, np.zeros(4), n=2, dt=0.01)
+    view = sim.state
+    returned = sim.step(np.ones((2, 1)))
+    assert np.shares_memory(view, returned) and np.array_equal(view, returned)
+    with pytest.raises(ValueError, match="read-only"):
+        view[0, 0] = 1.0
+    out = np.empty((2, 4))
+    assert sim.step(np.ones((2, 1)), out) is out
+    assert np.array_equal(out, sim.state) and not np.shares_memory(out, view)
+    # `u` that is not float64 C-contiguous is converted once (same result as the fast path).
+    a = fa.Simulator(model, np.zeros(4), n=2, dt=0.01)
+    b = fa.Simulator(model, np.zeros(4), n=2, dt=0.01)
+    a.step(np.array([[0.5], [-0.5]]))
+    b.step([0.5, -0.5])
+    assert np.array_equal(a.state, b.state)
+
+
+def test_bad_input_names_the_argument() -> None:
+    model = fa.Acrobot.gymnasium()
+    sim = fa.Simulator(model, np.zeros((3, 4)), dt=0.01)
+    with pytest.raises(ValueError, match=r"u must have shape \(3, 1\), got \[2, 1\]"):
+        sim.step(np.zeros((2, 1)))
+    with pytest.raises(TypeError, match="u: cannot convert"):
+        sim.step("fast")
+    with pytest.raises(ValueError, match=r"x0\[1, 2\] = NaN is invalid"):
+        sim.reset(np.array([[0, 0, 0, 0], [0, 0, np.nan, 0], [0, 0, 0, 0.0]]))
+    # A NaN in a row the mask leaves alone is not looked at.
+    sim.reset(np.array([[0, 0, 0, 0], [0, 0, np.nan, 0], [0, 0, 0, 0.0]]),
+              mask=np.array([True, False, True]))  # fmt: skip
+    with pytest.raises(ValueError, match=r"mask must have shape \(3,\)"):
+        sim.reset(np.zeros(4), mask=np.array([True, False]))
+    with pytest.raises(ValueError, match=r"out must have shape \(3, 4\)"):
+        sim.step(np.zeros((3, 1)), np.empty((2, 4)))
+    with pytest.raises(ValueError, match=r"x0\[0, 1\] = inf is invalid"):
+        fa.Simulator(model, np.array([0.0, np.inf, 0, 0]), dt=0.01)
+    with pytest.raises(ValueError, match="dt"):
+        fa.Simulator(model, np.zeros(4), dt=-1.0)
+    with pytest.raises(ValueError, match="integrator"):
+        fa.Simulator(model, np.zeros(4), dt=0.01, integrator="rk5")
+    with pytest.raises(ValueError, match=r"outputs\[0\]"):
+        fa.Simulator(model, np.zeros(4), dt=0.01, outputs=["tip"])
+    with pytest.raises(ValueError, match="models"):
+        fa.Simulator([model, model], np.zeros((3, 4)), dt=0.01)
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_batched_queries_equal_single_calls(index: int) -> None:
+    model = _models()[index]
+    rng = np.random.default_rng(10 + index)
+    n, nq = 5, model.nq
+    x = rng.uniform(-0.6, 0.6, (n, 2 * nq))
+    u = rng.uniform(-1.0, 1.0, (n, model.nu))
+    q, qd = x[:, :nq], x[:, nq:]
+    fd = model.forward_dynamics_batch(x, u)
+    mm = model.mass_matrix_batch(q)
+    bi = model.bias_batch(q, qd)
+    bm = model.input_matrix_batch(q)
+    en = model.energy_batch(x)
+    tip = model.output_batch(x, "tip_position")
+    joint0 = model.output_batch(x, "joint:0")
+    a, b = model.linearization_batch(x, u)
+    for i in range(n):
+        assert np.array_equal(fd[i], model.forward_dynamics(x[i], u[i]))
+        assert np.array_equal(mm[i], model.mass_matrix(q[i]))
+        assert np.array_equal(bi[i], model.bias(q[i], qd[i]))
+        assert np.array_equal(bm[i], model.input_matrix(q[i]))
+        assert np.array_equal(en[i], np.array(model.energy(x[i])))
+        assert np.array_equal(tip[i], model.output(x[i], "tip_position"))
+        assert np.array_equal(joint0[i], model.output(x[i], "joint:0"))
+        ai, bi_ = model.linearization(x[i], u[i])
+        assert np.array_equal(a[i], ai) and np.array_equal(b[i], bi_)
+    with pytest.raises(ValueError, match=r"x\[1, 0\] = nan is not finite"):
+        bad = x.copy()
+        bad[1, 0] = np.nan
+        model.forward_dynamics_batch(bad, u)
+    with pytest.raises(ValueError, match=r"u must have shape \(5, "):
+        model.forward_dynamics_batch(x, u[:2])
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda m, x: m.mass_matrix(x[:2]), r"q\[1\] = nan is not finite"),
+        (lambda m, x: m.bias(x[:2], x[2:]), r"q\[1\] = nan is not finite"),
+        (lambda m, x: m.input_matrix(x[:2]), r"q\[1\] = nan is not finite"),
+        (lambda m, x: m.energy(x), r"x\[1\] = nan is not finite"),
+        (lambda m, x: m.output(x, "tip_position"), r"x\[1\] = nan is not finite"),
+        (lambda m, x: m.output_jacobian(x, "tip_position"), r"x\[1\] = nan is not finite"),
+        (lambda m, x: m.forward_dynamics(x, np.zeros(1)), r"x\[1\] = nan is not finite"),
+        (lambda m, x: m.native.forward_dynamics(x, np.zeros(1)), r"x\[1\] = nan is not finite"),
+        (lambda m, x: m.bias(np.zeros(2), np.array([0.0, np.inf])), r"qd\[1\] = inf is not"),
+    ],
+)
+def test_model_queries_refuse_non_finite_states(call, message) -> None:  # type: ignore[no-untyped-def]
+    model = fa.Acrobot.gymnasium()
+    x = np.array([0.1, np.nan, 0.0, 0.0])
+    with pytest.raises(ValueError, match=message):
+        call(model, x)
