@@ -3,13 +3,14 @@
 `SimVectorEnv` run it on one `flexarm.Simulator` (one rollout, or `num_envs` stepped in one
 native call).
 
-Conventions shared by every task (gymnasium's): observations float32, actions float32 `Box`
-of the torque limits (N m); an action outside the box is saturated to it (the motor's limit;
-gymnasium leaves out-of-space actions to the environment, its MuJoCo environments clip too),
-a non-finite or wrongly shaped action is a `ParameterError`. Episodes end by truncation
+Conventions shared by every task (gymnasium's): observations float32; actions float32 in the
+normalised `Box(-1, 1, (nu,))`, the torque being `action * u_max` (N m); an action outside
+the box is saturated to it (the motor's limit; gymnasium leaves out-of-space actions to the
+environment, its MuJoCo environments clip too); a non-finite or wrongly shaped action is a
+`ParameterError`. Episodes end by truncation
 (`TimeLimit` for the single environment, built in for the vector environment) or by
 termination when the engine stops the rollout (a state beyond `state_bound`, a numerical
-failure), with `info["status"]` naming why. Seeds: environment `i` of a vector reset with
+failure), with `info["status"]` naming why (single environment). Seeds: environment `i` of a vector reset with
 `seed=s` draws its initial states from `np_random(s + i)`, as gymnasium's `SyncVectorEnv`
 seeds its copies, so a vector environment's copy `i` replays the single environment seeded
 `s + i` exactly.
@@ -41,6 +42,8 @@ class Task:
     control_every: int
     integrator: str = "rk4"
     outputs: tuple[str, ...] = ()
+    #: A state component beyond this ends the episode (terminated, `info["status"]`).
+    state_bound: float = 1e6
     u_max: np.ndarray
     max_episode_steps: int
     #: Per-episode parameters drawn at reset (a target, ...), `(n_params,)` per environment.
@@ -76,7 +79,7 @@ def _torques(task: Task, actions: Any, n: int, shape: tuple[int, ...]) -> np.nda
     if bad.any():
         i, j = (int(v) for v in np.argwhere(bad)[0])
         raise ParameterError(f"action[{i}, {j}] = {a[i, j]} is not finite")
-    return np.ascontiguousarray(np.clip(a, -task.u_max, task.u_max))
+    return np.ascontiguousarray(np.clip(a, -1.0, 1.0) * task.u_max)
 
 
 class _Runner:
@@ -88,7 +91,7 @@ class _Runner:
         self.sim = Simulator(
             task.model, np.zeros(task.model.nx), n=n, dt=task.dt,
             control_every=task.control_every, integrator=task.integrator,
-            outputs=task.outputs, threads=threads,
+            outputs=task.outputs, threads=threads, state_bound=task.state_bound,
         )  # fmt: skip
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.params = np.zeros((n, task.n_params))
@@ -127,7 +130,7 @@ class SimEnv(gym.Env[np.ndarray, np.ndarray]):
         self.task = task
         self.observation_space = task.observation_space
         nu = task.model.nu
-        self.action_space = spaces.Box(-task.u_max, task.u_max, (nu,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (nu,), dtype=np.float32)
         self._run = _Runner(task, 1, threads=1)
         self._ready = False
         self.metadata = {**self.metadata, "render_fps": round(1.0 / (task.dt * task.control_every))}
@@ -193,7 +196,7 @@ class SimVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.max_episode_steps = max_episode_steps or task.max_episode_steps
         nu = task.model.nu
         self.single_observation_space = task.observation_space
-        self.single_action_space = spaces.Box(-task.u_max, task.u_max, (nu,), dtype=np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (nu,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._run = _Runner(task, num_envs, threads)

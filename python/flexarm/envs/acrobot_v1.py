@@ -22,12 +22,12 @@ episode).
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.classic_control import utils as classic_control_utils
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -51,7 +51,8 @@ def _sq(x: np.ndarray) -> np.ndarray:
     """`x**2` as gymnasium's scalar `np.float64 ** 2` computes it: the C library's `pow`,
     which is not always the correctly rounded `x * x` that numpy's array power gives (about 1
     in 1000 values differ in the last bit)."""
-    return np.fromiter((math.pow(v, 2) for v in x.tolist()), dtype=np.float64, count=x.size)
+    # Python floats' `**` is the C library's `pow`, like numpy's scalar power.
+    return (x.astype(object) ** 2).astype(np.float64)
 
 
 def _dsdt(theta1: Any, theta2: Any, dtheta1: Any, dtheta2: Any, a: Any) -> tuple[Any, ...]:
@@ -129,7 +130,7 @@ def observe(s: np.ndarray) -> np.ndarray:
 
 
 def _reset_bounds(options: dict[str, Any] | None) -> tuple[float, float]:
-    low, high = gym.utils.maybe_parse_reset_bounds(options, -0.1, 0.1)
+    low, high = classic_control_utils.maybe_parse_reset_bounds(options, -0.1, 0.1)
     return low, high
 
 

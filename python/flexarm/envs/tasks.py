@@ -41,7 +41,7 @@ class SwingUp(Task):
         self.model = model
         self.dt = 0.01
         self.control_every = 5
-        self.u_max = np.full(model.nu, float(u_max), dtype=np.float32)
+        self.u_max = np.full(model.nu, float(u_max))
         self.max_episode_steps = max_episode_steps
         self.effort = effort
         self.start_noise = start_noise
@@ -101,7 +101,7 @@ class TipPositioning(Task):
         self.model = model if model is not None else FlexibleLink.classic()
         self.dt = 0.001
         self.control_every = 20
-        self.u_max = np.full(1, float(u_max), dtype=np.float32)
+        self.u_max = np.full(1, float(u_max))
         self.r_max = float(r_max)
         self.max_episode_steps = max_episode_steps
         self.effort = effort
