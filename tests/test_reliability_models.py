@@ -132,10 +132,13 @@ def test_nan_state_is_named() -> None:
         link.forward_dynamics(np.zeros(8), [np.inf])
     with pytest.raises(ValueError, match=r"x0\[0, 2\] = nan is not finite"):
         fa.rollout(link, C.ZeroInput(), x, dt=1e-3, steps=5)
-    # Pure evaluations propagate NaN (the recorded tail of a failed rollout is NaN and
-    # energies of it are NaN, not an error).
-    assert math.isnan(link.energy(x)[1])
-    assert np.isnan(link.mass_matrix(x[:4])).any()
+    # Issue 13 item 8: the other model queries refuse a non-finite state the same way (they
+    # used to propagate NaN); the energies of a failed rollout's NaN tail are the recorded
+    # outputs (`outputs=["energy"]`, NaN there: tests/test_rollout_outputs.py).
+    with pytest.raises(ValueError, match=r"x\[2\] = nan is not finite"):
+        link.energy(x)
+    with pytest.raises(ValueError, match=r"q\[2\] = nan is not finite"):
+        link.mass_matrix(x[:4])
 
 
 def test_nan_during_a_flexible_rollout_is_flagged_at_its_step() -> None:

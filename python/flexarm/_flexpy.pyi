@@ -23,6 +23,7 @@ __all__ = [
     "Controller",
     "Reference",
     "Shaper",
+    "Simulator",
     "SwitchCondition",
     "model_kinds",
     "schema",
@@ -80,6 +81,20 @@ class Model:
         """Exact `(A (nx, nx), B (nx, nu))`."""
     def output_jacobian(self, x: npt.ArrayLike, name: str) -> _F64:
         """Exact `C (ny, nx)`."""
+    def forward_dynamics_batch(self, x: npt.ArrayLike, u: npt.ArrayLike) -> _F64:
+        """`xdot` of every row: `x (N, nx)`, `u (N, nu)` -> `(N, nx)`."""
+    def mass_matrix_batch(self, q: npt.ArrayLike) -> _F64:
+        """`M(q_i)` of every row of `q (N, nq)` -> `(N, nq, nq)`."""
+    def input_matrix_batch(self, q: npt.ArrayLike) -> _F64:
+        """`B(q_i)` of every row of `q (N, nq)` -> `(N, nq, nu)`."""
+    def bias_batch(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> _F64:
+        """`h(q_i, qdot_i)` of every row -> `(N, nq)`."""
+    def energy_batch(self, x: npt.ArrayLike) -> _F64:
+        """`(kinetic, potential)` of every row of `x (N, nx)` -> `(N, 2)` (J)."""
+    def output_batch(self, x: npt.ArrayLike, name: str) -> _F64:
+        """Output `name` of every row of `x (N, nx)` -> `(N, ny)`."""
+    def linearization_batch(self, x: npt.ArrayLike, u: npt.ArrayLike) -> tuple[_F64, _F64]:
+        """Exact `(A (N, nx, nx), B (N, nx, nu))` of every row."""
     def deformed_shape(self, q: npt.ArrayLike, k: int) -> _F64:
         """`(n_links, k, 2)` points of the deformed links (m)."""
     def modal_info(self) -> list[dict[str, Any]]:
@@ -87,6 +102,57 @@ class Model:
         `damping_ratio`."""
     def modal_parts(self, link: int) -> dict[str, Any]:
         """The `ModalParts` fields of one flexible link."""
+
+@final
+class Simulator:
+    """`N` persistent rollouts stepped one control period per call (`flexarm.Simulator`)."""
+
+    def __new__(
+        cls,
+        models: Sequence[Model],
+        x0: npt.ArrayLike,
+        *,
+        dt: float,
+        control_every: int = 1,
+        integrator: str = "rk4",
+        rtol: float = 1e-8,
+        atol: float = 1e-10,
+        state_bound: float = 1e6,
+        threads: int | None = None,
+        outputs: Sequence[str] = ...,
+    ) -> Simulator: ...
+    def step(self, u: npt.ArrayLike, out: _F64 | None = None) -> _F64:
+        """Advances by one control period under `u (N, nu)`; the states `(N, nx)`."""
+    def reset(self, x0: npt.ArrayLike, mask: Sequence[bool] | None = None) -> None:
+        """Starts all rollouts (or the masked ones) afresh from `x0 (N, nx)`."""
+    def copy_state_into(self, out: _F64) -> None:
+        """Copies the states into `out (N, nx)`."""
+    @property
+    def state(self) -> _F64:
+        """`(N, nx)` read-only live view."""
+    @property
+    def outputs(self) -> _F64:
+        """`(N, ny)` read-only live view."""
+    @property
+    def output_names(self) -> list[str]: ...
+    @property
+    def status(self) -> npt.NDArray[np.uint8]: ...
+    @property
+    def fail_step(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def steps_taken(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def n(self) -> int: ...
+    @property
+    def nx(self) -> int: ...
+    @property
+    def nu(self) -> int: ...
+    @property
+    def ny(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def control_every(self) -> int: ...
 
 @final
 class Controller:

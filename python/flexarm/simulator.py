@@ -72,7 +72,9 @@ class Simulator:
             count = len(natives) if n is None else positive_int(n, "n")
             x0 = np.repeat(x0[None, :], count, axis=0)
         if not isinstance(integrator, str) or integrator not in INTEGRATORS:
-            raise ValueError(f"integrator = {integrator!r} is unknown: expected one of {INTEGRATORS}")
+            raise ValueError(
+                f"integrator = {integrator!r} is unknown: expected one of {INTEGRATORS}"
+            )
         if isinstance(outputs, str):
             outputs = [outputs]
         self._sim = _flexpy.Simulator(

@@ -88,7 +88,9 @@ def test_partial_reset_with_reset_mask_matches_gymnasium() -> None:
     a = ours.reset(seed=[11, 12, 13, 14], options={"reset_mask": mask.copy()})
     b = theirs.reset(seed=[11, 12, 13, 14], options={"reset_mask": mask.copy()})
     assert np.array_equal(a[0], b[0])
-    assert np.array_equal(ours.step(np.array([0, 1, 2, 0]))[0], theirs.step(np.array([0, 1, 2, 0]))[0])
+    assert np.array_equal(
+        ours.step(np.array([0, 1, 2, 0]))[0], theirs.step(np.array([0, 1, 2, 0]))[0]
+    )
 
 
 def test_engine_acrobot_is_the_same_physics_to_rounding() -> None:

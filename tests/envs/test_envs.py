@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 gym = pytest.importorskip("gymnasium")
+from gymnasium.error import ResetNeeded  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
 import flexarm as fa  # noqa: E402
 import flexarm.envs  # noqa: E402,F401  (registers the ids)
 from flexarm.envs import SimEnv, SwingUp  # noqa: E402
-from gymnasium.error import ResetNeeded  # noqa: E402
-from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 CONTINUOUS = [
     "flexarm/AcrobotSwingUp-v0",
@@ -23,7 +24,10 @@ CONTINUOUS = [
     "flexarm/FlexibleLinkTipSensor-v0",
 ]
 # The only recommendations the checker makes: velocities and positions are unbounded.
-ALLOWED = ("observation space minimum value is -infinity", "observation space maximum value is infinity")
+ALLOWED = (
+    "observation space minimum value is -infinity",
+    "observation space maximum value is infinity",
+)
 
 
 @pytest.mark.parametrize("env_id", [*CONTINUOUS, "flexarm/Acrobot-v1"])

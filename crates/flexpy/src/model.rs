@@ -117,12 +117,18 @@ fn require_finite(values: &[f64], name: &str, width: Option<usize>) -> PyResult<
         None => Ok(()),
         Some(i) => {
             let v = values[i];
-            let shown = if v.is_nan() { "nan".to_string() } else { v.to_string() };
+            let shown = if v.is_nan() {
+                "nan".to_string()
+            } else {
+                v.to_string()
+            };
             let index = match width {
                 Some(w) => format!("{}, {}", i / w, i % w),
                 None => i.to_string(),
             };
-            Err(value_error(format!("{name}[{index}] = {shown} is not finite")))
+            Err(value_error(format!(
+                "{name}[{index}] = {shown} is not finite"
+            )))
         }
     }
 }

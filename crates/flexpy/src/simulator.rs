@@ -46,7 +46,10 @@ macro_rules! sim_dispatch {
 }
 
 /// The per-rollout models of one concrete type (a mix of kinds is a `TypeError`).
-fn typed<M: Clone>(models: &[Arc<AnyModel>], pick: impl Fn(&AnyModel) -> Option<&M>) -> PyResult<Vec<M>> {
+fn typed<M: Clone>(
+    models: &[Arc<AnyModel>],
+    pick: impl Fn(&AnyModel) -> Option<&M>,
+) -> PyResult<Vec<M>> {
     models
         .iter()
         .map(|m| {
@@ -284,9 +287,7 @@ impl Simulator {
         let mut ys = self.outputs.bind(py).readwrite();
         let (xs, ys) = (xs.as_slice_mut()?, ys.as_slice_mut()?);
         let core = &mut self.inner;
-        guard(|| {
-            sim_dispatch!(core, s => s.reset(xs, &x0, mask.as_deref(), ys)).map_err(param_err)
-        })
+        guard(|| sim_dispatch!(core, s => s.reset(xs, &x0, mask.as_deref(), ys)).map_err(param_err))
     }
 
     /// `(N, nx)` current states: a read-only view, updated in place by `step` and `reset`.
@@ -305,7 +306,9 @@ impl Simulator {
                 out.shape()
             )));
         }
-        let mut o = out.try_readwrite().map_err(|e| value_error(format!("out: {e}")))?;
+        let mut o = out
+            .try_readwrite()
+            .map_err(|e| value_error(format!("out: {e}")))?;
         let o = o
             .as_slice_mut()
             .map_err(|e| value_error(format!("out: {e}")))?;

@@ -2,13 +2,15 @@
 `pip install flexarm[envs]`). Importing the package registers them under the `flexarm/`
 namespace:
 
-| id | what | single | vector |
-|---|---|---|---|
-| `flexarm/Acrobot-v1` | gymnasium's `Acrobot-v1`, bit for bit | `AcrobotV1Env` | `AcrobotV1VectorEnv` |
-| `flexarm/AcrobotSwingUp-v0` | acrobot swing-up and balance, torque <= 4 N m | `AcrobotSwingUpEnv` | `AcrobotSwingUpVectorEnv` |
-| `flexarm/PendubotSwingUp-v0` | the same links actuated at the shoulder | `PendubotSwingUpEnv` | `PendubotSwingUpVectorEnv` |
-| `flexarm/FlexibleLinkTip-v0` | flexible link tip positioning, hub sensors only | `FlexibleLinkTipEnv` | `FlexibleLinkTipVectorEnv` |
-| `flexarm/FlexibleLinkTipSensor-v0` | the same with a tip-deflection sensor | `FlexibleLinkTipEnv(tip_sensor=True)` | `FlexibleLinkTipVectorEnv(tip_sensor=True)` |
+- `flexarm/Acrobot-v1`: gymnasium's `Acrobot-v1`, bit for bit (`AcrobotV1Env`,
+  `AcrobotV1VectorEnv`);
+- `flexarm/AcrobotSwingUp-v0`: acrobot swing-up and balance, elbow torque at most 4 N m
+  (`AcrobotSwingUpEnv`, `AcrobotSwingUpVectorEnv`);
+- `flexarm/PendubotSwingUp-v0`: the same links actuated at the shoulder
+  (`PendubotSwingUpEnv`, `PendubotSwingUpVectorEnv`);
+- `flexarm/FlexibleLinkTip-v0`: flexible-link tip positioning with hub sensors only
+  (`FlexibleLinkTipEnv`, `FlexibleLinkTipVectorEnv`);
+- `flexarm/FlexibleLinkTipSensor-v0`: the same with a tip-deflection sensor (`tip_sensor=True`).
 
 ```python
 import gymnasium as gym
@@ -43,8 +45,13 @@ class AcrobotSwingUpEnv(SimEnv):
 class AcrobotSwingUpVectorEnv(SimVectorEnv):
     """`num_envs` acrobot swing-ups in one simulator."""
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None,
-                 max_episode_steps: int | None = None, threads: int | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        threads: int | None = None,
+    ) -> None:
         super().__init__(acrobot_swing_up(), num_envs, render_mode, max_episode_steps, threads)
 
 
@@ -58,8 +65,13 @@ class PendubotSwingUpEnv(SimEnv):
 class PendubotSwingUpVectorEnv(SimVectorEnv):
     """`num_envs` pendubot swing-ups in one simulator."""
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None,
-                 max_episode_steps: int | None = None, threads: int | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        threads: int | None = None,
+    ) -> None:
         super().__init__(pendubot_swing_up(), num_envs, render_mode, max_episode_steps, threads)
 
 
@@ -74,9 +86,14 @@ class FlexibleLinkTipEnv(SimEnv):
 class FlexibleLinkTipVectorEnv(SimVectorEnv):
     """`num_envs` flexible-link tip positionings in one simulator."""
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None,
-                 max_episode_steps: int | None = None, threads: int | None = None,
-                 tip_sensor: bool = False) -> None:  # fmt: skip
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        threads: int | None = None,
+        tip_sensor: bool = False,
+    ) -> None:
         super().__init__(
             TipPositioning(tip_sensor=tip_sensor), num_envs, render_mode, max_episode_steps, threads
         )

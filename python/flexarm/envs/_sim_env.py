@@ -7,13 +7,12 @@ Conventions shared by every task (gymnasium's): observations float32; actions fl
 normalised `Box(-1, 1, (nu,))`, the torque being `action * u_max` (N m); an action outside
 the box is saturated to it (the motor's limit; gymnasium leaves out-of-space actions to the
 environment, its MuJoCo environments clip too); a non-finite or wrongly shaped action is a
-`ParameterError`. Episodes end by truncation
-(`TimeLimit` for the single environment, built in for the vector environment) or by
-termination when the engine stops the rollout (a state beyond `state_bound`, a numerical
-failure), with `info["status"]` naming why (single environment). Seeds: environment `i` of a vector reset with
-`seed=s` draws its initial states from `np_random(s + i)`, as gymnasium's `SyncVectorEnv`
-seeds its copies, so a vector environment's copy `i` replays the single environment seeded
-`s + i` exactly.
+`ParameterError`. Episodes end by truncation (`TimeLimit` for the single environment, built
+in for the vector environment) or by termination when the engine stops the rollout (a state
+beyond `state_bound`, a numerical failure; the single environment names why in
+`info["status"]`). Seeds: environment `i` of a vector reset with `seed=s` draws its initial
+states from `np_random(s + i)`, as gymnasium's `SyncVectorEnv` seeds its copies, so a vector
+environment's copy `i` replays the single environment seeded `s + i` exactly.
 """
 
 from __future__ import annotations
@@ -58,9 +57,7 @@ class Task:
         """`(n, obs)` float32 observations from the states, outputs and episode parameters."""
         raise NotImplementedError
 
-    def reward(
-        self, x: np.ndarray, y: np.ndarray, u: np.ndarray, params: np.ndarray
-    ) -> np.ndarray:
+    def reward(self, x: np.ndarray, y: np.ndarray, u: np.ndarray, params: np.ndarray) -> np.ndarray:
         """`(n,)` rewards of the period that ended at `x` under `u (n, nu)`."""
         raise NotImplementedError
 
@@ -125,7 +122,9 @@ class SimEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(self, task: Task, render_mode: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
-            raise ParameterError(f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'")
+            raise ParameterError(
+                f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'"
+            )
         self.render_mode = render_mode
         self.task = task
         self.observation_space = task.observation_space
@@ -189,7 +188,9 @@ class SimVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ParameterError(f"num_envs = {num_envs!r} is invalid: expected an integer >= 1")
         if render_mode not in (None, "rgb_array"):
-            raise ParameterError(f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'")
+            raise ParameterError(
+                f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'"
+            )
         self.task = task
         self.num_envs = num_envs
         self.render_mode = render_mode

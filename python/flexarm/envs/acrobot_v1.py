@@ -170,7 +170,9 @@ class AcrobotV1Env(gym.Env[np.ndarray, np.int64]):
 
     def __init__(self, render_mode: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
-            raise ParameterError(f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'")
+            raise ParameterError(
+                f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'"
+            )
         self.render_mode = render_mode
         self.observation_space = OBSERVATION_SPACE
         self.action_space = spaces.Discrete(3)
@@ -221,7 +223,9 @@ class AcrobotV1VectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ParameterError(f"num_envs = {num_envs!r} is invalid: expected an integer >= 1")
         if render_mode not in (None, "rgb_array"):
-            raise ParameterError(f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'")
+            raise ParameterError(
+                f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'"
+            )
         self.num_envs = num_envs
         self.render_mode = render_mode
         self.max_episode_steps = max_episode_steps

@@ -64,9 +64,7 @@ class SwingUp(Task):
         """`(n,)` tip height above the shoulder (m)."""
         return -self.l1 * np.cos(x[:, 0]) - self.l2 * np.cos(x[:, 0] + x[:, 1])
 
-    def reward(
-        self, x: np.ndarray, y: np.ndarray, u: np.ndarray, params: np.ndarray
-    ) -> np.ndarray:
+    def reward(self, x: np.ndarray, y: np.ndarray, u: np.ndarray, params: np.ndarray) -> np.ndarray:
         effort = np.sum((u / self.u_max) ** 2, axis=1)
         return self.height(x) / (self.l1 + self.l2) - self.effort * effort
 
@@ -123,9 +121,7 @@ class TipPositioning(Task):
             cols.append(y[:, 0] - y[:, 1])
         return np.stack(cols, axis=1).astype(np.float32)
 
-    def reward(
-        self, x: np.ndarray, y: np.ndarray, u: np.ndarray, params: np.ndarray
-    ) -> np.ndarray:
+    def reward(self, x: np.ndarray, y: np.ndarray, u: np.ndarray, params: np.ndarray) -> np.ndarray:
         error = (y[:, 0] - params[:, 0]) / self.r_max
         deflection = y[:, 0] - y[:, 1]
         effort = np.sum((u / self.u_max) ** 2, axis=1)

@@ -69,12 +69,16 @@ class Model:
 
     # Dynamics ----------------------------------------------------------------------------
     def _q(self, q: Any, name: str = "q") -> np.ndarray:
+        if _is_f64_vector(q, self.nq):
+            return q  # the engine reads it as it is (and checks it is finite)
         arr = as_float_array(q, name, ndim=1)
         if arr.shape != (self.nq,):
             raise ValueError(f"{name} must have shape ({self.nq},), got {arr.shape}")
         return arr
 
     def _x(self, x: Any) -> np.ndarray:
+        if _is_f64_vector(x, self.nx):
+            return x
         arr = as_float_array(x, "x", ndim=1)
         if arr.shape != (self.nx,):
             raise ValueError(f"x must have shape ({self.nx},), got {arr.shape}")
@@ -150,6 +154,8 @@ class Model:
 
     def linearization(self, x: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Exact `(A (nx, nx), B (nx, nu))` of `xdot = f(x, u)` (forward-mode dual numbers)."""
+        if _is_f64_vector(x, self.nx) and _is_f64_vector(u, self.nu):
+            return self._native.linearization(x, u)
         u = np.zeros(self.nu) if u is None else u
         return self._native.linearization(self._finite_x(x), self._finite_u(u))
 

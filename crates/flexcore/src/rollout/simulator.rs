@@ -38,6 +38,9 @@ struct Lane<M: Mechanism> {
     step: usize,
 }
 
+/// `(i, ((lane i, its state row), its output row))`, as the step's iterators yield them.
+type LaneRows<'a, M> = (usize, ((&'a mut Lane<M>, &'a mut [f64]), &'a mut [f64]));
+
 /// `N` rollouts of one model type (one shared model or one per rollout), advanced by
 /// [`step`](Self::step) one control period (`cfg.control_every` sample intervals of `cfg.dt`)
 /// at a time under inputs held over the period (zero-order hold).
@@ -163,9 +166,17 @@ impl<M: Mechanism> Simulator<M> {
             (y, ny)
         };
         let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
-        let work = |(i, ((lane, xi), yi)): (usize, ((&mut Lane<M>, &mut [f64]), &mut [f64]))| {
+        let work = |(i, ((lane, xi), yi)): LaneRows<'_, M>| {
             let model = &models[if models.len() == 1 { 0 } else { i }];
-            step_lane(model, cfg, outputs, lane, xi, &u[i * nu..(i + 1) * nu], &mut yi[..ny]);
+            step_lane(
+                model,
+                cfg,
+                outputs,
+                lane,
+                xi,
+                &u[i * nu..(i + 1) * nu],
+                &mut yi[..ny],
+            );
         };
         if parallel {
             self.lanes
@@ -270,9 +281,14 @@ fn step_lane<M: Mechanism>(
                 u: &lane.u,
                 jacobian: lane.jacobian.as_mut(),
             };
-            if let Err(s) =
-                advance_interval(rhs, &mut lane.integrator, cfg, x, lane.step, &mut lane.scratch)
-            {
+            if let Err(s) = advance_interval(
+                rhs,
+                &mut lane.integrator,
+                cfg,
+                x,
+                lane.step,
+                &mut lane.scratch,
+            ) {
                 lane.status = s;
                 break;
             }

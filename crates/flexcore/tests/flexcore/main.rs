@@ -22,4 +22,5 @@ mod flexible_joint;
 mod flexible_link;
 mod lanes;
 mod planar_chain;
+mod simulator;
 mod two_link;

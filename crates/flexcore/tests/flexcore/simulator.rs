@@ -1,0 +1,91 @@
+//! The persistent [`Simulator`]: a step allocates nothing once it is built (every integrator,
+//! with outputs), and `T` steps equal [`run_batch`] with the same open-loop inputs bit for bit
+//! (the Python tests compare it with `fa.rollout` more widely).
+
+use flexcore::beam::{BoundaryCondition, UniformBeam};
+use flexcore::control::OpenLoop;
+use flexcore::integrate::{DopriOptions, IntegratorKind};
+use flexcore::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
+use flexcore::rollout::{
+    run_batch, BatchOutput, OutputSet, RolloutConfig, RolloutStatus, Simulator,
+};
+use flexcore::Mechanism;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::Arc;
+
+use crate::support::allocations;
+
+fn link() -> FlexibleLink {
+    let md = UniformBeam::new(1.0, 1.0, 10.0)
+        .unwrap()
+        .modal_data(2, BoundaryCondition::ClampedFree, 0.02)
+        .unwrap();
+    let params = FlexibleLinkParams {
+        hub_inertia: 0.1,
+        tip_mass: 0.1,
+        ..Default::default()
+    };
+    FlexibleLink::new(md, params).unwrap()
+}
+
+const KINDS: [IntegratorKind; 5] = [
+    IntegratorKind::Euler,
+    IntegratorKind::SemiImplicitEuler,
+    IntegratorKind::Rk4,
+    IntegratorKind::DormandPrince(DopriOptions {
+        rtol: 1e-8,
+        atol: 1e-10,
+        max_steps: 100_000,
+    }),
+    IntegratorKind::Rosenbrock,
+];
+
+#[test]
+fn a_step_allocates_nothing_and_equals_the_batch_engine() {
+    let model = link();
+    let (n, nx, t, every) = (3, model.nx(), 12, 4);
+    let x0: Vec<f64> = (0..n * nx).map(|i| 0.05 * (i % 5) as f64 - 0.1).collect();
+    let u: Vec<f64> = (0..n * t).map(|k| (k as f64 * 0.7).sin()).collect();
+    for kind in KINDS {
+        let mut cfg = RolloutConfig::new(0.002, t * every, kind);
+        cfg.control_every = every;
+        cfg.record_every = 0;
+        let models = vec![model.clone()];
+        let outputs = OutputSet::new(&["tip_position", "energy"], &models).unwrap();
+        let ny = outputs.ny();
+        let mut sim = Simulator::new(models.clone(), 1, &x0, cfg, outputs).unwrap();
+        let (mut x, mut y) = (vec![0.0; n * nx], vec![0.0; n * ny]);
+        sim.reset(&mut x, &x0, None, &mut y).unwrap();
+        let mut u_k = vec![0.0; n];
+        let before = allocations();
+        for k in 0..t {
+            for i in 0..n {
+                u_k[i] = u[i * t + k];
+            }
+            sim.step(&mut x, &u_k, &mut y, false);
+        }
+        assert_eq!(allocations() - before, 0, "{kind:?}");
+
+        let open_loop = OpenLoop::new(nx, 1, n, t, Arc::from(u.clone())).unwrap();
+        let mut x_final = vec![0.0; n * nx];
+        let mut status = vec![RolloutStatus::OK; n];
+        run_batch(
+            &models,
+            &open_loop,
+            &x0,
+            &cfg,
+            BatchOutput {
+                x: &mut [],
+                u: &mut [],
+                x_final: &mut x_final,
+                status: &mut status,
+            },
+            Some(1),
+            &AtomicBool::new(false),
+            &AtomicUsize::new(0),
+        )
+        .unwrap();
+        assert_eq!(x, x_final, "{kind:?}");
+        assert!((0..n).all(|i| sim.status(i) == RolloutStatus::OK));
+    }
+}
