@@ -23,6 +23,7 @@ nav:
       - guide/models.md
       - guide/controllers.md
       - guide/rollouts.md
+      - guide/simulator.md
       - guide/analysis.md
       - guide/cli.md
   - Gallery: gallery/

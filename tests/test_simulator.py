@@ -249,3 +249,31 @@ def test_model_queries_refuse_non_finite_states(call, message) -> None:  # type:
     x = np.array([0.1, np.nan, 0.0, 0.0])
     with pytest.raises(ValueError, match=message):
         call(model, x)
+
+
+def test_built_in_controller_equals_rollout() -> None:
+    # `step()` without `u` runs the native law in Rust: the stateful energy swing-up that
+    # switches once to LQR (one instance per rollout, kept between steps) and a plain state
+    # feedback (which `fa.rollout` runs in SIMD lanes) give `fa.rollout`'s records bit for
+    # bit; a reset restarts the instances with the rollouts.
+    model = fa.Acrobot.spong1995()
+    x0 = np.array([[0.05, 0.0, 0.0, 0.0], [-0.1, 0.05, 0.0, 0.0], [0.02, -0.02, 0.1, 0.0]])
+    up = np.array([np.pi, 0.0, 0.0, 0.0])
+    k = fa.lqr(model, up)
+    t, every = 120, 5
+    for ctrl in (
+        fa.controllers.swing_up_and_balance(model),
+        fa.controllers.StateFeedback(k, x_ref=up),
+    ):
+        res = fa.rollout(model, ctrl, x0, dt=0.002, steps=t * every, control_every=every,
+                         record_every=every)  # fmt: skip
+        sim = fa.Simulator(model, x0, dt=0.002, control_every=every, controller=ctrl)
+        assert sim.has_controller
+        xs = [sim.state.copy()] + [sim.step().copy() for _ in range(t)]
+        assert np.array_equal(np.stack(xs, axis=1), res.x)
+        sim.reset(x0)
+        for _ in range(t):
+            sim.step()
+        assert np.array_equal(sim.state, res.x[:, -1])
+    with pytest.raises(TypeError, match="u is required"):
+        fa.Simulator(model, x0, dt=0.002).step()

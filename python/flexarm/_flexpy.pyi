@@ -120,9 +120,11 @@ class Simulator:
         state_bound: float = 1e6,
         threads: int | None = None,
         outputs: Sequence[str] = ...,
+        controller: Controller | None = None,
     ) -> Simulator: ...
-    def step(self, u: npt.ArrayLike, out: _F64 | None = None) -> _F64:
-        """Advances by one control period under `u (N, nu)`; the states `(N, nx)`."""
+    def step(self, u: npt.ArrayLike | None = None, out: _F64 | None = None) -> _F64:
+        """Advances by one control period under `u (N, nu)` (or the built-in controller);
+        the states `(N, nx)`."""
     def reset(self, x0: npt.ArrayLike, mask: Sequence[bool] | None = None) -> None:
         """Starts all rollouts (or the masked ones) afresh from `x0 (N, nx)`."""
     def copy_state_into(self, out: _F64) -> None:
@@ -153,6 +155,8 @@ class Simulator:
     def dt(self) -> float: ...
     @property
     def control_every(self) -> int: ...
+    @property
+    def has_controller(self) -> bool: ...
 
 @final
 class Controller:

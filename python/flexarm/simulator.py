@@ -35,6 +35,7 @@ import numpy as np
 
 from . import _flexpy
 from ._validation import as_float_array, positive_float, positive_int
+from .controllers import Controller
 from .models import Model, native_models
 from .rollout import INTEGRATORS, STATUS_NAMES
 
@@ -48,6 +49,9 @@ class Simulator:
     for `"dopri5"`), `state_bound` the divergence bound of `fa.rollout`, `threads` the worker
     count for large batches (`None`: every core), `outputs` the model outputs evaluated after
     every step (names as in `fa.rollout`, `energy` included), read from `outputs`.
+    `controller` (a native flexarm controller) makes `step()` without `u` run its law: the
+    trajectories are `fa.rollout(model, controller, ...)`'s, with one controller instance per
+    rollout kept between steps and reset by `reset`.
     """
 
     def __init__(
@@ -64,8 +68,10 @@ class Simulator:
         threads: int | None = None,
         outputs: Sequence[str] = (),
         n: int | None = None,
+        controller: Controller | None = None,
     ) -> None:
         natives = native_models(model)
+        first = model if isinstance(model, Model) else model[0]
         nx = natives[0].nx
         x0 = as_float_array(x0, "x0")
         if x0.ndim == 1:
@@ -77,25 +83,37 @@ class Simulator:
             )
         if isinstance(outputs, str):
             outputs = [outputs]
+        dt = positive_float(dt, "dt")
+        control_every = positive_int(control_every, "control_every")
+        native_ctrl = None
+        if controller is not None:
+            if not isinstance(controller, Controller):
+                raise TypeError(
+                    f"controller must be a flexarm controller, got {type(controller).__name__}"
+                )
+            controller.check_period(control_every * dt)
+            native_ctrl = controller.build(first)
         self._sim = _flexpy.Simulator(
             natives, x0,
-            dt=positive_float(dt, "dt"),
-            control_every=positive_int(control_every, "control_every"),
+            dt=dt,
+            control_every=control_every,
             integrator=integrator,
             rtol=positive_float(rtol, "rtol"),
             atol=positive_float(atol, "atol"),
             state_bound=positive_float(state_bound, "state_bound"),
             threads=None if threads is None else positive_int(threads, "threads"),
             outputs=list(outputs),
+            controller=native_ctrl,
         )  # fmt: skip
         self._nx = nx
         # The native method itself: no Python frame between the caller and the engine.
         self.step = self._sim.step  # type: ignore[method-assign]
 
-    def step(self, u: Any, out: np.ndarray | None = None) -> np.ndarray:
+    def step(self, u: Any = None, out: np.ndarray | None = None) -> np.ndarray:
         """Advances every live rollout by one control period under `u (N, nu)` (N m; `(N,)`
-        when `nu = 1`); returns the `(N, nx)` states: the read-only live view `state`, or
-        `out` (float64, C-contiguous) filled with a copy."""
+        when `nu = 1`), or, without `u`, under the built-in `controller` (evaluated in Rust
+        for every rollout, as `fa.rollout` evaluates it); returns the `(N, nx)` states: the
+        read-only live view `state`, or `out` (float64, C-contiguous) filled with a copy."""
         return self._sim.step(u, out)
 
     def reset(self, x0: Any, mask: Any = None) -> None:
@@ -172,6 +190,11 @@ class Simulator:
     @property
     def control_every(self) -> int:
         return self._sim.control_every
+
+    @property
+    def has_controller(self) -> bool:
+        """Whether `step()` without `u` runs a built-in controller."""
+        return self._sim.has_controller
 
     @property
     def period(self) -> float:

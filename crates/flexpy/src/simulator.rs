@@ -8,10 +8,12 @@
 //! the step); from `PARALLEL_WORK` state updates per step on, the interpreter is released and
 //! the rollouts are spread over the rayon pool (the results are the same bits either way).
 
+use crate::controller::Controller;
 use crate::convert::flat_f64;
 use crate::errors::{guard, param_err, type_error, value_error};
 use crate::model::{AnyModel, Model};
 use crate::rollout::config;
+use flexcore::control::{self, ControllerInstance};
 use flexcore::model::flexible_joint::FlexibleJointArm;
 use flexcore::model::flexible_link::FlexibleLink;
 use flexcore::model::planar_chain::PlanarChain;
@@ -20,7 +22,7 @@ use flexcore::rollout::{thread_pool, OutputSet, RolloutStatus, Simulator as Core
 use flexcore::Mechanism;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// State updates (`N * control_every * nx`) per step from which the interpreter is released
 /// and the rollouts run in parallel: about 50 us of work for the two-link arm with RK4, well
@@ -75,6 +77,42 @@ fn build_core<M: Mechanism>(
     Core::new(models, nu, x0, cfg, outputs).map_err(param_err)
 }
 
+/// A built-in controller: one instance per rollout, each borrowing the controller.
+struct Law {
+    // Declared first, so dropped first: the instances go before the controller they borrow.
+    // (A `Mutex` only to make the class `Sync`; `step` has `&mut self` and never waits.)
+    instances: Mutex<Vec<Box<dyn ControllerInstance + 'static>>>,
+    _controller: Arc<dyn control::Controller>,
+}
+
+impl Law {
+    fn new(controller: Arc<dyn control::Controller>, n: usize) -> Self {
+        let instances = (0..n)
+            .map(|_| {
+                let instance: Box<dyn ControllerInstance + '_> = controller.instance();
+                // SAFETY: an instance borrows the controller it was made from. The controller
+                // lives in the `Arc`'s heap allocation, which does not move and is kept alive
+                // by `_controller` beside the instances; the instances are dropped before it
+                // (field order) and never leave this struct.
+                unsafe {
+                    std::mem::transmute::<
+                        Box<dyn ControllerInstance + '_>,
+                        Box<dyn ControllerInstance + 'static>,
+                    >(instance)
+                }
+            })
+            .collect();
+        Self {
+            instances: Mutex::new(instances),
+            _controller: controller,
+        }
+    }
+
+    fn instances(&mut self) -> &mut Vec<Box<dyn ControllerInstance + 'static>> {
+        self.instances.get_mut().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
 /// `N` rollouts advanced one control period per `step(u)` (see the Python class
 /// `flexarm.Simulator`).
 #[pyclass(module = "flexarm._flexpy")]
@@ -87,6 +125,7 @@ pub struct Simulator {
     state_view: Py<PyAny>,
     outputs_view: Py<PyAny>,
     pool: Option<Arc<rayon::ThreadPool>>,
+    law: Option<Law>,
     n: usize,
     nx: usize,
     nu: usize,
@@ -105,7 +144,7 @@ fn read_only_view<'py>(array: &Bound<'py, PyAny>) -> PyResult<Py<PyAny>> {
 #[pymethods]
 impl Simulator {
     #[new]
-    #[pyo3(signature = (models, x0, *, dt, control_every=1, integrator="rk4", rtol=1e-8, atol=1e-10, state_bound=1e6, threads=None, outputs=Vec::new()))]
+    #[pyo3(signature = (models, x0, *, dt, control_every=1, integrator="rk4", rtol=1e-8, atol=1e-10, state_bound=1e6, threads=None, outputs=Vec::new(), controller=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -119,6 +158,7 @@ impl Simulator {
         state_bound: f64,
         threads: Option<usize>,
         outputs: Vec<String>,
+        controller: Option<PyRef<'_, Controller>>,
     ) -> PyResult<Self> {
         if models.is_empty() {
             return Err(value_error("models: at least one model is needed"));
@@ -181,13 +221,32 @@ impl Simulator {
                 )?),
             })
         })?;
+        let mut law = match &controller {
+            None => None,
+            Some(c) => {
+                if c.inner.nu() != nu || c.inner.nx() != nx {
+                    return Err(value_error(format!(
+                        "controller {} has nx = {}, nu = {}; the model has nx = {nx}, nu = {nu}",
+                        c.name,
+                        c.inner.nx(),
+                        c.inner.nu()
+                    )));
+                }
+                c.inner.check_batch(n, 1).map_err(param_err)?;
+                Some(Law::new(c.inner.clone(), n))
+            }
+        };
         let ny = sim_dispatch!(&inner, s => s.ny());
         let state = PyArray1::from_vec(py, vec![0.0; n * nx]).reshape([n, nx])?;
         let out = PyArray1::from_vec(py, vec![0.0; n * ny]).reshape([n, ny])?;
         {
             let (mut xs, mut ys) = (state.readwrite(), out.readwrite());
             let (xs, ys) = (xs.as_slice_mut()?, ys.as_slice_mut()?);
-            sim_dispatch!(&mut inner, s => s.reset(xs, &x0, None, ys)).map_err(param_err)?;
+            let instances = law.as_mut().map(|l| &mut l.instances()[..]);
+            guard(|| {
+                sim_dispatch!(&mut inner, s => s.reset(xs, &x0, None, ys, instances))
+                    .map_err(param_err)
+            })?;
         }
         let sim = Self {
             inner,
@@ -196,6 +255,7 @@ impl Simulator {
             state: state.unbind(),
             outputs: out.unbind(),
             pool,
+            law,
             n,
             nx,
             nu,
@@ -207,53 +267,71 @@ impl Simulator {
     }
 
     /// Advances every live rollout by one control period under `u (N, nu)` (`(N,)` when
-    /// `nu = 1`); returns the states (the read-only live view, or `out` filled with a copy).
-    #[pyo3(signature = (u, out=None))]
+    /// `nu = 1`), or under the built-in controller when `u` is `None`; returns the states (the
+    /// read-only live view, or `out` filled with a copy).
+    #[pyo3(signature = (u=None, out=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        u: &Bound<'py, PyAny>,
+        u: Option<&Bound<'py, PyAny>>,
         out: Option<&Bound<'py, PyArray2<f64>>>,
     ) -> PyResult<Py<PyAny>> {
         let (n, nu) = (self.n, self.nu);
-        // The fast path: a float64 C-contiguous array of the right size, read in place.
-        let fast = u
-            .cast::<PyArray2<f64>>()
-            .ok()
-            .filter(|a| a.shape() == [n, nu] && a.is_c_contiguous())
-            .map(|a| a.readonly());
+        let fast;
         let converted;
-        let u_slice: &[f64] = match &fast {
-            Some(a) => a.as_slice()?,
-            None => {
-                let (data, shape) = flat_f64(u, "u")?;
-                let ok = (shape.len() == 2 && shape[0] == n && shape[1] == nu)
-                    || (nu == 1 && shape.len() == 1 && shape[0] == n);
-                if !ok {
-                    return Err(value_error(format!(
-                        "u must have shape ({n}, {nu}), got {shape:?}"
-                    )));
+        let given: Option<&[f64]> = match u {
+            None if self.law.is_none() => {
+                return Err(type_error(
+                    "u is required: this simulator has no built-in controller",
+                ))
+            }
+            None => None,
+            Some(u) => {
+                // The fast path: a float64 C-contiguous array of the right size, read in place.
+                fast = u
+                    .cast::<PyArray2<f64>>()
+                    .ok()
+                    .filter(|a| a.shape() == [n, nu] && a.is_c_contiguous())
+                    .map(|a| a.readonly());
+                match &fast {
+                    Some(a) => Some(a.as_slice()?),
+                    None => {
+                        let (data, shape) = flat_f64(u, "u")?;
+                        let ok = (shape.len() == 2 && shape[0] == n && shape[1] == nu)
+                            || (nu == 1 && shape.len() == 1 && shape[0] == n);
+                        if !ok {
+                            return Err(value_error(format!(
+                                "u must have shape ({n}, {nu}), got {shape:?}"
+                            )));
+                        }
+                        converted = data;
+                        Some(&converted[..])
+                    }
                 }
-                converted = data;
-                &converted
             }
         };
         {
             let mut xs = self.state.bind(py).readwrite();
             let mut ys = self.outputs.bind(py).readwrite();
             let (xs, ys) = (xs.as_slice_mut()?, ys.as_slice_mut()?);
-            let work = n * self.control_every * self.nx;
+            let parallel = n * self.control_every * self.nx >= PARALLEL_WORK;
             let pool = self.pool.clone();
             let core = &mut self.inner;
+            let mut instances = self.law.as_mut().map(|l| l.instances());
+            let mut run = || match given {
+                Some(u) => sim_dispatch!(&mut *core, s => s.step(xs, u, ys, parallel)),
+                None => {
+                    let c = instances.as_deref_mut().expect("checked above");
+                    sim_dispatch!(&mut *core, s => s.step_controlled(xs, c, ys, parallel))
+                }
+            };
             guard(|| {
-                if work < PARALLEL_WORK {
-                    sim_dispatch!(core, s => s.step(xs, u_slice, ys, false));
+                if !parallel {
+                    run();
                 } else {
                     py.detach(|| match &pool {
-                        Some(p) => {
-                            p.install(|| sim_dispatch!(core, s => s.step(xs, u_slice, ys, true)))
-                        }
-                        None => sim_dispatch!(core, s => s.step(xs, u_slice, ys, true)),
+                        Some(p) => p.install(run),
+                        None => run(),
                     });
                 }
                 Ok(())
@@ -287,7 +365,11 @@ impl Simulator {
         let mut ys = self.outputs.bind(py).readwrite();
         let (xs, ys) = (xs.as_slice_mut()?, ys.as_slice_mut()?);
         let core = &mut self.inner;
-        guard(|| sim_dispatch!(core, s => s.reset(xs, &x0, mask.as_deref(), ys)).map_err(param_err))
+        let instances = self.law.as_mut().map(|l| &mut l.instances()[..]);
+        guard(|| {
+            sim_dispatch!(core, s => s.reset(xs, &x0, mask.as_deref(), ys, instances))
+                .map_err(param_err)
+        })
     }
 
     /// `(N, nx)` current states: a read-only view, updated in place by `step` and `reset`.
@@ -384,6 +466,11 @@ impl Simulator {
     #[getter]
     fn control_every(&self) -> usize {
         self.control_every
+    }
+    /// Whether `step()` without `u` runs a built-in controller.
+    #[getter]
+    fn has_controller(&self) -> bool {
+        self.law.is_some()
     }
 
     fn __repr__(&self) -> String {

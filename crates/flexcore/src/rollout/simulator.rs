@@ -18,6 +18,7 @@
 use super::outputs::OutputSet;
 use super::stepper::{advance_interval, ModelRhs};
 use super::{check_batch, BatchOutput, RolloutConfig, RolloutStatus, StatusCode};
+use crate::control::ControllerInstance;
 use crate::error::ParamError;
 use crate::integrate::Integrator;
 use crate::linearize::DynamicsJacobian;
@@ -36,10 +37,31 @@ struct Lane<M: Mechanism> {
     status: RolloutStatus,
     /// Sample intervals since the last reset (`status.step` counts from there).
     step: usize,
+    /// Control periods since the last reset (the `k` a built-in controller is called with).
+    k: usize,
 }
 
 /// `(i, ((lane i, its state row), its output row))`, as the step's iterators yield them.
 type LaneRows<'a, M> = (usize, ((&'a mut Lane<M>, &'a mut [f64]), &'a mut [f64]));
+
+/// [`LaneRows`] with the rollout's controller instance.
+type ControlledRows<'a, 'c, M> = (
+    usize,
+    (
+        ((&'a mut Lane<M>, &'a mut [f64]), &'a mut [f64]),
+        &'a mut Box<dyn ControllerInstance + 'c>,
+    ),
+);
+
+/// One controller instance per rollout, made by the caller from one
+/// [`Controller`](crate::control::Controller) and kept between steps.
+pub type Instances<'c> = [Box<dyn ControllerInstance + 'c>];
+
+/// Where a rollout's input for the coming control period comes from.
+enum Input<'a, 'c> {
+    Given(&'a [f64]),
+    Law(&'a mut (dyn ControllerInstance + 'c)),
+}
 
 /// `N` rollouts of one model type (one shared model or one per rollout), advanced by
 /// [`step`](Self::step) one control period (`cfg.control_every` sample intervals of `cfg.dt`)
@@ -105,6 +127,7 @@ impl<M: Mechanism> Simulator<M> {
                     out_scratch: vec![0.0; outputs.scratch_len()],
                     status: RolloutStatus::OK,
                     step: 0,
+                    k: 0,
                 }
             })
             .collect();
@@ -168,15 +191,8 @@ impl<M: Mechanism> Simulator<M> {
         let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
         let work = |(i, ((lane, xi), yi)): LaneRows<'_, M>| {
             let model = &models[if models.len() == 1 { 0 } else { i }];
-            step_lane(
-                model,
-                cfg,
-                outputs,
-                lane,
-                xi,
-                &u[i * nu..(i + 1) * nu],
-                &mut yi[..ny],
-            );
+            let input = Input::Given(&u[i * nu..(i + 1) * nu]);
+            step_lane(model, cfg, outputs, lane, xi, input, &mut yi[..ny]);
         };
         if parallel {
             self.lanes
@@ -195,15 +211,68 @@ impl<M: Mechanism> Simulator<M> {
         }
     }
 
+    /// [`step`](Self::step) with the inputs of built-in controller instances, one per
+    /// rollout: instance `i` is asked for `u` at the start of every control period of rollout
+    /// `i` (`k` counting periods and `t = steps * dt` the time since its last reset), as
+    /// [`run_batch`](super::run_batch) asks it, so the trajectories are the batch engine's.
+    pub fn step_controlled(
+        &mut self,
+        x: &mut [f64],
+        instances: &mut Instances<'_>,
+        y: &mut [f64],
+        parallel: bool,
+    ) {
+        let (nx, ny) = (self.nx, self.outputs.ny());
+        let n = self.lanes.len();
+        assert!(x.len() == n * nx && instances.len() == n && y.len() == n * ny);
+        let (y, width) = if ny == 0 {
+            (&mut self.spare[..], 1)
+        } else {
+            (y, ny)
+        };
+        let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
+        let work = |(i, (((lane, xi), yi), c)): ControlledRows<'_, '_, M>| {
+            let model = &models[if models.len() == 1 { 0 } else { i }];
+            step_lane(
+                model,
+                cfg,
+                outputs,
+                lane,
+                xi,
+                Input::Law(c.as_mut()),
+                &mut yi[..ny],
+            );
+        };
+        if parallel {
+            self.lanes
+                .par_iter_mut()
+                .zip(x.par_chunks_mut(nx))
+                .zip(y.par_chunks_mut(width))
+                .zip(instances.par_iter_mut())
+                .enumerate()
+                .for_each(work);
+        } else {
+            self.lanes
+                .iter_mut()
+                .zip(x.chunks_mut(nx))
+                .zip(y.chunks_mut(width))
+                .zip(instances.iter_mut())
+                .enumerate()
+                .for_each(work);
+        }
+    }
+
     /// Starts rollouts afresh from `x0 (N, nx)`: every rollout, or those with `mask[i]`. The
     /// selected rows of `x0` must be finite (checked before anything changes); they are
-    /// copied into `x` and their outputs into `y`.
+    /// copied into `x` and their outputs into `y`; their controller instances, if given, are
+    /// reset for their rollout index at their new state.
     pub fn reset(
         &mut self,
         x: &mut [f64],
         x0: &[f64],
         mask: Option<&[bool]>,
         y: &mut [f64],
+        mut instances: Option<&mut Instances<'_>>,
     ) -> Result<(), ParamError> {
         let (nx, ny, n) = (self.nx, self.outputs.ny(), self.lanes.len());
         if x0.len() != n * nx {
@@ -238,9 +307,13 @@ impl<M: Mechanism> Simulator<M> {
             lane.integrator.reset();
             lane.status = RolloutStatus::OK;
             lane.step = 0;
+            lane.k = 0;
             lane.u.fill(0.0);
             let xi = &mut x[i * nx..(i + 1) * nx];
             xi.copy_from_slice(&x0[i * nx..(i + 1) * nx]);
+            if let Some(c) = instances.as_deref_mut() {
+                c[i].reset(i, xi);
+            }
             self.outputs.eval(
                 model,
                 &mut lane.data,
@@ -260,13 +333,17 @@ fn step_lane<M: Mechanism>(
     outputs: &OutputSet,
     lane: &mut Lane<M>,
     x: &mut [f64],
-    u: &[f64],
+    input: Input<'_, '_>,
     y: &mut [f64],
 ) {
     if lane.status.code != StatusCode::Ok {
         return;
     }
-    lane.u.copy_from_slice(u);
+    match input {
+        Input::Given(u) => lane.u.copy_from_slice(u),
+        Input::Law(c) => c.control(lane.k, lane.step as f64 * cfg.dt, x, &mut lane.u),
+    }
+    lane.k += 1;
     if lane.u.iter().any(|v| !v.is_finite()) {
         lane.status = RolloutStatus {
             code: StatusCode::NonFinite,

@@ -1,9 +1,10 @@
 //! The persistent [`Simulator`]: a step allocates nothing once it is built (every integrator,
-//! with outputs), and `T` steps equal [`run_batch`] with the same open-loop inputs bit for bit
-//! (the Python tests compare it with `fa.rollout` more widely).
+//! with outputs), and `T` steps equal [`run_batch`] with the same open-loop inputs bit for bit,
+//! given or from the controller's own instances (the Python tests compare it with `fa.rollout`
+//! more widely).
 
 use flexcore::beam::{BoundaryCondition, UniformBeam};
-use flexcore::control::OpenLoop;
+use flexcore::control::{Controller, OpenLoop};
 use flexcore::integrate::{DopriOptions, IntegratorKind};
 use flexcore::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
 use flexcore::rollout::{
@@ -55,7 +56,7 @@ fn a_step_allocates_nothing_and_equals_the_batch_engine() {
         let ny = outputs.ny();
         let mut sim = Simulator::new(models.clone(), 1, &x0, cfg, outputs).unwrap();
         let (mut x, mut y) = (vec![0.0; n * nx], vec![0.0; n * ny]);
-        sim.reset(&mut x, &x0, None, &mut y).unwrap();
+        sim.reset(&mut x, &x0, None, &mut y, None).unwrap();
         let mut u_k = vec![0.0; n];
         let before = allocations();
         for k in 0..t {
@@ -87,5 +88,16 @@ fn a_step_allocates_nothing_and_equals_the_batch_engine() {
         .unwrap();
         assert_eq!(x, x_final, "{kind:?}");
         assert!((0..n).all(|i| sim.status(i) == RolloutStatus::OK));
+
+        // The same inputs from the controller itself, one instance per rollout.
+        let mut instances: Vec<_> = (0..n).map(|_| open_loop.instance()).collect();
+        sim.reset(&mut x, &x0, None, &mut y, Some(&mut instances))
+            .unwrap();
+        let before = allocations();
+        for _ in 0..t {
+            sim.step_controlled(&mut x, &mut instances, &mut y, false);
+        }
+        assert_eq!(allocations() - before, 0, "{kind:?}");
+        assert_eq!(x, x_final, "{kind:?}");
     }
 }
