@@ -232,8 +232,13 @@ class Model:
         return arr
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _is_f64_vector(v: Any, n: int) -> bool:
-    return type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,)
+    """`v` is already what the engine reads in place (a native float64 vector of length `n`;
+    the builtin dtype is a singleton, so `is` is the cheap exact test)."""
+    return type(v) is np.ndarray and v.dtype is _FLOAT64 and v.shape == (n,)
 
 
 def schema_defaults(kind: str) -> dict[str, Any]:
