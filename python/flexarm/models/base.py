@@ -69,12 +69,16 @@ class Model:
 
     # Dynamics ----------------------------------------------------------------------------
     def _q(self, q: Any, name: str = "q") -> np.ndarray:
+        if _is_f64_vector(q, self.nq):
+            return q  # the engine reads it as it is (and checks it is finite)
         arr = as_float_array(q, name, ndim=1)
         if arr.shape != (self.nq,):
             raise ValueError(f"{name} must have shape ({self.nq},), got {arr.shape}")
         return arr
 
     def _x(self, x: Any) -> np.ndarray:
+        if _is_f64_vector(x, self.nx):
+            return x
         arr = as_float_array(x, "x", ndim=1)
         if arr.shape != (self.nx,):
             raise ValueError(f"x must have shape ({self.nx},), got {arr.shape}")
@@ -104,6 +108,9 @@ class Model:
         """`xdot = f(x, u)`, shape `(nx,)`; `u` defaults to zero. `x` and `u` must be finite
         (`ValueError` naming the entry; a NaN would otherwise surface as a failed Cholesky
         solve, i.e. as a misleading `NumericalError` about the mass matrix)."""
+        if _is_f64_vector(x, self.nx) and _is_f64_vector(u, self.nu):
+            # Already what the engine reads in place (it checks finiteness): no conversion.
+            return self._native.forward_dynamics(x, u)
         u = np.zeros(self.nu) if u is None else u
         return self._native.forward_dynamics(self._finite_x(x), self._finite_u(u))
 
@@ -147,8 +154,53 @@ class Model:
 
     def linearization(self, x: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Exact `(A (nx, nx), B (nx, nu))` of `xdot = f(x, u)` (forward-mode dual numbers)."""
+        if _is_f64_vector(x, self.nx) and _is_f64_vector(u, self.nu):
+            return self._native.linearization(x, u)
         u = np.zeros(self.nu) if u is None else u
         return self._native.linearization(self._finite_x(x), self._finite_u(u))
+
+    # Batches: `(N, ...)` rows in, `(N, ...)` out; each row the same bits as the single call.
+    def forward_dynamics_batch(self, x: Any, u: Any = None) -> np.ndarray:
+        """`f(x_i, u_i)` of every row: `x (N, nx)`, `u (N, nu)` (default zero) -> `(N, nx)`."""
+        x = as_float_array(x, "x")
+        u = np.zeros((x.shape[0] if x.ndim == 2 else 1, self.nu)) if u is None else u
+        return self._native.forward_dynamics_batch(x, self._u_rows(u))
+
+    def mass_matrix_batch(self, q: Any) -> np.ndarray:
+        """`M(q_i)` of every row of `q (N, nq)` -> `(N, nq, nq)`."""
+        return self._native.mass_matrix_batch(q)
+
+    def bias_batch(self, q: Any, qd: Any) -> np.ndarray:
+        """`h(q_i, qdot_i)` of every row: `q (N, nq)`, `qd (N, nq)` -> `(N, nq)`."""
+        return self._native.bias_batch(q, qd)
+
+    def input_matrix_batch(self, q: Any) -> np.ndarray:
+        """`B(q_i)` of every row of `q (N, nq)` -> `(N, nq, nu)`."""
+        return self._native.input_matrix_batch(q)
+
+    def energy_batch(self, x: Any) -> np.ndarray:
+        """`(kinetic, potential)` (J) of every row of `x (N, nx)` -> `(N, 2)`."""
+        return self._native.energy_batch(x)
+
+    def output_batch(self, x: Any, name: str) -> np.ndarray:
+        """Output `name` of every row of `x (N, nx)` -> `(N, ny)`."""
+        base, index = split_output(name)
+        y = self._native.output_batch(x, base)
+        if index is None:
+            return y
+        if index >= y.shape[1]:
+            raise ValueError(f"output {name!r}: index {index} out of range (size {y.shape[1]})")
+        return y[:, index : index + 1]
+
+    def linearization_batch(self, x: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Exact `(A (N, nx, nx), B (N, nx, nu))` at every row of `x (N, nx)`, `u (N, nu)`."""
+        x = as_float_array(x, "x")
+        u = np.zeros((x.shape[0] if x.ndim == 2 else 1, self.nu)) if u is None else u
+        return self._native.linearization_batch(x, self._u_rows(u))
+
+    def _u_rows(self, u: Any) -> np.ndarray:
+        arr = as_float_array(u, "u")
+        return arr[:, None] if arr.ndim == 1 and self.nu == 1 else arr
 
     # Names -------------------------------------------------------------------------------
     def coordinate_names(self) -> list[str]:
@@ -178,6 +230,15 @@ class Model:
         arr = self._x(x)
         require_finite(arr, name)
         return arr
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _is_f64_vector(v: Any, n: int) -> bool:
+    """`v` is already what the engine reads in place (a native float64 vector of length `n`;
+    the builtin dtype is a singleton, so `is` is the cheap exact test)."""
+    return type(v) is np.ndarray and v.dtype is _FLOAT64 and v.shape == (n,)
 
 
 def schema_defaults(kind: str) -> dict[str, Any]:

@@ -23,4 +23,5 @@ mod flexible_joint;
 mod flexible_link;
 mod lanes;
 mod planar_chain;
+mod simulator;
 mod two_link;
