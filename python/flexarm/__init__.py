@@ -66,6 +66,7 @@ __all__ = [
     "analysis",
     "controllers",
     "design",
+    "distributed",
     "linearize",
     "lqr",
     "modal_parts",
@@ -74,8 +75,9 @@ __all__ = [
 ]
 
 # `analysis` and `design` pull in python-control and scipy (about 1.5 s of imports): they load
-# on first use (PEP 562), so `import flexarm` and the command line start quickly.
-_LAZY_MODULES = {"analysis", "design"}
+# on first use (PEP 562), so `import flexarm` and the command line start quickly. `distributed`
+# (batches on a Dask cluster) imports Dask, an optional dependency, only when it is used.
+_LAZY_MODULES = {"analysis", "design", "distributed"}
 
 
 def __getattr__(name: str) -> Any:

@@ -26,6 +26,8 @@ ZV's curve is `|cos(pi r / 2)|` and ZVD's `cos(pi r / 2)^2`.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -60,27 +62,60 @@ def _like(value: Any, name: str, n: int, default: float) -> np.ndarray:
     return arr
 
 
+# Pickling (e.g. to run on a Dask worker): a reference or shaper pickles as the call that made
+# it, `(constructor name, arguments)`, and unpickling repeats the call, so the native object is
+# rebuilt from the same numbers, bit for bit.
+_Recipe = tuple[str, tuple[Any, ...], dict[str, Any]]
+
+
+def _recorded(build: Callable[..., Reference]) -> Callable[..., Reference]:
+    @functools.wraps(build)
+    def constructor(*args: Any, **kwargs: Any) -> Reference:
+        ref = build(*args, **kwargs)
+        ref._recipe = (build.__name__, args, kwargs)
+        return ref
+
+    return constructor
+
+
+def _rebuild_reference(name: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Reference:
+    return globals()[name](*args, **kwargs)
+
+
+def _rebuild_shaper(name: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Shaper:
+    return Shaper(*args, **kwargs) if name == "__init__" else getattr(Shaper, name)(*args, **kwargs)
+
+
 class Shaper:
     """An input shaper: impulses `amplitudes` (sum 1) at `times` (s, from 0)."""
 
+    _recipe: _Recipe
+
     def __init__(self, amplitudes: Any, times: Any) -> None:
         self._native = _flexpy.Shaper(_vec(amplitudes, "amplitudes"), _vec(times, "times"))
+        self._recipe = ("__init__", (amplitudes, times), {})
 
     @classmethod
-    def _wrap(cls, native: _flexpy.Shaper) -> Shaper:
+    def _wrap(cls, native: _flexpy.Shaper, recipe: _Recipe) -> Shaper:
         obj = cls.__new__(cls)
         obj._native = native
+        obj._recipe = recipe
         return obj
 
     @classmethod
     def zv(cls, omega_n: float, zeta: float = 0.0) -> Shaper:
         """Zero-vibration shaper for a mode `omega_n` (rad/s), damping ratio `zeta` in [0, 1)."""
-        return cls._wrap(_flexpy.Shaper.zv(_number(omega_n, "omega_n"), _number(zeta, "zeta")))
+        native = _flexpy.Shaper.zv(_number(omega_n, "omega_n"), _number(zeta, "zeta"))
+        return cls._wrap(native, ("zv", (omega_n, zeta), {}))
 
     @classmethod
     def zvd(cls, omega_n: float, zeta: float = 0.0) -> Shaper:
         """Zero-vibration-derivative shaper (flat sensitivity at the design frequency)."""
-        return cls._wrap(_flexpy.Shaper.zvd(_number(omega_n, "omega_n"), _number(zeta, "zeta")))
+        native = _flexpy.Shaper.zvd(_number(omega_n, "omega_n"), _number(zeta, "zeta"))
+        return cls._wrap(native, ("zvd", (omega_n, zeta), {}))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_rebuild_shaper, self._recipe)
 
     @property
     def native(self) -> _flexpy.Shaper:
@@ -122,9 +157,19 @@ class Shaper:
 class Reference:
     """A joint reference for `n` joints (build with the functions of this module)."""
 
+    _recipe: _Recipe | None = None  # set by the constructor functions below
+
     def __init__(self, native: _flexpy.Reference, description: str) -> None:
         self._native = native
         self._description = description
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        if self._recipe is None:
+            raise TypeError(
+                f"cannot pickle {self!r}: only references made by the flexarm.references "
+                "functions (setpoint, step, quintic, ...) can be pickled"
+            )
+        return (_rebuild_reference, self._recipe)
 
     @property
     def native(self) -> _flexpy.Reference:
@@ -182,11 +227,13 @@ def as_reference(value: Any, name: str = "reference") -> Reference:
     return setpoint(q)
 
 
+@_recorded
 def setpoint(q: Any) -> Reference:
     """Constant `q (n,)` (rad)."""
     return Reference(_flexpy.Reference.setpoint(_vec(q, "q")), "setpoint")
 
 
+@_recorded
 def step(before: Any, after: Any, t_step: float = 0.0) -> Reference:
     """`before` for `t < t_step`, `after` from `t_step` on (rad, s)."""
     b = _vec(before, "before")
@@ -195,6 +242,7 @@ def step(before: Any, after: Any, t_step: float = 0.0) -> Reference:
     )
 
 
+@_recorded
 def quintic(q0: Any, q1: Any, duration: float, t0: float = 0.0) -> Reference:
     """Rest-to-rest quintic from `q0` to `q1` (rad) over `[t0, t0 + duration]` (s)."""
     a = _vec(q0, "q0")
@@ -204,6 +252,7 @@ def quintic(q0: Any, q1: Any, duration: float, t0: float = 0.0) -> Reference:
     )
 
 
+@_recorded
 def sinusoid(amplitude: Any, omega: Any, offset: Any = None, phase: Any = None) -> Reference:
     """`offset + amplitude sin(omega t + phase)` (rad, rad/s, rad, rad); scalars broadcast."""
     a = _vec(amplitude, "amplitude")
@@ -219,6 +268,7 @@ def sinusoid(amplitude: Any, omega: Any, offset: Any = None, phase: Any = None) 
     )
 
 
+@_recorded
 def piecewise_linear(times: Any, values: Any) -> Reference:
     """Knots `times (m,)` (s, strictly increasing) and `values (m,)` or `(m, n)` (rad)."""
     t = _vec(times, "times")
@@ -230,6 +280,7 @@ def piecewise_linear(times: Any, values: Any) -> Reference:
     return Reference(_flexpy.Reference.piecewise_linear(t, v), "piecewise_linear")
 
 
+@_recorded
 def shaped(base: Reference, shaper: Shaper) -> Reference:
     """`base` convolved with `shaper`: `sum_i A_i base(t - t_i)`."""
     if not isinstance(base, Reference):

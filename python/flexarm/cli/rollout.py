@@ -28,6 +28,7 @@ import numpy as np
 import flexarm as fa
 
 from .._io import atomic_write, load_npz, save_npz
+from . import execution
 from . import metrics as mx
 from .errors import UsageError
 from .spec import Resolved, SpecError, load
@@ -53,6 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", metavar="PNG", help="also write an overview figure")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--resume", action="store_true", help="finish an interrupted chunked run")
+    execution.add_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -177,9 +179,12 @@ def _finished_parts(folder: Path, manifest: dict[str, Any], spec_path: Path) -> 
 
 
 def run_batch(
-    r: Resolved, out: Path, spec_path: Path, args: argparse.Namespace
-) -> dict[str, np.ndarray]:
-    """Runs every chunk (reusing finished parts on --resume) and returns the merged arrays."""
+    r: Resolved, out: Path, spec_path: Path, args: argparse.Namespace,
+    backend: execution.Backend | None = None,
+) -> dict[str, np.ndarray]:  # fmt: skip
+    """Runs every chunk (reusing finished parts on --resume) on `backend` (default: here) and
+    returns the merged arrays."""
+    backend = execution.LocalBackend() if backend is None else backend
 
     n = r.n
     chunk = r.spec["output"]["chunk"]
@@ -190,7 +195,9 @@ def run_batch(
     if len(bounds) == 1:
         progress = Progress(n, steps, 0, enabled)
         try:
-            return _run_chunk(r, 0, n, args.threads, progress.chunk_callback())
+            for *_, part in backend.map_chunks(_run_chunk, r, [(0, 0, n)], args.threads, progress):
+                return part
+            raise AssertionError("the backend returned no chunk")  # pragma: no cover
         finally:
             progress.close()
 
@@ -215,10 +222,9 @@ def run_batch(
               file=sys.stderr)  # fmt: skip
     progress = Progress(n, steps, done_rollouts, enabled)
     try:
-        for i, (lo, hi) in enumerate(bounds):
-            if i in done:
-                continue
-            part = _run_chunk(r, lo, hi, args.threads, progress.chunk_callback())
+        todo = [(i, lo, hi) for i, (lo, hi) in enumerate(bounds) if i not in done]
+        # Parts arrive in the order they finish (any order on Dask).
+        for i, lo, hi, part in backend.map_chunks(_run_chunk, r, todo, args.threads, progress):
             save_npz(folder / f"part-{i:05d}.npz", {"chunk": i, "lo": lo, "hi": hi}, **part)
             manifest["done"] = sorted([*manifest["done"], i])
             _write_manifest(folder, manifest)
@@ -322,7 +328,8 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     start = time.perf_counter()
-    arrays = run_batch(r, out, spec_path, args)
+    with execution.open_backend(args, r.spec, spec_path) as backend:
+        arrays = run_batch(r, out, spec_path, args, backend)
     wall = time.perf_counter() - start
     values = compute_metrics(r, arrays)
     metadata = dict(r.metadata)

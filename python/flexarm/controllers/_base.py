@@ -40,6 +40,24 @@ class NativeController(Controller):
     def build(self, model: Model) -> _flexpy.Controller:
         return _flexpy.build_controller(self.kind, self.native_params(model), model.native)
 
+    # Pickling (to run on a Dask worker): a controller is a plain Python description (its
+    # arguments; nested controllers and references pickle themselves) and the native law is
+    # built per model on the worker. A law built once without a model (`_native`, e.g.
+    # `FlexibleJointBackstepping`) is rebuilt from the kind and its parameters.
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        if isinstance(state.get("_native"), _flexpy.Controller):
+            del state["_native"]
+            state["_rebuild_native"] = True
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state = dict(state)
+        rebuild = state.pop("_rebuild_native", False)
+        self.__dict__.update(state)
+        if rebuild:
+            self._native = _flexpy.build_controller(self.kind, self.native_params(None))
+
     @classmethod
     def schema(cls) -> dict[str, Any]:
         """The native description of this kind (`flexarm._flexpy.controller_schema`)."""

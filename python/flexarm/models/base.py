@@ -61,6 +61,13 @@ class Model:
         `flexarm._flexpy.build_model(m.kind, m.parameters())` rebuilds the model bit for bit."""
         return self._native.parameters()
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickles as the kind and its resolved parameters (the schema's names) plus the
+        Python description; unpickling (on a Dask worker, say) rebuilds the native model from
+        them, bit for bit."""
+        description = {k: v for k, v in self.__dict__.items() if k != "_native"}
+        return (_rebuild_model, (type(self), self.kind, self.parameters(), description))
+
     def actuated_joints(self) -> list[int]:
         """Indices of the joints that have a motor, in input order (from `B` at rest: a joint
         is actuated when an input acts on its coordinate)."""
@@ -178,6 +185,15 @@ class Model:
         arr = self._x(x)
         require_finite(arr, name)
         return arr
+
+
+def _rebuild_model(
+    cls: type[Model], kind: str, params: dict[str, Any], description: dict[str, Any]
+) -> Model:
+    model = cls.__new__(cls)
+    model.__dict__.update(description)
+    model._native = _flexpy.build_model(kind, params)
+    return model
 
 
 def schema_defaults(kind: str) -> dict[str, Any]:

@@ -109,6 +109,14 @@ path = "results.npz"                 # default SPEC.npz; -o overrides; metrics t
 format = "npz"                       #   it as results.metrics.parquet
 chunk = 1024                         # rollouts per part file (results.npz.parts/, --resume)
 
+[execution]                          # optional: where the batch runs (same results anywhere)
+backend = "local"                    # local (default: threads in Rust) | dask (one task per chunk)
+scheduler = "tcp://host:8786"        # dask: a running scheduler (or --scheduler on the command
+                                     #   line); local_workers = N starts a LocalCluster instead
+chunk = 1024                         # rollouts per task (default: output.chunk)
+retries = 2                          # re-runs of a chunk task that raised
+connect_timeout = 10.0               # (s) an unreachable scheduler fails after this
+
 [analysis]                           # optional, for `flexarm analyze`
 equilibrium = "upright"              # default: the reference
 outputs = ["joint:0", "tip_position"]  # also tip_angle, reflected_tip, point:<alpha>

@@ -132,8 +132,10 @@ def _sweep_values(sweep: dict[str, Any]) -> np.ndarray:
 
 
 def spec_digest(spec: Mapping[str, Any]) -> str:
-    """SHA-256 of the validated spec (canonical JSON): identifies a run for --resume."""
-    text = json.dumps(spec, sort_keys=True, default=str)
+    """SHA-256 of the validated spec (canonical JSON): identifies a run for --resume. The
+    `[execution]` section is left out: it says where the run happens, not what it computes."""
+    what = {k: v for k, v in spec.items() if k != "execution"}
+    text = json.dumps(what, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -106,12 +106,23 @@ OUTPUT_FIELDS = {
     "format": choice(("npz",), default="npz"),
     "chunk": integer(ge=1, default=1024, doc="rollouts per part file (for --resume)"),
 }
+# How the batch runs; never what it computes (the results are the same on every backend, so
+# the section is left out of the run's digest and --resume works across backends).
+EXECUTION_FIELDS = {
+    "backend": choice(("local", "dask"), default="local",
+                      doc="local: threads in Rust; dask: one task per chunk on a Dask cluster"),
+    "scheduler": string(doc="a running Dask scheduler's address, e.g. \"tcp://host:8786\""),
+    "local_workers": integer(ge=1, doc="start a LocalCluster of this many worker processes"),
+    "chunk": integer(ge=1, doc="rollouts per task and part file (default: output.chunk)"),
+    "retries": integer(ge=0, default=2, doc="re-runs of a chunk task that raised"),
+    "connect_timeout": number(gt=0, default=10.0, doc="give up reaching the scheduler (s)"),
+}  # fmt: skip
 ANALYSIS_FIELDS = {
     "equilibrium": state(doc="linearization point (default: the reference)"),
     "outputs": string_list(default=["joint:0"], doc="outputs for the transmission zeros"),
 }
 TOP_LEVEL = ("description", "model", "reference", "controller", "simulation", "initial",
-             "sweep", "metrics", "output", "analysis")  # fmt: skip
+             "sweep", "metrics", "output", "analysis", "execution")  # fmt: skip
 REQUIRED_SECTIONS = ("model", "controller", "simulation", "initial")
 
 
@@ -234,7 +245,29 @@ def validate(
                          ("analysis", ANALYSIS_FIELDS)):  # fmt: skip
         sec = _section(raw, name, required)
         spec[name] = check_table(sec or {}, fields, name)
+    spec["execution"] = _execution(_section(raw, "execution", required) or {}, raw, spec)
     return spec
+
+
+def _execution(e: Mapping[str, Any], raw: Mapping[str, Any], spec: dict[str, Any]) -> dict:
+    ex = check_table(e, EXECUTION_FIELDS, "execution")
+    if ex["scheduler"] is not None and ex["local_workers"] is not None:
+        raise SpecError(
+            "execution.local_workers",
+            "give either 'scheduler' (a running cluster) or 'local_workers' (a LocalCluster "
+            "started for the run), not both",
+        )
+    output = spec["output"]
+    if ex["chunk"] is None:
+        ex["chunk"] = output["chunk"]
+    elif "chunk" in (raw.get("output") or {}) and output["chunk"] != ex["chunk"]:
+        raise SpecError(
+            "execution.chunk",
+            f"{ex['chunk']} differs from output.chunk = {output['chunk']} (a task writes one "
+            "part file): give one of them",
+        )
+    output["chunk"] = ex["chunk"]
+    return ex
 
 
 def _simulation(s: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,0 +1,61 @@
+"""`flexarm.distributed.map_rollouts` on a real two-process LocalCluster equals `fa.rollout`
+bit for bit, and `import flexarm` leaves Dask alone."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import flexarm as fa
+
+pytest.importorskip("distributed")
+
+from flexarm import distributed as fd  # noqa: E402
+
+
+def test_map_rollouts_equals_local_rollout_bit_for_bit(client):
+    """A Monte Carlo batch (one model per rollout, 11 rollouts in chunks of 3, so the last chunk
+    is short) with recorded outputs: every array equals the one-process run's."""
+    acro = fa.Acrobot.seed()
+    up = acro.upright()
+    ctrl = fa.controllers.StateFeedback(fa.lqr(acro, up), x_ref=up, u_max=30.0)
+    rng = np.random.default_rng(7)
+    models = [acro.replace(m2=float(m)) for m in rng.uniform(7.0, 9.0, 11)]
+    x0 = up + rng.uniform(-1, 1, (11, 4)) * [0.1, 0.1, 0.2, 0.2]
+    kw = {"dt": 0.002, "steps": 400, "record_every": 10, "outputs": ["tip_position", "energy"]}
+    seen = []
+    dask = fd.map_rollouts(client, models, ctrl, x0, chunk=3,
+                           progress=lambda d, n: seen.append((d, n)), **kw)  # fmt: skip
+    local = fa.rollout(models, ctrl, x0, **kw)
+    for name in ("t", "x", "u", "x_final", "fail_step", "y"):
+        assert getattr(dask, name).tobytes() == getattr(local, name).tobytes(), name
+    assert list(dask.status) == list(local.status) and dask.output_names == local.output_names
+    # Progress counts finished rollouts over the cluster, chunk by chunk, to the total.
+    assert sorted(d for d, _ in seen) == [d for d, _ in seen] and seen[-1] == (11, 11)
+    assert len(seen) == 4
+
+    one = fd.map_rollouts(client, acro, ctrl, x0, chunk=5, **kw)  # one model shared
+    ref = fa.rollout(acro, ctrl, x0, **kw)
+    assert one.x.tobytes() == ref.x.tobytes() and one.u.tobytes() == ref.u.tobytes()
+
+
+def test_a_failing_chunk_raises_its_error_here(client):
+    acro = fa.Acrobot.seed()
+    with pytest.raises(ValueError, match="dt"):
+        fd.map_rollouts(client, acro, fa.controllers.ZeroInput(), np.zeros((4, 4)), chunk=2,
+                        retries=0, dt=-1.0, steps=10)  # fmt: skip
+
+
+def test_import_flexarm_does_not_import_dask():
+    code = (
+        "import sys, flexarm, flexarm.cli.rollout, flexarm.cli.execution\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed'))\n"
+        "assert not bad, bad\n"
+        "flexarm.distributed\n"
+        "assert 'distributed' not in sys.modules\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
