@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import pickle
 import uuid
 from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from types import ModuleType
@@ -80,10 +81,10 @@ def connect(
             or (local_workers < 1)
         ):
             raise ValueError(f"local_workers = {local_workers!r}: expected an integer >= 1")
-        # No dashboard: it needs bokeh and a free port, neither of which a batch run needs.
+        # The diagnostics server on a free port: the default one (8787) may be taken.
         cluster = distributed.LocalCluster(
             n_workers=local_workers, threads_per_worker=threads_per_worker, processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",
         )  # fmt: skip
         try:
             with distributed.Client(cluster) as client:
@@ -122,6 +123,17 @@ def total_threads(client: Any) -> int:
     return max(1, sum(client.nthreads().values()))
 
 
+# Task arguments and results travel as one pickle each (protocol 4: arrays in the stream, copied
+# out on loading). Dask's own zero-copy serialization can hand over arrays that are read-only
+# or not aligned to 8 bytes, which the native module does not accept.
+_PROTOCOL = 4
+
+
+def _run_pickled(blob: bytes) -> bytes:
+    fn, args = pickle.loads(blob)
+    return pickle.dumps(fn(*args), protocol=_PROTOCOL)
+
+
 def map_chunks(
     client: Any,
     fn: Callable[..., Any],
@@ -137,6 +149,8 @@ def map_chunks(
     that raised is re-run up to `retries` times, then its exception is raised here; leaving the
     loop early (an exception, Ctrl-C, `break`) cancels the tasks still pending."""
     distributed = require_distributed()
+    import cloudpickle  # a dependency of distributed
+
     if in_flight is None:
         in_flight = 2 * total_threads(client)
     run = uuid.uuid4().hex[:12]
@@ -150,8 +164,9 @@ def map_chunks(
             tag, args = next(pending)
         except StopIteration:
             return False
-        future = client.submit(fn, *args, key=f"{name}-{run}-{len(tags)}", retries=retries,
-                               pure=False)  # fmt: skip
+        blob = cloudpickle.dumps((fn, args), protocol=_PROTOCOL)
+        future = client.submit(_run_pickled, blob, key=f"{name}-{run}-{len(tags)}",
+                               retries=retries, pure=False)  # fmt: skip
         tags[future.key] = tag
         outstanding[future.key] = future
         queue.add(future)
@@ -162,7 +177,7 @@ def map_chunks(
             if not submit_next():
                 break
         for future in queue:
-            result = future.result()
+            result = pickle.loads(future.result())
             del outstanding[future.key]
             tag = tags[future.key]
             submit_next()

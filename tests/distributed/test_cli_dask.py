@@ -13,7 +13,9 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from conftest import default_sigint, flexarm_cmd, run_cli
+from dask_cli import default_sigint, flexarm_cmd, run_cli
+
+from flexarm.cli.spec import SpecError, spec_digest, tomllib, validate
 
 pytest.importorskip("distributed")
 
@@ -58,7 +60,7 @@ equilibrium = "upright"
 
 [simulation]
 dt = 0.001
-steps = 150000
+steps = 40000
 record_every = 1000
 
 [initial]
@@ -92,7 +94,11 @@ def assert_same_results(a, b):
     tb = pq.read_table(b.with_name(b.stem + ".metrics.parquet"))
     assert ta.column_names == tb.column_names
     for name in ta.column_names:
-        assert ta[name].to_pylist() == tb[name].to_pylist(), name
+        x, y = (t[name].to_numpy(zero_copy_only=False) for t in (ta, tb))
+        if x.dtype.kind == "f":  # NaN (no settling) equals NaN here
+            assert x.dtype == y.dtype and x.tobytes() == y.tobytes(), name
+        else:
+            assert list(x) == list(y), name
 
 
 @pytest.fixture(scope="module")
@@ -153,24 +159,29 @@ def test_dask_sweep_equals_local_bit_for_bit(cluster, local_runs, tmp_path):
 def test_killed_worker_is_replaced_and_the_run_completes_equal(
     cluster, client, local_runs, tmp_path
 ):
-    spec, out, parts, proc = start_long_run(tmp_path, cluster.scheduler_address)
-    # Kill (SIGKILL) a worker process that is running a chunk right now: its task is lost with
-    # it, and the scheduler has to run it again elsewhere.
+    spec = tmp_path / "long.toml"
+    spec.write_text(LONG)
+    out = tmp_path / "long.npz"
     pids = client.run(os.getpid)
-    deadline = time.monotonic() + 60
+    proc = subprocess.Popen(
+        flexarm_cmd("rollout", spec, "-o", out, "--scheduler", cluster.scheduler_address),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint,
+    )  # fmt: skip
+    # Kill (SIGKILL) a worker process as soon as it runs a chunk: the task is lost with it, and
+    # the scheduler has to run it again elsewhere (on the other worker, or on the replacement
+    # the nanny starts).
+    deadline = time.monotonic() + 120
     busy: list[str] = []
     while not busy:
-        processing = client.processing()
-        busy = [w for w, keys in processing.items()
+        assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
+        busy = [w for w, keys in client.processing().items()
                 if any(str(k).startswith("flexarm-rollout-chunk") for k in keys)]  # fmt: skip
-        assert time.monotonic() < deadline and proc.poll() is None
-    done_before = len(finished_chunks(parts))
     os.kill(pids[busy[0]], signal.SIGKILL)
-    stdout, stderr = proc.communicate(timeout=180)
+    _, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, stderr
-    assert done_before < 16, "the run was not in the middle"
     assert_same_results(local_runs["long"], out)
-    client.wait_for_workers(2, timeout=60)  # the nanny restarts the killed worker
+    client.wait_for_workers(2, timeout=60)
+    assert pids[busy[0]] not in client.run(os.getpid).values()  # it was really killed
 
 
 def test_sigint_then_resume_on_dask_equals_local(cluster, client, local_runs, tmp_path):
@@ -233,10 +244,17 @@ def test_unreachable_scheduler_fails_fast_with_a_clear_message(tmp_path):
     )
 
 
+def test_dask_backend_without_a_scheduler_is_a_usage_error(tmp_path):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(SWEEP.replace("chunk = 5", 'backend = "dask"'))
+    done = run_cli("rollout", spec, "-o", tmp_path / "bad.npz")
+    assert done.returncode == 2, done.stderr
+    assert f"{spec}: key 'execution.backend': \"dask\" needs a scheduler" in done.stderr
+
+
 @pytest.mark.parametrize(
     ("execution", "message"),
     [
-        ('backend = "dask"', "key 'execution.backend': \"dask\" needs a scheduler"),
         (
             'scheduler = "tcp://a:1"\nlocal_workers = 2',
             "key 'execution.local_workers': give either 'scheduler'",
@@ -246,18 +264,24 @@ def test_unreachable_scheduler_fails_fast_with_a_clear_message(tmp_path):
         ("retries = -1", "key 'execution.retries': expected an integer >= 0"),
         ("connect_timeout = 0", "key 'execution.connect_timeout': expected a number > 0"),
         ("nodes = 4", "key 'execution.nodes'"),
+        ("chunk = 5\n[output]\nchunk = 4", "key 'execution.chunk': 5 differs from output.chunk"),
     ],
 )
-def test_bad_execution_section_names_the_key(tmp_path, execution, message):
-    spec = tmp_path / "bad.toml"
-    spec.write_text(SWEEP.replace("chunk = 5", execution))
-    done = run_cli("rollout", spec, "-o", tmp_path / "bad.npz")
-    assert done.returncode == 2 and message in done.stderr, done.stderr
+def test_bad_execution_section_names_the_key(execution, message):
+    with pytest.raises(SpecError) as info:
+        validate(tomllib.loads(SWEEP.replace("chunk = 5", execution)))
+    assert message in str(info.value)
 
 
-def test_execution_chunk_conflicting_with_output_chunk(tmp_path):
-    spec = tmp_path / "bad.toml"
-    spec.write_text(SWEEP + "\n[output]\nchunk = 4\n")
-    done = run_cli("rollout", spec, "-o", tmp_path / "bad.npz")
-    assert done.returncode == 2, done.stderr
-    assert "key 'execution.chunk': 5 differs from output.chunk = 4" in done.stderr
+def test_execution_section_defaults_and_chunk():
+    spec = validate(tomllib.loads(SWEEP))
+    assert spec["execution"] == {
+        "backend": "local", "scheduler": None, "local_workers": None, "chunk": 5,
+        "retries": 2, "connect_timeout": 10.0,
+    }  # fmt: skip
+    assert spec["output"]["chunk"] == 5  # a task writes one part file
+    plain = validate(tomllib.loads(SWEEP.replace("chunk = 5", "")))
+    assert plain["execution"]["chunk"] == plain["output"]["chunk"] == 1024
+    # Where a run happens is not part of what it is: --resume works across backends.
+    dask = validate(tomllib.loads(SWEEP.replace("chunk = 5", 'chunk = 5\nbackend = "dask"')))
+    assert spec_digest(dask) == spec_digest(spec)

@@ -22,6 +22,17 @@ def roundtrip(obj):
     return pickle.loads(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
 
 
+def same(a, b) -> bool:
+    """Equal bit for bit, through nested dicts, lists and arrays."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    return type(a) is type(b) and a == b
+
+
 def assert_same_rollouts(model, controller, x0, **kw):
     kw = {"dt": 1e-3, "steps": 200, "record_every": 10, **kw}
     a = fa.rollout(model, controller, x0, **kw)
@@ -53,13 +64,13 @@ def test_model_pickles_as_kind_and_parameters(name):
     model = _models()[name]
     copy = roundtrip(model)
     assert type(copy) is type(model) and copy.kind == model.kind
-    assert copy.parameters() == model.parameters()
+    assert same(copy.parameters(), model.parameters())
     assert repr(copy) == repr(model)
     x0 = np.zeros(model.nx)
     x0[0] = 0.4
     u = np.full(model.nu, 0.3)
     assert copy.forward_dynamics(x0, u).tobytes() == model.forward_dynamics(x0, u).tobytes()
-    assert_same_rollouts(model, C.OpenLoop(u), x0)
+    assert_same_rollouts(model, C.OpenLoop(u[None, :]), x0)
 
 
 def test_controllers_of_every_family_give_identical_rollouts():
@@ -70,8 +81,10 @@ def test_controllers_of_every_family_give_identical_rollouts():
     lqr = C.StateFeedback(K, x_ref=up, u_max=20.0)
     sw = C.Switching(C.EnergySwingUp(), lqr, C.ball(up, [0.2, 0.2, 1.0, 1.0]))
     sys_ = fa.linearize(acro, up, outputs=["joint"])
-    L = C.observer_gain(sys_, QN=np.eye(4), RN=1e-6 * np.eye(2))
-    obs = C.LuenbergerObserver.from_statespace(sys_, L, K, x_op=up, noise_std=1e-3, seed=4)
+    obs = C.LuenbergerObserver.from_statespace(
+        sys_, acro, K, poles=[-20.0, -21.0, -22.0, -23.0], period=1e-3, x_op=up,
+        noise_std=1e-3, seed=4,
+    )  # fmt: skip
     for ctrl in (lqr, C.Saturated(lqr, u_max=2.0), sw, obs,
                  C.SeedBackstepping(1.0, 1.0, 10.0, 10.0),
                  C.NonCollocatedPFL(np.pi, 50.0, 14.0, det_min=1e-6),
