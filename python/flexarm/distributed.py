@@ -144,15 +144,19 @@ def map_chunks(
     name: str = "flexarm-chunk",
 ) -> Iterator[tuple[Hashable, Any]]:
     """Runs `fn(*args)` for every `(tag, args)` of `tasks` as Dask tasks and yields `(tag,
-    result)` in the order they finish. At most `in_flight` tasks (default twice the cluster's
-    threads) are submitted at a time, so the results waiting to be collected stay few. A task
+    result)` in the order they finish. At most `in_flight` tasks are submitted at a time, so
+    the results waiting to be collected stay few (default: twice the cluster's threads at the
+    time, at least 4, so a cluster that grows, e.g. Slurm jobs starting, gets more). A task
     that raised is re-run up to `retries` times, then its exception is raised here; leaving the
     loop early (an exception, Ctrl-C, `break`) cancels the tasks still pending."""
     distributed = require_distributed()
     import cloudpickle  # a dependency of distributed
 
-    if in_flight is None:
-        in_flight = 2 * total_threads(client)
+    def top_up() -> None:
+        window = in_flight if in_flight is not None else max(4, 2 * total_threads(client))
+        while len(outstanding) < window and submit_next():
+            pass
+
     run = uuid.uuid4().hex[:12]
     pending = iter(tasks)
     tags: dict[str, Hashable] = {}
@@ -173,14 +177,12 @@ def map_chunks(
         return True
 
     try:
-        for _ in range(in_flight):
-            if not submit_next():
-                break
+        top_up()
         for future in queue:
             result = pickle.loads(future.result())
             del outstanding[future.key]
             tag = tags[future.key]
-            submit_next()
+            top_up()
             yield tag, result
     finally:
         if outstanding:

@@ -148,8 +148,9 @@ def test_dask_sweep_equals_local_bit_for_bit(cluster, local_runs, tmp_path):
     assert_same_results(local_runs["sweep"], out)
     assert not (tmp_path / "sweep.npz.parts").exists()
 
-    # The same with backend = "dask" and the scheduler given in the spec.
-    spec.write_text(SWEEP.replace("[execution]", f"[execution]\nbackend = \"dask\"\n"
+    # The same with backend = "dask" and the scheduler given in the spec, as one task (the
+    # batch in one chunk: no part files): chunking does not change the results either.
+    spec.write_text(SWEEP.replace("chunk = 5", f"chunk = 100\nbackend = \"dask\"\n"
                                   f"scheduler = \"{cluster.scheduler_address}\""))  # fmt: skip
     again = run_cli("rollout", spec, "-o", tmp_path / "spec.npz", "--quiet")
     assert again.returncode == 0, again.stderr
