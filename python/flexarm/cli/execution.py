@@ -119,7 +119,7 @@ def open_backend(
             yield LocalBackend()
             return
         scheduler, local_workers = ex["scheduler"], ex["local_workers"]
-        where = "key 'execution.scheduler'" if scheduler is not None else "execution"
+        where = f"key 'execution.{'scheduler' if scheduler is not None else 'local_workers'}'"
         if scheduler is None and local_workers is None:
             raise UsageError(
                 f"{spec_path}: key 'execution.backend': \"dask\" needs a scheduler: set "
@@ -139,7 +139,7 @@ def open_backend(
                     scheduler, local_workers=local_workers, timeout=ex["connect_timeout"]
                 )  # fmt: skip
             )
-        except ConnectionError as exc:
+        except (ConnectionError, RuntimeError, OSError) as exc:  # unreachable, or failed to start
             raise UsageError(f"{spec_path}: {where}: {exc}") from exc
         threads = None if local_workers is None else fd.cpu_share(local_workers)
         yield DaskBackend(client, retries=ex["retries"], threads=threads)
