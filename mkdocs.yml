@@ -28,6 +28,7 @@ nav:
       - guide/cli.md
       - Benchmark and tuning: benchmark.md
       - tip_tracking.md
+      - distributed.md
   - Gallery: gallery/
   - API reference: reference/
   - Design notes: design.md

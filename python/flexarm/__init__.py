@@ -68,6 +68,7 @@ __all__ = [
     "analysis",
     "controllers",
     "design",
+    "distributed",
     "inversion",
     "linearize",
     "lqr",
@@ -77,8 +78,9 @@ __all__ = [
 ]
 
 # `analysis` and `design` pull in python-control and scipy (about 1.5 s of imports): they load
-# on first use (PEP 562), so `import flexarm` and the command line start quickly.
-_LAZY_MODULES = {"analysis", "design", "inversion"}
+# on first use (PEP 562), so `import flexarm` and the command line start quickly. `distributed`
+# (batches on a Dask cluster) imports Dask, an optional dependency, only when it is used.
+_LAZY_MODULES = {"analysis", "design", "distributed", "inversion"}
 
 
 def __getattr__(name: str) -> Any:
