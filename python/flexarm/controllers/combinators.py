@@ -109,12 +109,28 @@ def quadratic(center: Any, P: Any, level: float, wrap_angles: bool = True) -> Sw
 
 
 class Switching(NativeController):
-    """`first` until the state enters `condition`, then `second` for the rest of the rollout
-    (latched; `second` is reset with the state at the switch)."""
+    """`first` until the state enters `condition`, then `second`.
+
+    Latched (`leave=None`): `second` for the rest of the rollout. Recoverable (`leave` a
+    larger `SwitchCondition` containing `condition`): the regions are checked at every control
+    call; when the state is outside `leave` while `second` runs, `first` takes over again and
+    `second` takes over the next time the state enters `condition` (hysteresis between the two
+    boundaries). Each law is reset with the state at its switch.
+
+    With a `Callback` as `first` or `second` the switching runs in Python (see
+    `_PythonSwitching`): the native leg is then evaluated from a fresh instance at every call
+    (right for memoryless laws such as state feedback or the energy swing-up, not for laws
+    with internal state such as observers or integrators)."""
 
     kind = "switching"
 
-    def __init__(self, first: Controller, second: Controller, condition: SwitchCondition) -> None:
+    def __init__(
+        self,
+        first: Controller,
+        second: Controller,
+        condition: SwitchCondition,
+        leave: SwitchCondition | None = None,
+    ) -> None:
         for name, c in (("first", first), ("second", second)):
             if not isinstance(c, Controller):
                 raise TypeError(f"{name} must be a flexarm controller, got {type(c).__name__}")
@@ -123,21 +139,81 @@ class Switching(NativeController):
                 f"condition must be a SwitchCondition (fa.controllers.ball / quadratic), "
                 f"got {type(condition).__name__}"
             )
+        if leave is not None and not isinstance(leave, SwitchCondition):
+            raise TypeError(
+                f"leave must be a SwitchCondition (fa.controllers.ball / quadratic) or None, "
+                f"got {type(leave).__name__}"
+            )
         self.first = first
         self.second = second
         self.condition = condition
+        self.leave = leave
 
     def check_period(self, period: float) -> None:
         self.first.check_period(period)
         self.second.check_period(period)
 
+    def build(self, model: Model) -> Any:
+        first, second = self.first.build(model), self.second.build(model)
+        if isinstance(first, _flexpy.Controller) and isinstance(second, _flexpy.Controller):
+            return _flexpy.build_controller(self.kind, self._params(model, first, second), model.native)
+        leave = None if self.leave is None else self.leave.build(model)
+        return _PythonSwitching(first, second, self.condition.build(model), leave)
+
+    def _params(self, model: Model, first: Any, second: Any) -> dict[str, Any]:
+        params = {"first": first, "second": second, "condition": self.condition.build(model)}
+        if self.leave is not None:
+            params["leave"] = self.leave.build(model)
+        return params
+
     def native_params(self, model: Model) -> dict[str, Any]:
-        msg = "Switching needs native controllers (not Callback)"
-        return {
-            "first": native_inner(self.first, model, msg),
-            "second": native_inner(self.second, model, msg),
-            "condition": self.condition.build(model),
-        }
+        msg = "Switching needs native controllers here (a Callback leg runs in Python: build)"
+        return self._params(
+            model,
+            native_inner(self.first, model, msg),
+            native_inner(self.second, model, msg),
+        )
+
+
+class _PythonSwitching:
+    """The `Switching` logic over a batch in lockstep, for a `Callback` leg: a callable
+    `(t, x (N, nx)) -> u (N, nu)` keeping one flag per rollout (made at the first call, so one
+    object per rollout: `Switching.build` makes a new one each time)."""
+
+    def __init__(self, first: Any, second: Any, condition: Any, leave: Any) -> None:
+        self.legs = (first, second)
+        self.condition = condition
+        self.leave = leave
+        self.switched: np.ndarray | None = None
+
+    @staticmethod
+    def _call(leg: Any, t: float, x: np.ndarray) -> np.ndarray:
+        u = leg.control(t, x) if isinstance(leg, _flexpy.Controller) else leg(t, x)
+        return np.asarray(u, dtype=np.float64).reshape(x.shape[0], -1)
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64)
+        if self.switched is None or self.switched.shape != (x.shape[0],):
+            self.switched = np.zeros(x.shape[0], dtype=bool)
+        # As the native instance: a law that hands back does not re-check `condition` in
+        # the same call.
+        was_on = self.switched
+        on = ~was_on & np.asarray(self.condition.holds(x), dtype=bool)
+        if self.leave is None:
+            on |= was_on
+        elif was_on.any():
+            on |= was_on & np.asarray(self.leave.holds(x), dtype=bool)
+        self.switched = on
+        parts = {}
+        for flag, leg in zip((False, True), self.legs, strict=True):
+            rows = np.flatnonzero(on == flag)
+            if rows.size:
+                parts[flag] = (rows, self._call(leg, t, x[rows]))
+        nu = next(iter(parts.values()))[1].shape[1]
+        u = np.empty((x.shape[0], nu))
+        for rows, values in parts.values():
+            u[rows] = values
+        return u
 
 
 __all__ = ["Saturated", "SwitchCondition", "Switching", "ball", "quadratic"]

@@ -13,7 +13,14 @@ from .._validation import as_float_array, require_finite
 from ..models import Model
 from ._base import NativeController
 from .basic import StateFeedback
+from ..errors import ParameterError
+from ..linear import lqr_design
+from ._gains import real
 from .combinators import Switching, quadratic
+
+LEAVE_LEVEL = 4000.0
+"""`swing_up_and_balance`'s default `leave_level`: the LQR hands back to the swing-up when
+`x~' P x~` exceeds it (4 times the default catch level 1000)."""
 
 
 class EnergySwingUp(NativeController):
@@ -60,16 +67,22 @@ def swing_up_and_balance(
     R: Any = 1.0,
     level: float = 1000.0,
     x_top: Any = None,
+    leave_level: float | None = LEAVE_LEVEL,
 ) -> Switching:
-    """Energy swing-up (`EnergySwingUp`) switching once to LQR balance at the upright.
+    """Energy swing-up (`EnergySwingUp`) switching to LQR balance at the upright, and back to
+    the swing-up when the balance is lost.
 
     Defaults: the gains tested on Spong's Acrobot (`fa.Acrobot.spong1995()`): swing-up `k1 =
     20 /s^2`, `k2 = 5 /s`, `k3 = 10 /(J s)`; both phases limited to `|u| <= u_max = 20 N m`;
     LQR `Q = diag(10, 10, 1, 1)`, `R = 1` on the exact linearization at `x_top = (pi, 0, 0, 0)`
     (the weights of Drake's Acrobot example); the switch happens when `x~' P x~ <= level =
     1000`, `P` the Riccati solution (a sublevel set of the LQR cost-to-go, angle errors
-    wrapped). From rest near hanging down this balances >= 95 % of perturbed starts within
-    20 s (measured in `tests/test_controllers_underactuated.py`).
+    wrapped). The switch is recoverable: when `x~' P x~ > leave_level` (default
+    `LEAVE_LEVEL`) while the LQR runs, the swing-up takes over again (a saturated LQR caught
+    at the edge of the region can lose the arm; latched, it then spins for ever);
+    `leave_level=None` latches. From rest near hanging down this balances >= 99.5 % of
+    perturbed starts within 20 s on Spong's, Drake's and dm_control's Acrobots (measured in
+    `tests/test_switching.py`).
 
     Returns the `Switching` controller, with the LQR gain `K` and `P` as attributes `.K`, `.P`.
     """
@@ -97,13 +110,19 @@ def swing_up_and_balance(
     # before raising its own error (found by tests/test_reliability_controllers.py).
     require_finite(q, "Q")
     require_finite(r, "R")
-    import control  # deferred: python-control takes about a second to import
-
-    k, p, _ = control.lqr(a, b, q, r)
-    k, p = np.asarray(k, dtype=float), np.asarray(p, dtype=float)
+    k, p, _ = lqr_design(a, b, q, r)
     swing = EnergySwingUp(k1=k1, k2=k2, k3=k3, u_max=u_max, q_top=x_top[: model.nq])
     catch = StateFeedback(k, x_ref=x_top, u_max=u_max, wrap_angles=True)
-    ctrl = Switching(swing, catch, quadratic(x_top, p, level, wrap_angles=True))
+    leave = None
+    if leave_level is not None:
+        leave_level = real(leave_level, "leave_level")
+        if not leave_level >= level:
+            raise ParameterError(
+                f"leave_level = {leave_level} is invalid: expected >= level = {level} (the "
+                f"region the balance hands back outside of contains the one it takes over in)"
+            )
+        leave = quadratic(x_top, p, leave_level, wrap_angles=True)
+    ctrl = Switching(swing, catch, quadratic(x_top, p, level, wrap_angles=True), leave)
     ctrl.K, ctrl.P = k, p  # type: ignore[attr-defined]
     return ctrl
 

@@ -37,6 +37,8 @@ class TwoLinkParams:
     b2: float = _TWO_LINK["b2"]
     gravity: tuple[float, float] = _TWO_LINK["gravity"]
     actuated: tuple[bool, bool] = _TWO_LINK["actuated"]
+    gear: tuple[float, float] = _TWO_LINK["gear"]
+    rotor_inertia: tuple[float, float] = _TWO_LINK["rotor_inertia"]
 
     def resolved(self) -> dict[str, Any]:
         """Every parameter with the derived ones filled in (by Rust, as the model does)."""
@@ -57,6 +59,11 @@ class TwoLinkParams:
             raise ValueError(f"actuated must have two entries, got {self.actuated!r}")
         given["gravity"] = list(gravity)
         given["actuated"] = list(actuated)
+        for field in ("gear", "rotor_inertia"):
+            pair = [_as_real(v, f"{field}[{i}]") for i, v in enumerate(getattr(self, field))]
+            if len(pair) != 2:
+                raise ValueError(f"{field} must have two entries, got {getattr(self, field)!r}")
+            given[field] = pair
         return given
 
 
@@ -65,8 +72,10 @@ class TwoLinkArm(Model):
 
     Parameters (SI): link masses `m1, m2` (kg), lengths `l1, l2` (m), centre-of-mass
     distances `lc1, lc2` from each joint (m), inertias `I1, I2` about the centres of mass
-    (kg m^2), joint viscous friction `b1, b2` (N m s/rad), `gravity` vector (m/s^2) and which
-    joints are `actuated`. Defaults, bounds and presets come from the Rust schema; Rust checks
+    (kg m^2), joint viscous friction `b1, b2` (N m s/rad), `gravity` vector (m/s^2), which
+    joints are `actuated`, and per joint the motor's `gear` ratio `n` (joint torque `n u`) and
+    `rotor_inertia` `J_m` (kg m^2, motor side; `n^2 J_m` is added to the joint's diagonal of
+    `M`, as MuJoCo's `armature`). Defaults, bounds and presets come from the Rust schema; Rust checks
     every value.
     """
 
@@ -113,6 +122,19 @@ class TwoLinkArm(Model):
     def gymnasium(cls, **changes: Any) -> TwoLinkArm:
         """gymnasium's Acrobot-v1 "book" dynamics (unit masses and lengths, LINK_MOI = 1)."""
         return cls._preset("gymnasium", changes)
+
+    @classmethod
+    def drake(cls, **changes: Any) -> TwoLinkArm:
+        """Drake's `AcrobotPlant` defaults: Spong's 1995 arm with `b1 = b2 = 0.1 N m s/rad`
+        and `g = 9.81 m/s^2`."""
+        return cls._preset("drake", changes)
+
+    @classmethod
+    def dm_control(cls, **changes: Any) -> TwoLinkArm:
+        """dm_control's acrobot: capsule links `m = 1 kg`, `l = 1 m`, `lc = 0.5 m`,
+        `I1 = 0.0955703`, `I2 = 0.0953037 kg m^2`, `b = 0.05 N m s/rad`, `g = 9.81 m/s^2`,
+        motor gear 2 (its control `u` in [-1, 1] is this arm's input, torque `2 u`)."""
+        return cls._preset("dm_control", changes)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.params})"

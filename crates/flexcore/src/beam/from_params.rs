@@ -7,7 +7,13 @@ use crate::error::ParamError;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Type};
 
 /// Boundary conditions the assumed modes can come from.
-pub const BOUNDARIES: &[&str] = &["clamped_free", "clamped_mass"];
+///
+/// `clamped_mass` uses the load the link carries at its tip: for a single link its payload, for
+/// a link of a chain the whole distal load (De Luca and Siciliano 1991: the next hub, every
+/// link beyond and the payload, as mass and rotary inertia about the tip, the arm beyond
+/// straight). `clamped_tip_mass` uses only the link's own `tip_mass` and `tip_inertia` (the
+/// same as `clamped_mass` for a single link or a chain's last link).
+pub const BOUNDARIES: &[&str] = &["clamped_free", "clamped_mass", "clamped_tip_mass"];
 
 /// The seven beam parameters, with the kind's own defaults for `modes` and `boundary` and
 /// `doc` saying when the uniform-beam numbers are required.
@@ -48,9 +54,12 @@ pub const fn beam_params(modes: i64, boundary: &'static str, required: &'static 
         Param {
             name: "boundary",
             unit: "",
-            doc: "eigenproblem of the mode shapes: 'clamped_free' (cantilever) or 'clamped_mass' \
-                  (cantilever carrying this link's tip payload: shapes that diagonalize the \
-                  loaded modal mass, faster convergence with a payload)",
+            doc: "eigenproblem of the mode shapes: 'clamped_free' (cantilever), 'clamped_mass' \
+                  (cantilever carrying the load at its tip: a single link's payload, in a chain \
+                  the whole distal load as mass and inertia about the tip, De Luca and \
+                  Siciliano 1991; shapes that diagonalize the loaded modal mass, faster \
+                  convergence with a payload) or 'clamped_tip_mass' (only this link's own tip \
+                  payload)",
             ty: Type::Choice(BOUNDARIES),
             bound: Bound::None,
             default: DefaultRule::Value(Fixed::Choice(boundary)),
@@ -96,6 +105,18 @@ pub fn modal_data_from_params(
     tip_mass: f64,
     tip_inertia: f64,
 ) -> Result<ModalData, ParamError> {
+    modal_data_with_load(p, prefix, (tip_mass, tip_inertia), (tip_mass, tip_inertia))
+}
+
+/// As [`modal_data_from_params`], with the link's own payload `own` and the whole load at its
+/// tip `distal` (each `(mass kg, rotary inertia about the tip kg m^2)`): `clamped_mass` shapes
+/// use `distal`, `clamped_tip_mass` shapes `own`.
+pub fn modal_data_with_load(
+    p: &Params,
+    prefix: &str,
+    own: (f64, f64),
+    distal: (f64, f64),
+) -> Result<ModalData, ParamError> {
     if let Some(parts) = p.modal("modal") {
         let mut parts = parts.clone();
         let n = parts.modal_integral.len();
@@ -134,8 +155,12 @@ pub fn modal_data_from_params(
         .map_err(|_| ParamError::new(format!("{prefix}modes"), n, "an integer >= 0"))?;
     let bc = match p.choice("boundary")? {
         "clamped_mass" => BoundaryCondition::ClampedMass {
-            mass: tip_mass,
-            inertia: tip_inertia,
+            mass: distal.0,
+            inertia: distal.1,
+        },
+        "clamped_tip_mass" => BoundaryCondition::ClampedMass {
+            mass: own.0,
+            inertia: own.1,
         },
         _ => BoundaryCondition::ClampedFree,
     };

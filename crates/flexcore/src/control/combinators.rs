@@ -1,4 +1,5 @@
-//! Combinators: saturation of any controller, and latched switching between two controllers.
+//! Combinators: saturation of any controller, and switching between two controllers (latched,
+//! or recoverable with a hysteresis region).
 
 // Index loops read as the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
@@ -190,14 +191,21 @@ impl SwitchCondition {
     }
 }
 
-/// `first` until the state enters `condition`, then `second` for the rest of the rollout
-/// (latched: leaving the region does not switch back). `second` is reset with the state at
-/// the switch and then called with the global control step and time.
+/// `first` until the state enters `condition`, then `second`.
+///
+/// Latched ([`Switching::new`]): `second` for the rest of the rollout. Recoverable
+/// ([`Switching::with_leave`]): the region is checked again at every call, and when the state
+/// leaves the larger region `leave` the law goes back to `first` (reset with the state at the
+/// hand-back), to hand over again when the state enters `condition` again. `leave` should
+/// contain `condition` (hysteresis: between the two boundaries the current law stays, so the
+/// law does not chatter on one boundary). `second` is reset with the state at each switch and
+/// then called with the global control step and time.
 #[derive(Clone)]
 pub struct Switching {
     first: Arc<dyn Controller>,
     second: Arc<dyn Controller>,
     condition: SwitchCondition,
+    leave: Option<SwitchCondition>,
 }
 
 impl Switching {
@@ -223,7 +231,26 @@ impl Switching {
             first,
             second,
             condition,
+            leave: None,
         })
+    }
+
+    /// Recoverable switching: back to `first` whenever the state is outside `leave` while
+    /// `second` runs (see the type's docs).
+    pub fn with_leave(mut self, leave: SwitchCondition) -> Result<Self, ParamError> {
+        check_len(
+            "leave",
+            leave.nx(),
+            self.first.nx(),
+            "a region in the state space (nx)",
+        )?;
+        self.leave = Some(leave);
+        Ok(self)
+    }
+
+    /// The region `second` hands back outside of, if recoverable.
+    pub fn leave(&self) -> Option<&SwitchCondition> {
+        self.leave.as_ref()
     }
 }
 
@@ -243,7 +270,14 @@ impl ControllerInstance for SwitchingInstance<'_> {
         self.second.reset(rollout, x0);
     }
     fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
-        if !self.switched && self.owner.condition.holds(x) {
+        if self.switched {
+            if let Some(leave) = &self.owner.leave {
+                if !leave.holds(x) {
+                    self.switched = false;
+                    self.first.reset(self.rollout, x);
+                }
+            }
+        } else if self.owner.condition.holds(x) {
             self.switched = true;
             self.second.reset(self.rollout, x);
         }
@@ -327,8 +361,9 @@ pub fn build_saturated(p: &Params) -> Result<Built, ParamError> {
 /// Registry description of [`Switching`].
 pub const SWITCHING: KindSpec = KindSpec {
     name: "switching",
-    doc: "first until the state enters condition, then second for the rest of the rollout \
-          (latched; second is reset with the state at the switch).",
+    doc: "first until the state enters condition, then second: for the rest of the rollout \
+          (latched) or, with leave, until the state leaves that larger region (recoverable, \
+          with hysteresis); each law is reset with the state at its switch.",
     needs_model: false,
     params: &[
         ParamSpec::new(
@@ -344,14 +379,27 @@ pub const SWITCHING: KindSpec = KindSpec {
             "the controller from the switch on",
         ),
         ParamSpec::new("condition", ParamType::Region, "", "where to hand over"),
+        ParamSpec::new(
+            "leave",
+            ParamType::Region,
+            "",
+            "where second hands back to first when the state leaves it (containing \
+             condition); latched where omitted",
+        )
+        .optional(),
     ],
 };
 
 /// Builds [`SWITCHING`].
 pub fn build_switching(p: &Params) -> Result<Built, ParamError> {
-    Ok(Built::new(Switching::new(
+    let switching = Switching::new(
         p.controller("first")?,
         p.controller("second")?,
         p.region("condition")?,
-    )?))
+    )?;
+    Ok(Built::new(if p.has("leave") {
+        switching.with_leave(p.region("leave")?)?
+    } else {
+        switching
+    }))
 }

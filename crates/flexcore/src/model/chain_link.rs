@@ -1,6 +1,6 @@
 //! [`Link`]: the description of one link of a [`PlanarChain`](super::planar_chain::PlanarChain).
 
-use crate::beam::from_params::{beam_params, modal_data_from_params};
+use crate::beam::from_params::{beam_params, modal_data_with_load};
 use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, require_positive, ParamError};
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type, Value};
@@ -249,10 +249,63 @@ pub static LINK: Schema = Schema {
     presets: &[],
 };
 
+/// The rigid-body load of the links beyond a joint, the arm straight: mass (kg), first moment
+/// (kg m) and rotary inertia (kg m^2) about that joint, along the undeformed axis.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DistalLoad {
+    pub mass: f64,
+    pub first_moment: f64,
+    pub inertia: f64,
+}
+
+impl DistalLoad {
+    /// Nothing beyond (the last link's tip).
+    pub const NONE: Self = Self {
+        mass: 0.0,
+        first_moment: 0.0,
+        inertia: 0.0,
+    };
+
+    /// The load about this link's joint: its joint inertia, body, tip payload, and `beyond`
+    /// (the load about its tip) moved out by the link's length (parallel axes along a line:
+    /// `I + 2 L S + m L^2`).
+    pub fn at_base_of(link: &Link, beyond: DistalLoad) -> Self {
+        let (m, s, i) = match &link.body {
+            LinkBody::Rigid {
+                mass, com, inertia, ..
+            } => (*mass, mass * com, inertia + mass * com * com),
+            LinkBody::Flexible(d) => (d.mass(), d.first_moment(), d.inertia()),
+        };
+        let l = link.length();
+        let tip = link.tip_mass + beyond.mass;
+        Self {
+            mass: m + tip,
+            first_moment: s + tip * l + beyond.first_moment,
+            inertia: link.joint_inertia
+                + i
+                + link.tip_inertia
+                + beyond.inertia
+                + 2.0 * l * beyond.first_moment
+                + tip * l * l,
+        }
+    }
+}
+
 impl Link {
     /// Builds the link from a map resolved by [`LINK`]; `prefix` names it in errors
-    /// (`"links[1]."`).
+    /// (`"links[1]."`). Nothing beyond its tip but its payload (see [`Link::from_params_with`]).
     pub fn from_params(p: &Params, prefix: &str) -> Result<Self, ParamError> {
+        Self::from_params_with(p, prefix, DistalLoad::NONE)
+    }
+
+    /// As [`Link::from_params`] for a link followed by `beyond` (the load of the next links
+    /// about this link's tip): `clamped_mass` shapes carry `tip_mass + beyond.mass` and
+    /// `tip_inertia + beyond.inertia` (De Luca and Siciliano 1991).
+    pub fn from_params_with(
+        p: &Params,
+        prefix: &str,
+        beyond: DistalLoad,
+    ) -> Result<Self, ParamError> {
         let (tip_mass, tip_inertia) = (p.real("tip_mass")?, p.real("tip_inertia")?);
         let not_for = |names: &[&str], what: &str| -> Result<(), ParamError> {
             match names.iter().find(|n| p.get(n).is_some()) {
@@ -281,7 +334,12 @@ impl Link {
                 &["mass", "com", "inertia"],
                 "no rigid-body parameter for a flexible link (they come from the beam)",
             )?;
-            Link::flexible(modal_data_from_params(p, prefix, tip_mass, tip_inertia)?)
+            Link::flexible(modal_data_with_load(
+                p,
+                prefix,
+                (tip_mass, tip_inertia),
+                (tip_mass + beyond.mass, tip_inertia + beyond.inertia),
+            )?)
         };
         let link = link
             .with_joint_inertia(p.real("joint_inertia")?)

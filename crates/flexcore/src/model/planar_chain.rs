@@ -63,7 +63,7 @@
 // Index loops over small matrices mirror the formulas above; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
-use super::chain_link::{Link, LinkBody, LINK};
+use super::chain_link::{DistalLoad, Link, LinkBody, LINK};
 use crate::error::{require_finite, ModelError, ParamError};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
@@ -672,13 +672,20 @@ pub static PLANAR_CHAIN: Schema = Schema {
     presets: &[],
 };
 
-/// The links of a map resolved by a schema with a `links` table list.
+/// The links of a map resolved by a schema with a `links` table list. Built from the tip
+/// inwards: each link's `clamped_mass` shapes carry the whole distal load (see
+/// [`DistalLoad`]).
 pub(crate) fn links_from_params(p: &Params) -> Result<Vec<Link>, ParamError> {
-    p.tables("links")?
-        .iter()
-        .enumerate()
-        .map(|(i, l)| Link::from_params(l, &format!("links[{i}].")))
-        .collect()
+    let tables = p.tables("links")?;
+    let mut links = Vec::with_capacity(tables.len());
+    let mut beyond = DistalLoad::NONE;
+    for (i, t) in tables.iter().enumerate().rev() {
+        let link = Link::from_params_with(t, &format!("links[{i}]."), beyond)?;
+        beyond = DistalLoad::at_base_of(&link, beyond);
+        links.push(link);
+    }
+    links.reverse();
+    Ok(links)
 }
 
 impl PlanarChain {

@@ -22,6 +22,12 @@
 //! upright (seed slip 1): with `phi = theta - (pi, 0)` our `G` equals it, so the seed's
 //! equilibrium `theta = 0` is our upright `theta = (pi, 0)`.
 //!
+//! Transmissions (`gear`, `rotor_inertia`, see [`Transmission`]): joint `j`'s motor acts
+//! through a gear of ratio `n_j`, so the joint torque is `n_j u` and the rotor's inertia
+//! `J_j` appears on the joint as `n_j^2 J_j` (added to `M_jj`, as MuJoCo's `armature`). With
+//! the defaults (`n = 1`, `J = 0`) the arm is exactly the closed form above and keeps the SIMD
+//! batch path.
+//!
 //! This closed form is the fast path for two-link rollouts (fixed-size arithmetic, two
 //! `sin_cos`, a 2x2 solve) and an independent check of the general planar chain.
 
@@ -114,6 +120,37 @@ impl TwoLinkParams {
         }
     }
 
+    /// Drake's `AcrobotPlant` defaults (`AcrobotParams`): Spong's 1995 arm with joint damping
+    /// `b1 = b2 = 0.1 N m s/rad` and `g = 9.81 m/s^2`.
+    pub fn drake_acrobot() -> Self {
+        Self {
+            b1: 0.1,
+            b2: 0.1,
+            gravity: [0.0, -9.81],
+            ..Self::spong1995()
+        }
+    }
+
+    /// dm_control's `acrobot.xml`: capsule links of unit mass and length (centres of mass
+    /// mid-link, the capsules' inertias about them), joint damping 0.05, `g = 9.81`. Its motor
+    /// has gear 2: use with [`Transmission::DM_CONTROL`].
+    pub fn dm_control_acrobot() -> Self {
+        Self {
+            m1: 1.0,
+            m2: 1.0,
+            l1: 1.0,
+            l2: 1.0,
+            lc1: 0.5,
+            lc2: 0.5,
+            i1: 0.0955703,
+            i2: 0.0953037,
+            b1: 0.05,
+            b2: 0.05,
+            gravity: [0.0, -9.81],
+            actuated: [false, true],
+        }
+    }
+
     fn validate(&self) -> Result<(), ParamError> {
         require_positive("m1", self.m1)?;
         require_positive("m2", self.m2)?;
@@ -171,10 +208,53 @@ pub(crate) struct TwoLinkConstants {
     pub input_of_joint: [Option<usize>; 2],
 }
 
+/// Gear ratio and rotor inertia of each joint's motor (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transmission {
+    /// Gear ratio `n` per joint: joint torque `n u` (used on actuated joints).
+    pub gear: [f64; 2],
+    /// Rotor inertia `J_m` per joint (kg m^2, motor side): `n^2 J_m` is added to `M_jj`.
+    pub rotor_inertia: [f64; 2],
+}
+
+impl Transmission {
+    /// dm_control's acrobot motor: gear 2 on the actuated joint(s), no rotor inertia.
+    pub const DM_CONTROL: Self = Self {
+        gear: [2.0, 2.0],
+        rotor_inertia: [0.0, 0.0],
+    };
+
+    /// Direct drive without rotor inertia: the plain closed form.
+    pub const DIRECT: Self = Self {
+        gear: [1.0, 1.0],
+        rotor_inertia: [0.0, 0.0],
+    };
+
+    /// The reflected inertia `n_j^2 J_j` per joint (kg m^2).
+    pub fn reflected_inertia(&self) -> [f64; 2] {
+        [0, 1].map(|j| self.gear[j] * self.gear[j] * self.rotor_inertia[j])
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        for j in 0..2 {
+            require_positive(&format!("gear[{j}]"), self.gear[j])?;
+            require_non_negative(&format!("rotor_inertia[{j}]"), self.rotor_inertia[j])?;
+            require_finite(
+                &format!("gear[{j}]^2 rotor_inertia[{j}]"),
+                self.reflected_inertia()[j],
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// The rigid two-link arm, validated and ready to simulate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwoLinkArm {
     params: TwoLinkParams,
+    transmission: Transmission,
+    /// `n_j^2 J_j`, added to the diagonal of `M` (0 with [`Transmission::DIRECT`]).
+    reflected: [f64; 2],
     /// For each joint, the index of its input, if actuated.
     input_of_joint: [Option<usize>; 2],
     nu: usize,
@@ -208,11 +288,35 @@ impl TwoLinkArm {
             input_of_joint,
             nu,
             params,
+            transmission: Transmission::DIRECT,
+            reflected: [0.0, 0.0],
         })
+    }
+
+    /// The arm with motors behind gears (see [`Transmission`]); `ParamError` names an invalid
+    /// `gear[j]` or `rotor_inertia[j]`.
+    pub fn with_transmission(mut self, t: Transmission) -> Result<Self, ParamError> {
+        t.validate()?;
+        self.reflected = t.reflected_inertia();
+        self.transmission = t;
+        Ok(self)
     }
 
     pub fn params(&self) -> &TwoLinkParams {
         &self.params
+    }
+
+    pub fn transmission(&self) -> &Transmission {
+        &self.transmission
+    }
+
+    /// The joint torque of input `u` on `joint` (N m): `n_joint u`.
+    #[inline(always)]
+    fn joint_torque<T: Real>(&self, joint: usize, u: &[T]) -> T {
+        match self.input_of_joint[joint] {
+            Some(k) => T::c(self.transmission.gear[joint]) * u[k],
+            None => T::zero(),
+        }
     }
 
     /// The constants of the closed form, for the SIMD batch path (`rollout::lanes`), which
@@ -236,10 +340,11 @@ impl TwoLinkArm {
     #[inline(always)]
     fn mass_entries<T: Real>(&self, cos2: T) -> (T, T, T) {
         let a2c = T::c(self.a2) * cos2;
+        // `+ 0.0` without a transmission leaves the sums bit for bit as the SIMD path has them.
         (
-            T::c(self.a1) + a2c + a2c,
+            T::c(self.a1) + a2c + a2c + T::c(self.reflected[0]),
             T::c(self.a3) + a2c,
-            T::c(self.a3),
+            T::c(self.a3) + T::c(self.reflected[1]),
         )
     }
 
@@ -273,7 +378,8 @@ impl Mechanism for TwoLinkArm {
     type Data<T: Real> = ();
 
     fn as_two_link(&self) -> Option<&TwoLinkArm> {
-        Some(self)
+        // The SIMD lanes implement the direct-drive closed form only.
+        (self.transmission == Transmission::DIRECT).then_some(self)
     }
 
     fn nq(&self) -> usize {
@@ -306,7 +412,7 @@ impl Mechanism for TwoLinkArm {
         out.fill(T::zero());
         for (joint, input) in self.input_of_joint.iter().enumerate() {
             if let Some(k) = input {
-                out[(joint, *k)] = T::one();
+                out[(joint, *k)] = T::c(self.transmission.gear[joint]);
             }
         }
     }
@@ -323,14 +429,8 @@ impl Mechanism for TwoLinkArm {
         let (s1, c1, s2, c2, s12, c12) = Self::trig(q);
         let (m11, m12, m22) = self.mass_entries(c2);
         let (h1, h2) = self.bias_entries(s1, c1, s2, s12, c12, qd);
-        let tau1 = match self.input_of_joint[0] {
-            Some(k) => u[k],
-            None => T::zero(),
-        };
-        let tau2 = match self.input_of_joint[1] {
-            Some(k) => u[k],
-            None => T::zero(),
-        };
+        let tau1 = self.joint_torque(0, u);
+        let tau2 = self.joint_torque(1, u);
         let (r1, r2) = (tau1 - h1, tau2 - h2);
         let det = m11 * m22 - m12 * m12;
         // `!(det > 0)` also catches NaN.
@@ -401,7 +501,7 @@ const ELBOW: &[bool] = &[false, true];
 const SHOULDER: &[bool] = &[true, false];
 
 /// The two-link parameters; `actuated` is free (two_link) or fixed (acrobot, pendubot).
-const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12] {
+const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 14] {
     use DefaultRule::{Derived, Value as V};
     [
         Param::real(
@@ -502,12 +602,34 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12]
             bound,
             default: V(Fixed::Bools(actuated)),
         },
+        Param {
+            name: "gear",
+            unit: "",
+            doc: "gear ratio n of each joint's motor: joint torque n u (actuated joints)",
+            ty: Type::Vector2,
+            bound: Bound::Positive,
+            default: V(Fixed::Vector2([1.0, 1.0])),
+        },
+        Param {
+            name: "rotor_inertia",
+            unit: "kg m^2",
+            doc: "rotor inertia J_m of each joint's motor (motor side); n^2 J_m is added to the \
+                  joint's diagonal of M (MuJoCo's armature)",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
     ]
 }
 
 fn with_actuation(mut p: TwoLinkParams, actuated: [bool; 2]) -> Params {
     p.actuated = actuated;
     p.to_params()
+}
+
+fn with_transmission(p: Params, t: Transmission) -> Params {
+    p.with("gear", Value::Vector2(t.gear))
+        .with("rotor_inertia", Value::Vector2(t.rotor_inertia))
 }
 
 macro_rules! two_link_presets {
@@ -529,6 +651,24 @@ macro_rules! two_link_presets {
                 doc: "gymnasium's Acrobot-v1 \"book\" dynamics (unit masses and lengths, \
                       LINK_MOI = 1)",
                 params: || with_actuation(TwoLinkParams::gymnasium_acrobot(), $actuated),
+            },
+            Preset {
+                name: "drake",
+                doc: "Drake's AcrobotPlant defaults (Spong's 1995 arm with b1 = b2 = 0.1 N m s/rad, \
+                      g = 9.81 m/s^2)",
+                params: || with_actuation(TwoLinkParams::drake_acrobot(), $actuated),
+            },
+            Preset {
+                name: "dm_control",
+                doc: "dm_control's acrobot (capsule links: m = 1, l = 1, lc = 0.5, \
+                      I1 = 0.0955703, I2 = 0.0953037, b = 0.05, g = 9.81) with its motor's \
+                      gear 2 (its control u in [-1, 1] is this arm's input)",
+                params: || {
+                    with_transmission(
+                        with_actuation(TwoLinkParams::dm_control_acrobot(), $actuated),
+                        Transmission::DM_CONTROL,
+                    )
+                },
             },
         ]
     };
@@ -609,6 +749,9 @@ impl TwoLinkParams {
 impl TwoLinkArm {
     /// Builds the arm from a map resolved by one of the two-link schemas.
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
-        Self::new(TwoLinkParams::from_params(p)?)
+        Self::new(TwoLinkParams::from_params(p)?)?.with_transmission(Transmission {
+            gear: p.vector2("gear")?,
+            rotor_inertia: p.vector2("rotor_inertia")?,
+        })
     }
 }
