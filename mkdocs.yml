@@ -25,6 +25,7 @@ nav:
       - guide/rollouts.md
       - guide/analysis.md
       - guide/cli.md
+      - real_arms.md
   - Gallery: gallery/
   - API reference: reference/
   - Design notes: design.md

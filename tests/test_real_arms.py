@@ -1,0 +1,160 @@
+"""Real arms (issue 12): the peers' Acrobot presets, motors behind gears (reflected rotor
+inertia), and the De Luca-Siciliano distal-load mode shapes of flexible chains."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import flexarm as fa
+from flexarm import _flexpy
+from flexarm.errors import ParameterError
+
+
+def test_drake_preset_is_acrobot_plant_defaults() -> None:
+    """Drake's `AcrobotParams` defaults: m = 1, 1 kg, l = 1, 2 m, lc = 0.5, 1 m, Ic = 0.083,
+    0.33 kg m^2, b = 0.1 N m s/rad, g = 9.81 m/s^2; direct drive at the elbow."""
+    p = fa.Acrobot.drake().parameters()
+    expected = dict(m1=1.0, m2=1.0, l1=1.0, l2=2.0, lc1=0.5, lc2=1.0, I1=0.083, I2=0.33,
+                    b1=0.1, b2=0.1)  # fmt: skip
+    for name, value in expected.items():
+        assert p[name] == value, name
+    assert list(p["gravity"]) == [0.0, -9.81]
+    assert list(p["gear"]) == [1.0, 1.0] and list(p["rotor_inertia"]) == [0.0, 0.0]
+    assert list(p["actuated"]) == [False, True]
+    # The issue's "Drake's plant", built by hand, is the same model.
+    by_hand = fa.Acrobot.spong1995(b1=0.1, b2=0.1, gravity=(0, -9.81))
+    assert by_hand.parameters() == p
+
+
+def test_dm_control_preset_numbers_and_gear() -> None:
+    """dm_control's acrobot: m = 1, l = 1, lc = 0.5, I1 = 0.0955703, I2 = 0.0953037,
+    b = 0.05, g = 9.81, gear 2: the input matrix is 2 e2 and M is the plain closed form."""
+    arm = fa.Acrobot.dm_control()
+    p = arm.parameters()
+    expected = dict(m1=1.0, m2=1.0, l1=1.0, l2=1.0, lc1=0.5, lc2=0.5, I1=0.0955703,
+                    I2=0.0953037, b1=0.05, b2=0.05)  # fmt: skip
+    for name, value in expected.items():
+        assert p[name] == value, name
+    assert list(p["gravity"]) == [0.0, -9.81]
+    assert p["gear"][1] == 2.0
+    np.testing.assert_array_equal(arm.input_matrix([0.3, -0.2]), [[0.0], [2.0]])
+    # M by hand (module docs of flexcore::model::two_link), exact up to rounding.
+    th2 = 0.7
+    a2 = 1.0 * 1.0 * 0.5
+    m22 = 0.0953037 + 0.25
+    m11 = 0.0955703 + 0.0953037 + 0.25 + 1.0 * (1.0 + 0.25) + 2 * a2 * np.cos(th2)
+    m12 = m22 + a2 * np.cos(th2)
+    np.testing.assert_allclose(arm.mass_matrix([0.1, th2]), [[m11, m12], [m12, m22]],
+                               rtol=1e-15, atol=1e-15)  # fmt: skip
+    # A control u gives the joint torque 2 u: same acceleration as the direct drive with 2 u.
+    direct = fa.Acrobot.dm_control(gear=(1.0, 1.0))
+    x = [0.3, -0.4, 0.5, -0.6]
+    np.testing.assert_allclose(arm.forward_dynamics(x, [0.7]),
+                               direct.forward_dynamics(x, [1.4]), rtol=1e-15, atol=1e-15)  # fmt: skip
+
+
+@pytest.mark.parametrize("preset", ["drake", "dm_control"])
+def test_peer_presets_are_schema_presets(preset: str) -> None:
+    for cls in (fa.TwoLinkArm, fa.Acrobot, fa.Pendubot):
+        assert preset in _flexpy.schema(cls._KIND)["presets"]
+        assert getattr(cls, preset)().parameters() == _flexpy.preset(cls._KIND, preset)
+
+
+def test_rotor_inertia_is_reflected_n_squared_on_the_diagonal() -> None:
+    """Closed form: a rotor of inertia J_m behind a gear n adds n^2 J_m to M_jj only (MuJoCo's
+    armature), and B = diag(n) on the actuated joints; kinetic energy includes it."""
+    n, jm = (3.0, 5.0), (0.01, 0.002)
+    plain = fa.TwoLinkArm.spong1995(actuated=(True, True))
+    geared = fa.TwoLinkArm.spong1995(actuated=(True, True), gear=n, rotor_inertia=jm)
+    q = [0.4, -1.1]
+    reflected = np.diag([n[0] ** 2 * jm[0], n[1] ** 2 * jm[1]])
+    np.testing.assert_allclose(geared.mass_matrix(q), plain.mass_matrix(q) + reflected,
+                               rtol=1e-15, atol=1e-15)  # fmt: skip
+    np.testing.assert_array_equal(geared.input_matrix(q), np.diag(n))
+    x = np.array([0.4, -1.1, 0.8, -0.3])
+    kinetic = 0.5 * x[2:] @ geared.mass_matrix(q) @ x[2:]
+    assert geared.energy(x)[0] == pytest.approx(kinetic, rel=1e-14)
+    # Power balance: dE/dt = qdot' B u - b qdot^2 (central difference along the flow).
+    arm = fa.TwoLinkArm.spong1995(actuated=(True, True), gear=n, rotor_inertia=jm, b1=0.2, b2=0.1)
+    u = np.array([0.3, -0.2])
+    h = 1e-6
+    xdot = arm.forward_dynamics(x, u)
+    de = (sum(arm.energy(x + h * xdot)) - sum(arm.energy(x - h * xdot))) / (2 * h)
+    expected = x[2:] @ arm.input_matrix(x[:2]) @ u - arm.dissipated_power(x)
+    assert de == pytest.approx(expected, rel=1e-7, abs=1e-9)
+
+
+def test_gear_and_rotor_inertia_are_checked() -> None:
+    with pytest.raises(ParameterError, match=r"gear\[1\] = -2"):
+        fa.Acrobot.spong1995(gear=(1.0, -2.0))
+    with pytest.raises(ParameterError, match=r"rotor_inertia\[0\] = -1"):
+        fa.Acrobot.spong1995(rotor_inertia=(-1.0, 0.0))
+
+
+def test_direct_drive_rollouts_are_unchanged_by_the_default_transmission() -> None:
+    """gear = 1, rotor_inertia = 0 (the defaults) is the plain arm bit for bit, and a geared
+    arm with gear 1 but the other path (no SIMD lanes) agrees to rounding."""
+    arm = fa.Acrobot.spong1995()
+    same = fa.Acrobot.spong1995(gear=(1.0, 1.0), rotor_inertia=(0.0, 0.0))
+    x0 = np.random.default_rng(3).uniform(-0.5, 0.5, (8, 4))
+    ctrl = fa.controllers.StateFeedback(np.array([[1.0, 2.0, 0.3, 0.4]]))
+    a = fa.rollout(arm, ctrl, x0, dt=0.01, steps=200)
+    b = fa.rollout(same, ctrl, x0, dt=0.01, steps=200)
+    np.testing.assert_array_equal(a.x, b.x)
+    tiny = fa.Acrobot.spong1995(rotor_inertia=(0.0, 1e-300))
+    c = fa.rollout(tiny, ctrl, x0, dt=0.01, steps=200)
+    np.testing.assert_allclose(c.x, a.x, rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------
+# De Luca and Siciliano (1991), two-link arm: l = 0.5 m, rho = 0.2 kg/m, EI = 1 N m^2 per link,
+# hub 2 of 1 kg and 0.1 kg m^2, payload 0.1 kg and 0.0005 kg m^2. Their clamped-mass modes,
+# each link carrying its whole distal load: 0.4797, 1.7966 Hz (link 1), 2.1783, 15.9145 Hz
+# (link 2).
+
+DLS_HZ = [(0.4797, 1.7966), (2.1783, 15.9145)]
+
+
+def _dls_arm(boundary: str = "clamped_mass") -> fa.PlanarChain:
+    """Built as a user would: hub 2's mass on link 1's tip, its rotor with link 2's joint."""
+    return fa.PlanarChain(
+        [fa.Link.flexible(0.5, 0.2, 1.0, modes=2, boundary=boundary, joint_inertia=0.1,
+                          tip_mass=1.0),
+         fa.Link.flexible(0.5, 0.2, 1.0, modes=2, boundary=boundary, joint_inertia=0.1,
+                          tip_mass=0.1, tip_inertia=0.0005)],
+        gravity=(0.0, 0.0),
+    )  # fmt: skip
+
+
+def test_chain_clamped_mass_shapes_carry_the_distal_load() -> None:
+    """The published frequencies to their 4-5 printed digits (half a unit of the last
+    digit)."""
+    freqs = [f / (2 * np.pi) for f in _dls_arm().modal_frequencies()]
+    for link, (got, want) in enumerate(zip(freqs, DLS_HZ, strict=True)):
+        print(f"link {link + 1}: {got} Hz (paper {want})")
+        np.testing.assert_allclose(got, want, rtol=0, atol=0.5e-4)
+
+
+def test_chain_clamped_tip_mass_keeps_the_own_payload_shapes() -> None:
+    """The former choice stays selectable: link 1 with only its own tip mass (1 kg) gives the
+    0.77 / 22.08 Hz of the issue; link 2 (nothing beyond it) is the same either way."""
+    freqs = [f / (2 * np.pi) for f in _dls_arm("clamped_tip_mass").modal_frequencies()]
+    np.testing.assert_allclose(freqs[0], [0.7707, 22.081], rtol=0, atol=1e-3)
+    np.testing.assert_allclose(freqs[1], DLS_HZ[1], rtol=0, atol=0.5e-4)
+
+
+def test_distal_load_includes_rigid_links_beyond() -> None:
+    """A rigid link beyond counts as mass and inertia about the flexible link's tip: the same
+    shapes as a single flexible link with that payload (m = 0.7 kg, J = I_c + m lc^2 +
+    joint inertia = 0.7 0.36 / 12 + 0.7 0.09 + 0.01)."""
+    chain = fa.PlanarChain(
+        [fa.Link.flexible(0.8, 0.5, 4.0, modes=3, boundary="clamped_mass"),
+         fa.Link.rigid(0.7, 0.6, joint_inertia=0.01)],
+        gravity=(0.0, 0.0),
+    )
+    j = 0.7 * 0.36 / 12 + 0.7 * 0.09 + 0.01
+    single = fa.FlexibleLink(0.8, 0.5, 4.0, modes=3, boundary="clamped_mass", tip_mass=0.7,
+                             tip_inertia=j, gravity=0.0)  # fmt: skip
+    np.testing.assert_allclose(chain.modal_frequencies()[0], single.modal_frequencies()[0],
+                               rtol=1e-12)  # fmt: skip
