@@ -37,7 +37,8 @@ def test_lqr_refuses_an_unstabilisable_model() -> None:
     uncontrollable mode on the imaginary axis). python-control without slycot would not say
     so; `fa.lqr` refuses it."""
     flat = fa.TwoLinkArm.spong1995(gravity=(0.0, 0.0), actuated=(True, False))
-    with pytest.raises(ParameterError, match=r"\(A, B\) is invalid: expected a stabilisable.*s = 0"):
+    msg = r"\(A, B\) is invalid: expected a stabilisable.*s = 0"
+    with pytest.raises(ParameterError, match=msg):
         fa.lqr(flat, np.zeros(4))
 
 

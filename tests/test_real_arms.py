@@ -50,8 +50,8 @@ def test_dm_control_preset_numbers_and_gear() -> None:
     # A control u gives the joint torque 2 u: same acceleration as the direct drive with 2 u.
     direct = fa.Acrobot.dm_control(gear=(1.0, 1.0))
     x = [0.3, -0.4, 0.5, -0.6]
-    np.testing.assert_allclose(arm.forward_dynamics(x, [0.7]),
-                               direct.forward_dynamics(x, [1.4]), rtol=1e-15, atol=1e-15)  # fmt: skip
+    want = direct.forward_dynamics(x, [1.4])
+    np.testing.assert_allclose(arm.forward_dynamics(x, [0.7]), want, rtol=1e-15, atol=1e-15)
 
 
 @pytest.mark.parametrize("preset", ["drake", "dm_control"])
@@ -149,8 +149,10 @@ def test_distal_load_includes_rigid_links_beyond() -> None:
     shapes as a single flexible link with that payload (m = 0.7 kg, J = I_c + m lc^2 +
     joint inertia = 0.7 0.36 / 12 + 0.7 0.09 + 0.01)."""
     chain = fa.PlanarChain(
-        [fa.Link.flexible(0.8, 0.5, 4.0, modes=3, boundary="clamped_mass"),
-         fa.Link.rigid(0.7, 0.6, joint_inertia=0.01)],
+        [
+            fa.Link.flexible(0.8, 0.5, 4.0, modes=3, boundary="clamped_mass"),
+            fa.Link.rigid(0.7, 0.6, joint_inertia=0.01),
+        ],
         gravity=(0.0, 0.0),
     )
     j = 0.7 * 0.36 / 12 + 0.7 * 0.09 + 0.01

@@ -156,7 +156,9 @@ class Switching(NativeController):
     def build(self, model: Model) -> Any:
         first, second = self.first.build(model), self.second.build(model)
         if isinstance(first, _flexpy.Controller) and isinstance(second, _flexpy.Controller):
-            return _flexpy.build_controller(self.kind, self._params(model, first, second), model.native)
+            return _flexpy.build_controller(
+                self.kind, self._params(model, first, second), model.native
+            )
         leave = None if self.leave is None else self.leave.build(model)
         return _PythonSwitching(first, second, self.condition.build(model), leave)
 

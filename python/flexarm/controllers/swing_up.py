@@ -10,17 +10,17 @@ import numpy as np
 
 from .. import _flexpy
 from .._validation import as_float_array, require_finite
-from ..models import Model
-from ._base import NativeController
-from .basic import StateFeedback
 from ..errors import ParameterError
 from ..linear import lqr_design
+from ..models import Model
+from ._base import NativeController
 from ._gains import real
+from .basic import StateFeedback
 from .combinators import Switching, quadratic
 
-LEAVE_LEVEL = 4000.0
+LEAVE_LEVEL = 2000.0
 """`swing_up_and_balance`'s default `leave_level`: the LQR hands back to the swing-up when
-`x~' P x~` exceeds it (4 times the default catch level 1000)."""
+`x~' P x~` exceeds it (twice the default catch level 1000)."""
 
 
 class EnergySwingUp(NativeController):

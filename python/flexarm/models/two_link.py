@@ -75,8 +75,8 @@ class TwoLinkArm(Model):
     (kg m^2), joint viscous friction `b1, b2` (N m s/rad), `gravity` vector (m/s^2), which
     joints are `actuated`, and per joint the motor's `gear` ratio `n` (joint torque `n u`) and
     `rotor_inertia` `J_m` (kg m^2, motor side; `n^2 J_m` is added to the joint's diagonal of
-    `M`, as MuJoCo's `armature`). Defaults, bounds and presets come from the Rust schema; Rust checks
-    every value.
+    `M`, as MuJoCo's `armature`). Defaults, bounds and presets come from the Rust schema;
+    Rust checks every value.
     """
 
     _KIND = "two_link"
