@@ -160,3 +160,68 @@ def test_distal_load_includes_rigid_links_beyond() -> None:
                              tip_inertia=j, gravity=0.0)  # fmt: skip
     np.testing.assert_allclose(chain.modal_frequencies()[0], single.modal_frequencies()[0],
                                rtol=1e-12)  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------------
+# Coulomb and Stribeck friction (flexcore::model::friction):
+# tau_f = (F_c + F_s exp(-(v/v_s)^2)) tanh(v/eps).
+
+FRICTION = dict(coulomb=(0.5, 0.4), stribeck=(0.3, 0.2), stribeck_velocity=(0.1, 0.2),
+                friction_smoothing=1e-3)  # fmt: skip
+
+
+def test_friction_power_balance() -> None:
+    """`dE/dt = qdot' B u - P_d`, `P_d` including `v tau_f(v) >= 0`, at states in the smoothing
+    layer and well outside it (central difference along the flow, 1e-6 relative or 1e-8 W)."""
+    arm = fa.TwoLinkArm.spong1995(actuated=(True, True), b1=0.05, **FRICTION)
+    u = np.array([0.2, -0.1])
+    # Step 1e-5 s: truncation O(h^2) and rounding (eps |E| / h ~ 1e-10) both below 1e-8 W.
+    h = 1e-5
+    for x in ([0.3, -0.2, 4e-4, -2e-4], [1.0, 0.5, 0.8, -1.5]):
+        x = np.array(x)
+        xdot = arm.forward_dynamics(x, u)
+        de = (sum(arm.energy(x + h * xdot)) - sum(arm.energy(x - h * xdot))) / (2 * h)
+        viscous = 0.05 * x[2] ** 2
+        friction = arm.dissipated_power(x) - viscous
+        v = x[2:]
+        fc, fs = np.array(FRICTION["coulomb"]), np.array(FRICTION["stribeck"])
+        vs = np.array(FRICTION["stribeck_velocity"])
+        tau = (fc + fs * np.exp(-((v / vs) ** 2))) * np.tanh(v / 1e-3)
+        assert friction == pytest.approx(float(v @ tau), rel=1e-12)
+        assert friction > 0
+        expected = x[2:] @ arm.input_matrix(x[:2]) @ u - arm.dissipated_power(x)
+        assert de == pytest.approx(expected, rel=1e-6, abs=1e-8)
+
+
+def test_friction_holds_below_breakaway_and_slips_above() -> None:
+    """A horizontal arm at rest, a constant torque on joint 1. Below breakaway (0.5 of F_c +
+    F_s = 0.8 N m) it creeps at the regularisation's closed-form speed v = eps atanh(tau /
+    (F_c + F_s exp(-(v/v_s)^2))) (5.5e-4 rad/s with eps = 1e-3 rad/s): moved less than v T
+    over T = 2 s, final speed within 1 % of v, joint 2 (unloaded) within 1 % of that. Above
+    breakaway (1.2 x) it slides (> 0.05 rad). Rosenbrock at 1 ms (the friction slope at rest
+    makes RK4 need dt < 0.6 ms here)."""
+    arm = fa.TwoLinkArm.spong1995(actuated=(True, True), gravity=(0.0, 0.0), **FRICTION)
+    brk = 0.5 + 0.3
+    steps, dt = 2000, 1e-3
+    hold = 0.5 * brk
+    v = 1e-3 * np.arctanh(hold / brk)
+    for _ in range(50):  # fixed point with the Stribeck term (converges at once: v << v_s)
+        v = 1e-3 * np.arctanh(hold / (0.5 + 0.3 * np.exp(-((v / 0.1) ** 2))))
+    res = fa.rollout(arm, fa.controllers.OpenLoop(np.tile([hold, 0.0], (steps, 1))),
+                     np.zeros(4), dt=dt, steps=steps, integrator="rosenbrock")  # fmt: skip
+    x = res.x[0]
+    print(f"creep: theta1(2 s) = {x[-1, 0]:.3e} rad, v = {x[-1, 2]:.4e} (closed form {v:.4e})")
+    assert 0 < x[-1, 0] <= v * dt * steps
+    assert x[-1, 2] == pytest.approx(v, rel=0.01)
+    # Joint 2 only takes the reaction of the start (measured 2e-6 rad) and then stays.
+    assert abs(x[-1, 1]) < 0.01 * x[-1, 0] and abs(x[-1, 3]) < 0.01 * v
+    res = fa.rollout(arm, fa.controllers.OpenLoop(np.tile([1.2 * brk, 0.0], (steps, 1))),
+                     np.zeros(4), dt=dt, steps=steps, integrator="rosenbrock")  # fmt: skip
+    assert res.x[0, -1, 0] > 0.05  # measured 0.083 rad, 75 times the creep
+
+
+def test_friction_parameters_are_checked() -> None:
+    with pytest.raises(ParameterError, match=r"coulomb\[1\] = -1"):
+        fa.TwoLinkArm(coulomb=(0.0, -1.0))
+    with pytest.raises(ParameterError, match=r"friction_smoothing = 0"):
+        fa.TwoLinkArm(coulomb=(0.1, 0.0), friction_smoothing=0.0)

@@ -39,6 +39,10 @@ class TwoLinkParams:
     actuated: tuple[bool, bool] = _TWO_LINK["actuated"]
     gear: tuple[float, float] = _TWO_LINK["gear"]
     rotor_inertia: tuple[float, float] = _TWO_LINK["rotor_inertia"]
+    coulomb: tuple[float, float] = _TWO_LINK["coulomb"]
+    stribeck: tuple[float, float] = _TWO_LINK["stribeck"]
+    stribeck_velocity: tuple[float, float] = _TWO_LINK["stribeck_velocity"]
+    friction_smoothing: float = _TWO_LINK["friction_smoothing"]
 
     def resolved(self) -> dict[str, Any]:
         """Every parameter with the derived ones filled in (by Rust, as the model does)."""
@@ -59,7 +63,8 @@ class TwoLinkParams:
             raise ValueError(f"actuated must have two entries, got {self.actuated!r}")
         given["gravity"] = list(gravity)
         given["actuated"] = list(actuated)
-        for field in ("gear", "rotor_inertia"):
+        given["friction_smoothing"] = _as_real(self.friction_smoothing, "friction_smoothing")
+        for field in ("gear", "rotor_inertia", "coulomb", "stribeck", "stribeck_velocity"):
             pair = [_as_real(v, f"{field}[{i}]") for i, v in enumerate(getattr(self, field))]
             if len(pair) != 2:
                 raise ValueError(f"{field} must have two entries, got {getattr(self, field)!r}")
@@ -73,10 +78,12 @@ class TwoLinkArm(Model):
     Parameters (SI): link masses `m1, m2` (kg), lengths `l1, l2` (m), centre-of-mass
     distances `lc1, lc2` from each joint (m), inertias `I1, I2` about the centres of mass
     (kg m^2), joint viscous friction `b1, b2` (N m s/rad), `gravity` vector (m/s^2), which
-    joints are `actuated`, and per joint the motor's `gear` ratio `n` (joint torque `n u`) and
+    joints are `actuated`; per joint the motor's `gear` ratio `n` (joint torque `n u`) and
     `rotor_inertia` `J_m` (kg m^2, motor side; `n^2 J_m` is added to the joint's diagonal of
-    `M`, as MuJoCo's `armature`). Defaults, bounds and presets come from the Rust schema;
-    Rust checks every value.
+    `M`, as MuJoCo's `armature`); Coulomb and Stribeck friction per joint (`coulomb` `F_c`,
+    `stribeck` `F_s`, N m; `stribeck_velocity` `v_s`, rad/s; `friction_smoothing` `eps`,
+    rad/s: `tau_f = (F_c + F_s exp(-(v/v_s)^2)) tanh(v/eps)`, see `docs/real_arms.md`).
+    Defaults, bounds and presets come from the Rust schema; Rust checks every value.
     """
 
     _KIND = "two_link"

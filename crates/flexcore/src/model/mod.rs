@@ -15,6 +15,7 @@
 pub mod chain_link;
 pub mod flexible_joint;
 pub mod flexible_link;
+pub mod friction;
 pub mod planar_chain;
 pub mod spd;
 pub mod two_link;

@@ -28,12 +28,17 @@
 //! the defaults (`n = 1`, `J = 0`) the arm is exactly the closed form above and keeps the SIMD
 //! batch path.
 //!
+//! Joint friction beyond `b`: Coulomb and Stribeck per joint (`coulomb`, `stribeck`,
+//! `stribeck_velocity`, `friction_smoothing`; [`JointFriction`]), added to `h` and to the
+//! dissipated power. Without it (the default) nothing is evaluated and the SIMD path is kept.
+//!
 //! This closed form is the fast path for two-link rollouts (fixed-size arithmetic, two
 //! `sin_cos`, a 2x2 solve) and an independent check of the general planar chain.
 
 use crate::error::{
     require_finite, require_non_negative, require_positive, ModelError, ParamError,
 };
+use crate::model::friction::JointFriction;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Preset, Schema, Type, Value};
@@ -255,6 +260,9 @@ pub struct TwoLinkArm {
     transmission: Transmission,
     /// `n_j^2 J_j`, added to the diagonal of `M` (0 with [`Transmission::DIRECT`]).
     reflected: [f64; 2],
+    friction: [JointFriction; 2],
+    /// Whether either joint has Coulomb or Stribeck friction (one check per evaluation).
+    has_friction: bool,
     /// For each joint, the index of its input, if actuated.
     input_of_joint: [Option<usize>; 2],
     nu: usize,
@@ -290,7 +298,23 @@ impl TwoLinkArm {
             params,
             transmission: Transmission::DIRECT,
             reflected: [0.0, 0.0],
+            friction: [JointFriction::NONE; 2],
+            has_friction: false,
         })
+    }
+
+    /// The arm with Coulomb and Stribeck friction at its joints (see [`JointFriction`]).
+    pub fn with_friction(mut self, friction: [JointFriction; 2]) -> Result<Self, ParamError> {
+        for (j, f) in friction.iter().enumerate() {
+            f.validate(j)?;
+        }
+        self.has_friction = friction.iter().any(|f| !f.is_none());
+        self.friction = friction;
+        Ok(self)
+    }
+
+    pub fn friction(&self) -> &[JointFriction; 2] {
+        &self.friction
     }
 
     /// The arm with motors behind gears (see [`Transmission`]); `ParamError` names an invalid
@@ -360,7 +384,14 @@ impl TwoLinkArm {
         let grav1 = -T::c(self.g1) * (gx * c1 + gy * s1) + grav12;
         let h1 = -a2s * (w2 * (w1 + w1 + w2)) + grav1 + T::c(self.params.b1) * w1;
         let h2 = a2s * w1 * w1 + grav12 + T::c(self.params.b2) * w2;
-        (h1, h2)
+        if self.has_friction {
+            (
+                h1 + self.friction[0].torque(w1),
+                h2 + self.friction[1].torque(w2),
+            )
+        } else {
+            (h1, h2)
+        }
     }
 
     #[inline(always)]
@@ -378,8 +409,8 @@ impl Mechanism for TwoLinkArm {
     type Data<T: Real> = ();
 
     fn as_two_link(&self) -> Option<&TwoLinkArm> {
-        // The SIMD lanes implement the direct-drive closed form only.
-        (self.transmission == Transmission::DIRECT).then_some(self)
+        // The SIMD lanes implement the direct-drive closed form without friction only.
+        (self.transmission == Transmission::DIRECT && !self.has_friction).then_some(self)
     }
 
     fn nq(&self) -> usize {
@@ -457,7 +488,14 @@ impl Mechanism for TwoLinkArm {
     }
 
     fn dissipated_power<T: Real>(&self, _data: &mut (), _q: &[T], qd: &[T]) -> T {
-        T::c(self.params.b1) * qd[0] * qd[0] + T::c(self.params.b2) * qd[1] * qd[1]
+        let viscous = T::c(self.params.b1) * qd[0] * qd[0] + T::c(self.params.b2) * qd[1] * qd[1];
+        if self.has_friction {
+            viscous
+                + qd[0] * self.friction[0].torque(qd[0])
+                + qd[1] * self.friction[1].torque(qd[1])
+        } else {
+            viscous
+        }
     }
 
     fn output_len(&self, kind: OutputKind) -> Option<usize> {
@@ -501,7 +539,7 @@ const ELBOW: &[bool] = &[false, true];
 const SHOULDER: &[bool] = &[true, false];
 
 /// The two-link parameters; `actuated` is free (two_link) or fixed (acrobot, pendubot).
-const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 14] {
+const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 18] {
     use DefaultRule::{Derived, Value as V};
     [
         Param::real(
@@ -619,6 +657,39 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 14]
             bound: Bound::NonNegative,
             default: V(Fixed::Vector2([0.0, 0.0])),
         },
+        Param {
+            name: "coulomb",
+            unit: "N m",
+            doc: "Coulomb friction level F_c of each joint (smoothed: (F_c + F_s exp(-(v/v_s)^2)) \
+                  tanh(v/friction_smoothing))",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
+        Param {
+            name: "stribeck",
+            unit: "N m",
+            doc: "static friction F_s of each joint above its Coulomb level (breakaway F_c + F_s)",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
+        Param {
+            name: "stribeck_velocity",
+            unit: "rad/s",
+            doc: "Stribeck velocity v_s of each joint (static friction fades over it)",
+            ty: Type::Vector2,
+            bound: Bound::Positive,
+            default: V(Fixed::Vector2([0.1, 0.1])),
+        },
+        Param::real(
+            "friction_smoothing",
+            "rad/s",
+            "velocity scale of the tanh that regularises the Coulomb and Stribeck sign (a joint \
+             below breakaway creeps at about this speed)",
+            Bound::Positive,
+            V(Fixed::Real(1e-3)),
+        ),
     ]
 }
 
@@ -749,9 +820,23 @@ impl TwoLinkParams {
 impl TwoLinkArm {
     /// Builds the arm from a map resolved by one of the two-link schemas.
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
-        Self::new(TwoLinkParams::from_params(p)?)?.with_transmission(Transmission {
-            gear: p.vector2("gear")?,
-            rotor_inertia: p.vector2("rotor_inertia")?,
-        })
+        let (fc, fs, vs) = (
+            p.vector2("coulomb")?,
+            p.vector2("stribeck")?,
+            p.vector2("stribeck_velocity")?,
+        );
+        let eps = p.real("friction_smoothing")?;
+        let friction = [0, 1].map(|j| JointFriction {
+            coulomb: fc[j],
+            stribeck: fs[j],
+            stribeck_velocity: vs[j],
+            smoothing: eps,
+        });
+        Self::new(TwoLinkParams::from_params(p)?)?
+            .with_transmission(Transmission {
+                gear: p.vector2("gear")?,
+                rotor_inertia: p.vector2("rotor_inertia")?,
+            })?
+            .with_friction(friction)
     }
 }
