@@ -225,3 +225,58 @@ def test_friction_parameters_are_checked() -> None:
         fa.TwoLinkArm(coulomb=(0.0, -1.0))
     with pytest.raises(ParameterError, match=r"friction_smoothing = 0"):
         fa.TwoLinkArm(coulomb=(0.1, 0.0), friction_smoothing=0.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# Joint stops (flexcore::model::limits): one-sided spring-dampers.
+
+
+def _impact(**stop: object) -> tuple[fa.TwoLinkArm, fa.RolloutResult, float]:
+    """A horizontal arm (no gravity, no input) whose elbow hits an upper stop at 0.5 rad at
+    2 rad/s; RK4 at 0.1 ms (contact lasts about pi sqrt(J / k) = 36 ms for k = 1e4)."""
+    arm = fa.TwoLinkArm.spong1995(gravity=(0.0, 0.0), actuated=(True, True),
+                                  limit_upper=(np.inf, 0.5), **stop)  # fmt: skip
+    x0 = np.array([0.0, 0.45, 0.0, 2.0])
+    res = fa.rollout(arm, fa.controllers.ZeroInput(), x0, dt=1e-4, steps=3000)
+    return arm, res, sum(arm.energy(x0))
+
+
+def test_stop_penetration_is_bounded_by_the_impact_energy() -> None:
+    """Energy conservation bounds the penetration: k d^2 / 2 <= T_0 (the kinetic energy at
+    impact, 2.66 J here), so d <= sqrt(2 T_0 / k) = 0.023 rad for k = 1e4 N m/rad. The
+    undamped stop returns the energy (drift < 1e-5 relative) and the elbow bounces back."""
+    arm, res, e0 = _impact(limit_stiffness=(1e4, 1e4))
+    x = res.x[0]
+    depth = x[:, 1].max() - 0.5
+    bound = np.sqrt(2 * e0 / 1e4)
+    print(f"stop: penetration {depth:.4g} rad, bound {bound:.4g} rad")
+    assert 0 < depth <= bound
+    assert x[-1, 3] < 0  # moving away from the stop
+    energy = np.array([sum(arm.energy(s)) for s in x[::100]])
+    # The force's kink at contact and release costs RK4 its order for one step each
+    # (measured drift 1.5e-6, all of it at the two crossings).
+    assert np.abs(energy / e0 - 1).max() < 1e-5
+
+
+def test_damped_stop_dissipates_its_power() -> None:
+    """With c = 20 N m s/rad the stop dissipates: E(t) falls by the integral of the
+    dissipated power (trapezoid over the recorded 0.1 ms samples, within 1 % of the loss),
+    penetration stays within the undamped bound, and the stop never pulls (the elbow leaves
+    with a positive gap and speed away)."""
+    arm, res, e0 = _impact(limit_stiffness=(1e4, 1e4), limit_damping=(0.0, 20.0))
+    x = res.x[0]
+    assert x[:, 1].max() - 0.5 <= np.sqrt(2 * e0 / 1e4)
+    energy = np.array([sum(arm.energy(s)) for s in x])
+    power = np.array([arm.dissipated_power(s) for s in x])
+    lost = e0 - energy[-1]
+    integral = np.sum(0.5 * (power[1:] + power[:-1])) * 1e-4
+    assert lost > 0.05 * e0
+    assert integral == pytest.approx(lost, rel=0.01)
+    assert x[-1, 1] < 0.5 and x[-1, 3] < 0
+
+
+def test_stops_are_checked() -> None:
+    with pytest.raises(ParameterError, match=r"limit_lower\[0\], limit_upper\[0\]"):
+        fa.TwoLinkArm(limit_lower=(1.0, -np.inf), limit_upper=(0.5, np.inf))
+    with pytest.raises(ParameterError, match=r"limit_stiffness\[1\] = -1"):
+        fa.TwoLinkArm(limit_upper=(np.inf, 1.0), limit_stiffness=(1.0, -1.0))

@@ -43,6 +43,10 @@ class TwoLinkParams:
     stribeck: tuple[float, float] = _TWO_LINK["stribeck"]
     stribeck_velocity: tuple[float, float] = _TWO_LINK["stribeck_velocity"]
     friction_smoothing: float = _TWO_LINK["friction_smoothing"]
+    limit_lower: tuple[float, float] = _TWO_LINK["limit_lower"]
+    limit_upper: tuple[float, float] = _TWO_LINK["limit_upper"]
+    limit_stiffness: tuple[float, float] = _TWO_LINK["limit_stiffness"]
+    limit_damping: tuple[float, float] = _TWO_LINK["limit_damping"]
 
     def resolved(self) -> dict[str, Any]:
         """Every parameter with the derived ones filled in (by Rust, as the model does)."""
@@ -64,7 +68,9 @@ class TwoLinkParams:
         given["gravity"] = list(gravity)
         given["actuated"] = list(actuated)
         given["friction_smoothing"] = _as_real(self.friction_smoothing, "friction_smoothing")
-        for field in ("gear", "rotor_inertia", "coulomb", "stribeck", "stribeck_velocity"):
+        pairs = ("gear", "rotor_inertia", "coulomb", "stribeck", "stribeck_velocity",
+                 "limit_lower", "limit_upper", "limit_stiffness", "limit_damping")  # fmt: skip
+        for field in pairs:
             pair = [_as_real(v, f"{field}[{i}]") for i, v in enumerate(getattr(self, field))]
             if len(pair) != 2:
                 raise ValueError(f"{field} must have two entries, got {getattr(self, field)!r}")
@@ -82,7 +88,9 @@ class TwoLinkArm(Model):
     `rotor_inertia` `J_m` (kg m^2, motor side; `n^2 J_m` is added to the joint's diagonal of
     `M`, as MuJoCo's `armature`); Coulomb and Stribeck friction per joint (`coulomb` `F_c`,
     `stribeck` `F_s`, N m; `stribeck_velocity` `v_s`, rad/s; `friction_smoothing` `eps`,
-    rad/s: `tau_f = (F_c + F_s exp(-(v/v_s)^2)) tanh(v/eps)`, see `docs/real_arms.md`).
+    rad/s: `tau_f = (F_c + F_s exp(-(v/v_s)^2)) tanh(v/eps)`), and joint stops per joint
+    (`limit_lower`, `limit_upper` rad, `-inf`/`inf` for none; `limit_stiffness` N m/rad,
+    `limit_damping` N m s/rad: a one-sided spring-damper); see `docs/real_arms.md`.
     Defaults, bounds and presets come from the Rust schema; Rust checks every value.
     """
 

@@ -16,6 +16,7 @@ pub mod chain_link;
 pub mod flexible_joint;
 pub mod flexible_link;
 pub mod friction;
+pub mod limits;
 pub mod planar_chain;
 pub mod spd;
 pub mod two_link;

@@ -31,6 +31,8 @@
 //! Joint friction beyond `b`: Coulomb and Stribeck per joint (`coulomb`, `stribeck`,
 //! `stribeck_velocity`, `friction_smoothing`; [`JointFriction`]), added to `h` and to the
 //! dissipated power. Without it (the default) nothing is evaluated and the SIMD path is kept.
+//! Joint stops (`limit_lower`, `limit_upper`, `limit_stiffness`, `limit_damping`;
+//! [`JointLimit`]) likewise: one-sided spring-dampers in `h`, their spring in `V`.
 //!
 //! This closed form is the fast path for two-link rollouts (fixed-size arithmetic, two
 //! `sin_cos`, a 2x2 solve) and an independent check of the general planar chain.
@@ -39,6 +41,7 @@ use crate::error::{
     require_finite, require_non_negative, require_positive, ModelError, ParamError,
 };
 use crate::model::friction::JointFriction;
+use crate::model::limits::JointLimit;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Preset, Schema, Type, Value};
@@ -263,6 +266,9 @@ pub struct TwoLinkArm {
     friction: [JointFriction; 2],
     /// Whether either joint has Coulomb or Stribeck friction (one check per evaluation).
     has_friction: bool,
+    limits: [JointLimit; 2],
+    /// Whether either joint has a stop (one check per evaluation).
+    has_limits: bool,
     /// For each joint, the index of its input, if actuated.
     input_of_joint: [Option<usize>; 2],
     nu: usize,
@@ -300,7 +306,23 @@ impl TwoLinkArm {
             reflected: [0.0, 0.0],
             friction: [JointFriction::NONE; 2],
             has_friction: false,
+            limits: [JointLimit::NONE; 2],
+            has_limits: false,
         })
+    }
+
+    /// The arm with stops at its joints (see [`JointLimit`]).
+    pub fn with_limits(mut self, limits: [JointLimit; 2]) -> Result<Self, ParamError> {
+        for (j, l) in limits.iter().enumerate() {
+            l.validate(j)?;
+        }
+        self.has_limits = limits.iter().any(|l| !l.is_none());
+        self.limits = limits;
+        Ok(self)
+    }
+
+    pub fn limits(&self) -> &[JointLimit; 2] {
+        &self.limits
     }
 
     /// The arm with Coulomb and Stribeck friction at its joints (see [`JointFriction`]).
@@ -394,6 +416,19 @@ impl TwoLinkArm {
         }
     }
 
+    /// `h` with the stop torques, if the arm has stops.
+    #[inline(always)]
+    fn with_stops<T: Real>(&self, q: &[T], qd: &[T], h1: T, h2: T) -> (T, T) {
+        if self.has_limits {
+            (
+                h1 + self.limits[0].torque(q[0], qd[0]),
+                h2 + self.limits[1].torque(q[1], qd[1]),
+            )
+        } else {
+            (h1, h2)
+        }
+    }
+
     #[inline(always)]
     fn trig<T: Real>(q: &[T]) -> (T, T, T, T, T, T) {
         let (s1, c1) = q[0].sin_cos_fast();
@@ -410,7 +445,8 @@ impl Mechanism for TwoLinkArm {
 
     fn as_two_link(&self) -> Option<&TwoLinkArm> {
         // The SIMD lanes implement the direct-drive closed form without friction only.
-        (self.transmission == Transmission::DIRECT && !self.has_friction).then_some(self)
+        (self.transmission == Transmission::DIRECT && !self.has_friction && !self.has_limits)
+            .then_some(self)
     }
 
     fn nq(&self) -> usize {
@@ -435,6 +471,7 @@ impl Mechanism for TwoLinkArm {
     fn bias<T: Real>(&self, _data: &mut (), q: &[T], qd: &[T], out: &mut [T]) {
         let (s1, c1, s2, _c2, s12, c12) = Self::trig(q);
         let (h1, h2) = self.bias_entries(s1, c1, s2, s12, c12, qd);
+        let (h1, h2) = self.with_stops(q, qd, h1, h2);
         out[0] = h1;
         out[1] = h2;
     }
@@ -460,6 +497,7 @@ impl Mechanism for TwoLinkArm {
         let (s1, c1, s2, c2, s12, c12) = Self::trig(q);
         let (m11, m12, m22) = self.mass_entries(c2);
         let (h1, h2) = self.bias_entries(s1, c1, s2, s12, c12, qd);
+        let (h1, h2) = self.with_stops(q, qd, h1, h2);
         let tau1 = self.joint_torque(0, u);
         let tau2 = self.joint_torque(1, u);
         let (r1, r2) = (tau1 - h1, tau2 - h2);
@@ -482,20 +520,24 @@ impl Mechanism for TwoLinkArm {
         let kinetic = half * (m11 * w1 * w1 + (m12 + m12) * w1 * w2 + m22 * w2 * w2);
         let [gx, gy] = self.params.gravity;
         let (gx, gy) = (T::c(gx), T::c(gy));
-        let potential =
+        let mut potential =
             -T::c(self.g1) * (gx * s1 - gy * c1) - T::c(self.g2) * (gx * s12 - gy * c12);
+        if self.has_limits {
+            potential += self.limits[0].energy(q[0]) + self.limits[1].energy(q[1]);
+        }
         Energy { kinetic, potential }
     }
 
-    fn dissipated_power<T: Real>(&self, _data: &mut (), _q: &[T], qd: &[T]) -> T {
-        let viscous = T::c(self.params.b1) * qd[0] * qd[0] + T::c(self.params.b2) * qd[1] * qd[1];
+    fn dissipated_power<T: Real>(&self, _data: &mut (), q: &[T], qd: &[T]) -> T {
+        let mut p = T::c(self.params.b1) * qd[0] * qd[0] + T::c(self.params.b2) * qd[1] * qd[1];
         if self.has_friction {
-            viscous
-                + qd[0] * self.friction[0].torque(qd[0])
-                + qd[1] * self.friction[1].torque(qd[1])
-        } else {
-            viscous
+            p += qd[0] * self.friction[0].torque(qd[0]) + qd[1] * self.friction[1].torque(qd[1]);
         }
+        if self.has_limits {
+            p += self.limits[0].dissipated_power(q[0], qd[0])
+                + self.limits[1].dissipated_power(q[1], qd[1]);
+        }
+        p
     }
 
     fn output_len(&self, kind: OutputKind) -> Option<usize> {
@@ -539,7 +581,7 @@ const ELBOW: &[bool] = &[false, true];
 const SHOULDER: &[bool] = &[true, false];
 
 /// The two-link parameters; `actuated` is free (two_link) or fixed (acrobot, pendubot).
-const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 18] {
+const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 22] {
     use DefaultRule::{Derived, Value as V};
     [
         Param::real(
@@ -690,6 +732,38 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 18]
             Bound::Positive,
             V(Fixed::Real(1e-3)),
         ),
+        Param {
+            name: "limit_lower",
+            unit: "rad",
+            doc: "lower stop of each joint angle (-inf: none); a one-sided spring-damper beyond it",
+            ty: Type::Vector2,
+            bound: Bound::None,
+            default: V(Fixed::Vector2([f64::NEG_INFINITY, f64::NEG_INFINITY])),
+        },
+        Param {
+            name: "limit_upper",
+            unit: "rad",
+            doc: "upper stop of each joint angle (inf: none)",
+            ty: Type::Vector2,
+            bound: Bound::None,
+            default: V(Fixed::Vector2([f64::INFINITY, f64::INFINITY])),
+        },
+        Param {
+            name: "limit_stiffness",
+            unit: "N m/rad",
+            doc: "stiffness k of each joint's stops (penetration at most v sqrt(J / k))",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([1e4, 1e4])),
+        },
+        Param {
+            name: "limit_damping",
+            unit: "N m s/rad",
+            doc: "damping c of each joint's stops (push only: the stop never pulls)",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
     ]
 }
 
@@ -837,6 +911,16 @@ impl TwoLinkArm {
                 gear: p.vector2("gear")?,
                 rotor_inertia: p.vector2("rotor_inertia")?,
             })?
-            .with_friction(friction)
+            .with_friction(friction)?
+            .with_limits({
+                let (lo, hi) = (p.vector2("limit_lower")?, p.vector2("limit_upper")?);
+                let (k, c) = (p.vector2("limit_stiffness")?, p.vector2("limit_damping")?);
+                [0, 1].map(|j| JointLimit {
+                    lower: lo[j],
+                    upper: hi[j],
+                    stiffness: k[j],
+                    damping: c[j],
+                })
+            })
     }
 }
