@@ -280,3 +280,52 @@ def test_stops_are_checked() -> None:
         fa.TwoLinkArm(limit_lower=(1.0, -np.inf), limit_upper=(0.5, np.inf))
     with pytest.raises(ParameterError, match=r"limit_stiffness\[1\] = -1"):
         fa.TwoLinkArm(limit_upper=(np.inf, 1.0), limit_stiffness=(1.0, -1.0))
+
+
+# ---------------------------------------------------------------------------------------------
+# DC motor with voltage input (flexcore::model::motor): tau = n K_t (V - K_e n qdot) / R.
+
+MOTOR = dict(input_type="voltage", gear=(5.0, 1.0), torque_constant=(0.2, 0.1),
+             back_emf=(0.2, 0.1), resistance=(1.0, 1.0))  # fmt: skip
+
+
+def test_dc_motor_steady_speed_and_current() -> None:
+    """A horizontal arm turned at the shoulder by a DC motor at 6 V (n = 5, K_t = K_e = 0.2,
+    R = 1 ohm, b1 = 0.2 N m s/rad): it settles to the rigid rotation at
+    qdot = n K_t V / (R b1 + n^2 K_t K_e) = 5 rad/s with current i = (V - K_e n qdot) / R = 1 A,
+    the current whose torque n K_t i carries the friction b1 qdot. RK4 at 10 ms for 60 s
+    (slowest time constant about 4 s, so the transient is below 1e-6 of the speed)."""
+    arm = fa.TwoLinkArm.spong1995(gravity=(0.0, 0.0), actuated=(True, False), b1=0.2, b2=0.5,
+                                  **MOTOR)  # fmt: skip
+    np.testing.assert_allclose(arm.input_matrix([0.0, 0.0]), [[5 * 0.2 / 1.0], [0.0]])
+    volts, steps = 6.0, 6000
+    res = fa.rollout(arm, fa.controllers.OpenLoop(np.full((steps, 1), volts)), np.zeros(4),
+                     dt=0.01, steps=steps)  # fmt: skip
+    w = res.x[0, -1, 2]
+    w_exact = 5 * 0.2 * volts / (1.0 * 0.2 + 25 * 0.2 * 0.2)
+    current = (volts - 0.2 * 5 * w) / 1.0
+    print(f"motor: {w:.9f} rad/s (closed form {w_exact}), {current:.9f} A")
+    assert w == pytest.approx(w_exact, rel=1e-6)
+    assert current == pytest.approx(1.0, rel=1e-5)
+    assert 5 * 0.2 * current == pytest.approx(0.2 * w, rel=1e-5)
+    assert abs(res.x[0, -1, 1]) < 1e-6 and abs(res.x[0, -1, 3]) < 1e-6
+
+
+def test_dc_motor_power_balance() -> None:
+    """`dE/dt = qdot' B V - P_d` with `B = n K_t / R` and the back-EMF's `n^2 K_t K_e / R
+    qdot^2` in `P_d` (central difference, 1e-6 relative)."""
+    arm = fa.TwoLinkArm.spong1995(actuated=(True, True), **MOTOR)
+    x, u, h = np.array([0.4, -0.3, 1.2, -0.7]), np.array([3.0, -2.0]), 1e-5
+    xdot = arm.forward_dynamics(x, u)
+    de = (sum(arm.energy(x + h * xdot)) - sum(arm.energy(x - h * xdot))) / (2 * h)
+    emf = np.array([25 * 0.04, 0.01]) * x[2:] ** 2
+    assert arm.dissipated_power(x) == pytest.approx(emf.sum(), rel=1e-14)
+    expected = x[2:] @ np.diag([1.0, 0.1]) @ u - emf.sum()
+    assert de == pytest.approx(expected, rel=1e-6)
+
+
+def test_dc_motor_parameters_are_checked() -> None:
+    with pytest.raises(ParameterError, match=r"resistance\[0\] = 0"):
+        fa.TwoLinkArm(input_type="voltage", resistance=(0.0, 1.0))
+    with pytest.raises(ParameterError, match=r'input_type = "amps" is invalid'):
+        fa.TwoLinkArm(input_type="amps")

@@ -47,6 +47,10 @@ class TwoLinkParams:
     limit_upper: tuple[float, float] = _TWO_LINK["limit_upper"]
     limit_stiffness: tuple[float, float] = _TWO_LINK["limit_stiffness"]
     limit_damping: tuple[float, float] = _TWO_LINK["limit_damping"]
+    input_type: str = _TWO_LINK["input_type"]
+    torque_constant: tuple[float, float] = _TWO_LINK["torque_constant"]
+    back_emf: tuple[float, float] = _TWO_LINK["back_emf"]
+    resistance: tuple[float, float] = _TWO_LINK["resistance"]
 
     def resolved(self) -> dict[str, Any]:
         """Every parameter with the derived ones filled in (by Rust, as the model does)."""
@@ -69,7 +73,9 @@ class TwoLinkParams:
         given["actuated"] = list(actuated)
         given["friction_smoothing"] = _as_real(self.friction_smoothing, "friction_smoothing")
         pairs = ("gear", "rotor_inertia", "coulomb", "stribeck", "stribeck_velocity",
-                 "limit_lower", "limit_upper", "limit_stiffness", "limit_damping")  # fmt: skip
+                 "limit_lower", "limit_upper", "limit_stiffness", "limit_damping",
+                 "torque_constant", "back_emf", "resistance")  # fmt: skip
+        given["input_type"] = self.input_type
         for field in pairs:
             pair = [_as_real(v, f"{field}[{i}]") for i, v in enumerate(getattr(self, field))]
             if len(pair) != 2:
@@ -90,7 +96,9 @@ class TwoLinkArm(Model):
     `stribeck` `F_s`, N m; `stribeck_velocity` `v_s`, rad/s; `friction_smoothing` `eps`,
     rad/s: `tau_f = (F_c + F_s exp(-(v/v_s)^2)) tanh(v/eps)`), and joint stops per joint
     (`limit_lower`, `limit_upper` rad, `-inf`/`inf` for none; `limit_stiffness` N m/rad,
-    `limit_damping` N m s/rad: a one-sided spring-damper); see `docs/real_arms.md`.
+    `limit_damping` N m s/rad: a one-sided spring-damper); `input_type="voltage"` makes the
+    inputs DC-motor voltages (V; `torque_constant` N m/A, `back_emf` V s/rad, `resistance`
+    ohm per joint); see `docs/real_arms.md`.
     Defaults, bounds and presets come from the Rust schema; Rust checks every value.
     """
 

@@ -17,6 +17,7 @@ pub mod flexible_joint;
 pub mod flexible_link;
 pub mod friction;
 pub mod limits;
+pub mod motor;
 pub mod planar_chain;
 pub mod spd;
 pub mod two_link;

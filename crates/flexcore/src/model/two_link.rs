@@ -33,6 +33,8 @@
 //! dissipated power. Without it (the default) nothing is evaluated and the SIMD path is kept.
 //! Joint stops (`limit_lower`, `limit_upper`, `limit_stiffness`, `limit_damping`;
 //! [`JointLimit`]) likewise: one-sided spring-dampers in `h`, their spring in `V`.
+//! `input_type = "voltage"` makes each input a DC motor's winding voltage ([`DcMotor`]:
+//! `B` entry `n K_t / R`, back-EMF friction `n^2 K_t K_e / R` in `h`).
 //!
 //! This closed form is the fast path for two-link rollouts (fixed-size arithmetic, two
 //! `sin_cos`, a 2x2 solve) and an independent check of the general planar chain.
@@ -42,6 +44,7 @@ use crate::error::{
 };
 use crate::model::friction::JointFriction;
 use crate::model::limits::JointLimit;
+use crate::model::motor::DcMotor;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Preset, Schema, Type, Value};
@@ -269,6 +272,12 @@ pub struct TwoLinkArm {
     limits: [JointLimit; 2],
     /// Whether either joint has a stop (one check per evaluation).
     has_limits: bool,
+    /// Joint torque per unit input: the gear (torque input) or `n K_t / R` (voltage input).
+    input_gain: [f64; 2],
+    /// The motors, with voltage input.
+    motors: Option<[DcMotor; 2]>,
+    /// `n^2 K_t K_e / R` per joint (0 with torque input).
+    emf_damping: [f64; 2],
     /// For each joint, the index of its input, if actuated.
     input_of_joint: [Option<usize>; 2],
     nu: usize,
@@ -308,7 +317,28 @@ impl TwoLinkArm {
             has_friction: false,
             limits: [JointLimit::NONE; 2],
             has_limits: false,
+            input_gain: [1.0, 1.0],
+            motors: None,
+            emf_damping: [0.0, 0.0],
         })
+    }
+
+    /// Voltage inputs: each actuated joint's input is its DC motor's voltage (V), behind the
+    /// arm's gear (see [`DcMotor`]). Call after [`with_transmission`](Self::with_transmission).
+    pub fn with_motors(mut self, motors: [DcMotor; 2]) -> Result<Self, ParamError> {
+        for (j, m) in motors.iter().enumerate() {
+            m.validate(j)?;
+        }
+        let n = self.transmission.gear;
+        self.input_gain = [0, 1].map(|j| motors[j].input_gain(n[j]));
+        self.emf_damping = [0, 1].map(|j| motors[j].back_emf_damping(n[j]));
+        self.motors = Some(motors);
+        Ok(self)
+    }
+
+    /// The DC motors, if the inputs are voltages.
+    pub fn motors(&self) -> Option<&[DcMotor; 2]> {
+        self.motors.as_ref()
     }
 
     /// The arm with stops at its joints (see [`JointLimit`]).
@@ -344,6 +374,7 @@ impl TwoLinkArm {
     pub fn with_transmission(mut self, t: Transmission) -> Result<Self, ParamError> {
         t.validate()?;
         self.reflected = t.reflected_inertia();
+        self.input_gain = t.gear;
         self.transmission = t;
         Ok(self)
     }
@@ -360,7 +391,7 @@ impl TwoLinkArm {
     #[inline(always)]
     fn joint_torque<T: Real>(&self, joint: usize, u: &[T]) -> T {
         match self.input_of_joint[joint] {
-            Some(k) => T::c(self.transmission.gear[joint]) * u[k],
+            Some(k) => T::c(self.input_gain[joint]) * u[k],
             None => T::zero(),
         }
     }
@@ -419,6 +450,14 @@ impl TwoLinkArm {
     /// `h` with the stop torques, if the arm has stops.
     #[inline(always)]
     fn with_stops<T: Real>(&self, q: &[T], qd: &[T], h1: T, h2: T) -> (T, T) {
+        let (h1, h2) = if self.motors.is_some() {
+            (
+                h1 + T::c(self.emf_damping[0]) * qd[0],
+                h2 + T::c(self.emf_damping[1]) * qd[1],
+            )
+        } else {
+            (h1, h2)
+        };
         if self.has_limits {
             (
                 h1 + self.limits[0].torque(q[0], qd[0]),
@@ -445,8 +484,8 @@ impl Mechanism for TwoLinkArm {
 
     fn as_two_link(&self) -> Option<&TwoLinkArm> {
         // The SIMD lanes implement the direct-drive closed form without friction only.
-        (self.transmission == Transmission::DIRECT && !self.has_friction && !self.has_limits)
-            .then_some(self)
+        let plain = self.transmission == Transmission::DIRECT && self.motors.is_none();
+        (plain && !self.has_friction && !self.has_limits).then_some(self)
     }
 
     fn nq(&self) -> usize {
@@ -480,7 +519,7 @@ impl Mechanism for TwoLinkArm {
         out.fill(T::zero());
         for (joint, input) in self.input_of_joint.iter().enumerate() {
             if let Some(k) = input {
-                out[(joint, *k)] = T::c(self.transmission.gear[joint]);
+                out[(joint, *k)] = T::c(self.input_gain[joint]);
             }
         }
     }
@@ -533,6 +572,10 @@ impl Mechanism for TwoLinkArm {
         if self.has_friction {
             p += qd[0] * self.friction[0].torque(qd[0]) + qd[1] * self.friction[1].torque(qd[1]);
         }
+        if self.motors.is_some() {
+            p += T::c(self.emf_damping[0]) * qd[0] * qd[0]
+                + T::c(self.emf_damping[1]) * qd[1] * qd[1];
+        }
         if self.has_limits {
             p += self.limits[0].dissipated_power(q[0], qd[0])
                 + self.limits[1].dissipated_power(q[1], qd[1]);
@@ -581,7 +624,7 @@ const ELBOW: &[bool] = &[false, true];
 const SHOULDER: &[bool] = &[true, false];
 
 /// The two-link parameters; `actuated` is free (two_link) or fixed (acrobot, pendubot).
-const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 22] {
+const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 26] {
     use DefaultRule::{Derived, Value as V};
     [
         Param::real(
@@ -764,6 +807,39 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 22]
             bound: Bound::NonNegative,
             default: V(Fixed::Vector2([0.0, 0.0])),
         },
+        Param {
+            name: "input_type",
+            unit: "",
+            doc: "what the inputs are: 'torque' (motor torque, N m) or 'voltage' (a DC motor's \
+                  winding voltage, V, through torque_constant, back_emf, resistance and gear)",
+            ty: Type::Choice(&["torque", "voltage"]),
+            bound: Bound::None,
+            default: V(Fixed::Choice("torque")),
+        },
+        Param {
+            name: "torque_constant",
+            unit: "N m/A",
+            doc: "torque constant K_t of each joint's DC motor (input_type = 'voltage')",
+            ty: Type::Vector2,
+            bound: Bound::Positive,
+            default: V(Fixed::Vector2([0.1, 0.1])),
+        },
+        Param {
+            name: "back_emf",
+            unit: "V s/rad",
+            doc: "back-EMF constant K_e of each joint's DC motor (K_t in SI units)",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.1, 0.1])),
+        },
+        Param {
+            name: "resistance",
+            unit: "ohm",
+            doc: "winding resistance R of each joint's DC motor",
+            ty: Type::Vector2,
+            bound: Bound::Positive,
+            default: V(Fixed::Vector2([1.0, 1.0])),
+        },
     ]
 }
 
@@ -906,7 +982,7 @@ impl TwoLinkArm {
             stribeck_velocity: vs[j],
             smoothing: eps,
         });
-        Self::new(TwoLinkParams::from_params(p)?)?
+        let arm = Self::new(TwoLinkParams::from_params(p)?)?
             .with_transmission(Transmission {
                 gear: p.vector2("gear")?,
                 rotor_inertia: p.vector2("rotor_inertia")?,
@@ -921,6 +997,19 @@ impl TwoLinkArm {
                     stiffness: k[j],
                     damping: c[j],
                 })
-            })
+            })?;
+        if p.choice("input_type")? == "torque" {
+            return Ok(arm);
+        }
+        let (kt, ke, r) = (
+            p.vector2("torque_constant")?,
+            p.vector2("back_emf")?,
+            p.vector2("resistance")?,
+        );
+        arm.with_motors([0, 1].map(|j| DcMotor {
+            torque_constant: kt[j],
+            back_emf: ke[j],
+            resistance: r[j],
+        }))
     }
 }
