@@ -91,7 +91,7 @@ impl JointLimit {
 
     /// Checks the numbers; `joint` names the entry (`limit_lower[1]`).
     pub fn validate(&self, joint: usize) -> Result<(), ParamError> {
-        if self.lower.is_nan() || self.upper.is_nan() || !(self.lower < self.upper) {
+        if self.lower.is_nan() || self.upper.is_nan() || self.lower >= self.upper {
             return Err(ParamError::new(
                 format!("limit_lower[{joint}], limit_upper[{joint}]"),
                 format!("{}, {}", self.lower, self.upper),
