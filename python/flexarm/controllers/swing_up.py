@@ -18,9 +18,9 @@ from ._gains import real
 from .basic import StateFeedback
 from .combinators import Switching, quadratic
 
-LEAVE_LEVEL = 2000.0
+LEAVE_LEVEL = 4000.0
 """`swing_up_and_balance`'s default `leave_level`: the LQR hands back to the swing-up when
-`x~' P x~` exceeds it (twice the default catch level 1000)."""
+`x~' P x~` exceeds it (4 times the default catch level 1000)."""
 
 
 class EnergySwingUp(NativeController):
@@ -80,9 +80,9 @@ def swing_up_and_balance(
     wrapped). The switch is recoverable: when `x~' P x~ > leave_level` (default
     `LEAVE_LEVEL`) while the LQR runs, the swing-up takes over again (a saturated LQR caught
     at the edge of the region can lose the arm; latched, it then spins for ever);
-    `leave_level=None` latches. From rest near hanging down this balances >= 99.5 % of
-    perturbed starts within 20 s on Spong's, Drake's and dm_control's Acrobots (measured in
-    `tests/test_switching.py`).
+    `leave_level=None` latches. From rest near hanging down (1024 starts within 0.05 of rest)
+    this balances within 20 s 1024 / 1024 on Spong's Acrobot and 1015 / 1024 on Drake's
+    (1008 latched; `tests/test_switching.py`); the default gains do not catch dm_control's.
 
     Returns the `Switching` controller, with the LQR gain `K` and `P` as attributes `.K`, `.P`.
     """
