@@ -29,6 +29,7 @@ nav:
       - Benchmark and tuning: benchmark.md
       - tip_tracking.md
       - distributed.md
+      - real_arms.md
   - Gallery: gallery/
   - API reference: reference/
   - Design notes: design.md

@@ -22,12 +22,29 @@
 //! upright (seed slip 1): with `phi = theta - (pi, 0)` our `G` equals it, so the seed's
 //! equilibrium `theta = 0` is our upright `theta = (pi, 0)`.
 //!
+//! Transmissions (`gear`, `rotor_inertia`, see [`Transmission`]): joint `j`'s motor acts
+//! through a gear of ratio `n_j`, so the joint torque is `n_j u` and the rotor's inertia
+//! `J_j` appears on the joint as `n_j^2 J_j` (added to `M_jj`, as MuJoCo's `armature`). With
+//! the defaults (`n = 1`, `J = 0`) the arm is exactly the closed form above and keeps the SIMD
+//! batch path.
+//!
+//! Joint friction beyond `b`: Coulomb and Stribeck per joint (`coulomb`, `stribeck`,
+//! `stribeck_velocity`, `friction_smoothing`; [`JointFriction`]), added to `h` and to the
+//! dissipated power. Without it (the default) nothing is evaluated and the SIMD path is kept.
+//! Joint stops (`limit_lower`, `limit_upper`, `limit_stiffness`, `limit_damping`;
+//! [`JointLimit`]) likewise: one-sided spring-dampers in `h`, their spring in `V`.
+//! `input_type = "voltage"` makes each input a DC motor's winding voltage ([`DcMotor`]:
+//! `B` entry `n K_t / R`, back-EMF friction `n^2 K_t K_e / R` in `h`).
+//!
 //! This closed form is the fast path for two-link rollouts (fixed-size arithmetic, two
 //! `sin_cos`, a 2x2 solve) and an independent check of the general planar chain.
 
 use crate::error::{
     require_finite, require_non_negative, require_positive, ModelError, ParamError,
 };
+use crate::model::friction::JointFriction;
+use crate::model::limits::JointLimit;
+use crate::model::motor::DcMotor;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Preset, Schema, Type, Value};
@@ -114,6 +131,37 @@ impl TwoLinkParams {
         }
     }
 
+    /// Drake's `AcrobotPlant` defaults (`AcrobotParams`): Spong's 1995 arm with joint damping
+    /// `b1 = b2 = 0.1 N m s/rad` and `g = 9.81 m/s^2`.
+    pub fn drake_acrobot() -> Self {
+        Self {
+            b1: 0.1,
+            b2: 0.1,
+            gravity: [0.0, -9.81],
+            ..Self::spong1995()
+        }
+    }
+
+    /// dm_control's `acrobot.xml`: capsule links of unit mass and length (centres of mass
+    /// mid-link, the capsules' inertias about them), joint damping 0.05, `g = 9.81`. Its motor
+    /// has gear 2: use with [`Transmission::DM_CONTROL`].
+    pub fn dm_control_acrobot() -> Self {
+        Self {
+            m1: 1.0,
+            m2: 1.0,
+            l1: 1.0,
+            l2: 1.0,
+            lc1: 0.5,
+            lc2: 0.5,
+            i1: 0.0955703,
+            i2: 0.0953037,
+            b1: 0.05,
+            b2: 0.05,
+            gravity: [0.0, -9.81],
+            actuated: [false, true],
+        }
+    }
+
     fn validate(&self) -> Result<(), ParamError> {
         require_positive("m1", self.m1)?;
         require_positive("m2", self.m2)?;
@@ -171,10 +219,65 @@ pub(crate) struct TwoLinkConstants {
     pub input_of_joint: [Option<usize>; 2],
 }
 
+/// Gear ratio and rotor inertia of each joint's motor (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transmission {
+    /// Gear ratio `n` per joint: joint torque `n u` (used on actuated joints).
+    pub gear: [f64; 2],
+    /// Rotor inertia `J_m` per joint (kg m^2, motor side): `n^2 J_m` is added to `M_jj`.
+    pub rotor_inertia: [f64; 2],
+}
+
+impl Transmission {
+    /// dm_control's acrobot motor: gear 2 on the actuated joint(s), no rotor inertia.
+    pub const DM_CONTROL: Self = Self {
+        gear: [2.0, 2.0],
+        rotor_inertia: [0.0, 0.0],
+    };
+
+    /// Direct drive without rotor inertia: the plain closed form.
+    pub const DIRECT: Self = Self {
+        gear: [1.0, 1.0],
+        rotor_inertia: [0.0, 0.0],
+    };
+
+    /// The reflected inertia `n_j^2 J_j` per joint (kg m^2).
+    pub fn reflected_inertia(&self) -> [f64; 2] {
+        [0, 1].map(|j| self.gear[j] * self.gear[j] * self.rotor_inertia[j])
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        for j in 0..2 {
+            require_positive(&format!("gear[{j}]"), self.gear[j])?;
+            require_non_negative(&format!("rotor_inertia[{j}]"), self.rotor_inertia[j])?;
+            require_finite(
+                &format!("gear[{j}]^2 rotor_inertia[{j}]"),
+                self.reflected_inertia()[j],
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// The rigid two-link arm, validated and ready to simulate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwoLinkArm {
     params: TwoLinkParams,
+    transmission: Transmission,
+    /// `n_j^2 J_j`, added to the diagonal of `M` (0 with [`Transmission::DIRECT`]).
+    reflected: [f64; 2],
+    friction: [JointFriction; 2],
+    /// Whether either joint has Coulomb or Stribeck friction (one check per evaluation).
+    has_friction: bool,
+    limits: [JointLimit; 2],
+    /// Whether either joint has a stop (one check per evaluation).
+    has_limits: bool,
+    /// Joint torque per unit input: the gear (torque input) or `n K_t / R` (voltage input).
+    input_gain: [f64; 2],
+    /// The motors, with voltage input.
+    motors: Option<[DcMotor; 2]>,
+    /// `n^2 K_t K_e / R` per joint (0 with torque input).
+    emf_damping: [f64; 2],
     /// For each joint, the index of its input, if actuated.
     input_of_joint: [Option<usize>; 2],
     nu: usize,
@@ -208,11 +311,89 @@ impl TwoLinkArm {
             input_of_joint,
             nu,
             params,
+            transmission: Transmission::DIRECT,
+            reflected: [0.0, 0.0],
+            friction: [JointFriction::NONE; 2],
+            has_friction: false,
+            limits: [JointLimit::NONE; 2],
+            has_limits: false,
+            input_gain: [1.0, 1.0],
+            motors: None,
+            emf_damping: [0.0, 0.0],
         })
+    }
+
+    /// Voltage inputs: each actuated joint's input is its DC motor's voltage (V), behind the
+    /// arm's gear (see [`DcMotor`]). Call after [`with_transmission`](Self::with_transmission).
+    pub fn with_motors(mut self, motors: [DcMotor; 2]) -> Result<Self, ParamError> {
+        for (j, m) in motors.iter().enumerate() {
+            m.validate(j)?;
+        }
+        let n = self.transmission.gear;
+        self.input_gain = [0, 1].map(|j| motors[j].input_gain(n[j]));
+        self.emf_damping = [0, 1].map(|j| motors[j].back_emf_damping(n[j]));
+        self.motors = Some(motors);
+        Ok(self)
+    }
+
+    /// The DC motors, if the inputs are voltages.
+    pub fn motors(&self) -> Option<&[DcMotor; 2]> {
+        self.motors.as_ref()
+    }
+
+    /// The arm with stops at its joints (see [`JointLimit`]).
+    pub fn with_limits(mut self, limits: [JointLimit; 2]) -> Result<Self, ParamError> {
+        for (j, l) in limits.iter().enumerate() {
+            l.validate(j)?;
+        }
+        self.has_limits = limits.iter().any(|l| !l.is_none());
+        self.limits = limits;
+        Ok(self)
+    }
+
+    pub fn limits(&self) -> &[JointLimit; 2] {
+        &self.limits
+    }
+
+    /// The arm with Coulomb and Stribeck friction at its joints (see [`JointFriction`]).
+    pub fn with_friction(mut self, friction: [JointFriction; 2]) -> Result<Self, ParamError> {
+        for (j, f) in friction.iter().enumerate() {
+            f.validate(j)?;
+        }
+        self.has_friction = friction.iter().any(|f| !f.is_none());
+        self.friction = friction;
+        Ok(self)
+    }
+
+    pub fn friction(&self) -> &[JointFriction; 2] {
+        &self.friction
+    }
+
+    /// The arm with motors behind gears (see [`Transmission`]); `ParamError` names an invalid
+    /// `gear[j]` or `rotor_inertia[j]`.
+    pub fn with_transmission(mut self, t: Transmission) -> Result<Self, ParamError> {
+        t.validate()?;
+        self.reflected = t.reflected_inertia();
+        self.input_gain = t.gear;
+        self.transmission = t;
+        Ok(self)
     }
 
     pub fn params(&self) -> &TwoLinkParams {
         &self.params
+    }
+
+    pub fn transmission(&self) -> &Transmission {
+        &self.transmission
+    }
+
+    /// The joint torque of input `u` on `joint` (N m): `n_joint u`.
+    #[inline(always)]
+    fn joint_torque<T: Real>(&self, joint: usize, u: &[T]) -> T {
+        match self.input_of_joint[joint] {
+            Some(k) => T::c(self.input_gain[joint]) * u[k],
+            None => T::zero(),
+        }
     }
 
     /// The constants of the closed form, for the SIMD batch path (`rollout::lanes`), which
@@ -236,10 +417,11 @@ impl TwoLinkArm {
     #[inline(always)]
     fn mass_entries<T: Real>(&self, cos2: T) -> (T, T, T) {
         let a2c = T::c(self.a2) * cos2;
+        // `+ 0.0` without a transmission leaves the sums bit for bit as the SIMD path has them.
         (
-            T::c(self.a1) + a2c + a2c,
+            T::c(self.a1) + a2c + a2c + T::c(self.reflected[0]),
             T::c(self.a3) + a2c,
-            T::c(self.a3),
+            T::c(self.a3) + T::c(self.reflected[1]),
         )
     }
 
@@ -255,7 +437,35 @@ impl TwoLinkArm {
         let grav1 = -T::c(self.g1) * (gx * c1 + gy * s1) + grav12;
         let h1 = -a2s * (w2 * (w1 + w1 + w2)) + grav1 + T::c(self.params.b1) * w1;
         let h2 = a2s * w1 * w1 + grav12 + T::c(self.params.b2) * w2;
-        (h1, h2)
+        if self.has_friction {
+            (
+                h1 + self.friction[0].torque(w1),
+                h2 + self.friction[1].torque(w2),
+            )
+        } else {
+            (h1, h2)
+        }
+    }
+
+    /// `h` with the stop torques, if the arm has stops.
+    #[inline(always)]
+    fn with_stops<T: Real>(&self, q: &[T], qd: &[T], h1: T, h2: T) -> (T, T) {
+        let (h1, h2) = if self.motors.is_some() {
+            (
+                h1 + T::c(self.emf_damping[0]) * qd[0],
+                h2 + T::c(self.emf_damping[1]) * qd[1],
+            )
+        } else {
+            (h1, h2)
+        };
+        if self.has_limits {
+            (
+                h1 + self.limits[0].torque(q[0], qd[0]),
+                h2 + self.limits[1].torque(q[1], qd[1]),
+            )
+        } else {
+            (h1, h2)
+        }
     }
 
     #[inline(always)]
@@ -273,7 +483,9 @@ impl Mechanism for TwoLinkArm {
     type Data<T: Real> = ();
 
     fn as_two_link(&self) -> Option<&TwoLinkArm> {
-        Some(self)
+        // The SIMD lanes implement the direct-drive closed form without friction only.
+        let plain = self.transmission == Transmission::DIRECT && self.motors.is_none();
+        (plain && !self.has_friction && !self.has_limits).then_some(self)
     }
 
     fn nq(&self) -> usize {
@@ -298,6 +510,7 @@ impl Mechanism for TwoLinkArm {
     fn bias<T: Real>(&self, _data: &mut (), q: &[T], qd: &[T], out: &mut [T]) {
         let (s1, c1, s2, _c2, s12, c12) = Self::trig(q);
         let (h1, h2) = self.bias_entries(s1, c1, s2, s12, c12, qd);
+        let (h1, h2) = self.with_stops(q, qd, h1, h2);
         out[0] = h1;
         out[1] = h2;
     }
@@ -306,7 +519,7 @@ impl Mechanism for TwoLinkArm {
         out.fill(T::zero());
         for (joint, input) in self.input_of_joint.iter().enumerate() {
             if let Some(k) = input {
-                out[(joint, *k)] = T::one();
+                out[(joint, *k)] = T::c(self.input_gain[joint]);
             }
         }
     }
@@ -323,14 +536,9 @@ impl Mechanism for TwoLinkArm {
         let (s1, c1, s2, c2, s12, c12) = Self::trig(q);
         let (m11, m12, m22) = self.mass_entries(c2);
         let (h1, h2) = self.bias_entries(s1, c1, s2, s12, c12, qd);
-        let tau1 = match self.input_of_joint[0] {
-            Some(k) => u[k],
-            None => T::zero(),
-        };
-        let tau2 = match self.input_of_joint[1] {
-            Some(k) => u[k],
-            None => T::zero(),
-        };
+        let (h1, h2) = self.with_stops(q, qd, h1, h2);
+        let tau1 = self.joint_torque(0, u);
+        let tau2 = self.joint_torque(1, u);
         let (r1, r2) = (tau1 - h1, tau2 - h2);
         let det = m11 * m22 - m12 * m12;
         // `!(det > 0)` also catches NaN.
@@ -351,13 +559,28 @@ impl Mechanism for TwoLinkArm {
         let kinetic = half * (m11 * w1 * w1 + (m12 + m12) * w1 * w2 + m22 * w2 * w2);
         let [gx, gy] = self.params.gravity;
         let (gx, gy) = (T::c(gx), T::c(gy));
-        let potential =
+        let mut potential =
             -T::c(self.g1) * (gx * s1 - gy * c1) - T::c(self.g2) * (gx * s12 - gy * c12);
+        if self.has_limits {
+            potential += self.limits[0].energy(q[0]) + self.limits[1].energy(q[1]);
+        }
         Energy { kinetic, potential }
     }
 
-    fn dissipated_power<T: Real>(&self, _data: &mut (), _q: &[T], qd: &[T]) -> T {
-        T::c(self.params.b1) * qd[0] * qd[0] + T::c(self.params.b2) * qd[1] * qd[1]
+    fn dissipated_power<T: Real>(&self, _data: &mut (), q: &[T], qd: &[T]) -> T {
+        let mut p = T::c(self.params.b1) * qd[0] * qd[0] + T::c(self.params.b2) * qd[1] * qd[1];
+        if self.has_friction {
+            p += qd[0] * self.friction[0].torque(qd[0]) + qd[1] * self.friction[1].torque(qd[1]);
+        }
+        if self.motors.is_some() {
+            p += T::c(self.emf_damping[0]) * qd[0] * qd[0]
+                + T::c(self.emf_damping[1]) * qd[1] * qd[1];
+        }
+        if self.has_limits {
+            p += self.limits[0].dissipated_power(q[0], qd[0])
+                + self.limits[1].dissipated_power(q[1], qd[1]);
+        }
+        p
     }
 
     fn output_len(&self, kind: OutputKind) -> Option<usize> {
@@ -401,7 +624,7 @@ const ELBOW: &[bool] = &[false, true];
 const SHOULDER: &[bool] = &[true, false];
 
 /// The two-link parameters; `actuated` is free (two_link) or fixed (acrobot, pendubot).
-const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12] {
+const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 26] {
     use DefaultRule::{Derived, Value as V};
     [
         Param::real(
@@ -502,12 +725,132 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 12]
             bound,
             default: V(Fixed::Bools(actuated)),
         },
+        Param {
+            name: "gear",
+            unit: "",
+            doc: "gear ratio n of each joint's motor: joint torque n u (actuated joints)",
+            ty: Type::Vector2,
+            bound: Bound::Positive,
+            default: V(Fixed::Vector2([1.0, 1.0])),
+        },
+        Param {
+            name: "rotor_inertia",
+            unit: "kg m^2",
+            doc: "rotor inertia J_m of each joint's motor (motor side); n^2 J_m is added to the \
+                  joint's diagonal of M (MuJoCo's armature)",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
+        Param {
+            name: "coulomb",
+            unit: "N m",
+            doc: "Coulomb friction level F_c of each joint (smoothed: (F_c + F_s exp(-(v/v_s)^2)) \
+                  tanh(v/friction_smoothing))",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
+        Param {
+            name: "stribeck",
+            unit: "N m",
+            doc: "static friction F_s of each joint above its Coulomb level (breakaway F_c + F_s)",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
+        Param {
+            name: "stribeck_velocity",
+            unit: "rad/s",
+            doc: "Stribeck velocity v_s of each joint (static friction fades over it)",
+            ty: Type::Vector2,
+            bound: Bound::Positive,
+            default: V(Fixed::Vector2([0.1, 0.1])),
+        },
+        Param::real(
+            "friction_smoothing",
+            "rad/s",
+            "velocity scale of the tanh that regularises the Coulomb and Stribeck sign (a joint \
+             below breakaway creeps at about this speed)",
+            Bound::Positive,
+            V(Fixed::Real(1e-3)),
+        ),
+        Param {
+            name: "limit_lower",
+            unit: "rad",
+            doc: "lower stop of each joint angle (-inf: none); a one-sided spring-damper beyond it",
+            ty: Type::Vector2,
+            bound: Bound::None,
+            default: V(Fixed::Vector2([f64::NEG_INFINITY, f64::NEG_INFINITY])),
+        },
+        Param {
+            name: "limit_upper",
+            unit: "rad",
+            doc: "upper stop of each joint angle (inf: none)",
+            ty: Type::Vector2,
+            bound: Bound::None,
+            default: V(Fixed::Vector2([f64::INFINITY, f64::INFINITY])),
+        },
+        Param {
+            name: "limit_stiffness",
+            unit: "N m/rad",
+            doc: "stiffness k of each joint's stops (penetration at most v sqrt(J / k))",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([1e4, 1e4])),
+        },
+        Param {
+            name: "limit_damping",
+            unit: "N m s/rad",
+            doc: "damping c of each joint's stops (push only: the stop never pulls)",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
+        Param {
+            name: "input_type",
+            unit: "",
+            doc: "what the inputs are: 'torque' (motor torque, N m) or 'voltage' (a DC motor's \
+                  winding voltage, V, through torque_constant, back_emf, resistance and gear)",
+            ty: Type::Choice(&["torque", "voltage"]),
+            bound: Bound::None,
+            default: V(Fixed::Choice("torque")),
+        },
+        Param {
+            name: "torque_constant",
+            unit: "N m/A",
+            doc: "torque constant K_t of each joint's DC motor (input_type = 'voltage')",
+            ty: Type::Vector2,
+            bound: Bound::Positive,
+            default: V(Fixed::Vector2([0.1, 0.1])),
+        },
+        Param {
+            name: "back_emf",
+            unit: "V s/rad",
+            doc: "back-EMF constant K_e of each joint's DC motor (K_t in SI units)",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.1, 0.1])),
+        },
+        Param {
+            name: "resistance",
+            unit: "ohm",
+            doc: "winding resistance R of each joint's DC motor",
+            ty: Type::Vector2,
+            bound: Bound::Positive,
+            default: V(Fixed::Vector2([1.0, 1.0])),
+        },
     ]
 }
 
 fn with_actuation(mut p: TwoLinkParams, actuated: [bool; 2]) -> Params {
     p.actuated = actuated;
     p.to_params()
+}
+
+fn with_transmission(p: Params, t: Transmission) -> Params {
+    p.with("gear", Value::Vector2(t.gear))
+        .with("rotor_inertia", Value::Vector2(t.rotor_inertia))
 }
 
 macro_rules! two_link_presets {
@@ -529,6 +872,24 @@ macro_rules! two_link_presets {
                 doc: "gymnasium's Acrobot-v1 \"book\" dynamics (unit masses and lengths, \
                       LINK_MOI = 1)",
                 params: || with_actuation(TwoLinkParams::gymnasium_acrobot(), $actuated),
+            },
+            Preset {
+                name: "drake",
+                doc: "Drake's AcrobotPlant defaults (Spong's 1995 arm with b1 = b2 = 0.1 N m s/rad, \
+                      g = 9.81 m/s^2)",
+                params: || with_actuation(TwoLinkParams::drake_acrobot(), $actuated),
+            },
+            Preset {
+                name: "dm_control",
+                doc: "dm_control's acrobot (capsule links: m = 1, l = 1, lc = 0.5, \
+                      I1 = 0.0955703, I2 = 0.0953037, b = 0.05, g = 9.81) with its motor's \
+                      gear 2 (its control u in [-1, 1] is this arm's input)",
+                params: || {
+                    with_transmission(
+                        with_actuation(TwoLinkParams::dm_control_acrobot(), $actuated),
+                        Transmission::DM_CONTROL,
+                    )
+                },
             },
         ]
     };
@@ -609,6 +970,46 @@ impl TwoLinkParams {
 impl TwoLinkArm {
     /// Builds the arm from a map resolved by one of the two-link schemas.
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
-        Self::new(TwoLinkParams::from_params(p)?)
+        let (fc, fs, vs) = (
+            p.vector2("coulomb")?,
+            p.vector2("stribeck")?,
+            p.vector2("stribeck_velocity")?,
+        );
+        let eps = p.real("friction_smoothing")?;
+        let friction = [0, 1].map(|j| JointFriction {
+            coulomb: fc[j],
+            stribeck: fs[j],
+            stribeck_velocity: vs[j],
+            smoothing: eps,
+        });
+        let arm = Self::new(TwoLinkParams::from_params(p)?)?
+            .with_transmission(Transmission {
+                gear: p.vector2("gear")?,
+                rotor_inertia: p.vector2("rotor_inertia")?,
+            })?
+            .with_friction(friction)?
+            .with_limits({
+                let (lo, hi) = (p.vector2("limit_lower")?, p.vector2("limit_upper")?);
+                let (k, c) = (p.vector2("limit_stiffness")?, p.vector2("limit_damping")?);
+                [0, 1].map(|j| JointLimit {
+                    lower: lo[j],
+                    upper: hi[j],
+                    stiffness: k[j],
+                    damping: c[j],
+                })
+            })?;
+        if p.choice("input_type")? == "torque" {
+            return Ok(arm);
+        }
+        let (kt, ke, r) = (
+            p.vector2("torque_constant")?,
+            p.vector2("back_emf")?,
+            p.vector2("resistance")?,
+        );
+        arm.with_motors([0, 1].map(|j| DcMotor {
+            torque_constant: kt[j],
+            back_emf: ke[j],
+            resistance: r[j],
+        }))
     }
 }
