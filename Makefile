@@ -1,12 +1,13 @@
 # Two entry points (see README): `make demo` and `make test`. Both set everything up on a fresh
 # machine: a virtualenv in .venv with the native module built by maturin (release profile) and
-# the Python dependencies from pyproject.toml.
+# the Python dependencies from pyproject.toml (`make demo` only the runtime ones, `make test`
+# also the test tools). `make test-quick` is a developer's loop of a few minutes.
 
 VENV   ?= .venv
 PYTHON ?= python3
 BIN    := $(VENV)/bin
 
-.PHONY: setup demo test test-rust test-python lint docs bench clean
+.PHONY: setup setup-runtime demo test test-quick test-rust test-python lint docs bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,18 +20,39 @@ $(BIN)/python:
 PORTABLE ?=
 CPU_FLAGS := $(if $(PORTABLE),,-C target-cpu=native)
 
-# maturin develop rebuilds incrementally (cargo's cache), so repeated runs are quick.
-setup: $(BIN)/python
-	RUSTFLAGS="$$RUSTFLAGS $(CPU_FLAGS)" VIRTUAL_ENV=$(abspath $(VENV)) \
-		$(BIN)/maturin develop --release --extras test -q
+# maturin develop rebuilds incrementally (cargo's cache), so repeated runs are quick; the first
+# build compiles the Rust engine and its dependencies, which takes a few minutes: one line says
+# so, as `-q` keeps pip's and cargo's output for errors only.
+BUILD_NOTE = @echo "flexarm: compiling the Rust engine (release; the first build takes 3-10 minutes, later ones seconds)..."
+MATURIN = RUSTFLAGS="$$RUSTFLAGS $(CPU_FLAGS)" VIRTUAL_ENV=$(abspath $(VENV)) \
+	$(BIN)/maturin develop --release -q
 
-demo: setup
+setup: $(BIN)/python
+	$(BUILD_NOTE)
+	$(MATURIN) --extras test
+
+# The demo needs only the runtime dependencies (numpy, scipy, python-control, matplotlib, ...).
+setup-runtime: $(BIN)/python
+	$(BUILD_NOTE)
+	$(MATURIN)
+
+demo: setup-runtime
 	$(BIN)/flexarm demo
 
 test: setup test-rust test-python
 
 test-rust:
 	cargo test --workspace
+
+# A developer's loop (a few minutes on 2 cores): the Rust core's unit tests and the Python tests
+# of models, rollouts, controllers, results files and the command line, without the long
+# studies and example scripts. `make test` stays the whole suite (CI runs it).
+QUICK_TESTS = tests/test_models.py tests/test_rollout.py tests/test_rollout_outputs.py \
+	tests/test_controllers.py tests/test_schema.py tests/test_results.py tests/cli/test_spec.py \
+	tests/cli/test_errors.py
+test-quick: setup
+	cargo test -p flexcore --lib -q
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q -x -m "not slow" $(QUICK_TESTS)
 
 # One BLAS thread: the tests' small dense problems gain nothing from BLAS threads, and on a
 # shared 2-core machine they oversubscribe the cores (the suite ran 7x slower).

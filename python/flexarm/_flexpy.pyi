@@ -208,6 +208,10 @@ def controller_schema(kind: str) -> dict[str, Any]:
     """`{"name", "doc", "needs_model", "params": [{"name", "unit", "doc", "type", "required",
     "default", "choices", "bound"}]}`."""
 
+def deformed_shapes(model: Model, q: npt.ArrayLike, points_per_link: int) -> _F64:
+    """`(M, n_links, k, 2)` points (m) of every link for `q (M, nq)`, `k = points_per_link`
+    per link from joint to tip (two-link arms: straight links)."""
+
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
 def rollout(
     models: Sequence[Model],

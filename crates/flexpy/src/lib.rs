@@ -13,6 +13,7 @@ mod errors;
 mod model;
 mod registry;
 mod rollout;
+mod shapes;
 mod spec;
 
 use pyo3::prelude::*;
@@ -39,6 +40,7 @@ fn _flexpy(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(registry::controller_kinds, m)?)?;
     m.add_function(wrap_pyfunction!(registry::check_controller_params, m)?)?;
     m.add_function(wrap_pyfunction!(registry::controller_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(shapes::deformed_shapes, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::rollout, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::recorded_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::split_output, m)?)?;
