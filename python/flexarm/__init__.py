@@ -6,7 +6,15 @@ acro = fa.Acrobot.seed()
 K = fa.lqr(acro, acro.upright())
 res = fa.rollout(acro, fa.controllers.StateFeedback(K, x_ref=acro.upright()), x0,
                  dt=0.002, steps=2500)
+res.save("run.npz"); res = fa.load("run.npz")     # results files (flexarm.results)
+run = fa.run_spec("examples/acrobot_balance.toml")  # a TOML spec: run.result, run.metrics
 ```
+
+`dir(flexarm)` lists the public API (`__all__`). `fa.rollout` is the function; its module
+keeps its name, so `from flexarm.rollout import STATUS_NAMES, INTEGRATORS` works, while the
+attribute `flexarm.rollout` (and so `import flexarm.rollout as m`) is the function: Python
+resolves a package attribute before the submodule, and the function is the name the API
+documents. The module object is `sys.modules["flexarm.rollout"]`.
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ from .models import (
     TwoLinkParams,
     modal_parts,
 )
+from .results import ResultsFileError, SpecRun, load, run_spec
 from .rollout import STATUS_NAMES, RolloutResult, rollout
 
 __all__ = [
@@ -59,23 +68,32 @@ __all__ = [
     "ParameterError",
     "ParameterTypeError",
     "PlanarChain",
+    "ResultsFileError",
     "RolloutResult",
     "SpecError",
+    "SpecRun",
     "TwoLinkArm",
     "TwoLinkParams",
     "analysis",
     "controllers",
     "design",
     "linearize",
+    "load",
     "lqr",
     "modal_parts",
     "references",
     "rollout",
+    "run_spec",
 ]
 
 # `analysis` and `design` pull in python-control and scipy (about 1.5 s of imports): they load
 # on first use (PEP 562), so `import flexarm` and the command line start quickly.
 _LAZY_MODULES = {"analysis", "design"}
+
+
+def __dir__() -> list[str]:
+    """The public API only (`__all__` and `__version__`)."""
+    return sorted([*__all__, "__version__"])
 
 
 def __getattr__(name: str) -> Any:

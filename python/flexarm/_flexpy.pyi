@@ -212,6 +212,10 @@ def deformed_shapes(model: Model, q: npt.ArrayLike, points_per_link: int) -> _F6
     """`(M, n_links, k, 2)` points (m) of every link for `q (M, nq)`, `k = points_per_link`
     per link from joint to tip (two-link arms: straight links)."""
 
+def build_info() -> dict[str, Any]:
+    """How the module was compiled: `arch`, `cpu_features` (SIMD features compiled in, e.g.
+    `["sse4.2", "avx", "avx2", "fma"]` for `-C target-cpu=native` on a recent x86-64), `debug`."""
+
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
 def rollout(
     models: Sequence[Model],

@@ -28,8 +28,8 @@ carries on. Results are bit-identical for any `threads`.
 
 from __future__ import annotations
 
-import dataclasses
 import os
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -39,46 +39,22 @@ from . import _flexpy
 from ._validation import as_float_array, positive_float, positive_int, require_finite
 from .controllers import Controller
 from .models import Model, native_models
+from .results import RolloutResult
 
 STATUS_NAMES = ("ok", "non_finite", "diverged", "model_error", "step_failure", "cancelled")
 INTEGRATORS = ("euler", "semi_implicit_euler", "rk4", "dopri5", "rosenbrock")
 
 
-@dataclasses.dataclass(frozen=True)
-class RolloutResult:
-    """Recorded batch. Arrays are float64 and C-contiguous.
+def _tqdm_bar(total: int) -> tuple[Any, Callable[[int, int], None]]:
+    from tqdm import tqdm
 
-    t: `(T,)` record times (s). x: `(N, T, nx)` states. u: `(N, T, nu)` inputs (N m) applied
-    from each record time on. x_final: `(N, nx)` final (or last good) states. status: `(N,)`
-    strings from `STATUS_NAMES`. fail_step: `(N,)` int, the sample index where a rollout
-    stopped (-1 if ok). y: `(N, T, ny)` the recorded `outputs` (NaN after a failure, as `x`);
-    output_names: their `ny` labels.
-    """
+    bar = tqdm(total=total, unit="rollout", desc="rollouts")
 
-    t: np.ndarray
-    x: np.ndarray
-    u: np.ndarray
-    x_final: np.ndarray
-    status: np.ndarray
-    fail_step: np.ndarray
-    dt: float
-    record_every: int
-    y: np.ndarray
-    output_names: tuple[str, ...]
+    def update(done: int, _total: int) -> None:
+        bar.n = done
+        bar.refresh()
 
-    @property
-    def ok(self) -> np.ndarray:
-        """`(N,)` bool: rollouts that ran to the end."""
-        return self.status == "ok"
-
-    @property
-    def n_rollouts(self) -> int:
-        return int(self.x_final.shape[0])
-
-    def summary(self) -> dict[str, int]:
-        """Counts per status."""
-        names, counts = np.unique(self.status, return_counts=True)
-        return {str(k): int(v) for k, v in zip(names, counts, strict=True)}
+    return bar, update
 
 
 def _available_memory() -> int | None:
@@ -102,14 +78,14 @@ def rollout(
     atol: float = 1e-10,
     state_bound: float = 1e6,
     threads: int | None = None,
-    progress: Callable[[int, int], Any] | None = None,
+    progress: bool | Callable[[int, int], Any] | None = None,
     outputs: Sequence[str] = (),
 ) -> RolloutResult:
     """Runs a batch of rollouts (see the module docstring). `dt` in s; `rtol`/`atol` are the
     tolerances of `integrator="dopri5"`; `threads=None` uses every core; `progress(done,
-    total)` is called from time to time. `integrator="rosenbrock"` (RODAS3, L-stable) takes
-    one linearly implicit step per `dt` and stays stable for stiff flexible modes. `outputs`:
-    names of the outputs recorded into `y`."""
+    total)` is called from time to time (`progress=True`: a tqdm bar on stderr).
+    `integrator="rosenbrock"` (RODAS3, L-stable) takes one linearly implicit step per `dt` and
+    stays stable for stiff flexible modes. `outputs`: names of the outputs recorded into `y`."""
     natives = native_models(model)
     first = model if isinstance(model, Model) else model[0]
     dt = positive_float(dt, "dt")
@@ -160,12 +136,19 @@ def rollout(
             "controller must be a flexarm controller or a callable (t, x) -> u, "
             f"got {type(controller).__name__}"
         )
-    out = _flexpy.rollout(
-        natives, native_ctrl, x0,
-        dt=dt, steps=steps, control_every=control_every, record_every=record_every,
-        integrator=integrator, rtol=rtol, atol=atol, state_bound=state_bound,
-        threads=threads, progress=progress, outputs=outputs,
-    )  # fmt: skip
+    bar, callback = _tqdm_bar(n) if progress is True else (None, progress or None)
+    start = time.perf_counter()
+    try:
+        out = _flexpy.rollout(
+            natives, native_ctrl, x0,
+            dt=dt, steps=steps, control_every=control_every, record_every=record_every,
+            integrator=integrator, rtol=rtol, atol=atol, state_bound=state_bound,
+            threads=threads, progress=callback, outputs=outputs,
+        )  # fmt: skip
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - start
     t_count = out["x"].shape[1]
     return RolloutResult(
         t=np.arange(t_count, dtype=np.float64) * (record_every * dt),
@@ -178,6 +161,8 @@ def rollout(
         record_every=record_every,
         y=out["y"],
         output_names=tuple(out["output_names"]),
+        model=model,
+        wall_time=wall,
     )
 
 

@@ -1,5 +1,6 @@
 """`flexarm plot` and `flexarm animate` produce images that are not blank, and the arm drawn
-from the stored joint angles and the metadata's link lengths is the model's own geometry."""
+from the stored states (the model rebuilt from the metadata, its links' points from the Rust
+binding `deformed_shapes`) is the model's own geometry."""
 
 from __future__ import annotations
 
@@ -102,8 +103,7 @@ def test_flexible_link_is_drawn_deformed_through_its_tip(tmp_path) -> None:
     np.testing.assert_allclose(drawn, exact, atol=1e-12)
     # And the beam is visibly bent somewhere (max deflection of the drawn polyline off the
     # chord, in m): the move excites the first mode by about a centimetre.
-    links = plots.links_of(meta, arrays, 0)
-    pts = plots.arm_points(links, arrays["x"][0], 1)
+    pts = plots.arm_points(plots.model_of(meta, arrays, 0), arrays["x"][0])
     chord = pts[:, -1] - pts[:, 0]
     normal = np.stack([-chord[:, 1], chord[:, 0]], axis=1) / np.linalg.norm(chord, axis=1)[:, None]
     off = np.abs(np.einsum("tpk,tk->tp", pts - pts[:, :1], normal)).max()
@@ -130,3 +130,31 @@ def test_planar_chain_is_drawn_through_its_tip(tmp_path) -> None:
     assert proc.returncode == 0, proc.stderr
     with Image.open(gif) as img:
         assert img.n_frames == 10
+
+
+def test_deformed_shapes_batch_matches_the_model():
+    """`deformed_shapes` on a batch equals the per-configuration `Model.deformed_shape` of the
+    flexible models bit for bit, and for a two-link arm gives straight links whose joint is
+    at `l1 (sin th1, -cos th1)` and whose end is the model's `tip_position` (1e-15 m)."""
+    rng = np.random.default_rng(3)
+    acro = fa.Acrobot.seed(l2=0.7)
+    q = rng.uniform(-3, 3, (5, 2))
+    pts = fa._flexpy.deformed_shapes(acro.native, q, 4)
+    assert pts.shape == (5, 2, 4, 2)
+    elbow = 0.5 * np.stack([np.sin(q[:, 0]), -np.cos(q[:, 0])], axis=1)
+    np.testing.assert_allclose(pts[:, 0, -1], elbow, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(pts[:, 1, 0], pts[:, 0, -1])
+    for i in range(5):
+        x = np.concatenate([q[i], [0.0, 0.0]])
+        np.testing.assert_allclose(pts[i, 1, -1], acro.output(x, "tip_position"), atol=1e-15)
+    # Straight: the middle points lie on the chord at equal spacing.
+    np.testing.assert_allclose(pts[:, :, 1], (2 * pts[:, :, 0] + pts[:, :, 3]) / 3, atol=1e-15)
+    link = fa.FlexibleLink.classic()
+    qf = rng.normal(0, 0.01, (3, link.nq))
+    batch = fa._flexpy.deformed_shapes(link.native, qf, 9)
+    for i in range(3):
+        assert np.array_equal(batch[i], link.native.deformed_shape(qf[i], 9))
+    with pytest.raises(ValueError, match=r"q must have shape \(M, 2\)"):
+        fa._flexpy.deformed_shapes(acro.native, np.zeros((3, 4)), 4)
+    with pytest.raises(ValueError, match="points_per_link = 1"):
+        fa._flexpy.deformed_shapes(acro.native, q, 1)

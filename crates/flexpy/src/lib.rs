@@ -6,6 +6,7 @@
 // Closed-form models have a unit workspace (`Data = ()`); the generic dispatch still binds it.
 #![allow(clippy::let_unit_value)]
 
+mod build_info;
 mod controller;
 mod controllers_lib;
 mod convert;
@@ -41,6 +42,7 @@ fn _flexpy(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(registry::check_controller_params, m)?)?;
     m.add_function(wrap_pyfunction!(registry::controller_schema, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::deformed_shapes, m)?)?;
+    m.add_function(wrap_pyfunction!(build_info::build_info, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::rollout, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::recorded_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::split_output, m)?)?;

@@ -170,7 +170,16 @@ from .output_sweep import (
     point_zeros,
     zero_convergence,
 )
-from .plots import mode_shapes, plot_bode, plot_mode_shapes, plot_pzmap, plot_root_locus
+from .plots import (
+    bode_data,
+    mode_shapes,
+    plot_bode,
+    plot_mode_shapes,
+    plot_nyquist,
+    plot_pzmap,
+    plot_root_locus,
+    plot_time_response,
+)
 from .relative_degree import RelativeDegree, relative_degree, relative_degree_at
 from .spillover import SpilloverReport, spillover_analysis
 from .zero_dynamics import MechanicalZeroDynamics, classify_zero_dynamics, zero_dynamics
@@ -201,7 +210,10 @@ __all__ = [
     "normal_form",
     "normal_rank",
     "output_point_sweep",
+    "bode_data",
     "plot_bode",
+    "plot_nyquist",
+    "plot_time_response",
     "plot_mode_shapes",
     "plot_pzmap",
     "plot_root_locus",

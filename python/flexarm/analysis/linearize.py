@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 
 import control
@@ -18,6 +19,22 @@ from ._model import (
 )
 
 __all__ = ["linearize", "equilibrium", "nonlinear_iosystem", "combine_outputs"]
+
+_COMPONENT = re.compile(r"\[(\d+)\]$")
+
+
+def _signal_names(labels: Sequence[str]) -> list[str]:
+    """Output labels spelled as output names: a component `tip_angle[0]` is `tip_angle:0`
+    (what `model.output(x, "tip_angle:0")` takes)."""
+    return [_COMPONENT.sub(r":\1", lab) for lab in labels]
+
+
+def _system_name(model, name: str | None) -> str:
+    """`name`, else the model's kind (`acrobot`, `flexible_link`, ...)."""
+    if name is not None:
+        return name
+    kind = getattr(model, "kind", None)
+    return str(kind) if isinstance(kind, str) else type(model).__name__
 
 
 def linearize(
@@ -47,7 +64,7 @@ def linearize(
       `docs/design.md`).
     - `outputs`: output names (`"joint"`, `"joint:0"`, `"tip_position"`, `"point:0.5"`..),
       stacked in order.  `None` gives the full state as output (`C = I`).
-    - `name`: optional system name.
+    - `name`: the system name (default: the model kind, `"acrobot"`, ...).
 
     **Returns**
 
@@ -68,11 +85,10 @@ def linearize(
         out_names = list(states)
     else:
         C = stacked_output_jacobian(model, x_eq, outputs)
-        out_names = output_labels(model, outputs, x_eq)
+        out_names = _signal_names(output_labels(model, outputs, x_eq))
     D = np.zeros((C.shape[0], model.nu))
-    kwargs = {"states": states, "inputs": input_labels(model), "outputs": out_names}
-    if name is not None:
-        kwargs["name"] = name
+    kwargs = {"states": states, "inputs": input_labels(model), "outputs": out_names,
+              "name": _system_name(model, name)}  # fmt: skip
     return control.ss(A, B, C, D, **kwargs)
 
 
@@ -169,8 +185,7 @@ def nonlinear_iosystem(
         def outfcn(t, x, u, params):
             return stacked_output(model, np.asarray(x, dtype=float), outs)
 
-        out_names = output_labels(model, outs)
-    kwargs = {"states": state_labels(model), "inputs": input_labels(model), "outputs": out_names}
-    if name is not None:
-        kwargs["name"] = name
+        out_names = _signal_names(output_labels(model, outs))
+    kwargs = {"states": state_labels(model), "inputs": input_labels(model), "outputs": out_names,
+              "name": _system_name(model, name)}  # fmt: skip
     return control.nlsys(updfcn, outfcn, **kwargs)

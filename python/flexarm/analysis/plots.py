@@ -16,7 +16,16 @@ from .high_gain import HighGainLocus, high_gain_locus
 from .modal import modal_analysis_at
 from .zeros import transmission_zeros
 
-__all__ = ["plot_pzmap", "plot_root_locus", "plot_bode", "plot_mode_shapes", "mode_shapes"]
+__all__ = [
+    "bode_data",
+    "mode_shapes",
+    "plot_bode",
+    "plot_mode_shapes",
+    "plot_nyquist",
+    "plot_pzmap",
+    "plot_root_locus",
+    "plot_time_response",
+]
 
 
 def _new_figure(figsize=(6.0, 4.5)) -> Figure:
@@ -106,35 +115,109 @@ def plot_root_locus(locus_or_sys, path=None, *, title: str | None = None, **swee
     return _save(fig, path)
 
 
-def plot_bode(sys, path=None, *, omega=None, title: str | None = None) -> Figure:
-    """Bode magnitude (dB) and phase (rad; `docs/design.md`: no degrees) of every input-output pair,
-    computed with `control.frequency_response` (omega in rad/s, default
-    `logspace(-1, 3, 500)`)."""
+def bode_data(sys, omega=None, *, deg: bool = True):
+    """`(omega (W,) rad/s, magnitude (ny, nu, W), phase (ny, nu, W))` of `sys`: magnitude
+    `|G(j omega)|` (absolute), phase unwrapped along omega (continuous, in degrees by default
+    as python-control, rad with `deg=False`), shifted by a whole turn to start in
+    `(-270, 90]` degrees. `omega` defaults to `logspace(-1, 3, 500)` rad/s."""
     import control
 
     w = np.logspace(-1, 3, 500) if omega is None else np.asarray(omega, dtype=float)
     resp = control.frequency_response(sys, w)
     H = np.asarray(resp.complex).reshape(sys.noutputs, sys.ninputs, -1)
+    phase = np.unwrap(np.angle(H), axis=-1)
+    start = phase[..., :1] if phase.shape[-1] else phase
+    phase = phase - 2 * np.pi * (start > np.pi / 2 + 1e-9)
+    return w, np.abs(H), np.degrees(phase) if deg else phase
+
+
+def plot_bode(sys, path=None, *, omega=None, title: str | None = None, deg: bool = True,
+              hz: bool = False) -> Figure:  # fmt: skip
+    """Bode magnitude (dB) and phase of every input-output pair (`bode_data`, computed with
+    `control.frequency_response`): phase unwrapped, in degrees by default (python-control's
+    default; `deg=False` for rad), frequency axis in rad/s or, with `hz=True`, in Hz
+    (`omega` is given in rad/s either way; default `logspace(-1, 3, 500)`)."""
+    w, mag, phase = bode_data(sys, omega, deg=deg)
+    f = w / (2 * np.pi) if hz else w
     fig = _new_figure(figsize=(6.0, 6.0))
     ax_m = fig.add_subplot(2, 1, 1)
     ax_p = fig.add_subplot(2, 1, 2, sharex=ax_m)
     for i in range(sys.noutputs):
         for j in range(sys.ninputs):
-            h = H[i, j]
             lab = f"{sys.input_labels[j]} -> {sys.output_labels[i]}"
             with np.errstate(divide="ignore"):
-                ax_m.semilogx(w, 20 * np.log10(np.abs(h)), label=lab)
-            ph = np.unwrap(np.angle(h))
-            if ph.size and ph[0] > np.pi / 2 + 1e-9:  # start in (-3 pi / 2, pi / 2]
-                ph = ph - 2 * np.pi
-            ax_p.semilogx(w, ph, label=lab)
+                ax_m.semilogx(f, 20 * np.log10(mag[i, j]), label=lab)
+            ax_p.semilogx(f, phase[i, j], label=lab)
     ax_m.set_ylabel("|G| (dB)")
-    ax_p.set_ylabel("phase (rad)")
-    ax_p.set_xlabel("omega (rad/s)")
-    ax_m.set_title(title or "Bode")
+    ax_p.set_ylabel("phase (deg)" if deg else "phase (rad)")
+    ax_p.set_xlabel("frequency (Hz)" if hz else "omega (rad/s)")
+    if deg:
+        lo, hi = np.nanmin(phase), np.nanmax(phase)
+        if np.isfinite(lo) and hi - lo > 90:
+            ax_p.set_yticks(np.arange(np.floor(lo / 90) * 90, hi + 90, 90))
+    ax_m.set_title(title or f"Bode: {sys.name}")
     ax_m.legend(loc="best", fontsize="small")
     for a in (ax_m, ax_p):
         a.grid(True, which="both", alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_nyquist(sys, path=None, *, omega=None, title: str | None = None,
+                 output: int = 0, input: int = 0) -> Figure:  # fmt: skip
+    """Nyquist plot of one channel `G_output,input(j omega)` for `omega` in rad/s (default
+    `logspace(-2, 3, 2000)`): the curve for positive frequencies (solid, arrows in the
+    direction of increasing omega), its mirror for negative ones (dashed) and the critical
+    point -1. Poles on the imaginary axis make the curve leave the axes; the limits are set
+    from the finite 98th percentile of `|G|`."""
+    w, mag, phase = bode_data(sys, np.logspace(-2, 3, 2000) if omega is None else omega,
+                              deg=False)  # fmt: skip
+    h = mag[output, input] * np.exp(1j * phase[output, input])
+    fig = _new_figure(figsize=(5.5, 5.0))
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(h.real, h.imag, "-", color="tab:blue", label="omega > 0")
+    ax.plot(h.real, -h.imag, "--", color="tab:blue", alpha=0.6, label="omega < 0")
+    finite = np.isfinite(h)
+    for k in np.linspace(0, h.size - 2, 6).astype(int)[1:-1]:
+        if finite[k] and finite[k + 1]:
+            ax.annotate("", xy=(h[k + 1].real, h[k + 1].imag), xytext=(h[k].real, h[k].imag),
+                        arrowprops={"arrowstyle": "->", "color": "tab:blue"})  # fmt: skip
+    ax.plot([-1], [0], "r+", ms=12, mew=2, label="-1")
+    r = np.percentile(np.abs(h[finite]), 98) if finite.any() else 1.0
+    r = max(1.2, 1.1 * float(r))
+    ax.set(xlim=(-r, r), ylim=(-r, r), xlabel="Re G(j omega)", ylabel="Im G(j omega)")
+    ax.set_aspect("equal")
+    lab = f"{sys.input_labels[input]} -> {sys.output_labels[output]}"
+    ax.set_title(title or f"Nyquist: {sys.name}, {lab}")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_time_response(sys, path=None, *, T=None, kind: str = "step",
+                       title: str | None = None) -> Figure:  # fmt: skip
+    """Step (`kind="step"`, a unit input step) or impulse (`kind="impulse"`) response of every
+    input-output pair of the linearized system, from python-control (`control.step_response`,
+    `control.impulse_response`) over `T` (s; default 10 s in 1000 samples): one panel per
+    input, one line per output, in deviation coordinates (the units of each output per unit
+    of input, e.g. rad per N m)."""
+    import control
+
+    if kind not in ("step", "impulse"):
+        raise ValueError(f"kind = {kind!r}: expected 'step' or 'impulse'")
+    t = np.linspace(0.0, 10.0, 1000) if T is None else np.asarray(T, dtype=float)
+    fn = control.step_response if kind == "step" else control.impulse_response
+    resp = fn(sys, T=t)
+    y = np.asarray(resp.outputs).reshape(sys.noutputs, sys.ninputs, -1)
+    fig = _new_figure(figsize=(6.0, 2.6 * sys.ninputs + 1.0))
+    for j in range(sys.ninputs):
+        ax = fig.add_subplot(sys.ninputs, 1, j + 1)
+        for i in range(sys.noutputs):
+            ax.plot(resp.time, y[i, j], label=sys.output_labels[i])
+        ax.set(ylabel=f"per unit {sys.input_labels[j]}",
+               title=(title or f"{kind} response: {sys.name}") + f", input {sys.input_labels[j]}")  # fmt: skip
+        ax.legend(loc="best", fontsize="small")
+        ax.grid(True, alpha=0.3)
+    ax.set_xlabel("t (s)")
     return _save(fig, path)
 
 

@@ -20,6 +20,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="flexarm",
         description="Batch rollouts and analysis of flexible-link and underactuated manipulators.",
     )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"flexarm {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in SUBCOMMANDS:
         module.register(sub)

@@ -1,10 +1,18 @@
 """`flexarm demo`: the built-in example. A batch of the seed text's Acrobot, perturbed around
 the upright and balanced by an LQR gain computed with python-control on the exact
-linearization; prints a summary, writes `demo.npz` and `demo.png` to the output folder."""
+linearization; prints a summary (with the thread count and the CPU features of the build the
+speed figure comes from), writes `demo.npz` and `demo.png` to the output folder.
+
+`demo.npz` is a results file like `flexarm rollout`'s (`flexarm plot`, `animate`, `analyze`
+and `fa.load` read it). The run records every 2 ms step for its metrics; the file keeps what
+the figures need: every rollout's final state, status and settling time, and the trajectories
+every `KEEP_EVERY`-th record (50 ms, real time for a 20 frames/s animation): about 4 MB
+instead of the 94 MB of every step."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -12,8 +20,13 @@ import numpy as np
 
 import flexarm as fa
 
+from .. import _flexpy
 from .._io import atomic_write, save_npz
+from ..results import model_metadata
 from .errors import UsageError
+
+# Records kept in demo.npz: every 25th 2 ms step (50 ms).
+KEEP_EVERY = 25
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -80,23 +93,33 @@ def run(args: argparse.Namespace) -> int:
     med, worst = np.nanmedian(settle), np.nanmax(settle)
     print(f"  settling time to 0.01 rad: median {med:.2f} s, max {worst:.2f} s")
     print(f"  peak |tau|: median {np.median(peak_u):.0f} N m, max {peak_u.max():.0f} N m")
-    print(f"  wall time {wall:.3f} s: {n * steps / wall / 1e6:.1f} million steps/s")
+    threads = args.threads if args.threads is not None else (os.cpu_count() or 1)
+    info = _flexpy.build_info()
+    cpu = "+".join(info["cpu_features"]) or "baseline"
+    print(f"  wall time {wall:.3f} s: {n * steps / wall / 1e6:.1f} million steps/s on {threads} "
+          f"thread(s), build for {info['arch']} ({cpu})")  # fmt: skip
 
+    model = model_metadata(acrobot)
+    model["preset"] = "seed"
     metadata = {
         "command": "demo",
-        "model": {"kind": "Acrobot.seed", **acrobot.params.resolved()},
-        "controller": {"kind": "StateFeedback", "K": K.tolist(), "x_ref": x_up.tolist()},
-        "dt": dt,
-        "steps": steps,
-        "integrator": "rk4",
-        "seed": args.seed,
-        "flexarm_version": fa.__version__,
-        "numpy_version": np.__version__,
+        "model": model,
+        "controller": {"kind": "state_feedback", "K": K.tolist(), "x_ref": x_up.tolist(),
+                       "lqr": {"Q": np.eye(4).tolist(), "R": [[1.0]]}},  # fmt: skip
+        "target": x_up.tolist(),
+        "rollout": {"dt": dt, "steps": steps, "integrator": "rk4", "record_every": KEEP_EVERY},
+        "kept": f"every {KEEP_EVERY}th record of a run recording every step",
+        "seeds": {"initial": args.seed},
+        "n_rollouts": n,
+        "versions": {"flexarm": fa.__version__, "numpy": np.__version__},
     }
+    keep = slice(None, None, KEEP_EVERY)
     npz = save_npz(
         out_dir / "demo.npz", metadata,
-        t=res.t, x=res.x, u=res.u, x_final=res.x_final, status=res.status.astype("U16"),
-        fail_step=res.fail_step, settling_time=settle,
+        t=res.t[keep], x=res.x[:, keep], u=res.u[:, keep], x_final=res.x_final,
+        status=res.status.astype("U16"), fail_step=res.fail_step, x0=x0, target=x_up,
+        metric_settling_time=settle, metric_success=converged,
+        metric_peak_torque=peak_u,
     )  # fmt: skip
     print(f"  wrote {npz}")
     if not args.no_plot:

@@ -47,15 +47,55 @@ def success(
     n_joints: int,
     angle_tol: float,
     velocity_tol: float,
+    tip: np.ndarray | None = None,
+    tip_deflection_tol: float = np.inf,
+    tip_rate_tol: float = np.inf,
 ) -> np.ndarray:
     """`(N,)` bool: the rollout ran to the end (`status == "ok"`) and its final recorded
     state is in the terminal region `|wrap_angle(theta_i - theta_ref,i)| <= angle_tol` (rad) and
-    `|thetadot_i - thetadot_ref,i| <= velocity_tol` (rad/s) for every joint `i`."""
+    `|thetadot_i - thetadot_ref,i| <= velocity_tol` (rad/s) for every joint `i`; for a flexible
+    model (`tip (N, 2)`, `final_tip_deflection`: the largest `|w(L)|` (m) and `|w'(L)|` (m/s)
+    over its flexible links at the final record) also `|w(L)| <= tip_deflection_tol` and
+    `|dw(L)/dt| <= tip_rate_tol`, so a link still ringing at its tip does not count."""
     final = x[:, -1]
     ea = np.abs(wrap_angle(final[:, :n_joints] - x_ref[:n_joints]))
     ev = np.abs(final[:, nq : nq + n_joints] - x_ref[nq : nq + n_joints])
     inside = (ea <= angle_tol).all(axis=1) & (ev <= velocity_tol).all(axis=1)
+    if tip is not None:
+        inside &= (tip[:, 0] <= tip_deflection_tol) & (tip[:, 1] <= tip_rate_tol)
     return inside & (status == "ok")
+
+
+def final_tip_deflection(models: Any, x_last: np.ndarray) -> np.ndarray | None:
+    """`(N, 2)`: per rollout the largest tip deflection `|w_i(L)|` (m) and its rate
+    `|dw_i(L)/dt|` (m/s) over the flexible links `i` at the states `x_last (N, nx)`, with
+    `w_i(L) = sum_j phi_ij(L) delta_ij` from each rollout's own mode shapes (`models`: one
+    native model or `N`); `None` for a model without flexible links."""
+    one = not isinstance(models, (list, tuple))
+    first = models if one else models[0]
+    try:
+        first.modal_info()
+    except ValueError:
+        return None
+    n, nx = x_last.shape
+    nq = nx // 2
+    out = np.zeros((n, 2))
+    cache: dict[int, list[tuple[int, np.ndarray]]] = {}
+    for i in range(n):
+        model = first if one else models[i]
+        shapes = cache.get(id(model))
+        if shapes is None:
+            shapes, offset = [], model.n_joints
+            for link in model.modal_info():
+                k = int(link["n_modes"])
+                if k:
+                    shapes.append((offset, np.asarray(link["tip_deflection"])))
+                offset += k
+            cache[id(model)] = shapes
+        w = [abs(x_last[i, o : o + v.size] @ v) for o, v in shapes]
+        wd = [abs(x_last[i, nq + o : nq + o + v.size] @ v) for o, v in shapes]
+        out[i] = (max(w), max(wd)) if shapes else (0.0, 0.0)
+    return out
 
 
 def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> np.ndarray:
@@ -71,15 +111,25 @@ def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> np.ndarray:
     return out
 
 
+# Overshoot is a property of a regulation from nearby: from further than this (rad) on some
+# joint (a swing-up from hanging), the motion past the target is the manoeuvre, not an overshoot.
+OVERSHOOT_START = np.pi / 2
+
+
 def overshoot(x: np.ndarray, x_ref: np.ndarray, n_joints: int) -> np.ndarray:
     """`(N,)` largest excursion past the reference (rad), over joints:
     `max_i max(0, max_t(-sign(e_i(0)) e_i(t)))` with `e_i` the wrapped angle error of joint
     `i`. A joint that starts exactly at its reference (`e_i(0) = 0`) contributes 0. An absolute
-    angle, not a percentage (initial errors in a batch may be arbitrarily small)."""
+    angle, not a percentage (initial errors in a batch may be arbitrarily small). NaN (not
+    meaningful) for a rollout that starts more than `OVERSHOOT_START` from the target on some
+    joint."""
     e = angle_error(x, x_ref, n_joints)
     s = np.sign(e[:, :1, :])
     past = np.where(np.isnan(e), -np.inf, -s * e).max(axis=1)  # (N, nj); NaN records skipped
-    return np.maximum(past, 0.0).max(axis=1)
+    out = np.maximum(past, 0.0).max(axis=1)
+    far = (np.abs(e[:, 0, :]) > OVERSHOOT_START).any(axis=1)
+    out[far] = np.nan
+    return out
 
 
 def peak_torque(u: np.ndarray) -> np.ndarray:
@@ -158,9 +208,11 @@ UNITS = {
     "peak_torque": "N m",
     "rms_torque": "N m",
     "control_energy": "N^2 m^2 s",
-    "final_error": "",
+    "final_error": "rad, rad/s, m (norm)",
     "tip_vibration": "m",
-    "energy_drift": "",
+    "final_tip_deflection": "m",
+    "final_tip_rate": "m/s",
+    "energy_drift": "1 (relative)",
 }
 
 
@@ -176,15 +228,22 @@ def compute(
     options: Mapping[str, Any],
     tip: np.ndarray | None = None,
     energy: np.ndarray | None = None,
+    deflection: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
-    """Every metric per rollout (columns of the metrics table). `tip (N, T, 2)`: the recorded
-    tip positions (omitted for models without one); `energy (N, T, 2)`: the recorded kinetic
-    and potential energy (given for passive runs only)."""
+    """Every metric per rollout that means something for the run (columns of the metrics
+    table, units in `UNITS`). `tip (N, T, 2)`: the recorded tip positions; `deflection (N,
+    2)`: `final_tip_deflection` of a flexible model (tip vibration, the final tip deflection
+    and rate, and the tip bands of success are reported for flexible models only); `energy
+    (N, T, 2)`: the recorded kinetic and potential energy (given for passive runs only).
+    `overshoot` is left out when no rollout starts near the target (a swing-up)."""
     err = angle_error_norm(x, x_ref, n_joints)
+    ok = success(
+        x, x_ref, status, nq, n_joints, options["angle_tol"], options["velocity_tol"],
+        tip=deflection, tip_deflection_tol=options.get("tip_deflection_tol", np.inf),
+        tip_rate_tol=options.get("tip_rate_tol", np.inf),
+    )  # fmt: skip
     out = {
-        "success": success(
-            x, x_ref, status, nq, n_joints, options["angle_tol"], options["velocity_tol"]
-        ),
+        "success": ok,
         "settling_time": settling_time(t, err, options["settle_band"]),
         "overshoot": overshoot(x, x_ref, n_joints),
         "peak_torque": peak_torque(u),
@@ -192,8 +251,16 @@ def compute(
         "control_energy": control_energy(t, u),
         "final_error": final_error(x, x_ref, n_joints),
     }
-    if tip is not None:
+    if np.isnan(out["overshoot"]).all():
+        del out["overshoot"]
+    if u.shape[2] == 0:
+        for name in ("peak_torque", "rms_torque", "control_energy"):
+            del out[name]
+    if tip is not None and deflection is not None:
         out["tip_vibration"] = tip_vibration(tip, options["tip_window"])
+    if deflection is not None:
+        out["final_tip_deflection"] = deflection[:, 0]
+        out["final_tip_rate"] = deflection[:, 1]
     if energy is not None:
         out["energy_drift"] = energy_drift(energy)
     return out

@@ -1,12 +1,12 @@
-"""`flexarm plot RESULTS.npz [-o PNG]`: the overview figure of a results file (time histories,
-phase portraits, tip trajectories, metric histograms), from the file alone."""
+"""`flexarm plot RESULTS.npz [-o PNG]`: the overview figure of a results file (time histories
+with the reference of a tracking task, every input, tip deflections, phase portraits, tip
+trajectories, and for batches metric histograms and a success map), from the file alone."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from .._io import load_npz
 from .errors import UsageError
 
 
@@ -14,26 +14,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot", help="overview figure of a results file",
                        description="Time histories, phase portraits, tip trajectories and "
                        "metric histograms of RESULTS.npz, as a PNG.")  # fmt: skip
-    p.add_argument("results", metavar="RESULTS.npz", help="written by `flexarm rollout`")
+    p.add_argument("results", metavar="RESULTS.npz", help="written by `flexarm rollout`, "
+                   "`flexarm demo` or `RolloutResult.save`")  # fmt: skip
     p.add_argument("-o", "--out", metavar="PNG", help="figure (default: RESULTS.png)")
     p.add_argument("--shown", type=int, default=16, help="rollouts drawn in the line plots")
     p.set_defaults(run=run)
 
 
 def read_results(path: Path) -> tuple[dict, dict]:
-    """`(arrays, metadata)` of a results file; `UsageError` if it is not one."""
-    import zipfile
+    """`(arrays, metadata)` of a results file (any flexarm writes: `rollout`, `demo`,
+    `RolloutResult.save`), read with bounded memory and checked
+    (`flexarm.results.read_results`); `UsageError`, one line naming the file and the key, if
+    it is not one."""
+    from ..results import ResultsFileError
+    from ..results import read_results as read
 
     try:
-        arrays, meta = load_npz(path)
+        return read(path)
     except FileNotFoundError as exc:
         raise UsageError(f"{path}: cannot read: no such file") from exc
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise UsageError(f"{path}: not a results file ({exc})") from exc
-    missing = [k for k in ("t", "x", "u", "target") if k not in arrays]
-    if missing or "model" not in meta:
-        raise UsageError(f"{path}: not a results file of `flexarm rollout` (missing {missing})")
-    return arrays, meta
+    except ResultsFileError as exc:
+        raise UsageError(str(exc)) from exc
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read ({exc})") from exc
 
 
 def check_out(path: Path, option: str, suffix: str) -> None:

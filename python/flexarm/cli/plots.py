@@ -1,62 +1,30 @@
 """Figures from a results file alone (arrays + metadata): an overview figure and an animation.
 
-The arm is drawn from the stored joint angles with the link geometry in the metadata
-(`metadata["model"]["geometry"]["links"]`, per rollout when a sweep changes a length). Each
-link kind has a drawer in `LINK_DRAWERS`: `drawer(link, base, angle, q_link) -> (points, tip,
-tip_angle)` with `points (P, 2)` along the link from its base (m), the tip position and the
-absolute angle of the tip tangent (rad, from the downward vertical). Rigid links are straight
-segments; a flexible link is drawn deformed, `w(s) = sum_j phi_j(s) delta_j` along the beam
-from its modal coordinates `q_link` and the mode shapes stored in the geometry. Matplotlib
-runs on the Agg backend.
+The arm is drawn from the stored states with the model's own kinematics: the model is rebuilt
+from the metadata (`flexarm.results.native_model`, per rollout when a sweep changes one of its
+parameters) and `flexarm._flexpy.deformed_shapes` gives every link's points (rigid links
+straight, flexible links deformed by their modal coordinates), so no chain geometry is
+re-derived here. Matplotlib runs on the Agg backend.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .. import _flexpy
 from .._io import atomic_write
 from ..angles import wrap_angle
+from ..results import native_model
 from . import metrics as mx
 
-Drawer = Callable[
-    [Mapping[str, Any], np.ndarray, np.ndarray, np.ndarray],
-    tuple[np.ndarray, np.ndarray, np.ndarray],
-]
-
-
-def _rigid(
-    link: Mapping[str, Any], base: np.ndarray, angle: np.ndarray, q_link: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A straight link of `link["length"]` (m). `base (T, 2)`, `angle (T,)` absolute (rad
-    from -y, counterclockwise): returns points `(T, 2, 2)`, tip `(T, 2)`, tip angle `(T,)`."""
-    d = np.stack([np.sin(angle), -np.cos(angle)], axis=-1)
-    tip = base + link["length"] * d
-    return np.stack([base, tip], axis=1), tip, angle
-
-
-def _flexible(
-    link: Mapping[str, Any], base: np.ndarray, angle: np.ndarray, q_link: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A deflected beam: `w(s) = sum_j phi_j(s) delta_j` at the sampled stations `link["s"]`
-    (m), drawn as `base + s e_x + w(s) e_y` with `e_x = (sin a, -cos a)` along the undeformed
-    link and `e_y` its counterclockwise normal; the tip tangent turns by `w'(L)`."""
-    s = np.asarray(link["s"])
-    phi = np.asarray(link["phi"]).reshape(s.size, -1)
-    w = q_link @ phi.T  # (T, stations)
-    ex = np.stack([np.sin(angle), -np.cos(angle)], axis=-1)
-    ey = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
-    points = base[:, None, :] + s[None, :, None] * ex[:, None, :] + w[..., None] * ey[:, None, :]
-    slope = q_link @ np.asarray(link["tip_slope"])
-    return points, points[:, -1], angle + slope
-
-
-LINK_DRAWERS: dict[str, Drawer] = {"rigid": _rigid, "flexible": _flexible}
+# Points per flexible link in drawings (rigid-only models are drawn with 2, the joints).
+POINTS_PER_LINK = 24
 
 
 def _pyplot():  # type: ignore[no-untyped-def]
@@ -68,48 +36,52 @@ def _pyplot():  # type: ignore[no-untyped-def]
     return plt
 
 
-def links_of(metadata: Mapping[str, Any], arrays: Mapping[str, np.ndarray], i: int) -> list[dict]:
-    """The links of rollout `i` (the sweep's value substituted when it changes the geometry)."""
-    from .spec import MODELS
-
-    model = metadata["model"]
-    params = dict(model["params"])
-    sweep = metadata.get("sweep")
-    if sweep and "sweep_values" in arrays:
-        params[sweep["parameter"]] = float(arrays["sweep_values"][i])
-    return MODELS[model["kind"]].geometry(params)["links"]
+def model_of(metadata: Mapping[str, Any], arrays: Mapping[str, np.ndarray], i: int):  # type: ignore[no-untyped-def]
+    """The native model of rollout `i` (the sweep's value substituted when there is one)."""
+    return native_model(dict(metadata), dict(arrays), i)
 
 
-def arm_points(links: Sequence[Mapping[str, Any]], x: np.ndarray, n_joints: int) -> np.ndarray:
-    """Polyline of the arm for states `x (T, nx)`: `(T, P, 2)` points from the base (at the
-    origin) to the tip (m). Joint `i`'s angle is relative to link `i - 1`'s tip tangent."""
-    t_count = x.shape[0]
-    base = np.zeros((t_count, 2))
-    angle = np.zeros(t_count)
-    pieces = [base[:, None, :]]
-    mode = n_joints  # modal coordinates follow the joint angles, link by link
-    for i, link in enumerate(links):
-        angle = angle + x[:, i]
-        modes = int(link.get("modes", 0))
-        q_link = x[:, mode : mode + modes]
-        mode += modes
-        points, base, angle = LINK_DRAWERS[link["kind"]](link, base, angle, q_link)
-        pieces.append(points[:, 1:])
+def points_per_link(model: Any) -> int:
+    """2 for models whose links are all rigid, else `POINTS_PER_LINK`."""
+    rigid = model.nq == model.n_joints or model.family in ("two_link", "flexible_joint_arm")
+    return 2 if rigid else POINTS_PER_LINK
+
+
+def arm_points(model: Any, x: np.ndarray, k: int | None = None) -> np.ndarray:
+    """Polyline of the arm for states `x (T, nx)` of `model` (native): `(T, P, 2)` points from
+    the base (at the origin) to the tip (m), `k` per link (`joint_points` gives the joints)."""
+    k = points_per_link(model) if k is None else k
+    q = np.ascontiguousarray(x[:, : model.nq])
+    shapes = _flexpy.deformed_shapes(model, q, k)  # (T, L, k, 2)
+    pieces = [shapes[:, 0]] + [shapes[:, j, 1:] for j in range(1, shapes.shape[1])]
     return np.concatenate(pieces, axis=1)
 
 
-def joint_points(links: Sequence[Mapping[str, Any]]) -> list[int]:
-    """Indices of the joints and the tip in `arm_points`' polyline."""
-    idx = [0]
-    for link in links:
-        idx.append(idx[-1] + (len(link["s"]) - 1 if link["kind"] == "flexible" else 1))
-    return idx
+def joint_points(n_links: int, k: int) -> list[int]:
+    """Indices of the base, the joints and the tip in `arm_points`' polyline."""
+    return [j * (k - 1) for j in range(n_links + 1)]
 
 
 def tip_trajectory(metadata: Mapping[str, Any], arrays: Mapping[str, np.ndarray], i: int):
-    """`(T, 2)` tip positions of rollout `i` (m)."""
-    n_joints = metadata["model"]["n_joints"]
-    return arm_points(links_of(metadata, arrays, i), arrays["x"][i], n_joints)[:, -1]
+    """`(T, 2)` tip positions of rollout `i` (m), from the model's drawing geometry."""
+    return arm_points(model_of(metadata, arrays, i), arrays["x"][i])[:, -1]
+
+
+def tip_deflections(model: Any, x: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """Per flexible link `i`: `(i, w_i(L) (T,))`, its tip deflection off the undeformed link
+    (m), `w(L) = sum_j phi_j(L) delta_j` from its modal coordinates in `x (T, nx)`."""
+    try:
+        info = model.modal_info()
+    except ValueError:
+        return []
+    out = []
+    offset = model.n_joints
+    for i, link in enumerate(info):
+        n = int(link["n_modes"])
+        if n:
+            out.append((i, x[:, offset : offset + n] @ np.asarray(link["tip_deflection"])))
+        offset += n
+    return out
 
 
 def _save(fig: Any, path: Path, dpi: int = 100) -> Path:
@@ -145,115 +117,201 @@ def _break_wraps(*series: np.ndarray, angle: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def reference_of(metadata: Mapping[str, Any], t: np.ndarray) -> tuple[list[int], np.ndarray] | None:
+    """`(joints, q_ref (T, len(joints)))`: the joint reference a tracking controller followed
+    (from the controller's resolved `reference` in the metadata), or `None` for regulation to
+    a set point (errors are then measured from the target)."""
+    ref = (metadata.get("controller") or {}).get("reference")
+    if not isinstance(ref, dict) or ref.get("kind", "setpoint") == "setpoint":
+        return None
+    from .spec.references import reference_from_resolved
+
+    q, _, _ = reference_from_resolved(ref).eval(t)
+    return list(ref["joints"]), np.asarray(q).reshape(t.size, -1)
+
+
+def _joint_panel(ax: Any, t: np.ndarray, x: np.ndarray, target: np.ndarray, j: int,
+                 names: Sequence[str], tracking: tuple[list[int], np.ndarray] | None,
+                 picked: np.ndarray, colors: Any, nj: int) -> None:  # fmt: skip
+    """Joint `j` over time: with the reference it tracked (tracking tasks), else its wrapped
+    error from the target."""
+    if tracking is not None and j in tracking[0]:
+        for c, i in zip(colors, picked, strict=True):
+            ax.plot(t, x[i, :, j], color=c, lw=0.8)
+        ax.plot(t, tracking[1][:, tracking[0].index(j)], "k--", lw=1.4, label="reference")
+        ax.legend(fontsize=8, loc="best")
+        ax.set(xlabel="t (s)", ylabel=f"{names[j]} (rad)", title=f"joint {j + 1}: output and "
+               "reference")  # fmt: skip
+        return
+    err = mx.angle_error(x, target, nj)
+    for c, i in zip(colors, picked, strict=True):
+        ax.plot(t, *_break_wraps(err[i, :, j], angle=err[i, :, j]), color=c, lw=0.8)
+    ax.set(xlabel="t (s)", ylabel=f"wrapped {names[j]} error (rad)",
+           title=f"joint {j + 1}: error from the target {target[j]:.4g} rad")  # fmt: skip
+
+
 def overview(arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any], path: Path,
              shown: int = 16) -> Path:  # fmt: skip
-    """Time histories (wrapped joint-angle errors, input 1), phase portraits of joints 1 and 2,
-    tip trajectories (rows 1-2, `shown` rollouts, coloured by the swept parameter if any),
-    histograms of two metrics and a success map: each rollout's initial offsets (or swept
-    value and initial offset) coloured by success (row 3)."""
+    """The overview of a results file. Row 1: joint 1 and joint 2 over time (output and
+    reference for a tracking task, else the wrapped error from the target; a one-link flexible
+    arm shows its tip deflection instead of joint 2), and every input. Row 2: the phase
+    portrait of joint 1, the tip deflection of each flexible link over time (rigid models:
+    the phase portrait of joint 2), the tip trajectories. Line plots draw `shown` rollouts,
+    coloured by the swept parameter if any. Row 3, for batches only: histograms of two
+    metrics and a success map (initial offsets, or swept value and offset, coloured by
+    success)."""
     plt = _pyplot()
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
     t, x, u = arrays["t"], arrays["x"], arrays["u"]
-    target = np.asarray(arrays["target"])
-    model = metadata["model"]
-    nq, nj = model["nq"], model["n_joints"]
-    # The second channel: joint 2, else the first modal coordinate (a one-link flexible arm),
-    # else none (a single rigid link).
-    j2 = 1 if nj > 1 else (nj if nq > nj else None)
-    names = model["state_names"]
+    target = np.asarray(arrays["target"]) if "target" in arrays else x[0, -1]
+    meta_model = metadata["model"]
+    nq, nj = meta_model["nq"], meta_model["n_joints"]
+    names = meta_model.get("state_names") or [f"x{j}" for j in range(2 * nq)]
     n = x.shape[0]
+    batch = n > 1
     picked = np.unique(np.linspace(0, n - 1, min(shown, n)).round().astype(int))
     cmap = plt.get_cmap("viridis")
-    colors = cmap(np.linspace(0.0, 0.9, len(picked)))
+    colors = cmap(np.linspace(0.0, 0.9, len(picked))) if batch else ["tab:blue"]
     sweep = metadata.get("sweep")
     sv = arrays.get("sweep_values") if sweep else None
     if sv is not None:
         norm = Normalize(sv.min(), sv.max() if sv.max() > sv.min() else sv.min() + 1.0)
         colors = cmap(norm(sv[picked]))
+    tracking = reference_of(metadata, t)
+    models = {int(i): model_of(metadata, arrays, int(i)) for i in picked}
+    deflections = {i: tip_deflections(m, x[i]) for i, m in models.items()}
+    flexible = any(deflections.values())
 
-    fig, axes = plt.subplots(3, 3, figsize=(13, 10), layout="constrained")
-    err = mx.angle_error(x, target, nj)
+    rows = 3 if batch else 2
+    fig, axes = plt.subplots(rows, 3, figsize=(13, 3.4 * rows), layout="constrained")
+    _joint_panel(axes[0, 0], t, x, target, 0, names, tracking, picked, colors, nj)
+    if nj > 1:
+        _joint_panel(axes[0, 1], t, x, target, 1, names, tracking, picked, colors, nj)
+
+    # Tip deflection of each flexible link: (0, 1) for a one-joint arm, else (1, 1).
+    ax_defl = axes[0, 1] if nj == 1 else axes[1, 1]
+    if flexible:
+        styles = ["-", "--", ":", "-."]
+        for c, i in zip(colors, picked, strict=True):
+            for k, (link, w) in enumerate(deflections[int(i)]):
+                ax_defl.plot(t, 1e3 * w, styles[k % 4], color=c, lw=0.8,
+                             label=f"link {link + 1}" if i == picked[0] else None)  # fmt: skip
+        ax_defl.set(xlabel="t (s)", ylabel="tip deflection w(L) (mm)",
+                    title="tip deflection off the undeformed link")  # fmt: skip
+        if len(deflections[int(picked[0])]) > 1:
+            ax_defl.legend(fontsize=8)
+    elif nj == 1:
+        axes[0, 1].set_axis_off()
+
+    # Every input: one line style per input, colour per rollout.
+    ax = axes[0, 2]
+    nu = u.shape[2]
+    styles = ["-", "--", ":", "-."]
+    inputs = meta_model.get("input_names") or [f"input {j + 1}" for j in range(nu)]
     for c, i in zip(colors, picked, strict=True):
-        for k, j in ((0, 0), (1, j2)):
-            if j is None:
-                continue
-            if j < nj:
-                axes[0, k].plot(t, *_break_wraps(err[i, :, j], angle=err[i, :, j]), color=c,
-                                lw=0.8)  # fmt: skip
-                px, py = _break_wraps(err[i, :, j], x[i, :, nq + j] - target[nq + j],
-                                      angle=err[i, :, j])  # fmt: skip
-            else:
-                axes[0, k].plot(t, x[i, :, j], color=c, lw=0.8)
-                px, py = x[i, :, j], x[i, :, nq + j]
-            axes[1, k].plot(px, py, color=c, lw=0.8)
-        axes[0, 2].plot(t, u[i, :, 0] if u.shape[2] else np.zeros_like(t), color=c, lw=0.8)
-        tip = tip_trajectory(metadata, arrays, i)
-        axes[1, 2].plot(tip[:, 0], tip[:, 1], color=c, lw=0.8)
-        axes[1, 2].plot(tip[0, 0], tip[0, 1], "o", color=c, ms=3)
-    axes[0, 2].set(xlabel="t (s)", ylabel="input 1 (N m)")
-    for k, j in ((0, 0), (1, j2)):
-        if j is None:
-            axes[0, k].set_axis_off()
-            axes[1, k].set_axis_off()
-        elif j < nj:
-            axes[0, k].set(xlabel="t (s)", ylabel=f"wrapped {names[j]} error (rad)")
-            axes[1, k].set(xlabel=f"{names[j]} error (rad)",
-                           ylabel=f"{names[nq + j]} error (rad/s)",
-                           title=f"phase portrait, joint {j + 1}")  # fmt: skip
-        else:
-            axes[0, k].set(xlabel="t (s)", ylabel=f"{names[j]}, first modal coordinate (m)")
-            axes[1, k].set(xlabel=f"{names[j]} (m)", ylabel=f"{names[nq + j]} (m/s)",
-                           title="phase portrait, first mode")  # fmt: skip
-    axes[1, 2].set(xlabel="tip x (m)", ylabel="tip y (m)", title="tip trajectories (o: start)")
-    axes[1, 2].set_aspect("equal", adjustable="datalim")
+        for j in range(nu):
+            ax.plot(t, u[i, :, j], styles[j % 4], color=c, lw=0.8,
+                    label=inputs[j] if i == picked[0] else None)  # fmt: skip
+    ax.set(xlabel="t (s)", ylabel="input (N m)", title=f"inputs ({nu})")
+    if nu > 1:
+        ax.legend(fontsize=8)
+    elif nu == 0:
+        ax.text(0.5, 0.5, "no inputs", transform=ax.transAxes, ha="center")
+
+    # Phase portraits.
+    portraits = [(axes[1, 0], 0)] + ([(axes[1, 1], 1)] if nj > 1 and not flexible else [])
+    for ax, j in portraits:
+        err = mx.angle_error(x, target, nj)
+        for c, i in zip(colors, picked, strict=True):
+            px, py = _break_wraps(err[i, :, j], x[i, :, nq + j] - target[nq + j],
+                                  angle=err[i, :, j])  # fmt: skip
+            ax.plot(px, py, color=c, lw=0.8)
+        ax.set(xlabel=f"{names[j]} error (rad)", ylabel=f"{names[nq + j]} error (rad/s)",
+               title=f"phase portrait, joint {j + 1}")  # fmt: skip
+    if nj == 1 and not flexible:
+        axes[1, 1].set_axis_off()
+
+    ax = axes[1, 2]
+    for c, i in zip(colors, picked, strict=True):
+        tip = arm_points(models[int(i)], x[i])[:, -1]
+        ax.plot(tip[:, 0], tip[:, 1], color=c, lw=0.8)
+        ax.plot(tip[0, 0], tip[0, 1], "o", color=c, ms=3)
+    ax.set(xlabel="tip x (m)", ylabel="tip y (m)", title="tip trajectories (o: start)")
+    ax.set_aspect("equal", adjustable="datalim")
     if sv is not None:
         fig.colorbar(ScalarMappable(norm, cmap), ax=axes[:2, 2], label=sweep["parameter"],
                      shrink=0.6)  # fmt: skip
+    for a in axes[:2].ravel():
+        a.grid(alpha=0.3)
 
-    # Histograms: metrics with a finite value, energy drift first for passive runs, and
-    # metrics that vary across the batch before constant ones (a zero torque, say).
+    suffix = ""
+    if "metric_success" in arrays:
+        ok = arrays["metric_success"].astype(bool)
+        suffix = f"; success {ok.mean():.0%}"
+    if batch:
+        _distributions(axes[2], arrays, metadata, target, names, nj, sv, n)
+    lines = f" (lines: {len(picked)} of {n})" if batch else ""
+    fig.suptitle(_title(metadata, n) + suffix + lines)
+    return _save(fig, path)
+
+
+def _distributions(axes: Any, arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any],
+                   target: np.ndarray, names: Sequence[str], nj: int, sv: Any, n: int) -> None:  # fmt: skip
+    """Histograms of two metrics (energy drift first for passive runs, metrics that vary
+    across the batch before constant ones) and the success map."""
     order = (("energy_drift",) if metadata.get("passive") else ()) + HIST_ORDER
     available = [k for k in dict.fromkeys(order) if f"metric_{k}" in arrays
                  and np.isfinite(arrays[f"metric_{k}"]).any()]  # fmt: skip
     available.sort(
         key=lambda k: np.ptp(arrays[f"metric_{k}"][np.isfinite(arrays[f"metric_{k}"])]) == 0
     )
-    for ax, name in zip(axes[2, :2], available[:2], strict=False):
+    for ax, name in zip(axes[:2], available[:2], strict=False):
         v = arrays[f"metric_{name}"]
         v = v[np.isfinite(v)]
         ax.hist(v, bins=min(30, max(5, v.size // 3)), color="tab:blue", alpha=0.8)
         unit = mx.UNITS.get(name, "")
         ax.set(xlabel=f"{name} ({unit})" if unit else name, ylabel="rollouts",
                title=f"{name}: median {np.median(v):.3g} ({v.size} of {n})")  # fmt: skip
-    for ax in axes[2, len(available[:2]) : 2]:
+    for ax in axes[len(available[:2]) : 2]:
         ax.set_axis_off()
-    ax = axes[2, 2]
-    if "metric_success" in arrays:
-        ok = arrays["metric_success"].astype(bool)
-        x0 = arrays["x0"] - target
-        x0[:, :nj] = wrap_angle(x0[:, :nj])
-        if sv is not None:
-            px, py, xl, yl = sv, x0[:, 0], sweep["parameter"], f"initial {names[0]} error (rad)"
-        else:
-            jy = 0 if j2 is None else j2
-            px, py = x0[:, 0], x0[:, jy]
-            xl, yl = f"initial {names[0]} error (rad)", f"initial {names[jy]} error"
-        ax.scatter(px[ok], py[ok], s=14, c="tab:green", label=f"success ({ok.sum()})")
-        ax.scatter(px[~ok], py[~ok], s=14, c="tab:red", marker="x",
-                   label=f"failure ({(~ok).sum()})")  # fmt: skip
-        ax.set(xlabel=xl, ylabel=yl, title="success map")
-        ax.legend(fontsize=8, loc="best")
-        ax.grid(alpha=0.3)
-        suffix = f"; success {ok.mean():.0%}"
+    ax = axes[2]
+    if "metric_success" not in arrays or "x0" not in arrays:
+        ax.set_axis_off()
+        return
+    ok = arrays["metric_success"].astype(bool)
+    x0 = arrays["x0"] - target
+    x0[:, :nj] = wrap_angle(x0[:, :nj])
+    sweep = metadata.get("sweep")
+    if sv is not None:
+        px, py, xl, yl = sv, x0[:, 0], sweep["parameter"], f"initial {names[0]} error (rad)"
     else:
-        ax.set_axis_off()
-        suffix = ""
-    for ax in axes[:2].ravel():
-        ax.grid(alpha=0.3)
-    fig.suptitle(_title(metadata, n) + suffix + f" (lines: {len(picked)} of {n})")
-    return _save(fig, path)
+        jy = 1 if x0.shape[1] > 1 else 0
+        px, py = x0[:, 0], x0[:, jy]
+        xl, yl = f"initial {names[0]} error (rad)", f"initial {names[jy]} error"
+    ax.scatter(px[ok], py[ok], s=14, c="tab:green", label=f"success ({ok.sum()})")
+    ax.scatter(px[~ok], py[~ok], s=14, c="tab:red", marker="x",
+               label=f"failure ({(~ok).sum()})")  # fmt: skip
+    ax.set(xlabel=xl, ylabel=yl, title="success map")
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+
+
+def frame_indices(t: np.ndarray, fps: int, max_frames: int | None) -> tuple[np.ndarray, float]:
+    """Record indices of the frames (equally spaced records) and the playback speed-up over
+    real time. Real time by default: one frame per `1 / fps` s of simulated time (fewer if
+    the records are sparser); `max_frames` below that spreads the frames over the run, which
+    then plays faster."""
+    duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    count = int(np.floor(duration * fps + 1e-9)) + 1
+    if max_frames is not None:
+        count = min(count, max_frames)
+    count = max(1, min(count, t.size))
+    frames = np.unique(np.linspace(0, t.size - 1, count).round().astype(int))
+    played = (frames.size - 1) / fps
+    speedup = duration / played if played > 0 else 1.0
+    return frames, speedup
 
 
 def animate(
@@ -262,27 +320,34 @@ def animate(
     path: Path,
     indices: Sequence[int],
     fps: int = 20,
-    max_frames: int = 100,
+    max_frames: int | None = None,
 ) -> tuple[Path, int]:
-    """A GIF of the arm(s) `indices` moving (PillowWriter), at most `max_frames` frames spread
-    over the run; returns the path and the frame count. Written to a temporary file next to
-    `path`, then renamed."""
+    """A GIF of the arm(s) `indices` moving (PillowWriter), in real time unless `max_frames`
+    caps the frame count (the title then says the speed-up); returns the path and the frame
+    count. Rollouts drawn together get distinct colours, line styles and widths (the first
+    widest), so overlapping arms stay visible. Written to a temporary file next to `path`,
+    then renamed."""
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     t, x = arrays["t"], arrays["x"]
-    nj = metadata["model"]["n_joints"]
-    frames = np.unique(np.linspace(0, t.size - 1, min(max_frames, t.size)).round().astype(int))
-    arms = [arm_points(links_of(metadata, arrays, i), x[i], nj) for i in indices]
-    reach = max(sum(link["length"] for link in links_of(metadata, arrays, i)) for i in indices)
+    frames, speedup = frame_indices(t, fps, max_frames)
+    models = [model_of(metadata, arrays, i) for i in indices]
+    ks = [points_per_link(m) for m in models]
+    arms = [arm_points(m, x[i][frames], k) for m, i, k in zip(models, indices, ks, strict=True)]
+    # Reach: the longest polyline drawn (flexible links are drawn at their arc length).
+    reach = max(float(np.nanmax(np.linalg.norm(np.diff(a[0], axis=0), axis=1).sum()))
+                for a in arms)  # fmt: skip
+    reach = reach if np.isfinite(reach) and reach > 0 else 1.0
     # A fixed layout: a layout engine would rerun for every frame (most of the time spent).
     fig, ax = plt.subplots(figsize=(5, 5))
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.88)
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.86)
     ax.set(xlim=(-1.1 * reach, 1.1 * reach), ylim=(-1.1 * reach, 1.1 * reach),
            xlabel="x (m)", ylabel="y (m)")  # fmt: skip
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     colors = plt.get_cmap("tab10")(np.arange(len(indices)) % 10)
+    styles = ["-", "--", "-.", ":"]
     sweep = metadata.get("sweep")
 
     def label_of(i: int) -> str:
@@ -290,25 +355,27 @@ def animate(
             return f"rollout {i} ({sweep['parameter']} = {arrays['sweep_values'][i]:.4g})"
         return f"rollout {i}"
 
-    # Markers at the joints and the tip only (a flexible link is drawn through many stations).
-    lines = [ax.plot([], [], "-o", lw=3, ms=5, color=c, label=label_of(i),
-                     markevery=joint_points(links_of(metadata, arrays, i)))[0]
-             for c, i in zip(colors, indices, strict=True)]  # fmt: skip
+    count = len(indices)
+    widths = np.linspace(5.0, 1.5, count) if count > 1 else [3.0]
+    # Markers at the joints and the tip only (a flexible link is drawn through many points).
+    lines = [ax.plot([], [], styles[n % 4], marker="o", lw=widths[n], ms=5, color=c, alpha=0.85,
+                     label=label_of(i), markevery=joint_points(m.n_joints, k))[0]
+             for n, (c, i, m, k) in enumerate(zip(colors, indices, models, ks, strict=True))]  # fmt: skip
     traces = [ax.plot([], [], "-", lw=0.8, alpha=0.6, color=c)[0] for c in colors]
     ax.plot([0], [0], "ks", ms=8)
     label = ax.set_title("")
-    if len(indices) <= 8:
+    if count <= 8:
         ax.legend(loc="lower left", fontsize=7)
     model = metadata["model"]
     title = model["kind"] + (f".{model['preset']}" if model.get("preset") else "")
-    title += f", {metadata['controller']['kind']}"
+    title += f", {(metadata.get('controller') or {}).get('kind', 'unknown')}"
+    speed = "real time" if abs(speedup - 1.0) < 0.05 else f"{speedup:.3g}x real time"
 
     def draw(k: int) -> list[Any]:
-        f = frames[k]
         for line, trace, pts in zip(lines, traces, arms, strict=True):
-            line.set_data(pts[f, :, 0], pts[f, :, 1])
-            trace.set_data(pts[: f + 1, -1, 0], pts[: f + 1, -1, 1])
-        label.set_text(f"{title}\nt = {t[f]:.2f} s")
+            line.set_data(pts[k, :, 0], pts[k, :, 1])
+            trace.set_data(pts[: k + 1, -1, 0], pts[: k + 1, -1, 1])
+        label.set_text(f"{title}\nt = {t[frames[k]]:.2f} s ({speed})")
         return [*lines, *traces, label]
 
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=False)

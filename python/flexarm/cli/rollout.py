@@ -255,7 +255,12 @@ def compute_metrics(r: Resolved, arrays: dict[str, np.ndarray]) -> dict[str, np.
         arrays["t"], arrays["x"], arrays["u"], arrays["status"], r.target,
         nq=model.nq, n_joints=model.n_joints, options=r.spec["metrics"],
         tip=output_of(arrays, "tip_position"), energy=energy,
+        deflection=mx.final_tip_deflection(_natives(r), arrays["x"][:, -1]),
     )  # fmt: skip
+
+
+def _natives(r: Resolved) -> Any:
+    return r.model.native if r.models is None else [m.native for m in r.models]
 
 
 def metrics_table(r: Resolved, arrays: dict[str, np.ndarray], values: dict[str, np.ndarray]):

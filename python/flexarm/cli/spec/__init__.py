@@ -103,6 +103,8 @@ angle_tol = 0.05                     # success region: |wrapped joint-angle erro
 velocity_tol = 0.1                   #   and |joint-velocity error| (rad/s) at the end
 settle_band = 0.02                   # settling band on the joint-angle error (rad)
 tip_window = 0.2                     # final fraction of the run for tip vibration
+tip_deflection_tol = 0.005           # flexible models, success also needs |w(L)| (m)
+tip_rate_tol = 0.05                  #   and |dw(L)/dt| (m/s) of every flexible link at the end
 
 [output]                             # optional
 path = "results.npz"                 # default SPEC.npz; -o overrides; metrics table next to

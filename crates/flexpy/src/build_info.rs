@@ -1,0 +1,34 @@
+//! How this native module was compiled: the CPU features the batch engine may use, so that a
+//! speed figure can say which build produced it.
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// `{"arch", "cpu_features" (list of the SIMD features compiled in), "debug" (bool)}`.
+#[pyfunction]
+pub fn build_info<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let mut features: Vec<&str> = Vec::new();
+    if cfg!(target_feature = "sse4.2") {
+        features.push("sse4.2");
+    }
+    if cfg!(target_feature = "avx") {
+        features.push("avx");
+    }
+    if cfg!(target_feature = "avx2") {
+        features.push("avx2");
+    }
+    if cfg!(target_feature = "fma") {
+        features.push("fma");
+    }
+    if cfg!(target_feature = "avx512f") {
+        features.push("avx512f");
+    }
+    if cfg!(target_feature = "neon") {
+        features.push("neon");
+    }
+    let d = PyDict::new(py);
+    d.set_item("arch", std::env::consts::ARCH)?;
+    d.set_item("cpu_features", features)?;
+    d.set_item("debug", cfg!(debug_assertions))?;
+    Ok(d)
+}
