@@ -237,6 +237,29 @@ def native_model(metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None 
     return MODELS[model["kind"]].build(**params).native
 
 
+def python_model(metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None = None,
+                 i: int | None = None):  # type: ignore[no-untyped-def]  # fmt: skip
+    """The `flexarm` model (a `fa.Model` subclass, with names and the analysis methods) a
+    results file was run with, or `None` for a kind written by `save` that cannot yet be
+    rebuilt from its engine parameters in Python (planar chains, flexible-joint arms: the
+    native model serves there)."""
+    from . import models as m
+
+    model = metadata["model"]
+    params = dict(model["params"])
+    sweep = metadata.get("sweep")
+    if sweep and arrays is not None and i is not None and "sweep_values" in arrays:
+        params[sweep["parameter"]] = float(arrays["sweep_values"][i])
+    if not model.get("native", False):
+        from .cli.spec import MODELS
+
+        return MODELS[model["kind"]].build(**params)
+    classes = {"acrobot": m.Acrobot, "pendubot": m.Pendubot, "two_link": m.TwoLinkArm,
+               "flexible_link": m.FlexibleLink}  # fmt: skip
+    cls = classes.get(model["kind"])
+    return None if cls is None else cls(**params)
+
+
 def _json_safe(value: Any) -> Any:
     if isinstance(value, dict):
         return {str(k): _json_safe(v) for k, v in value.items()}
@@ -442,12 +465,9 @@ def load(path: str | os.PathLike[str], max_bytes: int | None = None) -> RolloutR
     """Reads a results file (written by `RolloutResult.save`, `flexarm rollout` or `flexarm
     demo`) into a `RolloutResult` with its model rebuilt from the metadata. The file is
     validated first and reads at most `max_bytes` (default: the available memory)."""
-    from .models import Model
-
     path = Path(path)
     arrays, metadata = read_results(path, max_bytes)
-    native = native_model(metadata)
-    model = Model._from_native(native) if hasattr(Model, "_from_native") else native
+    model = python_model(metadata) or native_model(metadata)
     rollout = metadata.get("rollout") or {}
     n, t_count, _ = arrays["x"].shape
     y = arrays.get("y", np.zeros((n, t_count, 0)))

@@ -31,7 +31,7 @@ def test_seed_acrobot_upright(tmp_path):
     # eigenvalue problem of size 5 at rounding level.
     assert abs(z[0] - (-r)) < 1e-9 and abs(z[1] - r) < 1e-9, z
     assert ch["joint:0"]["relative_degree"] == 2
-    assert ch["joint:0"]["verdict"] == "non-minimum phase"
+    assert ch["joint:0"]["verdict"] == "non-minimum-phase"
     # tip_y is stationary at the upright: its Jacobian vanishes, so no transfer at all.
     assert ch["tip_position:1"]["verdict"] == "zero transfer function"
     acro = fa.Acrobot.seed()
@@ -60,7 +60,7 @@ def test_table_output(tmp_path):
     proc = analyze(tmp_path, '[model]\npreset = "acrobot.seed"\n')
     assert proc.returncode == 0, proc.stderr
     assert "an equilibrium" in proc.stdout
-    assert "joint:0" in proc.stdout and "non-minimum phase" in proc.stdout
+    assert "joint:0" in proc.stdout and "non-minimum-phase" in proc.stdout
     assert "-2.582, +2.582" in proc.stdout
 
 
@@ -99,10 +99,10 @@ def test_flexible_link_outputs_collocated_vs_tip(tmp_path):
     rep = json.loads(proc.stdout)
     ch = {c["output"]: c for c in rep["channels"]}
     outs = {o["output"]: o for o in rep["outputs"]}
-    assert ch["tip_angle"]["verdict"] == "non-minimum phase"
+    assert ch["tip_angle"]["verdict"] == "non-minimum-phase"
     assert outs["tip_angle"]["zero_dynamics"]["verdict"] == "non-minimum-phase"
     for name in ("joint", "reflected_tip"):
-        assert ch[name]["verdict"] in ("minimum phase", "marginal"), name
+        assert ch[name]["verdict"] in ("minimum-phase", "marginal"), name
         assert outs[name]["zero_dynamics"]["verdict"] in ("minimum-phase", "marginal"), name
     for name in ("joint", "tip_angle", "reflected_tip", "point:0.5"):
         assert ch[name]["relative_degree"] == 2

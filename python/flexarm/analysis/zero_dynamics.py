@@ -30,15 +30,19 @@ from scipy import integrate, linalg, optimize
 __all__ = ["MechanicalZeroDynamics", "zero_dynamics", "classify_zero_dynamics"]
 
 
-def classify_zero_dynamics(eigenvalues, tol: float = 1e-6) -> str:
+def classify_zero_dynamics(eigenvalues, tol: float = 1e-6, *, scale: float = 1.0) -> str:
     """`"minimum-phase"` if every eigenvalue has `Re < -tol_s`, `"non-minimum-phase"` if
     some has `Re > tol_s`, else `"marginal"` (eigenvalues on the imaginary axis), with
-    `tol_s = tol * max(1, max |lambda|)` (rad/s).  An empty set (no zero dynamics) is
-    minimum-phase.  This is the local (linearized) verdict."""
+    `tol_s = tol * max(1, scale, max |lambda|)` (rad/s); `scale` (rad/s) is the size of the
+    system the eigenvalues come from (e.g. its largest pole magnitude), so that a repeated
+    zero at the origin, which rounding splits into `+-sqrt(eps) scale`, counts as on the axis.
+    An empty set (no zero dynamics) is minimum-phase. This is the local (linearized) verdict,
+    the one flexarm gives for zero dynamics and transmission zeros alike (`flexarm analyze`
+    uses it too)."""
     ev = np.asarray(eigenvalues, dtype=complex)
     if ev.size == 0:
         return "minimum-phase"
-    tol_s = tol * max(1.0, float(np.max(np.abs(ev))))
+    tol_s = tol * max(1.0, float(scale), float(np.max(np.abs(ev))))
     re = ev.real
     if np.any(re > tol_s):
         return "non-minimum-phase"

@@ -12,8 +12,8 @@ Everything comes from `flexarm.analysis` on the exact linearization (`model.line
 `model.output_jacobian`):
 - `channels` (one per output component and input): transmission zeros by the Rosenbrock pencil
   (`analysis.transmission_zeros`), relative degree (`analysis.relative_degree`) and the
-  verdict from the zeros (`minimum phase`, `non-minimum phase`, `marginal`, or `zero transfer
-  function` for a degenerate channel);
+  verdict from the zeros (`flexarm.analysis.classify_zero_dynamics`: `minimum-phase`,
+  `non-minimum-phase`, `marginal`, or `zero transfer function` for a degenerate channel);
 - `outputs` (one per output name): for a square output (as many components as inputs) the
   MIMO zeros, vector relative degree and verdict, and for every output the zero dynamics
   (`analysis.zero_dynamics`, outputs linear in q with relative degree 2): the eigenvalues of
@@ -62,7 +62,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="poles, zeros, relative degree at an equilibrium",
         description="Linear analysis of the spec's model at an equilibrium.",
     )
-    p.add_argument("spec", metavar="SPEC.toml", help="spec with a [model] (and [analysis])")
+    p.add_argument("spec", metavar="SPEC.toml|RESULTS.npz",
+                   help="spec with a [model] (and [analysis]), or a results file (analysed at "
+                   "its target, with its controller's gain K if it has one)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(run=run)
 
@@ -95,17 +97,12 @@ def modes(poles: np.ndarray) -> list[dict[str, Any]]:
 
 
 def verdict(zeros: np.ndarray, scale: float = 1.0) -> str:
-    """`minimum phase` (every zero in the open left half plane, or none), `non-minimum
-    phase` (a zero in the open right half plane) or `marginal` (zeros on the axis: real part
-    within `AXIS_TOL * max(scale, |z|)`, `scale` the largest pole magnitude, so that a
-    repeated zero at the origin, which rounding splits into `+-sqrt(eps) scale`, counts as
-    on the axis)."""
-    tol = [max(TOL * max(1.0, abs(z)), AXIS_TOL * max(scale, abs(z))) for z in zeros]
-    if any(z.real > t for z, t in zip(zeros, tol, strict=True)):
-        return "non-minimum phase"
-    if any(abs(z.real) <= t for z, t in zip(zeros, tol, strict=True)):
-        return "marginal"
-    return "minimum phase"
+    """The library's one verdict (`flexarm.analysis.classify_zero_dynamics`) on the zeros:
+    `minimum-phase`, `non-minimum-phase` or `marginal` (on the imaginary axis within
+    `AXIS_TOL * max(1, scale, max |z|)`, `scale` the largest pole magnitude)."""
+    from flexarm import analysis
+
+    return analysis.classify_zero_dynamics(zeros, AXIS_TOL, scale=scale)
 
 
 def _zeros(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray | None:
@@ -220,6 +217,10 @@ def _fmt_c(z: list[float]) -> str:
     return f"{re:+.4g}{im:+.4g}j"
 
 
+def _fmt_pair(z: list[float]) -> str:
+    return f"{z[0]:+.4g} +- {abs(z[1]):.4g}j"
+
+
 def format_report(report: dict[str, Any], title: str) -> str:
     x = ", ".join(
         f"{n} = {v:.4g}" for n, v in zip(report["state_names"], report["equilibrium"], strict=True)
@@ -227,12 +228,15 @@ def format_report(report: dict[str, Any], title: str) -> str:
     res = report["equilibrium_residual"]
     ok = "an equilibrium" if res < 1e-9 else "NOT an equilibrium"
     lines = [title, f"equilibrium: {x} ({ok}: max |xdot| = {res:.2g})", ""]
-    lines.append(f"{'pole':>22} {'kind':>5} {'omega_n (rad/s)':>16} {'f (Hz)':>9} {'zeta':>8}")
-    for m in report["modes"]:
-        pole = _fmt_c(m["pole"]) + ("  (and conj.)" if m["kind"] == "pair" else "")
-        lines.append(
-            f"{pole:>22} {m['kind']:>5} {m['omega_n']:>16.4g} {m['f_hz']:>9.4g} {m['zeta']:>8.3g}"
-        )
+    # A pair is written `re +- im j` (the pole and its conjugate); the column fits the widest.
+    poles = [_fmt_pair(m["pole"]) if m["kind"] == "pair" else _fmt_c(m["pole"])
+             for m in report["modes"]]  # fmt: skip
+    width = max([len("pole"), *map(len, poles)])
+    lines.append(f"{'pole':>{width}} {'kind':>5} {'omega_n (rad/s)':>16} {'f (Hz)':>9} "
+                 f"{'zeta':>8}")  # fmt: skip
+    for pole, m in zip(poles, report["modes"], strict=True):
+        lines.append(f"{pole:>{width}} {m['kind']:>5} {m['omega_n']:>16.4g} {m['f_hz']:>9.4g} "
+                     f"{m['zeta']:>8.3g}")  # fmt: skip
     if "closed_loop_poles" in report:
         poles = ", ".join(_fmt_c(p) for p in report["closed_loop_poles"])
         lines.append(f"closed loop with the spec's linear feedback (u = -K dx): {poles}")
@@ -283,9 +287,34 @@ def _linear_gain(spec: dict[str, Any], model: fa.Model, path: Path) -> np.ndarra
     return np.asarray(resolved["K"], dtype=np.float64)
 
 
+def _results_input(path: Path) -> tuple[fa.Model, np.ndarray, list[str], Any, dict]:
+    """Model, equilibrium (the file's target), outputs, gain and model entry of a results
+    file."""
+    from ..results import python_model
+    from .plot import read_results
+
+    arrays, meta = read_results(path)
+    model = python_model(meta)
+    if model is None:
+        raise UsageError(f"{path}: metadata.model.kind: analyze cannot rebuild a "
+                         f"{meta['model']['kind']} model from a saved result yet (use its spec)")  # fmt: skip
+    x_eq = np.asarray(arrays["target"] if "target" in arrays else arrays["x_final"][0])
+    analysis_spec = ((meta.get("spec") or {}).get("analysis") or {})
+    outputs = list(analysis_spec.get("outputs") or ["joint:0"])
+    gain = (meta.get("controller") or {}).get("K")
+    k = None if gain is None else np.atleast_2d(np.asarray(gain, dtype=np.float64))
+    if k is not None and k.shape != (model.nu, model.nx):
+        k = None
+    entry = {"kind": meta["model"]["kind"], "preset": meta["model"].get("preset")}
+    return model, x_eq, outputs, k, entry
+
+
 def run(args: argparse.Namespace) -> int:
 
     path = Path(args.spec)
+    if path.suffix == ".npz":
+        model, x_eq, outputs, gain, entry = _results_input(path)
+        return _report(args, path, model, x_eq, outputs, gain, entry)
     try:
         spec = validate(read_spec(path), required=("model",))
         m = spec["model"]
@@ -302,9 +331,15 @@ def run(args: argparse.Namespace) -> int:
                 raise SpecError(f"analysis.outputs[{j}]", str(exc)) from exc
     except SpecError as exc:
         raise UsageError(f"{path}: {exc}") from exc
-    report = linear_report(model, x_eq, spec["analysis"]["outputs"])
-    report["model"] = {"kind": m["kind"], "preset": m["preset"]}
     gain = _linear_gain(spec, model, path)
+    entry = {"kind": m["kind"], "preset": m["preset"]}
+    return _report(args, path, model, x_eq, spec["analysis"]["outputs"], gain, entry)
+
+
+def _report(args: argparse.Namespace, path: Path, model: fa.Model, x_eq: np.ndarray,
+            outputs: list[str], gain: Any, entry: dict) -> int:  # fmt: skip
+    report = linear_report(model, x_eq, outputs)
+    report["model"] = entry
     if gain is not None:
         a, b = model.linearization(x_eq)
         report["closed_loop_poles"] = _complex_list(_sort(np.linalg.eigvals(a - b @ gain)))
@@ -312,6 +347,6 @@ def run(args: argparse.Namespace) -> int:
         json.dump(report, sys.stdout, indent=1)
         print()
     else:
-        name = m["kind"] + (f".{m['preset']}" if m["preset"] else "")
+        name = entry["kind"] + (f".{entry['preset']}" if entry["preset"] else "")
         print(format_report(report, f"flexarm analyze: {path}: {name}"))
     return 0
