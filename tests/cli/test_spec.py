@@ -38,7 +38,8 @@ def test_defaults_are_filled_in():
     sim = r.spec["simulation"]
     assert sim["integrator"] == "rk4" and sim["control_every"] == 1 and sim["rtol"] == 1e-8
     assert r.spec["metrics"] == {"angle_tol": 0.05, "velocity_tol": 0.1, "settle_band": 0.02,
-                                 "tip_window": 0.2}  # fmt: skip
+                                 "tip_window": 0.2, "tip_deflection_tol": 0.005,
+                                 "tip_rate_tol": 0.05}  # fmt: skip
     assert r.spec["output"]["chunk"] == 1024
     np.testing.assert_array_equal(r.target, fa.Acrobot.seed().upright())
     assert r.metadata["controller"]["wrap_angles"] is True

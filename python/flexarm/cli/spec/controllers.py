@@ -1,5 +1,11 @@
 """The `[controller]` section: the registry of controller kinds for specs (`CONTROLLERS`)
-and their builders."""
+and their builders.
+
+The keys a spec gives a native controller (names, types, defaults, bounds, units and docs)
+come from the Rust registry, `flexarm._flexpy.controller_schema(kind)` (`from_schema`); only
+what the command line adds is written here: gain design (`lqr = {Q, R}` and its
+`equilibrium`, `natural_frequency` / `damping_ratio`, the swing-up's catch `Q`, `R`,
+`level`), torque limits through `Saturated`, and the spelling `wrap_angles`."""
 
 from __future__ import annotations
 
@@ -32,6 +38,44 @@ from .fields import (
     table,
 )
 from .references import _reference_joints, reference_from_resolved, resolve_state
+
+
+def from_schema(kind: str, name: str, *, spec_name: str | None = None, **overrides: Any) -> Field:
+    """The spec field of parameter `name` of the registered controller `kind`, from its Rust
+    schema: the type (`real` -> a number with the schema's bound, `per_input`/`gain` -> a
+    number or one per input, `matrix`/`array` -> a matrix, `vector` -> a list of numbers,
+    `flags`/`bool` -> booleans, `choice`), the default, the unit and the doc. `overrides` are
+    the CLI's own (`required=False` where the command line computes the value, a `ge` bound
+    it checks before building)."""
+    from flexarm import _flexpy
+
+    params = {p["name"]: p for p in _flexpy.controller_schema(kind)["params"]}
+    p = params[name]
+    unit = f" ({p['unit']})" if p["unit"] else ""
+    kw: dict[str, Any] = {"doc": p["doc"] + unit}
+    if p["required"] and p["default"] is None:
+        kw["required"] = True
+    elif p["default"] is not None:
+        kw["default"] = p["default"]
+    bound = p["bound"] or {}
+    kind_ = p["type"]
+    if kind_ == "real":
+        if bound.get("min") is not None:
+            low = float(bound["min"])  # a whole number prints as the schema writes it: `> 0`
+            kw["gt" if bound.get("strict") else "ge"] = int(low) if low.is_integer() else low
+        kw.update(overrides)
+        return number(**kw)
+    kw.update(overrides)
+    if kind_ in ("per_input", "gain"):
+        return number_or_list(**kw)
+    if kind_ in ("matrix", "array"):
+        kw.pop("ge", None)
+        return matrix(**kw)
+    if kind_ == "vector":
+        return number_list(**kw)
+    if kind_ in ("bool", "flags"):
+        return boolean(**kw)
+    raise ValueError(f"no spec field for {kind}.{name} of type {kind_!r}")  # pragma: no cover
 
 
 @dataclasses.dataclass
@@ -298,11 +342,12 @@ def _build_swing_up(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
                   "K": ctrl.K.tolist(), "P": ctrl.P.tolist()}  # fmt: skip
 
 
-def _pd_fields(torque: bool) -> dict[str, Field]:
-    unit = ("N m/rad", "N m s/rad") if torque else ("1/s^2", "1/s")
+def _pd_fields(kind: str, torque: bool) -> dict[str, Field]:
+    """`kp`, `kd` from the registry's `kind` (not required: `natural_frequency` may give
+    them), and the CLI's gain design and torque limit."""
     return {
-        "kp": number_or_list(ge=0, doc=f"proportional gain ({unit[0]}), per driven joint"),
-        "kd": number_or_list(ge=0, doc=f"derivative gain ({unit[1]})"),
+        "kp": from_schema(kind, "kp", required=False, ge=0),
+        "kd": from_schema(kind, "kd", required=False, ge=0),
         "natural_frequency": number_or_list(ge=0, doc="or: closed-loop w (rad/s): gains "
                                             + ("J w^2, 2 z w J" if torque else "w^2, 2 z w")),
         "damping_ratio": number(ge=0, default=1.0, doc="closed-loop z (with natural_frequency)"),
@@ -313,21 +358,22 @@ def _pd_fields(torque: bool) -> dict[str, Field]:
 CONTROLLERS: dict[str, ControllerEntry] = {
     "zero": ControllerEntry(fields={}, build=_build_zero, passive=True, doc="u = 0 (passive)"),
     "open_loop": ControllerEntry(
-        fields={"u": matrix(required=True, doc="inputs per control period (N m), held at the end")},
+        fields={"u": from_schema("open_loop", "u")},
         build=_build_open_loop,
         doc="prescribed inputs",
     ),
     "state_feedback": ControllerEntry(
         fields={
-            "K": matrix(doc="gain (nu x nx); or give lqr"),
+            "K": from_schema("state_feedback", "K", required=False),
             "lqr": table(
                 {"Q": matrix(required=True), "R": matrix(required=True)},
                 doc="LQR weights; the gain is computed on the nominal model at 'equilibrium'",
             ),
             "equilibrium": state(doc="LQR linearization point (default: the reference)"),
-            "u_ff": number_list(doc="feedforward input (N m)"),
-            "u_max": number_or_list(doc="upper torque limit (N m)"),
-            "u_min": number_or_list(doc="lower torque limit (N m), default -u_max"),
+            "u_ff": from_schema("state_feedback", "u_ff", required=False),
+            "u_max": from_schema("state_feedback", "u_max", required=False),
+            "u_min": from_schema("state_feedback", "u_min", required=False),
+            # `wrap` in the registry (per coordinate); one switch for the joint angles here.
             "wrap_angles": boolean(default=True, doc="wrap joint-angle errors into [-pi, pi)"),
         },
         build=_build_state_feedback,
@@ -335,19 +381,19 @@ CONTROLLERS: dict[str, ControllerEntry] = {
     ),
     "joint_pd": ControllerEntry(
         fields={
-            **_pd_fields(torque=True),
-            "gravity_compensation": boolean(default=False, doc="add the gravity torque h(q, 0)"),
+            **_pd_fields("joint_pd", torque=True),
+            "gravity_compensation": from_schema("joint_pd", "gravity_compensation"),
         },
         build=_build_joint_pd,
         doc="collocated PD of each actuated joint to the [reference] (fa.controllers.JointPD)",
     ),
     "computed_torque": ControllerEntry(
-        fields=_pd_fields(torque=False),
+        fields=_pd_fields("computed_torque", torque=False),
         build=_build_computed_torque,
         doc="computed torque on the rigid model, every joint actuated (ComputedTorque)",
     ),
     "collocated_pfl": ControllerEntry(
-        fields=_pd_fields(torque=False),
+        fields=_pd_fields("collocated_pfl", torque=False),
         build=_build_collocated_pfl,
         doc="collocated partial feedback linearization of the actuated joints (Spong 1994)",
     ),
@@ -364,10 +410,10 @@ CONTROLLERS: dict[str, ControllerEntry] = {
     ),
     "swing_up": ControllerEntry(
         fields={
-            "u_max": number(gt=0, default=20.0, doc="torque limit of both phases (N m)"),
-            "k1": number(default=20.0, doc="swing-up elbow angle gain (1/s^2)"),
-            "k2": number(default=5.0, doc="swing-up elbow rate gain (1/s)"),
-            "k3": number(default=10.0, doc="energy pumping gain (1/(J s))"),
+            "u_max": from_schema("energy_swing_up", "u_max"),
+            "k1": from_schema("energy_swing_up", "k1"),
+            "k2": from_schema("energy_swing_up", "k2"),
+            "k3": from_schema("energy_swing_up", "k3"),
             "Q": matrix(default=[10.0, 10.0, 1.0, 1.0], doc="LQR state weight of the catch"),
             "R": matrix(default=[1.0], doc="LQR input weight of the catch"),
             "level": number(gt=0, default=1000.0, doc="switch when dx' P dx <= level"),

@@ -139,11 +139,11 @@ def spec_digest(spec: Mapping[str, Any]) -> str:
 
 def versions() -> dict[str, str]:
     import platform
+    from importlib import metadata
 
-    import control
-
-    out = {"flexarm": fa.__version__, "numpy": np.__version__, "control": control.__version__,
-           "python": platform.python_version()}  # fmt: skip
+    # The installed version, read without importing python-control (a second of start-up).
+    out = {"flexarm": fa.__version__, "numpy": np.__version__,
+           "control": metadata.version("control"), "python": platform.python_version()}  # fmt: skip
     try:
         import pyarrow
 
