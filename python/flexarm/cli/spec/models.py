@@ -16,6 +16,7 @@ from .fields import (
     SpecError,
     _fail,
     _kinded,
+    check_table,
     boolean,
     choice,
     integer,
@@ -23,6 +24,7 @@ from .fields import (
     number_list,
     number_or_list,
     show,
+    unknown_key,
 )
 
 
@@ -153,7 +155,6 @@ def _two_link_entry(cls: type[fa.TwoLinkArm], doc: str) -> ModelEntry:
 def _flexible_link_resolved(model: fa.Model) -> dict[str, Any]:
     p = dataclasses.asdict(model.params)  # type: ignore[attr-defined]
     p.pop("modal", None)
-    p.pop("centrifugal_stiffening", None)
     return p
 
 
@@ -269,15 +270,69 @@ def _chain_geometry(params: Mapping[str, Any]) -> dict[str, Any]:
     return {"links": links}
 
 
+# --- flexible_joint_arm: rigid links and elastic joints as arrays of tables ---------------
+def _joint_params() -> list[Mapping[str, Any]]:
+    arm = _flexpy.schema("flexible_joint_arm")["params"]
+    return next(p for p in arm if p["name"] == "joints")["schema"]["params"]
+
+
+_JOINT_FIELDS = schema_fields(_joint_params(), fill_default=True)
+
+
+def _check_rigid_links(value: Any, key: str) -> list[dict[str, Any]]:
+    links = _check_links(value, key)
+    for i, link in enumerate(links):
+        if link["kind"] != "rigid":
+            raise SpecError(f"{key}[{i}].kind", 'a flexible-joint arm has rigid links: expected '
+                            f'"rigid", got {show(link["kind"])}')  # fmt: skip
+    return links
+
+
+def _check_joints(value: Any, key: str) -> list[dict[str, Any]]:
+    expected = "a non-empty array of elastic-joint tables ([[model.joints]])"
+    if not (isinstance(value, list) and value):
+        raise _fail(key, expected, value)
+    out = []
+    for i, joint in enumerate(value):
+        k = f"{key}[{i}]"
+        if not isinstance(joint, dict):
+            raise _fail(k, "an elastic-joint table", joint)
+        for name in joint:
+            if name not in _JOINT_FIELDS:
+                raise unknown_key(f"{k}.{name}", name, _JOINT_FIELDS)
+        out.append(check_table(joint, _JOINT_FIELDS, k))
+    return out
+
+
+def _fja_build(**params: Any) -> fa.Model:
+    for name in ("links", "joints"):
+        if params.get(name) is None:
+            raise SpecError(f"model.{name}", f"missing required key (expected a non-empty array "
+                            f"of tables, [[model.{name}]])")  # fmt: skip
+    gravity = params.get("gravity")
+    links = [_chain_link(link) for link in params["links"]]
+    joints = [fa.ElasticJoint(**{k: j[k] for k in _JOINT_FIELDS}) for j in params["joints"]]
+    return fa.FlexibleJointArm(links, joints,
+                               gravity=(0.0, -9.81) if gravity is None else tuple(gravity))  # fmt: skip
+
+
+def _fja_resolved(model: fa.Model) -> dict[str, Any]:
+    chain = _chain_resolved(model)
+    joints = [dataclasses.asdict(j) for j in model.joints]  # type: ignore[attr-defined]
+    return {"links": chain["links"], "joints": joints, "gravity": chain["gravity"]}
+
+
+def _fja_geometry(params: Mapping[str, Any]) -> dict[str, Any]:
+    return {"links": [{"kind": "rigid", "length": float(link["length"])}
+                      for link in params["links"]]}  # fmt: skip
+
+
 MODELS: dict[str, ModelEntry] = {
     "acrobot": _two_link_entry(fa.Acrobot, "rigid two-link arm actuated at the elbow"),
     "pendubot": _two_link_entry(fa.Pendubot, "rigid two-link arm actuated at the shoulder"),
     "two_link": _two_link_entry(fa.TwoLinkArm, "rigid two-link arm, any actuation"),
     "flexible_link": ModelEntry(
-        # centrifugal stiffening is not a spec key yet: runs use the model's default (off)
-        params=schema_fields(
-            _flexpy.schema("flexible_link")["params"], skip=("centrifugal_stiffening",)
-        ),
+        params=schema_fields(_flexpy.schema("flexible_link")["params"]),
         build=lambda **params: fa.FlexibleLink(**params),
         presets={"classic": lambda **params: fa.FlexibleLink.classic(**params)},
         resolved=_flexible_link_resolved,
@@ -295,6 +350,21 @@ MODELS: dict[str, ModelEntry] = {
         geometry=_chain_geometry,
         doc="a planar chain of rigid and flexible links (assumed modes per link)",
     ),
+    "flexible_joint_arm": ModelEntry(
+        params={
+            "links": Field(_check_rigid_links, "an array of rigid link tables",
+                           doc="[[model.links]], kind = \"rigid\""),
+            "joints": Field(_check_joints, "an array of elastic-joint tables",
+                            doc="[[model.joints]]: motor_inertia, stiffness, damping, "
+                            "motor_friction (one per link)"),
+            **schema_fields(_flexpy.schema("flexible_joint_arm")["params"]),
+        },  # fmt: skip
+        build=_fja_build,
+        presets={},
+        resolved=_fja_resolved,
+        geometry=_fja_geometry,
+        doc="Spong's (1987) flexible-joint arm: rigid links driven through elastic joints",
+    ),
 }
 
 
@@ -302,12 +372,12 @@ def cli_defaults(kind: str) -> dict[str, Any]:
     """`{key: default}` of the `[model]` keys of `kind` as a spec applies them: the value
     validation fills in, else the model's own default (both from the Rust schema; the test
     `tests/test_schema.py` checks them against it). Empty for a model kind that specs do not
-    offer (yet: `flexible_joint_arm`)."""
+    offer."""
     if kind not in MODELS:
         return {}
     fields = MODELS[kind].params
     return {
         name: field.default if field.default is not None else field.model_default
         for name, field in fields.items()
-        if name != "links"
+        if name not in ("links", "joints")
     }
