@@ -154,11 +154,29 @@ def wrapped(a):
     return np.mod(a + math.pi, 2 * math.pi) - math.pi
 
 
+def _tip_shapes(model):
+    """Per flexible link: the offset of its modal coordinates in q and phi_j(L) (m per unit)."""
+    try:
+        info = model.native.modal_info()
+    except ValueError:
+        return None
+    out, offset = [], model.n_joints
+    for link in info:
+        if link["n_modes"]:
+            out.append((offset, list(link["tip_deflection"])))
+        offset += link["n_modes"]
+    return out
+
+
 def recompute_metrics(t, x, u, status, target, model_of, opts, passive):
-    """The metric definitions of flexarm.cli.metrics, written out again row by row."""
+    """The metric definitions of flexarm.cli.metrics, written out again row by row: the tip
+    metrics and the tip bands of success for flexible models only, overshoot only from a
+    start within a quarter turn of the target (and the column only if some rollout has one)."""
     nq, nj = model_of(0).nq, model_of(0).n_joints
+    flexible = _tip_shapes(model_of(0)) is not None
     names = ("success", "settling_time", "overshoot", "peak_torque", "rms_torque",
-             "control_energy", "final_error", "tip_vibration")  # fmt: skip
+             "control_energy", "final_error")  # fmt: skip
+    names += ("tip_vibration", "final_tip_deflection", "final_tip_rate") if flexible else ()
     out = {k: [] for k in names}
     if passive:
         out["energy_drift"] = []
@@ -167,11 +185,20 @@ def recompute_metrics(t, x, u, status, target, model_of, opts, passive):
         ea = wrapped(xi[:, :nj] - target[:nj])
         ev = xi[:, nq : nq + nj] - target[nq : nq + nj]
         ok = status[i] == "ok"
-        out["success"].append(
+        inside = (
             ok
             and bool(np.all(np.abs(ea[-1]) <= opts["angle_tol"]))
             and bool(np.all(np.abs(ev[-1]) <= opts["velocity_tol"]))
         )
+        if flexible:
+            w = wd = 0.0
+            for offset, phi in _tip_shapes(model_of(i)):
+                w = max(w, abs(sum(p * xi[-1, offset + j] for j, p in enumerate(phi))))
+                wd = max(wd, abs(sum(p * xi[-1, nq + offset + j] for j, p in enumerate(phi))))
+            out["final_tip_deflection"].append(w)
+            out["final_tip_rate"].append(wd)
+            inside = inside and w <= opts["tip_deflection_tol"] and wd <= opts["tip_rate_tol"]
+        out["success"].append(inside)
         err = np.max(np.abs(ea), axis=1)
         inside = err < opts["settle_band"]
         settle = math.nan
@@ -184,6 +211,8 @@ def recompute_metrics(t, x, u, status, target, model_of, opts, passive):
         for j in range(nj):
             s = np.sign(ea[0, j])
             over = max(over, float(np.max(-s * ea[:, j])))
+        if np.any(np.abs(ea[0]) > math.pi / 2):
+            over = math.nan
         out["overshoot"].append(over)
         out["peak_torque"].append(np.max(np.abs(ui)))
         p = np.sum(ui**2, axis=1)
@@ -193,14 +222,18 @@ def recompute_metrics(t, x, u, status, target, model_of, opts, passive):
         e = xi[-1] - target
         e[:nj] = wrapped(e[:nj])
         out["final_error"].append(math.sqrt(np.sum(e**2)))
-        start = int(math.floor((1 - opts["tip_window"]) * (len(t) - 1)))
-        tips = np.array([model_of(i).output(s, "tip_position") for s in xi[start:]])
-        dev = tips - tips.mean(axis=0)
-        out["tip_vibration"].append(math.sqrt(np.mean(np.sum(dev**2, axis=1))))
+        if flexible:
+            start = int(math.floor((1 - opts["tip_window"]) * (len(t) - 1)))
+            tips = np.array([model_of(i).output(s, "tip_position") for s in xi[start:]])
+            dev = tips - tips.mean(axis=0)
+            out["tip_vibration"].append(math.sqrt(np.mean(np.sum(dev**2, axis=1))))
         if passive:
             energy = np.array([sum(model_of(i).energy(s)) for s in xi])
             out["energy_drift"].append(np.max(np.abs(energy - energy[0])) / abs(energy[0]))
-    return {k: np.array(v, dtype=float) for k, v in out.items()}
+    result = {k: np.array(v, dtype=float) for k, v in out.items()}
+    if np.isnan(result["overshoot"]).all():
+        del result["overshoot"]
+    return result
 
 
 def check_results(out, spec_path, stdout):
@@ -274,7 +307,8 @@ def check_results(out, spec_path, stdout):
     def model_of(i):
         return models[i] if isinstance(models, list) else model
 
-    opts = {"angle_tol": 0.05, "velocity_tol": 0.1, "settle_band": 0.02, "tip_window": 0.2}
+    opts = {"angle_tol": 0.05, "velocity_tol": 0.1, "settle_band": 0.02, "tip_window": 0.2,
+            "tip_deflection_tol": 0.005, "tip_rate_tol": 0.05}
     opts.update(raw.get("metrics", {}))
     expect = recompute_metrics(arrays["t"], arrays["x"], arrays["u"], arrays["status"],
                                target, model_of, opts, meta["passive"])  # fmt: skip
