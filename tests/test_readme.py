@@ -47,14 +47,17 @@ def test_the_make_targets_exist():
     for line in block.splitlines():
         target = line.split("#")[0].split()[1]
         assert subprocess.run(["make", "-n", target], cwd=ROOT, capture_output=True).returncode == 0
-    assert subprocess.run(["make", "-n", "test-quick"], cwd=ROOT, capture_output=True).returncode == 0
+    assert (
+        subprocess.run(["make", "-n", "test-quick"], cwd=ROOT, capture_output=True).returncode == 0
+    )
 
 
 def test_python_block_runs_as_printed(tmp_path):
     (code,) = blocks("python")
     work = _checkout(tmp_path)
-    proc = subprocess.run([sys.executable, "-c", code], cwd=work, capture_output=True, text=True,
-                          timeout=600)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=work, capture_output=True, text=True, timeout=600
+    )
     assert proc.returncode == 0, proc.stderr
     assert "RolloutResult: 1024 rollouts" in proc.stdout
     assert (work / "run.npz").is_file()
@@ -64,16 +67,24 @@ def test_command_line_block_runs_as_printed(tmp_path):
     (block,) = [b for b in blocks("sh") if "flexarm rollout" in b]
     work = _checkout(tmp_path)
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
-    proc = subprocess.run(["bash", "-e", "-c", block], cwd=work, capture_output=True, text=True,
-                          env=env, timeout=900)  # fmt: skip
+    proc = subprocess.run(
+        ["bash", "-e", "-c", block], cwd=work, capture_output=True, text=True, env=env, timeout=900
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     out = proc.stdout
     assert re.search(r"^flexarm \d+\.\d+", out, flags=re.M)
     assert "converged (|x - x_up| < 1e-3 at 5 s): 1024 / 1024" in out
     assert re.search(r"million steps/s on \d+ thread\(s\), build for \w+", out)
-    for path in ("flexarm-out/demo.npz", "flexarm-out/demo.png", "out/run.npz",
-                 "out/run.metrics.parquet", "out/run.png", "out/overview.png", "out/arm.gif",
-                 "out/demo.png"):  # fmt: skip
+    for path in (
+        "flexarm-out/demo.npz",
+        "flexarm-out/demo.png",
+        "out/run.npz",
+        "out/run.metrics.parquet",
+        "out/run.png",
+        "out/overview.png",
+        "out/arm.gif",
+        "out/demo.png",
+    ):
         assert (work / path).stat().st_size > 1000, path
         assert f"wrote {path}" in out or path.endswith(("parquet", "demo.png", "run.png")), path
     # What the demo needs, not every step: about 4 MB for 1024 rollouts (94 MB before).

@@ -46,8 +46,9 @@ def small():
     k = fa.lqr(acro, x_up, Q=np.eye(4), R=np.eye(1))
     x0 = x_up + np.random.default_rng(1).uniform(-0.05, 0.05, (8, 4))
     ctrl = fa.controllers.StateFeedback(k, x_ref=x_up)
-    res = fa.rollout(acro, ctrl, x0, dt=0.002, steps=200, record_every=2,
-                     outputs=["tip_position", "joint:1"])  # fmt: skip
+    res = fa.rollout(
+        acro, ctrl, x0, dt=0.002, steps=200, record_every=2, outputs=["tip_position", "joint:1"]
+    )
     return acro, x_up, res
 
 
@@ -108,8 +109,9 @@ def test_to_dataframe_and_xarray(small):
 
 def test_progress_true_shows_a_tqdm_bar(small, capsys):
     acro, x_up, _ = small
-    res = fa.rollout(acro, fa.controllers.ZeroInput(), np.tile(x_up, (3, 1)), dt=0.01, steps=5,
-                     progress=True)  # fmt: skip
+    res = fa.rollout(
+        acro, fa.controllers.ZeroInput(), np.tile(x_up, (3, 1)), dt=0.01, steps=5, progress=True
+    )
     err = capsys.readouterr().err
     assert "rollouts" in err and "3/3" in err
     assert res.ok.all()
@@ -136,9 +138,7 @@ def test_version_flag():
 def test_run_spec_matches_the_command_line(tmp_path):
     """`fa.run_spec` gives the arrays and metrics `flexarm rollout` writes, bit for bit."""
     spec = tmp_path / "s.toml"
-    spec.write_text(
-        (EXAMPLES / "acrobot_balance.toml").read_text().replace("n = 64", "n = 4")
-    )
+    spec.write_text((EXAMPLES / "acrobot_balance.toml").read_text().replace("n = 64", "n = 4"))
     run = fa.run_spec(spec)
     assert run.result.n_rollouts == 4 and run.metrics["success"].all()
     out = tmp_path / "s.npz"
@@ -202,12 +202,26 @@ def _write_npz(path: Path, arrays: dict, metadata) -> Path:
 
 def _good(n=2, t=5):
     acro = fa.Acrobot.seed()
-    meta = {"model": {"kind": "acrobot", "native": True, "params": acro.parameters(),
-                      "nq": 2, "nu": 1, "n_joints": 2, "state_names": acro.state_names()},
-            "controller": {"kind": "unknown"}}  # fmt: skip
-    arrays = {"t": np.arange(t) * 0.01, "x": np.zeros((n, t, 4)), "u": np.zeros((n, t, 1)),
-              "x_final": np.zeros((n, 4)), "status": np.array(["ok"] * n),
-              "fail_step": -np.ones(n, dtype=np.int64)}  # fmt: skip
+    meta = {
+        "model": {
+            "kind": "acrobot",
+            "native": True,
+            "params": acro.parameters(),
+            "nq": 2,
+            "nu": 1,
+            "n_joints": 2,
+            "state_names": acro.state_names(),
+        },
+        "controller": {"kind": "unknown"},
+    }
+    arrays = {
+        "t": np.arange(t) * 0.01,
+        "x": np.zeros((n, t, 4)),
+        "u": np.zeros((n, t, 1)),
+        "x_final": np.zeros((n, 4)),
+        "status": np.array(["ok"] * n),
+        "fail_step": -np.ones(n, dtype=np.int64),
+    }
     return arrays, meta
 
 
@@ -273,7 +287,10 @@ def _variants(tmp: Path):
         (with_("ushape", u=np.zeros((2, 5, 2))), "u: expected shape (2, 5, 1)"),
         (with_("xstr", x=np.full((2, 5, 4), "a")), "x: dtype <U1 where a float array"),
         (with_("status", status=np.zeros(2)), "status: dtype float64 where a text array"),
-        (_npy_header_bomb(tmp / "huge.npz", (4_000_000_000_000,)), "x_big: the header claims 4e+12"),
+        (
+            _npy_header_bomb(tmp / "huge.npz", (4_000_000_000_000,)),
+            "x_big: the header claims 4e+12",
+        ),
         (_compression_bomb(tmp / "bomb.npz", 64 * 2**20), "more than"),
     ]
 
@@ -299,8 +316,11 @@ def test_bad_results_files_give_one_line_errors(tmp_path, monkeypatch):
 def test_cli_tools_refuse_bad_files_in_one_line(tmp_path):
     cases = _variants(tmp_path)
     for path, _ in cases[:2] + cases[6:7] + cases[-2:-1]:
-        for cmd in (("plot", path, "-o", tmp_path / "p.png"),
-                    ("animate", path, "-o", tmp_path / "a.gif"), ("analyze", path)):  # fmt: skip
+        for cmd in (
+            ("plot", path, "-o", tmp_path / "p.png"),
+            ("animate", path, "-o", tmp_path / "a.gif"),
+            ("analyze", path),
+        ):
             proc = cli(*cmd)
             assert proc.returncode == 2, (cmd, proc.stderr)
             lines = proc.stderr.strip().splitlines()

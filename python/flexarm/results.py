@@ -58,8 +58,9 @@ def _fail(path: Path, key: str, message: str) -> ResultsFileError:
     return ResultsFileError(where + message)
 
 
-def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path, key: str,
-                 budget: int) -> np.ndarray:  # fmt: skip
+def _read_member(
+    zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path, key: str, budget: int
+) -> np.ndarray:
     """One `.npy` member, its header checked before its data are decompressed."""
     fmt = np.lib.format
     with zf.open(info) as handle:
@@ -77,19 +78,28 @@ def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path, key: st
             raise _fail(path, key, f"dtype {dtype} is not allowed (numbers or text only)")
         limit = MAX_METADATA if key == "metadata" else MAX_TEXT_ITEM
         if dtype.kind == "U" and dtype.itemsize > 4 * limit:
-            raise _fail(path, key, f"text items of {dtype.itemsize // 4} characters (at most "
-                        f"{limit})")  # fmt: skip
+            raise _fail(
+                path, key, f"text items of {dtype.itemsize // 4} characters (at most {limit})"
+            )
         count = 1
         for d in shape:
             count *= int(d)
         nbytes = count * dtype.itemsize
         header = handle.tell()
         if nbytes > budget:
-            raise _fail(path, key, f"the header claims {count:.4g} elements ({nbytes / 2**20:.4g} "
-                        f"MiB), more than the {budget / 2**20:.4g} MiB this file may use")  # fmt: skip
+            raise _fail(
+                path,
+                key,
+                f"the header claims {count:.4g} elements ({nbytes / 2**20:.4g} "
+                f"MiB), more than the {budget / 2**20:.4g} MiB this file may use",
+            )
         if info.file_size != header + nbytes:
-            raise _fail(path, key, f"the header claims {nbytes} bytes of data but the entry holds "
-                        f"{info.file_size - header}")  # fmt: skip
+            raise _fail(
+                path,
+                key,
+                f"the header claims {nbytes} bytes of data but the entry holds "
+                f"{info.file_size - header}",
+            )
         data = handle.read(nbytes)
     if len(data) != nbytes:
         raise _fail(path, key, f"truncated: {len(data)} of {nbytes} bytes")
@@ -97,8 +107,9 @@ def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path, key: st
     return np.frombuffer(data, dtype=dtype).reshape(shape, order=order).copy(order="C")
 
 
-def read_npz(path: str | os.PathLike[str],
-             max_bytes: int | None = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:  # fmt: skip
+def read_npz(
+    path: str | os.PathLike[str], max_bytes: int | None = None
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """`(arrays, metadata)` of an `.npz` with a JSON `metadata` entry, reading at most
     `max_bytes` of array data in total (default: the available memory). Raises
     `ResultsFileError` (a `ValueError`) for anything else; `FileNotFoundError` if absent."""
@@ -117,8 +128,12 @@ def read_npz(path: str | os.PathLike[str],
         infos = zf.infolist()
         declared = sum(i.file_size for i in infos)
         if declared > budget:
-            raise _fail(path, "", f"its entries expand to {declared / 2**20:.4g} MiB, more than "
-                        f"the {budget / 2**20:.4g} MiB allowed")  # fmt: skip
+            raise _fail(
+                path,
+                "",
+                f"its entries expand to {declared / 2**20:.4g} MiB, more than "
+                f"the {budget / 2**20:.4g} MiB allowed",
+            )
         for info in infos:
             if not info.filename.endswith(".npy"):
                 raise _fail(path, info.filename, "unexpected entry (an .npz holds .npy arrays)")
@@ -151,11 +166,17 @@ def check_results(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str,
     kind = model.get("kind")
     kinds = _flexpy.model_kinds()
     if not isinstance(kind, str) or kind not in kinds:
-        raise _fail(path, "metadata.model.kind", f"unknown model kind {kind!r} (expected one of "
-                    f"{', '.join(kinds)})")  # fmt: skip
+        raise _fail(
+            path,
+            "metadata.model.kind",
+            f"unknown model kind {kind!r} (expected one of {', '.join(kinds)})",
+        )
     if not isinstance(model.get("params"), dict):
-        raise _fail(path, "metadata.model.params", f"expected a dict, got "
-                    f"{type(model.get('params')).__name__}")  # fmt: skip
+        raise _fail(
+            path,
+            "metadata.model.params",
+            f"expected a dict, got {type(model.get('params')).__name__}",
+        )
     for name in ("nq", "nu", "n_joints"):
         v = model.get(name)
         if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v <= 10_000:
@@ -179,8 +200,15 @@ def check_results(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str,
     n, t_count = x.shape[0], x.shape[1]
     if t_count != t.size:
         raise _fail(path, "t", f"{t.size} record times for {t_count} records in x")
-    expect = {"u": (n, t_count, nu), "x_final": (n, nx), "status": (n,), "fail_step": (n,),
-              "x0": (n, nx), "target": (nx,), "sweep_values": (n,)}  # fmt: skip
+    expect = {
+        "u": (n, t_count, nu),
+        "x_final": (n, nx),
+        "status": (n,),
+        "fail_step": (n,),
+        "x0": (n, nx),
+        "target": (nx,),
+        "sweep_values": (n,),
+    }
     for key, shape in expect.items():
         if key in arrays and arrays[key].shape != shape:
             raise _fail(path, key, f"expected shape {shape}, got {arrays[key].shape}")
@@ -197,18 +225,27 @@ def check_results(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str,
     try:
         native = native_model(metadata)
     except (ValueError, TypeError, KeyError, AttributeError) as exc:
-        raise _fail(path, "metadata.model.params", f"do not build a {kind} model "
-                    f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from exc
+        raise _fail(
+            path,
+            "metadata.model.params",
+            f"do not build a {kind} model "
+            f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})",
+        ) from exc
     if (native.nq, native.nu) != (nq, nu):
-        raise _fail(path, "metadata.model", f"nq = {nq}, nu = {nu} but the parameters build a "
-                    f"model with nq = {native.nq}, nu = {native.nu}")  # fmt: skip
+        raise _fail(
+            path,
+            "metadata.model",
+            f"nq = {nq}, nu = {nu} but the parameters build a "
+            f"model with nq = {native.nq}, nu = {native.nu}",
+        )
 
 
 _KIND_NAMES = {"f": "a float array", "i": "an integer array", "U": "a text array"}
 
 
-def read_results(path: str | os.PathLike[str],
-                 max_bytes: int | None = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:  # fmt: skip
+def read_results(
+    path: str | os.PathLike[str], max_bytes: int | None = None
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """`(arrays, metadata)` of a results file, read with bounded memory (`read_npz`) and
     checked (`check_results`)."""
     path = Path(path)
@@ -217,8 +254,9 @@ def read_results(path: str | os.PathLike[str],
     return arrays, metadata
 
 
-def native_model(metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None = None,
-                 i: int | None = None):  # type: ignore[no-untyped-def]  # fmt: skip
+def native_model(
+    metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None = None, i: int | None = None
+):  # type: ignore[no-untyped-def]
     """The native model (`flexarm._flexpy.Model`) a results file was run with, rebuilt from
     its metadata; rollout `i`'s own model when a sweep changed one of its parameters."""
     from . import _flexpy
@@ -237,8 +275,9 @@ def native_model(metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None 
     return MODELS[model["kind"]].build(**params).native
 
 
-def python_model(metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None = None,
-                 i: int | None = None):  # type: ignore[no-untyped-def]  # fmt: skip
+def python_model(
+    metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None = None, i: int | None = None
+):  # type: ignore[no-untyped-def]
     """The `flexarm` model (a `fa.Model` subclass, with names and the analysis methods) a
     results file was run with, or `None` for a kind written by `save` that cannot yet be
     rebuilt from its engine parameters in Python (planar chains, flexible-joint arms: the
@@ -254,8 +293,12 @@ def python_model(metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None 
         from .cli.spec import MODELS
 
         return MODELS[model["kind"]].build(**params)
-    classes = {"acrobot": m.Acrobot, "pendubot": m.Pendubot, "two_link": m.TwoLinkArm,
-               "flexible_link": m.FlexibleLink}  # fmt: skip
+    classes = {
+        "acrobot": m.Acrobot,
+        "pendubot": m.Pendubot,
+        "two_link": m.TwoLinkArm,
+        "flexible_link": m.FlexibleLink,
+    }
     cls = classes.get(model["kind"])
     return None if cls is None else cls(**params)
 
@@ -335,14 +378,16 @@ class RolloutResult:
             f"RolloutResult: {n} rollouts x {t_count} records ({span}, dt = {self.dt:g} s, "
             f"every {self.record_every} step(s))",
             f"  x {self.x.shape}, u {self.u.shape}, x_final {self.x_final.shape}"
-            + (f", y {self.y.shape}: {', '.join(self.output_names)}" if self.output_names
-               else ""),  # fmt: skip
+            + (f", y {self.y.shape}: {', '.join(self.output_names)}" if self.output_names else ""),
             f"  status: {status}",
         ]
         if self.wall_time is not None:
             steps = n * max(t_count - 1, 0) * max(self.record_every, 1)
-            rate = f", {steps / self.wall_time / 1e6:.3g} million steps/s" if steps and \
-                self.wall_time > 0 else ""  # fmt: skip
+            rate = (
+                f", {steps / self.wall_time / 1e6:.3g} million steps/s"
+                if steps and self.wall_time > 0
+                else ""
+            )
             lines.append(f"  wall time {self.wall_time:.3g} s{rate}")
         return "\n".join(lines)
 
@@ -366,8 +411,10 @@ class RolloutResult:
             cols = [labels.index(w) for w in wanted]
             return self.y[..., cols[0]] if len(cols) == 1 else self.y[..., cols]
         recorded = ", ".join(labels) or "none"
-        raise ValueError(f"output {name!r} was not recorded (recorded: {recorded}); pass "
-                         f"outputs=[{name!r}] to fa.rollout")  # fmt: skip
+        raise ValueError(
+            f"output {name!r} was not recorded (recorded: {recorded}); pass "
+            f"outputs=[{name!r}] to fa.rollout"
+        )
 
     def _columns(self) -> tuple[list[str], list[str]]:
         names = None
@@ -416,8 +463,13 @@ class RolloutResult:
                 "status": (("rollout",), self.status),
                 "fail_step": (("rollout",), self.fail_step),
             },
-            coords={"rollout": np.arange(n), "t": self.t, "state": states, "input": inputs,
-                    "output": list(self.output_names)},  # fmt: skip
+            coords={
+                "rollout": np.arange(n),
+                "t": self.t,
+                "state": states,
+                "input": inputs,
+                "output": list(self.output_names),
+            },
             attrs={"dt": self.dt, "record_every": self.record_every},
         )
 
@@ -436,8 +488,10 @@ class RolloutResult:
         models = self.model if isinstance(self.model, (list, tuple)) else [self.model]
         first = models[0]
         if len(models) > 1 and any(m.parameters() != first.parameters() for m in models[1:]):
-            raise ValueError("per-rollout models with different parameters cannot be saved in "
-                             "one results file yet: save each group separately")  # fmt: skip
+            raise ValueError(
+                "per-rollout models with different parameters cannot be saved in "
+                "one results file yet: save each group separately"
+            )
         from . import __version__
 
         nx = self.x.shape[2]
@@ -455,10 +509,19 @@ class RolloutResult:
             "versions": {"flexarm": __version__, "numpy": np.__version__},
         }
         return save_npz(
-            path, metadata, t=self.t, x=self.x, u=self.u, x_final=self.x_final,
-            status=self.status.astype("U16"), fail_step=self.fail_step, y=self.y,
-            output_names=np.array(self.output_names, dtype="U32"), x0=x0, target=tgt,
-        )  # fmt: skip
+            path,
+            metadata,
+            t=self.t,
+            x=self.x,
+            u=self.u,
+            x_final=self.x_final,
+            status=self.status.astype("U16"),
+            fail_step=self.fail_step,
+            y=self.y,
+            output_names=np.array(self.output_names, dtype="U32"),
+            x0=x0,
+            target=tgt,
+        )
 
 
 def load(path: str | os.PathLike[str], max_bytes: int | None = None) -> RolloutResult:
@@ -472,15 +535,18 @@ def load(path: str | os.PathLike[str], max_bytes: int | None = None) -> RolloutR
     n, t_count, _ = arrays["x"].shape
     y = arrays.get("y", np.zeros((n, t_count, 0)))
     return RolloutResult(
-        t=arrays["t"].astype(np.float64), x=arrays["x"].astype(np.float64),
-        u=arrays["u"].astype(np.float64), x_final=arrays["x_final"].astype(np.float64),
-        status=arrays["status"].astype(str), fail_step=arrays["fail_step"].astype(np.int64),
-        dt=float(rollout.get("dt", np.nan)), record_every=int(rollout.get("record_every", 1)),
+        t=arrays["t"].astype(np.float64),
+        x=arrays["x"].astype(np.float64),
+        u=arrays["u"].astype(np.float64),
+        x_final=arrays["x_final"].astype(np.float64),
+        status=arrays["status"].astype(str),
+        fail_step=arrays["fail_step"].astype(np.int64),
+        dt=float(rollout.get("dt", np.nan)),
+        record_every=int(rollout.get("record_every", 1)),
         y=y.astype(np.float64),
         output_names=tuple(str(v) for v in arrays.get("output_names", [])),
         model=model,
-    )  # fmt: skip
-
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -514,14 +580,23 @@ class SpecRun:
             extra["sweep_values"] = self.sweep_values
         extra.update({f"metric_{k}": v for k, v in self.metrics.items()})
         return save_npz(
-            path, self.metadata, t=res.t, x=res.x, u=res.u, x_final=res.x_final,
-            status=res.status.astype("U16"), fail_step=res.fail_step, y=res.y,
-            output_names=np.array(res.output_names, dtype="U32"), **extra,
-        )  # fmt: skip
+            path,
+            self.metadata,
+            t=res.t,
+            x=res.x,
+            u=res.u,
+            x_final=res.x_final,
+            status=res.status.astype("U16"),
+            fail_step=res.fail_step,
+            y=res.y,
+            output_names=np.array(res.output_names, dtype="U32"),
+            **extra,
+        )
 
 
-def run_spec(path: str | os.PathLike[str], *, threads: int | None = None,
-             progress: bool = False) -> SpecRun:  # fmt: skip
+def run_spec(
+    path: str | os.PathLike[str], *, threads: int | None = None, progress: bool = False
+) -> SpecRun:
     """Runs a TOML run specification (the format of `flexarm rollout`, schema in
     `flexarm.cli.spec`) from Python: validates it (a `SpecError` naming the key), runs the
     whole batch in one call and computes the metrics as the command line does. `progress`:
@@ -544,25 +619,46 @@ def run_spec(path: str | os.PathLike[str], *, threads: int | None = None,
             bar.refresh()
 
     try:
-        res = rollout(r.models_for(0, r.n), r.controller, r.x0, threads=threads,
-                      progress=callback, outputs=recorded_outputs(r), **r.rollout_kwargs)  # fmt: skip
+        res = rollout(
+            r.models_for(0, r.n),
+            r.controller,
+            r.x0,
+            threads=threads,
+            progress=callback,
+            outputs=recorded_outputs(r),
+            **r.rollout_kwargs,
+        )
     finally:
         if bar is not None:
             bar.close()
     arrays = {"output_names": np.array(res.output_names), "y": res.y}
     metrics = mx.compute(
-        res.t, res.x, res.u, res.status, r.target, nq=r.model.nq, n_joints=r.model.n_joints,
-        options=r.spec["metrics"], tip=output_of(arrays, "tip_position"),
+        res.t,
+        res.x,
+        res.u,
+        res.status,
+        r.target,
+        nq=r.model.nq,
+        n_joints=r.model.n_joints,
+        options=r.spec["metrics"],
+        tip=output_of(arrays, "tip_position"),
         energy=output_of(arrays, "energy") if r.passive else None,
         deflection=mx.final_tip_deflection(
             r.model.native if r.models is None else [m.native for m in r.models], res.x[:, -1]
         ),
-    )  # fmt: skip
+    )
     metadata = dict(r.metadata)
     metadata["spec_path"] = str(path)
     metadata["command"] = "flexarm.run_spec"
-    return SpecRun(result=res, metrics=metrics, summary=mx.summarize(metrics), target=r.target,
-                   x0=r.x0, sweep_values=r.sweep_values, metadata=metadata)  # fmt: skip
+    return SpecRun(
+        result=res,
+        metrics=metrics,
+        summary=mx.summarize(metrics),
+        target=r.target,
+        x0=r.x0,
+        sweep_values=r.sweep_values,
+        metadata=metadata,
+    )
 
 
 __all__ = ["ResultsFileError", "RolloutResult", "SpecRun", "load", "read_results", "run_spec"]

@@ -307,8 +307,14 @@ def check_results(out, spec_path, stdout):
     def model_of(i):
         return models[i] if isinstance(models, list) else model
 
-    opts = {"angle_tol": 0.05, "velocity_tol": 0.1, "settle_band": 0.02, "tip_window": 0.2,
-            "tip_deflection_tol": 0.005, "tip_rate_tol": 0.05}
+    opts = {
+        "angle_tol": 0.05,
+        "velocity_tol": 0.1,
+        "settle_band": 0.02,
+        "tip_window": 0.2,
+        "tip_deflection_tol": 0.005,
+        "tip_rate_tol": 0.05,
+    }
     opts.update(raw.get("metrics", {}))
     expect = recompute_metrics(arrays["t"], arrays["x"], arrays["u"], arrays["status"],
                                target, model_of, opts, meta["passive"])  # fmt: skip

@@ -213,8 +213,10 @@ def plot_time_response(sys, path=None, *, T=None, kind: str = "step",
         ax = fig.add_subplot(sys.ninputs, 1, j + 1)
         for i in range(sys.noutputs):
             ax.plot(resp.time, y[i, j], label=sys.output_labels[i])
-        ax.set(ylabel=f"per unit {sys.input_labels[j]}",
-               title=(title or f"{kind} response: {sys.name}") + f", input {sys.input_labels[j]}")  # fmt: skip
+        head = title or f"{kind} response: {sys.name}"
+        ax.set(
+            ylabel=f"per unit {sys.input_labels[j]}", title=f"{head}, input {sys.input_labels[j]}"
+        )
         ax.legend(loc="best", fontsize="small")
         ax.grid(True, alpha=0.3)
     ax.set_xlabel("t (s)")

@@ -104,8 +104,12 @@ def run(args: argparse.Namespace) -> int:
     metadata = {
         "command": "demo",
         "model": model,
-        "controller": {"kind": "state_feedback", "K": K.tolist(), "x_ref": x_up.tolist(),
-                       "lqr": {"Q": np.eye(4).tolist(), "R": [[1.0]]}},  # fmt: skip
+        "controller": {
+            "kind": "state_feedback",
+            "K": K.tolist(),
+            "x_ref": x_up.tolist(),
+            "lqr": {"Q": np.eye(4).tolist(), "R": [[1.0]]},
+        },  # fmt: skip
         "target": x_up.tolist(),
         "rollout": {"dt": dt, "steps": steps, "integrator": "rk4", "record_every": KEEP_EVERY},
         "kept": f"every {KEEP_EVERY}th record of a run recording every step",

@@ -257,8 +257,16 @@ def overview(arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any], path
     return _save(fig, path)
 
 
-def _distributions(axes: Any, arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any],
-                   target: np.ndarray, names: Sequence[str], nj: int, sv: Any, n: int) -> None:  # fmt: skip
+def _distributions(
+    axes: Any,
+    arrays: Mapping[str, np.ndarray],
+    metadata: Mapping[str, Any],
+    target: np.ndarray,
+    names: Sequence[str],
+    nj: int,
+    sv: Any,
+    n: int,
+) -> None:
     """Histograms of two metrics (energy drift first for passive runs, metrics that vary
     across the batch before constant ones) and the success map."""
     order = (("energy_drift",) if metadata.get("passive") else ()) + HIST_ORDER
@@ -358,9 +366,21 @@ def animate(
     count = len(indices)
     widths = np.linspace(5.0, 1.5, count) if count > 1 else [3.0]
     # Markers at the joints and the tip only (a flexible link is drawn through many points).
-    lines = [ax.plot([], [], styles[n % 4], marker="o", lw=widths[n], ms=5, color=c, alpha=0.85,
-                     label=label_of(i), markevery=joint_points(m.n_joints, k))[0]
-             for n, (c, i, m, k) in enumerate(zip(colors, indices, models, ks, strict=True))]  # fmt: skip
+    lines = [
+        ax.plot(
+            [],
+            [],
+            styles[n % 4],
+            marker="o",
+            lw=widths[n],
+            ms=5,
+            color=c,
+            alpha=0.85,
+            label=label_of(i),
+            markevery=joint_points(m.n_joints, k),
+        )[0]
+        for n, (c, i, m, k) in enumerate(zip(colors, indices, models, ks, strict=True))
+    ]
     traces = [ax.plot([], [], "-", lw=0.8, alpha=0.6, color=c)[0] for c in colors]
     ax.plot([0], [0], "ks", ms=8)
     label = ax.set_title("")

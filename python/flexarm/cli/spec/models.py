@@ -16,8 +16,8 @@ from .fields import (
     SpecError,
     _fail,
     _kinded,
-    check_table,
     boolean,
+    check_table,
     choice,
     integer,
     number,
@@ -312,8 +312,9 @@ def _fja_build(**params: Any) -> fa.Model:
     gravity = params.get("gravity")
     links = [_chain_link(link) for link in params["links"]]
     joints = [fa.ElasticJoint(**{k: j[k] for k in _JOINT_FIELDS}) for j in params["joints"]]
-    return fa.FlexibleJointArm(links, joints,
-                               gravity=(0.0, -9.81) if gravity is None else tuple(gravity))  # fmt: skip
+    return fa.FlexibleJointArm(
+        links, joints, gravity=(0.0, -9.81) if gravity is None else tuple(gravity)
+    )
 
 
 def _fja_resolved(model: fa.Model) -> dict[str, Any]:
@@ -352,11 +353,17 @@ MODELS: dict[str, ModelEntry] = {
     ),
     "flexible_joint_arm": ModelEntry(
         params={
-            "links": Field(_check_rigid_links, "an array of rigid link tables",
-                           doc="[[model.links]], kind = \"rigid\""),
-            "joints": Field(_check_joints, "an array of elastic-joint tables",
-                            doc="[[model.joints]]: motor_inertia, stiffness, damping, "
-                            "motor_friction (one per link)"),
+            "links": Field(
+                _check_rigid_links,
+                "an array of rigid link tables",
+                doc='[[model.links]], kind = "rigid"',
+            ),
+            "joints": Field(
+                _check_joints,
+                "an array of elastic-joint tables",
+                doc="[[model.joints]]: motor_inertia, stiffness, damping, "
+                "motor_friction (one per link)",
+            ),
             **schema_fields(_flexpy.schema("flexible_joint_arm")["params"]),
         },  # fmt: skip
         build=_fja_build,

@@ -100,10 +100,14 @@ METRICS_FIELDS = {
     "velocity_tol": number(gt=0, default=0.1, doc="success: |joint-velocity error| (rad/s)"),
     "settle_band": number(gt=0, default=0.02, doc="settling band on the angle error (rad)"),
     "tip_window": number(gt=0, le=1, default=0.2, doc="final fraction for tip vibration"),
-    "tip_deflection_tol": number(gt=0, default=0.005, doc="success, flexible models: final "
-                                 "|tip deflection w(L)| of every flexible link (m)"),
-    "tip_rate_tol": number(gt=0, default=0.05, doc="success, flexible models: final "
-                           "|dw(L)/dt| (m/s)"),
+    "tip_deflection_tol": number(
+        gt=0,
+        default=0.005,
+        doc="success, flexible models: final |tip deflection w(L)| of every flexible link (m)",
+    ),
+    "tip_rate_tol": number(
+        gt=0, default=0.05, doc="success, flexible models: final |dw(L)/dt| (m/s)"
+    ),
 }
 OUTPUT_FIELDS = {
     "path": string(doc="results file (.npz); the metrics table goes next to it (.parquet)"),
