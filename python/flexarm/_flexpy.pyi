@@ -38,6 +38,8 @@ __all__ = [
     "recorded_bytes",
     "split_output",
     "output_labels",
+    "deformed_shapes",
+    "build_info",
 ]
 
 __version__: str
