@@ -171,7 +171,7 @@ def _build_state_feedback(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, 
         q = _as_square(cfg["lqr"]["Q"], nx, join(ctx.key, "lqr.Q"))
         r = _as_square(cfg["lqr"]["R"], nu, join(ctx.key, "lqr.R"))
         try:
-            k = fa.lqr(model, x_eq, q, r)
+            k = _lqr_gain(model, x_eq, q, r)
         except Exception as exc:  # python-control raises several kinds
             raise SpecError(join(ctx.key, "lqr"), f"LQR design failed: {exc}") from exc
         resolved["lqr"] = {"Q": q.tolist(), "R": r.tolist(), "equilibrium": x_eq.tolist()}
@@ -195,6 +195,29 @@ def _build_state_feedback(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, 
         wrap_angles=cfg["wrap_angles"],
     )  # fmt: skip
     return ctrl, resolved
+
+
+def _lqr_gain(model: fa.Model, x_eq: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """`fa.lqr(model, x_eq, q, r)` without importing python-control (a second or more of
+    start-up: it loads scipy.signal, scipy.stats and matplotlib) when python-control would
+    compute it with scipy anyway (no slycot installed): its own steps, `X =
+    scipy.linalg.solve_continuous_are(A, B, Q, R)`, `K = solve(R, B^T X)`, so the gain is the
+    same bit for bit (`tests/cli/test_examples.py` compares it with `fa.lqr`). Otherwise, or
+    for weights python-control would refuse (not symmetric), `fa.lqr` itself."""
+    import importlib.util
+
+    symmetric = np.array_equal(q, q.T) and np.array_equal(r, r.T)
+    if importlib.util.find_spec("slycot") is not None or not symmetric:
+        return fa.lqr(model, x_eq, q, r)
+    from scipy.linalg import solve_continuous_are
+
+    a, b = model.linearization(model.check_state(x_eq, "x_eq"), None)
+    a = np.array(a, ndmin=2, dtype=float)
+    b = np.array(b, ndmin=2, dtype=float)
+    q = np.array(q, ndmin=2, dtype=float)
+    r = np.array(r, ndmin=2, dtype=float)
+    x = solve_continuous_are(a, b, q, r)
+    return np.asarray(np.linalg.solve(r, b.T @ x), dtype=np.float64)
 
 
 def _joint_reference(ctx: BuildContext, joints: list[int]) -> tuple[Any, dict[str, Any]]:

@@ -145,10 +145,8 @@ def versions() -> dict[str, str]:
     out = {"flexarm": fa.__version__, "numpy": np.__version__,
            "control": metadata.version("control"), "python": platform.python_version()}  # fmt: skip
     try:
-        import pyarrow
-
-        out["pyarrow"] = pyarrow.__version__
-    except ImportError:  # pragma: no cover
+        out["pyarrow"] = metadata.version("pyarrow")
+    except metadata.PackageNotFoundError:  # pragma: no cover
         pass
     return out
 
