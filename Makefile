@@ -22,9 +22,9 @@ CPU_FLAGS := $(if $(PORTABLE),,-C target-cpu=native)
 
 # maturin develop rebuilds incrementally (cargo's cache), so repeated runs are quick; the first
 # build compiles the Rust engine and its dependencies, which takes a few minutes: one line says
-# so, as `-q` keeps pip's and cargo's output for errors only.
+# so, as `-q` and PIP_QUIET keep maturin's, pip's and cargo's output for errors only.
 BUILD_NOTE = @echo "flexarm: compiling the Rust engine (release; the first build takes 3-10 minutes, later ones seconds)..."
-MATURIN = RUSTFLAGS="$$RUSTFLAGS $(CPU_FLAGS)" VIRTUAL_ENV=$(abspath $(VENV)) \
+MATURIN = PIP_QUIET=1 RUSTFLAGS="$$RUSTFLAGS $(CPU_FLAGS)" VIRTUAL_ENV=$(abspath $(VENV)) \
 	$(BIN)/maturin develop --release -q
 
 setup: $(BIN)/python
