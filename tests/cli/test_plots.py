@@ -158,3 +158,37 @@ def test_deformed_shapes_batch_matches_the_model():
         fa._flexpy.deformed_shapes(acro.native, np.zeros((3, 4)), 4)
     with pytest.raises(ValueError, match="points_per_link = 1"):
         fa._flexpy.deformed_shapes(acro.native, q, 1)
+
+
+def test_tracking_overview_draws_reference_every_input_and_tip_deflection(tmp_path, monkeypatch):
+    """The overview of a tracking task (the two-link flexible chain following a quintic)
+    draws each joint with the reference it tracked (the spec's quintic, evaluated at the
+    record times), every input (both torques), and the tip deflection of both flexible links
+    (`w(L) = phi(L) . delta` from the stored modal coordinates); a batch also gets its
+    distributions row, a single rollout does not."""
+    run = fa.run_spec(EXAMPLES / "two_link_flexible.toml")
+    path = run.save(tmp_path / "chain.npz")
+    arrays, meta = load_npz(path)
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, p, dpi=100: figures.append(fig) or p)
+    plots.overview(arrays, meta, tmp_path / "o.png")
+    axes = np.array(figures[0].axes[: 3 * 3]).reshape(3, 3)
+    ref = fa.references.quintic([0.0, 0.0], [1.0, -0.8], 1.5)
+    for j in (0, 1):
+        lines = {ln.get_label(): ln for ln in axes[0, j].lines}
+        assert "reference" in lines
+        expect = ref.eval(arrays["t"])[0][:, j]
+        np.testing.assert_allclose(lines["reference"].get_ydata(), expect, rtol=0, atol=1e-12)
+    labels = [ln.get_label() for ln in axes[0, 2].lines]
+    n_drawn = len(np.unique(np.linspace(0, arrays["x"].shape[0] - 1, 16).round()))
+    assert len(axes[0, 2].lines) == 2 * n_drawn and {"input 1", "input 2"} <= set(labels)
+    model = plots.model_of(meta, arrays, 0)
+    info = model.modal_info()
+    w1 = arrays["x"][0, :, 2:4] @ np.asarray(info[0]["tip_deflection"])
+    np.testing.assert_allclose(axes[1, 1].lines[0].get_ydata(), 1e3 * w1, rtol=1e-12)
+    # One rollout: no histograms, no success map.
+    single = {k: (v[:1] if v.ndim and v.shape[0] == arrays["x"].shape[0] else v)
+              for k, v in arrays.items()}  # fmt: skip
+    single["t"], single["target"] = arrays["t"], arrays["target"]
+    plots.overview(single, dict(meta, n_rollouts=1), tmp_path / "one.png")
+    assert len(figures[1].axes) == 6

@@ -284,14 +284,16 @@ def summarize(metrics: Mapping[str, np.ndarray]) -> list[dict[str, Any]]:
 
 
 def format_summary(rows: list[dict[str, Any]], n: int) -> str:
-    """The summary as an aligned text table."""
-    head = f"{'metric':<16} {'unit':<10} {'n':>6} {'mean':>11} {'p5':>11} {'p50':>11} {'p95':>11}"
+    """The summary as an aligned text table (columns as wide as their longest entry)."""
+    shown = [r for r in rows if r["metric"] != "success"]
+    wm = max([len("metric"), *(len(r["metric"]) for r in shown)])
+    wu = max([len("unit"), *(len(r["unit"]) for r in shown)])
+    head = (f"{'metric':<{wm}} {'unit':<{wu}} {'n':>6} {'mean':>11} {'p5':>11} {'p50':>11} "
+            f"{'p95':>11}")  # fmt: skip
     lines = [head, "-" * len(head)]
-    for r in rows:
-        if r["metric"] == "success":
-            continue
+    for r in shown:
         cells = " ".join(f"{r[k]:>11.4g}" for k in ("mean", "p5", "p50", "p95"))
-        lines.append(f"{r['metric']:<16} {r['unit']:<10} {r['n']:>6} {cells}")
+        lines.append(f"{r['metric']:<{wm}} {r['unit']:<{wu}} {r['n']:>6} {cells}")
     for r in rows:
         if r["metric"] == "success":
             rate = r["mean"]

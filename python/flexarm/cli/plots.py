@@ -67,9 +67,10 @@ def tip_trajectory(metadata: Mapping[str, Any], arrays: Mapping[str, np.ndarray]
     return arm_points(model_of(metadata, arrays, i), arrays["x"][i])[:, -1]
 
 
-def tip_deflections(model: Any, x: np.ndarray) -> list[tuple[int, np.ndarray]]:
-    """Per flexible link `i`: `(i, w_i(L) (T,))`, its tip deflection off the undeformed link
-    (m), `w(L) = sum_j phi_j(L) delta_j` from its modal coordinates in `x (T, nx)`."""
+def tip_deflections(model: Any, x: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """Per flexible link `i`: `(i, w_i(L) (T,), dw_i(L)/dt (T,))`, its tip deflection off the
+    undeformed link (m) and its rate (m/s), `w(L) = sum_j phi_j(L) delta_j` from its modal
+    coordinates in `x (T, nx)`."""
     try:
         info = model.modal_info()
     except ValueError:
@@ -79,7 +80,9 @@ def tip_deflections(model: Any, x: np.ndarray) -> list[tuple[int, np.ndarray]]:
     for i, link in enumerate(info):
         n = int(link["n_modes"])
         if n:
-            out.append((i, x[:, offset : offset + n] @ np.asarray(link["tip_deflection"])))
+            phi = np.asarray(link["tip_deflection"])
+            rates = x[:, model.nq + offset : model.nq + offset + n]
+            out.append((i, x[:, offset : offset + n] @ phi, rates @ phi))
         offset += n
     return out
 
@@ -195,7 +198,7 @@ def overview(arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any], path
     if flexible:
         styles = ["-", "--", ":", "-."]
         for c, i in zip(colors, picked, strict=True):
-            for k, (link, w) in enumerate(deflections[int(i)]):
+            for k, (link, w, _) in enumerate(deflections[int(i)]):
                 ax_defl.plot(t, 1e3 * w, styles[k % 4], color=c, lw=0.8,
                              label=f"link {link + 1}" if i == picked[0] else None)  # fmt: skip
         ax_defl.set(xlabel="t (s)", ylabel="tip deflection w(L) (mm)",
@@ -232,6 +235,12 @@ def overview(arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any], path
                title=f"phase portrait, joint {j + 1}")  # fmt: skip
     if nj == 1 and not flexible:
         axes[1, 1].set_axis_off()
+    elif nj == 1:
+        for c, i in zip(colors, picked, strict=True):
+            _, w, wd = deflections[int(i)][0]
+            axes[1, 1].plot(1e3 * w, 1e3 * wd, color=c, lw=0.8)
+        axes[1, 1].set(xlabel="tip deflection w(L) (mm)", ylabel="dw(L)/dt (mm/s)",
+                       title="phase portrait, tip deflection")  # fmt: skip
 
     ax = axes[1, 2]
     for c, i in zip(colors, picked, strict=True):
