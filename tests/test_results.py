@@ -326,3 +326,12 @@ def test_cli_tools_refuse_bad_files_in_one_line(tmp_path):
             lines = proc.stderr.strip().splitlines()
             assert len(lines) == 1 and lines[0].startswith(f"flexarm: error: {path}"), lines
     assert not (tmp_path / "p.png").exists() and not (tmp_path / "a.gif").exists()
+
+
+def test_controller_repr_gives_kind_and_parameters():
+    k = np.array([[-1.5, -2.0, -0.5, -0.25]])
+    text = repr(fa.controllers.StateFeedback(k, x_ref=np.zeros(4), u_max=[5.0]))
+    assert text.startswith("StateFeedback [state_feedback](K=[[-1.5")
+    assert "u_max=[5.0]" in text and "object at" not in text
+    inner = repr(fa.controllers.Saturated(fa.controllers.ZeroInput(), 3.0))
+    assert inner == "Saturated [saturated](inner=ZeroInput [zero_input](), u_max=3.0, u_min=None)"

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
+import numpy as np
+
 from .. import _flexpy
 from ..models import Model
 
@@ -18,6 +20,14 @@ class Controller:
     def check_period(self, period: float) -> None:
         """Checks that the controller can run with control period `period` (s, `control_every
         * dt` of the rollout); `ValueError` if not. Most laws work at any period."""
+
+    def __repr__(self) -> str:
+        """The class, its registry kind and its parameters (small arrays in full, large ones
+        by shape): `StateFeedback [state_feedback](K=[[-1603.6, ...]], ...)`."""
+        kind = getattr(self, "kind", None)
+        head = type(self).__name__ + (f" [{kind}]" if isinstance(kind, str) else "")
+        parts = [f"{k}={_short(v)}" for k, v in vars(self).items() if not k.startswith("_")]
+        return f"{head}({', '.join(parts)})"
 
 
 class NativeController(Controller):
@@ -55,3 +65,13 @@ def native_inner(ctrl: Controller, model: Model, message: str) -> _flexpy.Contro
 
 
 __all__ = ["Controller", "NativeController", "native_inner"]
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        if value.size <= 12:
+            return np.array2string(value, precision=5, separator=", ").replace("\n", "")
+        return f"array{value.shape}"
+    if callable(value) and not isinstance(value, Controller):
+        return getattr(value, "__name__", type(value).__name__)
+    return repr(value)
