@@ -118,7 +118,9 @@ def test_sweeps_product_and_zip():
 
 
 def test_registries_list_accepted_keys():
-    assert set(sp.MODELS) == {"acrobot", "pendubot", "two_link", "flexible_link", "planar_chain"}
+    assert set(sp.MODELS) == {"acrobot", "pendubot", "two_link", "flexible_link", "planar_chain",
+                              "flexible_joint_arm"}  # fmt: skip
+    assert "centrifugal_stiffening" in sp.MODELS["flexible_link"].params
     assert {"zero", "open_loop", "state_feedback", "joint_pd", "computed_torque",
             "joint_pd_strain", "swing_up", "collocated_pfl"} <= set(sp.CONTROLLERS)  # fmt: skip
     assert (
@@ -216,3 +218,46 @@ def test_scalar_torque_limit_on_a_two_input_arm():
     x0[:, 2:] = 20.0  # fast: the limit binds on both inputs
     res = fa.rollout(r.model, r.controller, x0, dt=0.002, steps=5)
     assert np.abs(res.u).max() == 50.0 and (np.abs(res.u[:, 0]) == 50.0).all()
+
+
+def test_flexible_joint_arm_spec_builds_the_library_model():
+    """`kind = "flexible_joint_arm"` with rigid `[[model.links]]` and `[[model.joints]]`
+    (keys from the Rust schema) builds `fa.FlexibleJointArm.single_link`'s model bit for bit,
+    rebuilds from its resolved parameters, and refuses a flexible link and unknown keys."""
+    text = """
+[model]
+kind = "flexible_joint_arm"
+[[model.links]]
+kind = "rigid"
+mass = 1.0
+length = 0.5
+[[model.joints]]
+motor_inertia = 0.02
+stiffness = 50.0
+damping = 0.1
+[reference]
+state = [0.0, 0.0, 0.0, 0.0]
+[controller]
+kind = "zero"
+[simulation]
+dt = 0.01
+steps = 10
+[initial]
+kind = "list"
+states = [[0.2, 0.1, 0.0, 0.0]]
+"""
+    r = load(text)
+    lib = fa.FlexibleJointArm.single_link(1.0, 0.5, 0.02, 50.0, damping=0.1)
+    x = np.array([0.3, -0.2, 0.5, 0.1])
+    assert np.array_equal(r.model.forward_dynamics(x), lib.forward_dynamics(x))
+    entry = sp.MODELS["flexible_joint_arm"]
+    again = entry.build(**r.metadata["model"]["params"])
+    assert np.array_equal(again.forward_dynamics(x), lib.forward_dynamics(x))
+    with pytest.raises(sp.SpecError, match=r"model.links\[0\].kind"):
+        load(
+            text.replace(
+                'kind = "rigid"', 'kind = "flexible"\nlinear_density = 1.0\nflexural_rigidity = 1.0'
+            ).replace("mass = 1.0\n", "")
+        )
+    with pytest.raises(sp.SpecError, match=r"model.joints\[0\].stiffnes.*did you mean"):
+        load(text.replace("stiffness = 50.0", "stiffnes = 50.0"))
