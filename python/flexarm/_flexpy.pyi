@@ -39,6 +39,8 @@ __all__ = [
     "recorded_bytes",
     "split_output",
     "output_labels",
+    "deformed_shapes",
+    "build_info",
 ]
 
 __version__: str
@@ -277,6 +279,14 @@ def check_controller_params(kind: str, params: dict[str, Any]) -> None:
 def controller_schema(kind: str) -> dict[str, Any]:
     """`{"name", "doc", "needs_model", "params": [{"name", "unit", "doc", "type", "required",
     "default", "choices", "bound"}]}`."""
+
+def deformed_shapes(model: Model, q: npt.ArrayLike, points_per_link: int) -> _F64:
+    """`(M, n_links, k, 2)` points (m) of every link for `q (M, nq)`, `k = points_per_link`
+    per link from joint to tip (two-link arms: straight links)."""
+
+def build_info() -> dict[str, Any]:
+    """How the module was compiled: `arch`, `cpu_features` (SIMD features compiled in, e.g.
+    `["sse4.2", "avx", "avx2", "fma"]` for `-C target-cpu=native` on a recent x86-64), `debug`."""
 
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
 def rollout(
