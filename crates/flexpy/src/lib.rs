@@ -14,8 +14,8 @@ mod errors;
 mod model;
 mod registry;
 mod rollout;
-mod simulator;
 mod shapes;
+mod simulator;
 mod spec;
 
 use pyo3::prelude::*;
