@@ -36,6 +36,7 @@ __all__ = [
     "swing_up_target_energy",
     "rollout",
     "recorded_bytes",
+    "rollout_settings",
     "split_output",
     "output_labels",
 ]
@@ -225,10 +226,27 @@ def rollout(
     threads: int | None = None,
     progress: Callable[[int, int], Any] | None = None,
     outputs: Sequence[str] = ...,
+    memory_limit: int | None = None,
 ) -> dict[str, Any]:
     """Returns `x (N, T, nx)`, `u (N, T, nu)`, `x_final (N, nx)`, `status (N,) uint8`,
     `fail_step (N,) int64`, `y (N, T, ny)` (the recorded `outputs`) and `output_names`
     (`ny` labels)."""
+
+def rollout_settings(
+    *,
+    dt: object,
+    steps: object,
+    control_every: object,
+    record_every: object,
+    integrator: object,
+    rtol: object,
+    atol: object,
+    state_bound: object,
+    threads: object,
+) -> tuple[float, int, int, int, str, float, float, float, int | None]:
+    """Checks rollout settings (errors name the argument and value) and returns them
+    normalised: `(dt, steps, control_every, record_every, integrator, rtol, atol, state_bound,
+    threads)`."""
 
 def recorded_bytes(
     n: int, steps: int, record_every: int, nx: int, nu: int, ny: int = 0

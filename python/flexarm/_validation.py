@@ -10,9 +10,24 @@ import numpy as np
 
 def as_float_array(value: object, name: str, ndim: int | None = None) -> np.ndarray:
     """`value` as a C-contiguous float64 array (a scalar becomes shape `(1,)`, as with
-    `np.ascontiguousarray`); `TypeError` if it is not numeric."""
+    `np.ascontiguousarray`); `TypeError` naming `name` if it is not real numbers: `None`
+    (numpy would make it NaN) and complex values (numpy would keep only the real part) are
+    refused, not converted."""
+    if value is None:
+        raise TypeError(f"{name} must be an array of real numbers, got None")
     try:
-        arr = np.ascontiguousarray(value, dtype=np.float64)
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__}") from exc
+    if raw.dtype.kind == "c":
+        raise TypeError(
+            f"{name} must be an array of real numbers, got complex values (dtype {raw.dtype}); "
+            "pass the real part explicitly"
+        )
+    if raw.dtype.kind == "O" and any(v is None or isinstance(v, complex) for v in raw.flat):
+        raise TypeError(f"{name} must be an array of real numbers, got None or complex entries")
+    try:
+        arr = np.ascontiguousarray(raw, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__}") from exc
     if ndim is not None and arr.ndim != ndim:

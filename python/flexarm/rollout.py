@@ -23,20 +23,32 @@ bit for bit; labels as `Model.output_names` gives them (`tip_x`, `tip_y`, `tip_a
 A rollout that fails (non-finite values, a state beyond `state_bound`, a mass matrix that
 lost definiteness, an adaptive-step failure) stops with its `status` set and the step index in
 `fail_step`; its remaining records are NaN, `x_final` is its last good state, and the batch
-carries on. Results are bit-identical for any `threads`.
+carries on. Results are bit-identical for any `threads`. An overflow inside an integrator stage
+is `non_finite` (a blow-up); `model_error` means a model state that is truly invalid.
+
+A callable controller `fn(t, x (N, nx))` returns `(N, nu)` inputs, or `(nu,)` (the same inputs
+for every rollout); with `nu = 1` also `(N,)`. Any other shape (a transposed `(nu, N)` array),
+`None`, complex or non-numeric output is an error naming the callable.
+
+Memory: the recorded arrays (`N * T * (nx + nu + ny)` float64) are checked against the memory
+the process may still take (the smallest of free memory, `RLIMIT_AS`/`RLIMIT_DATA` and the
+cgroup limit, `available_memory()`) before the run, and allocated fallibly: too large a batch
+is a `MemoryError` naming the sizes. Ctrl-C stops a batch within one integration step of each
+running rollout (a few milliseconds) and raises `KeyboardInterrupt`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
+from pathlib import Path
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from . import _flexpy
-from ._validation import as_float_array, positive_float, positive_int, require_finite
+from ._validation import as_float_array
 from .controllers import Controller
 from .models import Model, native_models
 
@@ -81,11 +93,74 @@ class RolloutResult:
         return {str(k): int(v) for k, v in zip(names, counts, strict=True)}
 
 
-def _available_memory() -> int | None:
+def _read_int(path: str) -> int | None:
     try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
+        text = Path(path).read_text().split()[0]
+    except (OSError, IndexError):
         return None
+    return int(text) if text.isdigit() else None  # cgroup "max" means no limit
+
+
+def _cgroup_headroom() -> int | None:
+    """Bytes the process's cgroup (v2, or v1 memory controller) may still use."""
+    try:
+        lines = Path("/proc/self/cgroup").read_text().splitlines()
+    except OSError:
+        return None
+    best: int | None = None
+    for line in lines:
+        _, controllers, path = line.split(":", 2)
+        if controllers == "":  # v2 unified hierarchy
+            base = "/sys/fs/cgroup" + path.rstrip("/")
+            files = ("memory.max", "memory.current")
+        elif "memory" in controllers.split(","):
+            base = "/sys/fs/cgroup/memory" + path.rstrip("/")
+            files = ("memory.limit_in_bytes", "memory.usage_in_bytes")
+        else:
+            continue
+        # The limit of any ancestor applies too: walk up to the root.
+        while True:
+            limit, used = _read_int(f"{base}/{files[0]}"), _read_int(f"{base}/{files[1]}")
+            if limit is not None and limit < 2**60:
+                room = max(limit - (used or 0), 0)
+                best = room if best is None else min(best, room)
+            if base.count("/") <= 3:
+                break
+            base = base.rsplit("/", 1)[0]
+    return best
+
+
+def available_memory() -> int | None:
+    """Bytes a new allocation may take: the smallest of the free physical memory
+    (`MemAvailable`), the headroom under the address-space and data limits (`RLIMIT_AS`,
+    `RLIMIT_DATA`, minus what the process maps now) and under its cgroup's memory limit. `None`
+    if none of them can be read (not Linux)."""
+    bounds: list[int] = []
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                bounds.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError):
+        try:
+            bounds.append(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (ValueError, OSError, AttributeError):
+            pass
+    try:
+        import resource
+
+        page = os.sysconf("SC_PAGE_SIZE")
+        statm = Path("/proc/self/statm").read_text().split()
+        mapped, data = int(statm[0]) * page, int(statm[5]) * page
+        for which, used in ((resource.RLIMIT_AS, mapped), (resource.RLIMIT_DATA, data)):
+            soft = resource.getrlimit(which)[0]
+            if soft != resource.RLIM_INFINITY:
+                bounds.append(max(soft - used, 0))
+    except (ImportError, OSError, ValueError, IndexError, AttributeError):
+        pass
+    cgroup = _cgroup_headroom()
+    if cgroup is not None:
+        bounds.append(cgroup)
+    return min(bounds) if bounds else None
 
 
 def rollout(
@@ -112,43 +187,19 @@ def rollout(
     names of the outputs recorded into `y`."""
     natives = native_models(model)
     first = model if isinstance(model, Model) else model[0]
-    dt = positive_float(dt, "dt")
-    steps = positive_int(steps, "steps")
-    record_every = positive_int(record_every, "record_every", minimum=0)
-    control_every = positive_int(control_every, "control_every")
-    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
-        raise ValueError(f"integrator = {integrator!r} is unknown: expected one of {INTEGRATORS}")
-    rtol = positive_float(rtol, "rtol")
-    atol = positive_float(atol, "atol")
-    state_bound = positive_float(state_bound, "state_bound")
-    if threads is not None:
-        threads = positive_int(threads, "threads")
-
+    # The settings are checked once, in Rust; Python only normalises them.
+    (dt, steps, control_every, record_every, integrator, rtol, atol, state_bound,
+     threads) = _flexpy.rollout_settings(
+        dt=dt, steps=steps, control_every=control_every, record_every=record_every,
+        integrator=integrator, rtol=rtol, atol=atol, state_bound=state_bound, threads=threads,
+    )  # fmt: skip
     x0 = as_float_array(x0, "x0")
-    if x0.ndim == 1:
-        x0 = x0[None, :]
-    if x0.ndim != 2 or x0.shape[1] != first.nx or x0.shape[0] == 0:
-        raise ValueError(
-            f"x0 must have shape ({first.nx},) or (N >= 1, {first.nx}), got {x0.shape}"
-        )
-    require_finite(x0, "x0")
-    n = x0.shape[0]
+    n = x0.shape[0] if x0.ndim == 2 else 1
     if len(natives) not in (1, n):
         raise ValueError(f"got {len(natives)} models for {n} initial states: pass 1 or {n}")
-
     if isinstance(outputs, str):
         outputs = [outputs]
     outputs = list(outputs)
-    ny = len(_flexpy.output_labels(natives[0], outputs))
-    needed = _flexpy.recorded_bytes(n, steps, record_every, first.nx, first.nu, ny)
-    available = _available_memory()
-    if needed is None or (available is not None and needed > available):
-        size = "more than the address space" if needed is None else f"{needed / 2**30:.2f} GiB"
-        raise MemoryError(
-            f"the recorded trajectories need {size} but only "
-            f"{(available or 0) / 2**30:.2f} GiB is available: record fewer samples "
-            "(record_every=k), use record_every=0 for final states only, or split the batch"
-        )
 
     if isinstance(controller, Controller):
         controller.check_period(control_every * dt)
@@ -164,7 +215,7 @@ def rollout(
         natives, native_ctrl, x0,
         dt=dt, steps=steps, control_every=control_every, record_every=record_every,
         integrator=integrator, rtol=rtol, atol=atol, state_bound=state_bound,
-        threads=threads, progress=progress, outputs=outputs,
+        threads=threads, progress=progress, outputs=outputs, memory_limit=available_memory(),
     )  # fmt: skip
     t_count = out["x"].shape[1]
     return RolloutResult(
@@ -181,4 +232,4 @@ def rollout(
     )
 
 
-__all__ = ["INTEGRATORS", "STATUS_NAMES", "RolloutResult", "rollout"]
+__all__ = ["INTEGRATORS", "STATUS_NAMES", "RolloutResult", "available_memory", "rollout"]

@@ -75,6 +75,9 @@ pub enum ModelError {
     /// A controller or constraint needed an inertia block that is singular here
     /// (e.g. non-collocated partial feedback linearization where the coupling vanishes).
     SingularCoupling,
+    /// A state, input or intermediate quantity (e.g. inside an integrator stage) is no longer
+    /// finite: a numerical blow-up, not a property of the model.
+    NonFinite,
 }
 
 impl fmt::Display for ModelError {
@@ -88,6 +91,9 @@ impl fmt::Display for ModelError {
             }
             ModelError::SingularCoupling => {
                 write!(f, "inertial coupling is singular at this state")
+            }
+            ModelError::NonFinite => {
+                write!(f, "a state or an intermediate value is not finite (numerical blow-up)")
             }
         }
     }

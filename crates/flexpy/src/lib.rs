@@ -41,6 +41,7 @@ fn _flexpy(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(registry::controller_schema, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::rollout, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::recorded_bytes, m)?)?;
+    m.add_function(wrap_pyfunction!(rollout::rollout_settings, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::split_output, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::output_labels, m)?)?;
     Ok(())

@@ -3,11 +3,12 @@
 //! Inputs are copied into Rust vectors (small: `x0` is `(N, nx)`), outputs are allocated in
 //! Rust and handed to numpy without a copy (`PyArray::from_vec`). The batch runs with the
 //! interpreter released; the calling thread wakes every 20 ms to let Python check for signals
-//! (Ctrl-C cancels the batch within one control period of each running rollout, and raises
-//! `KeyboardInterrupt`) and to report progress.
+//! (Ctrl-C cancels the batch within one integration step of each running rollout, and raises
+//! `KeyboardInterrupt`) and to report progress. The recorded arrays are allocated fallibly: a
+//! refused allocation is a `MemoryError` naming the sizes, never an abort.
 
 use crate::controller::Controller;
-use crate::convert::flat_f64;
+use crate::convert::{count_arg, flat_f64, real_arg, shape_str};
 use crate::dispatch;
 use crate::errors::{guard, internal_error, panic_message, param_err};
 use crate::errors::{type_error, value_error};
@@ -20,6 +21,7 @@ use flexcore::rollout::{
 use flexcore::Mechanism;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
+use pyo3::exceptions::PyMemoryError;
 use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::RecvTimeoutError;
@@ -79,7 +81,7 @@ fn config(
 ) -> PyResult<RolloutConfig> {
     let kind = IntegratorKind::from_name(integrator, DopriOptions { rtol, atol, max_steps: 100_000 }).ok_or_else(|| {
         value_error(format!(
-            "integrator = {integrator:?} is unknown: expected 'euler', 'semi_implicit_euler', 'rk4', 'dopri5' or 'rosenbrock'"
+            "integrator = '{integrator}' is unknown: expected 'euler', 'semi_implicit_euler', 'rk4', 'dopri5' or 'rosenbrock'"
         ))
     })?;
     let cfg = RolloutConfig {
@@ -187,6 +189,71 @@ macro_rules! typed_models {
     };
 }
 
+/// A zeroed `Vec<f64>` of `len` values, or `MemoryError` naming `what` and the size when the
+/// allocation is refused (an address-space or cgroup limit): `vec![0.0; len]` would abort the
+/// process instead. Zeroed pages come from the allocator lazily (like `vec!`), so a large
+/// record costs nothing until written.
+fn zeroed(len: usize, what: &str) -> PyResult<Vec<f64>> {
+    let refused = || {
+        PyMemoryError::new_err(format!(
+            "{what} needs {:.2} GiB ({} bytes) and the allocation was refused: record fewer \
+             samples (record_every=k), use record_every=0 for final states only, or split the batch",
+            len as f64 * 8.0 / 2f64.powi(30),
+            len as u128 * 8
+        ))
+    };
+    if len == 0 {
+        return Ok(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<f64>(len).map_err(|_| refused())?;
+    // SAFETY: `layout` has a non-zero size (len > 0). A non-null result is a zeroed block of
+    // `len` f64 (all-zero bits are 0.0) from the global allocator with the layout `Vec<f64>`
+    // uses for capacity `len`, so `Vec` may own and free it.
+    unsafe {
+        let ptr = std::alloc::alloc_zeroed(layout) as *mut f64;
+        if ptr.is_null() {
+            return Err(refused());
+        }
+        Ok(Vec::from_raw_parts(ptr, len, len))
+    }
+}
+
+/// Refuses a batch whose recorded arrays (`N * T * (nx + nu + ny)` float64) exceed
+/// `memory_limit` bytes (what the caller found available), before anything is allocated.
+fn check_memory(
+    n: usize,
+    t: usize,
+    width: usize,
+    memory_limit: Option<usize>,
+) -> PyResult<()> {
+    let needed = n
+        .checked_mul(t)
+        .and_then(|v| v.checked_mul(width))
+        .and_then(|v| v.checked_mul(8));
+    let Some(limit) = memory_limit else {
+        return match needed {
+            Some(_) => Ok(()),
+            None => Err(PyMemoryError::new_err(format!(
+                "the recorded trajectories ({n} rollouts x {t} records x {width} values) need \
+                 more than the address space: record fewer samples (record_every=k), use \
+                 record_every=0 for final states only, or split the batch"
+            ))),
+        };
+    };
+    let size = match needed {
+        Some(b) if b <= limit => return Ok(()),
+        Some(b) => format!("{:.2} GiB ({b} bytes)", b as f64 / 2f64.powi(30)),
+        None => "more than the address space".to_string(),
+    };
+    Err(PyMemoryError::new_err(format!(
+        "the recorded trajectories ({n} rollouts x {t} records x {width} values) need {size} \
+         but only {:.2} GiB ({limit} bytes) is available (the smallest of free memory, the \
+         process's address-space and data limits and the cgroup limit): record fewer samples \
+         (record_every=k), use record_every=0 for final states only, or split the batch",
+        limit as f64 / 2f64.powi(30)
+    )))
+}
+
 #[allow(clippy::too_many_arguments)]
 fn run_native<M: Mechanism>(
     py: Python<'_>,
@@ -197,6 +264,7 @@ fn run_native<M: Mechanism>(
     names: &[String],
     threads: Option<usize>,
     progress_cb: Option<&Py<PyAny>>,
+    memory_limit: Option<usize>,
 ) -> PyResult<(Outputs, OutputSet)> {
     let recorded = OutputSet::new(names, models).map_err(param_err)?;
     let nx = models[0].nx();
@@ -204,16 +272,14 @@ fn run_native<M: Mechanism>(
     let ny = recorded.ny();
     let n = x0.len() / nx.max(1);
     let t = cfg.n_records();
-    let size = n.checked_mul(t).and_then(|v| v.checked_mul(nx + nu + ny));
-    if size.is_none() {
-        return Err(value_error("the requested batch is too large to address"));
-    }
+    check_memory(n, t, nx + nu + ny, memory_limit)?;
+    let dims = |w: usize| format!("({n}, {t}, {w})");
     let mut out = Outputs {
-        x: vec![0.0; n * t * nx],
-        u: vec![0.0; n * t * nu],
-        x_final: vec![0.0; n * nx],
+        x: zeroed(n * t * nx, &format!("the recorded states x {}", dims(nx)))?,
+        u: zeroed(n * t * nu, &format!("the recorded inputs u {}", dims(nu)))?,
+        x_final: zeroed(n * nx, "the final states")?,
         status: vec![RolloutStatus::OK; n],
-        y: vec![0.0; n * t * ny],
+        y: zeroed(n * t * ny, &format!("the recorded outputs y {}", dims(ny)))?,
     };
     let cancel = AtomicBool::new(false);
     let progress = AtomicUsize::new(0);
@@ -241,6 +307,41 @@ fn run_native<M: Mechanism>(
     Ok((out, recorded))
 }
 
+/// A callable's name for messages: its `__qualname__` (or its repr).
+fn callable_name(callback: &Bound<'_, PyAny>) -> String {
+    callback
+        .getattr("__qualname__")
+        .and_then(|q| q.extract::<String>())
+        .or_else(|_| callback.repr().map(|r| r.to_string()))
+        .unwrap_or_else(|_| "?".to_string())
+}
+
+/// The callback's output at time `t` as `(N, nu)` row-major inputs. Accepted: exactly
+/// `(N, nu)`; `(nu,)`, the same inputs for every rollout (broadcast); and, for `nu = 1`, `(N,)`.
+/// Anything else (a transposed `(nu, N)` array, `None`, complex or non-numeric values) is an
+/// error naming the callback.
+fn callback_inputs(
+    u_obj: &Bound<'_, PyAny>,
+    callback: &Bound<'_, PyAny>,
+    n: usize,
+    nu: usize,
+    t: f64,
+) -> PyResult<Vec<f64>> {
+    let name = || format!("the controller callable {}", callable_name(callback));
+    let (u, shape) = flat_f64(u_obj, &format!("{} at t = {t}: its output", name()))?;
+    if shape == [n, nu] || (nu == 1 && shape == [n]) {
+        return Ok(u);
+    }
+    if shape == [nu] {
+        return Ok(u.iter().copied().cycle().take(n * nu).collect());
+    }
+    Err(value_error(format!(
+        "{} returned shape {shape:?}; expected ({n}, {nu}) at t = {t} (or ({nu},), the same \
+         inputs for every rollout)",
+        name()
+    )))
+}
+
 #[allow(clippy::too_many_arguments)]
 fn run_lockstep<M: Mechanism>(
     py: Python<'_>,
@@ -252,10 +353,18 @@ fn run_lockstep<M: Mechanism>(
     names: &[String],
     threads: Option<usize>,
     progress_cb: Option<&Py<PyAny>>,
+    memory_limit: Option<usize>,
 ) -> PyResult<(Outputs, OutputSet)> {
     let recorded = OutputSet::new(names, models).map_err(param_err)?;
     let nx = models[0].nx();
-    let mut lock = Lockstep::new(models, nu, x0, *cfg).map_err(param_err)?;
+    let (n0, t_rec) = (x0.len() / nx.max(1), cfg.n_records());
+    check_memory(n0, t_rec, nx + nu + recorded.ny(), memory_limit)?;
+    let dims = |w: usize| format!("({n0}, {t_rec}, {w})");
+    let records = (
+        zeroed(n0 * t_rec * nx, &format!("the recorded states x {}", dims(nx)))?,
+        zeroed(n0 * t_rec * nu, &format!("the recorded inputs u {}", dims(nu)))?,
+    );
+    let mut lock = Lockstep::with_records(models, nu, x0, *cfg, records).map_err(param_err)?;
     let n = lock.n_rollouts();
     let pool = match threads {
         Some(t) => Some(thread_pool(t).map_err(param_err)?),
@@ -263,6 +372,8 @@ fn run_lockstep<M: Mechanism>(
     };
     let mut states = vec![0.0; n * nx];
     let total = cfg.n_control_steps();
+    let cancel = AtomicBool::new(false);
+    let no_progress = AtomicUsize::new(0);
     while let Some((k, t)) = lock.next_control() {
         if let Err(e) = py.check_signals() {
             lock.cancel();
@@ -271,17 +382,22 @@ fn run_lockstep<M: Mechanism>(
         lock.states_into(&mut states);
         let xs = PyArray1::from_slice(py, &states).reshape([n, nx])?;
         let u_obj = callback.call1((t, xs)).inspect_err(|_| lock.cancel())?;
-        let (u, shape) = flat_f64(&u_obj, "controller output")?;
-        if u.len() != n * nu || (shape.len() != 2 && !(shape.len() == 1 && nu == 1)) {
-            lock.cancel();
-            return Err(value_error(format!(
-                "the controller callable returned shape {shape:?}; expected ({n}, {nu}) at t = {t}"
-            )));
-        }
-        py.detach(|| match &pool {
-            Some(p) => p.install(|| lock.advance(&u)),
-            None => lock.advance(&u),
+        let u = callback_inputs(&u_obj, callback, n, nu, t).inspect_err(|_| lock.cancel())?;
+        // A long control period runs with the watcher of `run_released`, so Ctrl-C stops it
+        // within a step instead of at the next period.
+        let period = cfg.control_every.min(cfg.steps);
+        let work_size = n.saturating_mul(period).saturating_mul(nx);
+        let lock_ref = &mut lock;
+        let advanced = run_released(py, &cancel, &no_progress, 0, work_size, None, || {
+            match &pool {
+                Some(p) => p.install(|| lock_ref.advance_cancellable(&u, &cancel)),
+                None => lock_ref.advance_cancellable(&u, &cancel),
+            }
         });
+        if let Err(e) = advanced {
+            lock.cancel();
+            return Err(e);
+        }
         if let Some(cb) = progress_cb {
             if k % 10 == 0 {
                 cb.call1(py, (k + 1, total))?;
@@ -304,12 +420,132 @@ fn run_lockstep<M: Mechanism>(
     ))
 }
 
+/// Parses and checks the rollout settings (the one place they are validated; Python's
+/// `flexarm.rollout` calls [`rollout_settings`] and passes the result on).
+#[allow(clippy::too_many_arguments)]
+fn parse_settings(
+    dt: &Bound<'_, PyAny>,
+    steps: &Bound<'_, PyAny>,
+    control_every: &Bound<'_, PyAny>,
+    record_every: &Bound<'_, PyAny>,
+    integrator: &Bound<'_, PyAny>,
+    rtol: &Bound<'_, PyAny>,
+    atol: &Bound<'_, PyAny>,
+    state_bound: &Bound<'_, PyAny>,
+    threads: &Bound<'_, PyAny>,
+) -> PyResult<(RolloutConfig, String, f64, f64, Option<usize>)> {
+    let dt = real_arg(dt, "dt")?;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(value_error(format!(
+            "dt = {} is invalid: expected a finite number > 0 (s)",
+            py_float(dt)
+        )));
+    }
+    let steps = count_arg(steps, "steps", 1)?;
+    let control_every = count_arg(control_every, "control_every", 1)?;
+    let record_every = count_arg(record_every, "record_every", 0)?;
+    let integrator: String = integrator.extract().map_err(|_| {
+        type_error(format!(
+            "integrator must be a string, got {}",
+            integrator
+                .get_type()
+                .name()
+                .map_or_else(|_| "?".to_string(), |n| n.to_string())
+        ))
+    })?;
+    let (rtol, atol) = (real_arg(rtol, "rtol")?, real_arg(atol, "atol")?);
+    for (name, v) in [("rtol", rtol), ("atol", atol)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(value_error(format!(
+                "{name} = {} is invalid: expected a finite number > 0",
+                py_float(v)
+            )));
+        }
+    }
+    let state_bound = real_arg(state_bound, "state_bound")?;
+    if !(state_bound > 0.0) {
+        return Err(value_error(format!(
+            "state_bound = {} is invalid: expected a number > 0",
+            py_float(state_bound)
+        )));
+    }
+    let threads = if threads.is_none() {
+        None
+    } else {
+        Some(count_arg(threads, "threads", 1)?)
+    };
+    let cfg = config(
+        dt,
+        steps,
+        control_every,
+        record_every,
+        &integrator,
+        rtol,
+        atol,
+        state_bound,
+    )?;
+    Ok((cfg, integrator, rtol, atol, threads))
+}
+
+/// `v` as Python's `repr` shows it for the common cases (`0.0`, `-0.001`, `nan`, `inf`), so
+/// messages read the same as the value the user typed.
+fn py_float(v: f64) -> String {
+    if v.is_nan() {
+        "nan".to_string()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// Checks rollout settings and returns them normalised: `(dt, steps, control_every,
+/// record_every, integrator, rtol, atol, state_bound, threads)`. Errors name the argument and
+/// the value (`steps = 10**30` is a `ValueError`, not an `OverflowError`).
+#[pyfunction]
+#[pyo3(signature = (*, dt, steps, control_every, record_every, integrator, rtol, atol, state_bound, threads))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub fn rollout_settings(
+    dt: &Bound<'_, PyAny>,
+    steps: &Bound<'_, PyAny>,
+    control_every: &Bound<'_, PyAny>,
+    record_every: &Bound<'_, PyAny>,
+    integrator: &Bound<'_, PyAny>,
+    rtol: &Bound<'_, PyAny>,
+    atol: &Bound<'_, PyAny>,
+    state_bound: &Bound<'_, PyAny>,
+    threads: &Bound<'_, PyAny>,
+) -> PyResult<(f64, usize, usize, usize, String, f64, f64, f64, Option<usize>)> {
+    let (cfg, integrator, rtol, atol, threads) = parse_settings(
+        dt,
+        steps,
+        control_every,
+        record_every,
+        integrator,
+        rtol,
+        atol,
+        state_bound,
+        threads,
+    )?;
+    Ok((
+        cfg.dt,
+        cfg.steps,
+        cfg.control_every,
+        cfg.record_every,
+        integrator,
+        rtol,
+        atol,
+        cfg.state_bound,
+        threads,
+    ))
+}
+
 /// Runs a batch. `controller` is a native `Controller` or a callable `(t, x (N, nx)) -> (N, nu)`.
 /// Returns a dict with `x (N, T, nx)`, `u (N, T, nu)`, `x_final (N, nx)`, `status (N,) uint8`,
 /// `fail_step (N,) int64` (-1 for ok), `y (N, T, ny)` (the recorded `outputs`) and
 /// `output_names` (`ny` labels).
 #[pyfunction]
-#[pyo3(signature = (models, controller, x0, *, dt, steps, control_every=1, record_every=1, integrator="rk4", rtol=1e-8, atol=1e-10, state_bound=1e6, threads=None, progress=None, outputs=Vec::new()))]
+#[pyo3(signature = (models, controller, x0, *, dt, steps, control_every=1, record_every=1, integrator="rk4", rtol=1e-8, atol=1e-10, state_bound=1e6, threads=None, progress=None, outputs=Vec::new(), memory_limit=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn rollout<'py>(
     py: Python<'py>,
@@ -327,6 +563,7 @@ pub fn rollout<'py>(
     threads: Option<usize>,
     progress: Option<Py<PyAny>>,
     outputs: Vec<String>,
+    memory_limit: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if models.is_empty() {
         return Err(value_error("models: at least one model is needed"));
@@ -349,12 +586,25 @@ pub fn rollout<'py>(
     let models: Vec<Arc<AnyModel>> = models.iter().map(|m| m.inner.clone()).collect();
     let nx = 2 * models[0].nq();
     let (x0, shape) = flat_f64(x0, "x0")?;
-    if shape.len() != 2 || shape[1] != nx || shape[0] == 0 {
+    // `(nx,)` is one rollout.
+    let n = match shape.as_slice() {
+        [m] if *m == nx => 1,
+        [n, m] if *m == nx && *n > 0 => *n,
+        _ => {
+            return Err(value_error(format!(
+                "x0 must have shape ({nx},) or (N >= 1, {nx}), got {}",
+                shape_str(&shape)
+            )))
+        }
+    };
+    if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
         return Err(value_error(format!(
-            "x0 must have shape (N >= 1, nx = {nx}), got {shape:?}"
+            "x0[{}, {}] = {} is not finite",
+            i / nx,
+            i % nx,
+            py_float(x0[i])
         )));
     }
-    let n = shape[0];
     let native: Option<PyRef<'py, Controller>> = controller.extract().ok();
     let nu = match &native {
         Some(c) => c.inner.nu(),
@@ -380,8 +630,10 @@ pub fn rollout<'py>(
         ($variant:ident) => {{
             let ms = typed_models!(models, $variant)?;
             match &native {
-                Some(c) => run_native(py, &ms, c, &x0, &cfg, &outputs, threads, prog),
-                None => run_lockstep(py, &ms, controller, nu, &x0, &cfg, &outputs, threads, prog),
+                Some(c) => run_native(py, &ms, c, &x0, &cfg, &outputs, threads, prog, memory_limit),
+                None => run_lockstep(
+                    py, &ms, controller, nu, &x0, &cfg, &outputs, threads, prog, memory_limit,
+                ),
             }
         }};
     }

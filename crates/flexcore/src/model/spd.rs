@@ -34,16 +34,24 @@ pub fn require_spd_at_rest<M: Mechanism>(model: &M, hint: &str) -> Result<(), Pa
 /// Solves `mass x = rhs` in place by Cholesky ([`crate::linalg`]), reusing `mass`'s buffer.
 ///
 /// `mass` `(nq, nq)` is overwritten by its factor (contents unspecified afterwards, shape
-/// kept); `rhs` `(nq,)` by the solution. No heap allocation. A mass matrix that is not positive
-/// definite, or a solution that is not finite, is `MassMatrixNotPositiveDefinite`.
+/// kept); `rhs` `(nq,)` by the solution. No heap allocation.
+///
+/// Errors: a mass matrix or right-hand side with a non-finite entry (the state it was built
+/// from overflowed, e.g. inside an integrator stage) is [`ModelError::NonFinite`]; a finite
+/// mass matrix that is not positive definite is `MassMatrixNotPositiveDefinite` (a truly
+/// invalid model state); a non-finite solution of finite data (a factor so close to singular
+/// that the solve overflows) is `NonFinite` too.
 pub fn solve_spd_in_place<T: Real>(mass: &mut DMatrix<T>, rhs: &mut [T]) -> Result<(), ModelError> {
     debug_assert_eq!(rhs.len(), mass.nrows());
+    if !(mass.iter().all(|v| v.is_finite()) && rhs.iter().all(|v| v.is_finite())) {
+        return Err(ModelError::NonFinite);
+    }
     cholesky_in_place(mass).map_err(|_| ModelError::MassMatrixNotPositiveDefinite)?;
     cholesky_solve(mass, rhs);
     if rhs.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(ModelError::MassMatrixNotPositiveDefinite)
+        Err(ModelError::NonFinite)
     }
 }
 
@@ -70,5 +78,17 @@ mod tests {
             Err(ModelError::MassMatrixNotPositiveDefinite)
         );
         assert_eq!(m.shape(), (2, 2));
+    }
+
+    #[test]
+    fn non_finite_data_is_a_blow_up_not_an_indefinite_matrix() {
+        // An overflowed state gives an infinite or NaN mass matrix or force: that is a
+        // numerical blow-up (status non_finite), not a mass matrix that lost definiteness.
+        let mut m = DMatrix::from_row_slice(2, 2, &[f64::INFINITY, 1.0, 1.0, 3.0]);
+        let mut b = [1.0_f64, 2.0];
+        assert_eq!(solve_spd_in_place(&mut m, &mut b), Err(ModelError::NonFinite));
+        let mut m = DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 3.0]);
+        let mut b = [f64::NAN, 2.0];
+        assert_eq!(solve_spd_in_place(&mut m, &mut b), Err(ModelError::NonFinite));
     }
 }

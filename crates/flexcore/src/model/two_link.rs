@@ -333,7 +333,11 @@ impl Mechanism for TwoLinkArm {
         };
         let (r1, r2) = (tau1 - h1, tau2 - h2);
         let det = m11 * m22 - m12 * m12;
-        // `!(det > 0)` also catches NaN.
+        // A NaN here comes from an overflowed state (e.g. inside an integrator stage): a
+        // numerical blow-up, not an invalid mass matrix.
+        if !(det.is_finite() && m11.is_finite()) {
+            return Err(ModelError::NonFinite);
+        }
         if !(det > T::zero() && m11 > T::zero()) {
             return Err(ModelError::MassMatrixNotPositiveDefinite);
         }

@@ -65,7 +65,9 @@ pub fn run_one<M: Mechanism>(
             break;
         }
         let to = (step + cfg.control_every).min(cfg.steps);
-        if let Err(s) = stepper.run_steps(cfg, x, u, step, to, slot.x, slot.u, scratch) {
+        if let Err(s) =
+            stepper.run_steps_cancellable(cfg, x, u, step, to, slot.x, slot.u, scratch, cancel)
+        {
             status = s;
             break;
         }
@@ -80,7 +82,9 @@ pub fn run_one<M: Mechanism>(
             slot.x[j * nx..(j + 1) * nx].copy_from_slice(x);
             slot.u[j * nu..(j + 1) * nu].copy_from_slice(u);
         }
-    } else {
+    } else if status.code != StatusCode::Cancelled {
+        // A cancelled batch is discarded by its caller (Ctrl-C raises), so its tail is left
+        // as it is: filling gigabytes of records with NaN would delay the interrupt.
         let j = first_unwritten_record(cfg, status.step);
         poison_records(slot.x, nx, j);
         poison_records(slot.u, nu, j);
@@ -202,8 +206,10 @@ pub fn check_batch<M: Mechanism>(
 }
 
 /// Runs a batch with a Rust controller. `models` has one model (shared) or one per rollout.
-/// `threads = None` uses rayon's global pool (all cores). `cancel` is polled once per control
-/// period; `progress` counts finished rollouts.
+/// `threads = None` uses rayon's global pool (all cores). `cancel` is polled before every
+/// step; a cancelled rollout has status `Cancelled` and its records after that step are left
+/// unwritten (zero), not NaN: the caller discards a cancelled batch. `progress` counts
+/// finished rollouts.
 #[allow(clippy::too_many_arguments)]
 pub fn run_batch<M: Mechanism>(
     models: &[M],

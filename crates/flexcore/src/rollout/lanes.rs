@@ -64,6 +64,11 @@ struct LaneModel {
     input_of_joint: [Option<usize>; 2],
 }
 
+/// Per-lane outcomes of a derivative evaluation.
+const OK: u8 = 0;
+const NON_FINITE: u8 = 1;
+const NOT_SPD: u8 = 2;
+
 fn gather(c: &[TwoLinkConstants; LANES], f: impl Fn(&TwoLinkConstants) -> f64) -> f64x4 {
     f64x4::new([f(&c[0]), f(&c[1]), f(&c[2]), f(&c[3])])
 }
@@ -85,10 +90,11 @@ impl LaneModel {
         }
     }
 
-    /// `xdot = f(x, u)`; mirrors `TwoLinkArm::forward_dynamics`. Returns the lanes whose mass
-    /// matrix test failed (`!(det > 0 && m11 > 0)`, which also catches NaN).
+    /// `xdot = f(x, u)`; mirrors `TwoLinkArm::forward_dynamics`. Returns per lane `OK`, or the
+    /// failure of its mass matrix test: `NON_FINITE` if `det` or `m11` is not finite (the stage state
+    /// overflowed), else `NOT_SPD` when `!(det > 0 && m11 > 0)`.
     #[inline(always)]
-    fn derivative(&self, x: &[f64x4; 4], u: &[f64x4; 2], xdot: &mut [f64x4; 4]) -> [bool; LANES] {
+    fn derivative(&self, x: &[f64x4; 4], u: &[f64x4; 2], xdot: &mut [f64x4; 4]) -> [u8; LANES] {
         let (s1, c1) = x[0].sin_cos();
         let (s2, c2) = x[1].sin_cos();
         let s12 = s1 * c2 + c1 * s2;
@@ -114,18 +120,22 @@ impl LaneModel {
         xdot[2] = (m22 * r1 - m12 * r2) * inv_det;
         xdot[3] = (m11 * r2 - m12 * r1) * inv_det;
         let (det, m11) = (det.to_array(), m11.to_array());
-        let mut bad = [false; LANES];
+        let mut bad = [OK; LANES];
         for l in 0..LANES {
-            bad[l] = !(det[l] > 0.0 && m11[l] > 0.0);
+            if !(det[l].is_finite() && m11[l].is_finite()) {
+                bad[l] = NON_FINITE;
+            } else if !(det[l] > 0.0 && m11[l] > 0.0) {
+                bad[l] = NOT_SPD;
+            }
         }
         bad
     }
 
     /// One RK4 step in place; mirrors `integrate::explicit::step` with the RK4 tableau.
     #[inline(always)]
-    fn rk4(&self, x: &mut [f64x4; 4], u: &[f64x4; 2], h: f64x4) -> [bool; LANES] {
+    fn rk4(&self, x: &mut [f64x4; 4], u: &[f64x4; 2], h: f64x4) -> [u8; LANES] {
         let mut k = [[f64x4::splat(0.0); 4]; 4];
-        let mut bad = [false; LANES];
+        let mut bad = [OK; LANES];
         for s in 0..4 {
             let mut stage = [f64x4::splat(0.0); 4];
             for i in 0..4 {
@@ -141,8 +151,11 @@ impl LaneModel {
             let mut out = [f64x4::splat(0.0); 4];
             let failed = self.derivative(&stage, u, &mut out);
             k[s] = out;
+            // The first failing stage decides, as in the scalar integrator.
             for l in 0..LANES {
-                bad[l] |= failed[l];
+                if bad[l] == OK {
+                    bad[l] = failed[l];
+                }
             }
         }
         for i in 0..4 {
@@ -255,12 +268,25 @@ fn run_group(
         }
         let to = (step + cfg.control_every).min(cfg.steps);
         for s in step..to {
+            // Polled every step (a relaxed load), so a long control period stops at once.
+            if cancel.load(Ordering::Relaxed) {
+                for l in 0..LANES {
+                    if live[l] {
+                        status[l] = RolloutStatus {
+                            code: StatusCode::Cancelled,
+                            step: s,
+                        };
+                        live[l] = false;
+                    }
+                }
+                break;
+            }
             record(slots, &live, &x, &u, s);
             let mut next = x;
             let model_failed = model.rk4(&mut next, &u, h);
             // The common case, checked with vector masks: every lane live and fine.
             let all_fine = live.iter().all(|&a| a)
-                && !model_failed.iter().any(|&b| b)
+                && model_failed.iter().all(|&b| b == OK)
                 && next
                     .iter()
                     .all(|v| (v.is_finite() & v.abs().simd_le(bound)).all());
@@ -273,7 +299,9 @@ fn run_group(
                 if !live[l] {
                     continue;
                 }
-                let code = if model_failed[l] {
+                let code = if model_failed[l] == NON_FINITE {
+                    StatusCode::NonFinite
+                } else if model_failed[l] == NOT_SPD {
                     StatusCode::ModelError
                 } else {
                     let mut code = StatusCode::Ok;
@@ -317,7 +345,8 @@ fn run_group(
         record(slots, &live, &x, &u, cfg.steps);
     }
     for (l, slot) in slots.iter_mut().enumerate() {
-        if status[l].code != StatusCode::Ok {
+        // A cancelled batch is discarded by its caller: no NaN fill of its tail.
+        if status[l].code != StatusCode::Ok && status[l].code != StatusCode::Cancelled {
             let j = first_unwritten_record(cfg, status[l].step);
             poison_records(slot.x, 4, j);
             poison_records(slot.u, nu, j);

@@ -12,6 +12,7 @@ use super::{
 use crate::error::ParamError;
 use crate::model::Mechanism;
 use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
 
 /// `(x (N, T, nx), u (N, T, nu), x_final (N, nx), status (N,))` of a finished batch.
 pub type Recorded = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<RolloutStatus>);
@@ -49,12 +50,26 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
         let nx = models.first().map(|m| m.nx()).unwrap_or(0);
         let n_guess = x0.len().checked_div(nx).unwrap_or(0);
         let t = cfg.n_records();
-        // Validate with empty output views of the right sizes.
-        let (mut ex, mut eu, mut ef) = (
-            vec![0.0; n_guess * t * nx],
-            vec![0.0; n_guess * t * nu],
-            vec![0.0; n_guess * nx],
-        );
+        let records = (vec![0.0; n_guess * t * nx], vec![0.0; n_guess * t * nu]);
+        Self::with_records(models, nu, x0, cfg, records)
+    }
+
+    /// [`new`](Self::new) recording into the zeroed buffers `records = (x (N*T*nx), u
+    /// (N*T*nu))` the caller allocated (e.g. fallibly, to turn a refused allocation into an
+    /// error instead of an abort).
+    pub fn with_records(
+        models: &'m [M],
+        nu: usize,
+        x0: &[f64],
+        cfg: RolloutConfig,
+        records: (Vec<f64>, Vec<f64>),
+    ) -> Result<Self, ParamError> {
+        let nx = models.first().map(|m| m.nx()).unwrap_or(0);
+        let n_guess = x0.len().checked_div(nx).unwrap_or(0);
+        let t = cfg.n_records();
+        // Validate with output views of the right sizes.
+        let (mut ex, mut eu) = records;
+        let mut ef = vec![0.0; n_guess * nx];
         let mut es = vec![RolloutStatus::OK; n_guess];
         let n = check_batch(
             models,
@@ -111,6 +126,12 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
 
     /// Applies inputs `u (N, nu)` for one control period and advances every live rollout.
     pub fn advance(&mut self, u: &[f64]) {
+        self.advance_cancellable(u, &AtomicBool::new(false));
+    }
+
+    /// [`advance`](Self::advance) that stops every rollout within one step once `cancel` is
+    /// set (their status becomes `Cancelled`; the batch is then meant to be discarded).
+    pub fn advance_cancellable(&mut self, u: &[f64], cancel: &AtomicBool) {
         let (cfg, nx, nu, t) = (self.cfg, self.nx, self.nu, self.n_records);
         let from = self.step;
         let to = (from + cfg.control_every).min(cfg.steps);
@@ -139,7 +160,7 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
                         code: StatusCode::NonFinite,
                         step: from,
                     };
-                } else if let Err(s) = lane.stepper.run_steps(
+                } else if let Err(s) = lane.stepper.run_steps_cancellable(
                     &cfg,
                     &mut lane.x,
                     &lane.u,
@@ -148,10 +169,12 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
                     rx,
                     ru,
                     &mut lane.scratch,
+                    cancel,
                 ) {
                     lane.status = s;
                 }
-                if lane.status.code != StatusCode::Ok {
+                if lane.status.code != StatusCode::Ok && lane.status.code != StatusCode::Cancelled
+                {
                     let j = first_unwritten_record(&cfg, lane.status.step);
                     poison_records(rx, nx, j);
                     poison_records(ru, nu, j);
@@ -161,23 +184,19 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
         self.k += 1;
     }
 
-    /// Marks every unfinished rollout as cancelled (e.g. after Ctrl-C).
+    /// Marks every unfinished rollout as cancelled (e.g. after Ctrl-C). Their records after
+    /// the current step are left as they are (zero), not filled with NaN: a cancelled batch is
+    /// discarded, and filling gigabytes would delay the interrupt.
     pub fn cancel(&mut self) {
-        let (cfg, nx, nu, t) = (self.cfg, self.nx, self.nu, self.n_records);
-        for (i, lane) in self.lanes.iter_mut().enumerate() {
+        for lane in self.lanes.iter_mut() {
             if lane.status.code == StatusCode::Ok {
                 lane.status = RolloutStatus {
                     code: StatusCode::Cancelled,
                     step: self.step,
                 };
-                let j = first_unwritten_record(&cfg, self.step);
-                if t > 0 {
-                    poison_records(&mut self.rec_x[i * t * nx..(i + 1) * t * nx], nx, j);
-                    poison_records(&mut self.rec_u[i * t * nu..(i + 1) * t * nu], nu, j);
-                }
             }
         }
-        self.step = cfg.steps;
+        self.step = self.cfg.steps;
     }
 
     /// [`finish`](Self::finish), then the recorded `outputs`, `y (N, T, ny)`, evaluated from

@@ -34,6 +34,6 @@ pub use batch::{
 pub use config::RolloutConfig;
 pub use lockstep::{Lockstep, Recorded};
 pub use outputs::{split_output, OutputName, OutputSet, Quantity};
-pub use pool::thread_pool;
+pub use pool::{cached_pools, thread_pool, MAX_CACHED_POOLS};
 pub use status::{first_unwritten_record, poison_records, RolloutStatus, StatusCode};
 pub use stepper::Stepper;

@@ -254,7 +254,9 @@ impl OutputSet {
         y: &mut [f64],
     ) {
         let ny = self.ny();
-        if ny == 0 {
+        // A cancelled batch is discarded by its caller: evaluating its outputs would only
+        // delay the interrupt.
+        if ny == 0 || status.code == StatusCode::Cancelled {
             return;
         }
         let nx = model.nx();

@@ -6,6 +6,10 @@ use crate::error::ModelError;
 use crate::integrate::{Integrator, IntegratorKind, OdeRhs, StepError};
 use crate::linearize::DynamicsJacobian;
 use crate::model::Mechanism;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A cancel flag that is never set, for [`Stepper::run_steps`].
+static NEVER: AtomicBool = AtomicBool::new(false);
 
 /// The per-rollout stepping machinery, shared by the Rust-controller and the lockstep
 /// (Python-callback) modes.
@@ -74,6 +78,7 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
     /// Advances `x` from step `from` to step `to` under the constant input `u`, recording at
     /// steps that are multiples of `record_every` (before stepping). On failure returns the
     /// status; `x` then holds the last good state.
+    #[allow(clippy::too_many_arguments)]
     pub fn run_steps(
         &mut self,
         cfg: &RolloutConfig,
@@ -85,11 +90,36 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
         rec_u: &mut [f64],
         scratch: &mut [f64],
     ) -> Result<(), RolloutStatus> {
+        self.run_steps_cancellable(cfg, x, u, from, to, rec_x, rec_u, scratch, &NEVER)
+    }
+
+    /// [`run_steps`](Self::run_steps) that also stops, with status `Cancelled` at the step it
+    /// reached, as soon as `cancel` is set: it is polled before every step, so a long control
+    /// period (`control_every` of millions of steps) is interrupted within one step.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_steps_cancellable(
+        &mut self,
+        cfg: &RolloutConfig,
+        x: &mut [f64],
+        u: &[f64],
+        from: usize,
+        to: usize,
+        rec_x: &mut [f64],
+        rec_u: &mut [f64],
+        scratch: &mut [f64],
+        cancel: &AtomicBool,
+    ) -> Result<(), RolloutStatus> {
         let nx = x.len();
         let nu = u.len();
         let model = self.model;
         let data = &mut self.data;
         for step in from..to {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(RolloutStatus {
+                    code: StatusCode::Cancelled,
+                    step,
+                });
+            }
             if cfg.record_every != 0 && step % cfg.record_every == 0 {
                 let j = step / cfg.record_every;
                 rec_x[j * nx..(j + 1) * nx].copy_from_slice(x);
@@ -108,6 +138,14 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
             let failed_at = step + 1;
             match result {
                 Ok(_) => {}
+                // An overflow inside a stage (an intermediate state or derivative that is no
+                // longer finite) is a numerical blow-up, not an invalid model state.
+                Err(StepError::Model(ModelError::NonFinite)) => {
+                    return Err(RolloutStatus {
+                        code: StatusCode::NonFinite,
+                        step: failed_at,
+                    })
+                }
                 Err(StepError::Model(_)) => {
                     return Err(RolloutStatus {
                         code: StatusCode::ModelError,
