@@ -4,6 +4,7 @@ the run with results equal, bit for bit, to an uninterrupted run."""
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import time
@@ -47,9 +48,14 @@ def test_sigint_then_resume_equals_uninterrupted(tmp_path):
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
-    assert stderr.strip().splitlines()[-1] == (
-        "flexarm: interrupted; no partial output was written"
+    # Issue 18: the message says what was kept and how to finish.
+    last = stderr.strip().splitlines()[-1]
+    said = re.fullmatch(
+        r"flexarm: interrupted; kept (\d+) of 12 chunks \((\d+) of 48 rollouts\) in "
+        r".*run\.npz\.parts: run the same command with --resume to finish",
+        last,
     )
+    assert said, last
 
     # Only complete files: no results, no temporaries, every listed part loads.
     names = all_files(tmp_path)
@@ -59,6 +65,7 @@ def test_sigint_then_resume_equals_uninterrupted(tmp_path):
     assert manifest["n_chunks"] == N_CHUNKS
     done = manifest["done"]
     assert 1 <= len(done) < N_CHUNKS, "the run was not interrupted in the middle"
+    assert (int(said[1]), int(said[2])) == (len(done), 4 * len(done))
     # A chunk is finished once the manifest lists it; a part written just before the
     # interrupt but not yet listed is complete too, and is simply redone on --resume.
     on_disk = sorted(p.name for p in parts.glob("part-*.npz"))

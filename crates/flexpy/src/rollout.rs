@@ -328,7 +328,21 @@ fn callback_inputs(
     t: f64,
 ) -> PyResult<Vec<f64>> {
     let name = || format!("the controller callable {}", callable_name(callback));
-    let (u, shape) = flat_f64(u_obj, &format!("{} at t = {t}: its output", name()))?;
+    let what = || format!("{} at t = {t}: its output", name());
+    // Torques are numbers: strings that happen to parse are refused too.
+    let kind: Option<String> = u_obj
+        .py()
+        .import("numpy")?
+        .call_method1("asarray", (u_obj,))
+        .and_then(|a| a.getattr("dtype")?.getattr("kind")?.extract())
+        .ok();
+    if let Some(k) = kind.filter(|k| !matches!(k.as_str(), "f" | "i" | "u" | "b" | "c" | "O")) {
+        return Err(type_error(format!(
+            "{} must be an array of real numbers, got dtype kind '{k}'",
+            what()
+        )));
+    }
+    let (u, shape) = flat_f64(u_obj, &what())?;
     if shape == [n, nu] || (nu == 1 && shape == [n]) {
         return Ok(u);
     }

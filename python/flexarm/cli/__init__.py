@@ -34,8 +34,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         print(f"flexarm: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("flexarm: interrupted; no partial output was written", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        # A command that kept something (the parts of a chunked run) says what and how to
+        # go on; otherwise nothing was written.
+        message = str(exc) or "interrupted; no partial output was written"
+        print(f"flexarm: {message}", file=sys.stderr)
         return 130
     except BrokenPipeError:
         # stdout closed early (`flexarm analyze SPEC | head`): not an error of ours. Point

@@ -16,7 +16,10 @@ Files (each written atomically: complete or absent):
 from __future__ import annotations
 
 import argparse
+import errno
+import hashlib
 import json
+import os
 import shutil
 import sys
 import time
@@ -27,7 +30,7 @@ import numpy as np
 
 import flexarm as fa
 
-from .._io import atomic_write, load_npz, save_npz
+from .._io import atomic_write, atomic_write_many, load_npz, npz_writer, save_npz
 from . import metrics as mx
 from .errors import UsageError
 from .spec import Resolved, SpecError, load
@@ -56,8 +59,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+def check_write_target(path: Path, prefix: str, create_folder: bool = False) -> None:
+    """`UsageError` (one line, naming `prefix`) unless `path` can be written: its folder
+    exists (or is created, with `create_folder`) and is writable, and `path` is not a
+    directory. Checked before the run, so a bad target does not cost a whole batch."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if create_folder and not folder.exists():
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UsageError(
+                f"{prefix}: cannot create the output folder {str(folder)!r}: "
+                f"{exc.strerror or exc}"
+            ) from exc
+    if not folder.is_dir():
+        raise UsageError(f"{prefix}: output folder {str(folder)!r} does not exist")
+    if path.is_dir():
+        raise UsageError(f"{prefix}: {str(path)!r} is a directory, not a file")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UsageError(f"{prefix}: the output folder {str(folder)!r} is not writable")
+
+
 def output_paths(args: argparse.Namespace, spec: dict[str, Any], spec_path: Path) -> Path:
-    """The results path (checked: `.npz`, an existing folder)."""
+    """The results path (checked: `.npz`, a writable folder, created if missing, as `demo -o`
+    does; neither it nor the metrics file a directory)."""
 
     if args.out is not None:
         out, where = Path(args.out), "-o"
@@ -68,9 +93,14 @@ def output_paths(args: argparse.Namespace, spec: dict[str, Any], spec_path: Path
     prefix = f"{spec_path}: {where}" if where.startswith("key") else where
     if out.suffix != ".npz":
         raise UsageError(f"{prefix}: expected a path ending in .npz, got {str(out)!r}")
-    folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
-        raise UsageError(f"{prefix}: output folder {str(folder)!r} does not exist")
+    check_write_target(out, prefix, create_folder=True)
+    check_write_target(metrics_path(out), prefix)
+    parts = parts_dir(out)
+    if parts.exists() and not parts.is_dir():
+        raise UsageError(
+            f"{prefix}: {str(parts)!r} (where the parts of a chunked run go) is a file, not a "
+            "folder: remove it"
+        )
     return out
 
 
@@ -98,8 +128,13 @@ class Progress:
         )  # fmt: skip
 
     def chunk_callback(self) -> Any:
+        """Progress inside a chunk: shown beside the bar, which counts only what is kept (the
+        rollouts of finished chunks, saved in the parts folder)."""
+
         def cb(done: int, total: int) -> None:
-            self.update(self.offset + done)
+            if not self.bar.disable:
+                self.bar.set_description_str(f"rollouts (chunk {done}/{total})", refresh=False)
+                self.update(self.offset)
 
         return cb
 
@@ -161,19 +196,71 @@ def _write_manifest(folder: Path, manifest: dict[str, Any]) -> None:
     atomic_write(folder / "manifest.json", write)
 
 
-def _finished_parts(folder: Path, manifest: dict[str, Any], spec_path: Path) -> list[int]:
+def _fresh_start(folder: Path) -> str:
+    return f"remove {folder} and run without --resume to start afresh"
 
+
+def _finished_parts(
+    folder: Path, manifest: dict[str, Any], spec_path: Path, bounds: list[tuple[int, int]]
+) -> list[int]:
+    """The chunks a resumed run may reuse, each part checked (readable, no pickles, its
+    `lo`/`hi` and sizes those of the chunking); `UsageError` saying what is wrong otherwise."""
+    if not folder.is_dir():
+        raise UsageError(f"{spec_path}: --resume: {folder} is not a folder; {_fresh_start(folder)}")
     try:
         old = json.loads((folder / "manifest.json").read_text())
-    except (OSError, ValueError):
+    except FileNotFoundError:
         return []
+    except (OSError, ValueError) as exc:
+        raise UsageError(
+            f"{spec_path}: --resume: {folder}/manifest.json is unreadable ({exc}); "
+            f"{_fresh_start(folder)}"
+        ) from exc
+    if not isinstance(old, dict):
+        raise UsageError(
+            f"{spec_path}: --resume: {folder}/manifest.json is not a JSON object; "
+            f"{_fresh_start(folder)}"
+        )
     for key in ("spec_sha256", "n_rollouts", "chunk"):
         if old.get(key) != manifest[key]:
             raise UsageError(
                 f"{spec_path}: --resume: {folder} was written for a different run ({key} "
                 "differs); remove it to start afresh"
             )
-    return [i for i in old.get("done", []) if (folder / f"part-{i:05d}.npz").is_file()]
+    done = old.get("done", [])
+    if not isinstance(done, list) or not all(
+        isinstance(i, int) and not isinstance(i, bool) and 0 <= i < len(bounds) for i in done
+    ):
+        raise UsageError(
+            f"{spec_path}: --resume: {folder}/manifest.json: 'done' = {done!r} is not a list "
+            f"of chunk numbers 0..{len(bounds) - 1}; {_fresh_start(folder)}"
+        )
+    kept = []
+    for i in sorted(set(done)):
+        part = folder / f"part-{i:05d}.npz"
+        if not part.exists():
+            continue  # listed, then lost: run it again
+        lo, hi = bounds[i]
+        try:
+            if not part.is_file():
+                raise ValueError("not a file")
+            arrays, meta = load_npz(part)
+            if (meta.get("lo"), meta.get("hi")) != (lo, hi) or any(
+                arrays[k].shape[:1] != (hi - lo,) for k in ARRAYS
+            ):
+                raise ValueError(f"it does not hold rollouts {lo}..{hi - 1}")
+        except (OSError, ValueError, KeyError, EOFError, TypeError, RuntimeError) as exc:
+            # `allow_pickle=False` refuses a pickled part with ValueError.
+            raise UsageError(
+                f"{spec_path}: --resume: {part} is corrupt ({exc}); {_fresh_start(folder)}"
+            ) from exc
+        except Exception as exc:  # noqa: BLE001 (zipfile/numpy raise many kinds on bad bytes)
+            raise UsageError(
+                f"{spec_path}: --resume: {part} is corrupt ({type(exc).__name__}: {exc}); "
+                f"{_fresh_start(folder)}"
+            ) from exc
+        kept.append(i)
+    return kept
 
 
 def run_batch(
@@ -204,7 +291,7 @@ def run_batch(
             f"{folder} holds the parts of an interrupted run: pass --resume to finish it, "
             "or remove the folder"
         )
-    done = _finished_parts(folder, manifest, spec_path) if folder.exists() else []
+    done = _finished_parts(folder, manifest, spec_path, bounds) if folder.exists() else []
     folder.mkdir(exist_ok=True)
     manifest["done"] = sorted(done)
     _write_manifest(folder, manifest)
@@ -223,6 +310,14 @@ def run_batch(
             manifest["done"] = sorted([*manifest["done"], i])
             _write_manifest(folder, manifest)
             progress.chunk_done(hi - lo)
+    except KeyboardInterrupt:
+        progress.close()
+        kept = manifest["done"]
+        kept_rollouts = sum(hi - lo for i, (lo, hi) in enumerate(bounds) if i in kept)
+        raise Interrupted(
+            f"interrupted; kept {len(kept)} of {len(bounds)} chunks ({kept_rollouts} of {n} "
+            f"rollouts) in {folder}: run the same command with --resume to finish"
+        ) from None
     finally:
         progress.close()
 
@@ -236,6 +331,10 @@ def run_batch(
     merged["t"] = pieces[0]["t"]
     merged["output_names"] = pieces[0]["output_names"]
     return merged
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a chunked run, with what was kept and how to resume."""
 
 
 def output_of(arrays: dict[str, np.ndarray], name: str) -> np.ndarray | None:
@@ -282,14 +381,35 @@ def write_results(
 ) -> tuple[Path, Path]:  # fmt: skip
     import pyarrow.parquet as pq
 
+    # A content id: the same run gives the same id (a resumed run equals an uninterrupted
+    # one, metadata included), a different run a different one.
+    digest = hashlib.sha256(str(r.metadata["spec_sha256"]).encode())
+    for key in ("x_final", "fail_step", "status"):
+        digest.update(np.ascontiguousarray(arrays[key]).tobytes())
+    run_id = digest.hexdigest()[:32]
     table = metrics_table(r, arrays, values)
+    table = table.replace_schema_metadata({**table.schema.metadata, b"flexarm.run_id": run_id})
     pq_path = metrics_path(out)
-    atomic_write(pq_path, lambda handle: pq.write_table(table, handle))
     extra = {"x0": r.x0, "target": r.target}
     if r.sweep_values is not None:
         extra["sweep_values"] = r.sweep_values
     extra.update({f"metric_{k}": v for k, v in values.items()})
-    save_npz(out, metadata, **{k: arrays[k] for k in ("t", *ARRAYS, "output_names")}, **extra)
+    npz = npz_writer(
+        {**metadata, "run_id": run_id},
+        **{k: arrays[k] for k in ("t", *ARRAYS, "output_names")}, **extra,
+    )  # fmt: skip
+    # Both files carry `run_id`; the `.npz` (the primary file) is renamed into place first,
+    # after the old metrics table is removed, so a kill never leaves a new table beside an old
+    # or missing `.npz`.
+    try:
+        atomic_write_many([(pq_path, lambda handle: pq.write_table(table, handle)), (out, npz)])
+    except OSError as exc:
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise UsageError(
+                f"cannot write {out}: the disk is full (no file was changed; free some space "
+                "and run again)"
+            ) from exc
+        raise UsageError(f"cannot write {out}: {exc.strerror or exc}") from exc
     return out, pq_path
 
 
@@ -304,10 +424,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{spec_path}: {exc}") from exc
     out = output_paths(args, r.spec, spec_path)
     if args.plot is not None:
-        png = Path(args.plot)
-        folder = png.parent if str(png.parent) else Path(".")
-        if not folder.is_dir():
-            raise UsageError(f"--plot: output folder {str(folder)!r} does not exist")
+        check_write_target(Path(args.plot), "--plot")
 
     sim = r.spec["simulation"]
     if not args.quiet:

@@ -49,15 +49,19 @@ class TwoLinkParams:
             value = getattr(self, field)
             if value is not None:
                 given[field] = _as_real(value, field)
-        gravity = tuple(_as_real(g, f"gravity[{i}]") for i, g in enumerate(self.gravity))
-        if len(gravity) != 2:
-            raise ValueError(f"gravity must be a 2-vector (m/s^2), got {self.gravity!r}")
-        actuated = tuple(bool(a) for a in self.actuated)
-        if len(actuated) != 2:
-            raise ValueError(f"actuated must have two entries, got {self.actuated!r}")
-        given["gravity"] = list(gravity)
-        given["actuated"] = list(actuated)
+        # Sizes and values are Rust's to check (`gravity = 5.0 is invalid: expected a
+        # 2-vector`); only sequences are unpacked here.
+        given["gravity"] = _listed(self.gravity)
+        given["actuated"] = _listed(self.actuated)
         return given
+
+
+def _listed(value: Any) -> Any:
+    """A tuple or array as a list (what the native builder reads); anything else as is, for
+    Rust to refuse by name."""
+    if isinstance(value, tuple | list | np.ndarray):
+        return [v.item() if isinstance(v, np.generic) else v for v in value]
+    return value
 
 
 class TwoLinkArm(Model):
@@ -96,7 +100,9 @@ class TwoLinkArm(Model):
     @classmethod
     def _preset(cls, name: str, changes: dict[str, Any]) -> TwoLinkArm:
         p = TwoLinkParams(**_tuples(_flexpy.preset(cls._KIND, name)))
-        return cls(dataclasses.replace(p, **changes))
+        # The changes go in as keyword arguments, so a kind that fixes its actuation refuses
+        # `actuated=` it cannot honour (as its constructor does) instead of overriding it.
+        return cls(p, **changes)
 
     @classmethod
     def seed(cls, **changes: Any) -> TwoLinkArm:

@@ -34,6 +34,9 @@ def read_spec(path: str | Path) -> dict[str, Any]:
         raise SpecError("", f"not a UTF-8 text file ({exc.reason} at byte {exc.start})") from exc
     except tomllib.TOMLDecodeError as exc:
         raise SpecError("", f"invalid TOML: {exc}") from exc
+    except RecursionError as exc:
+        # tomllib parses nested arrays and tables recursively.
+        raise SpecError("", "invalid TOML: arrays or tables nested too deeply") from exc
 
 
 # -------------------------------------------------------------------------------------------

@@ -119,6 +119,46 @@ def _initial_states(model: fa.Model, init: dict[str, Any], target: np.ndarray) -
     return center + rng.standard_normal((n, nx)) * width
 
 
+def _planned_rollouts(spec: Mapping[str, Any]) -> int:
+    """The number of rollouts the spec asks for, from its counts alone (before any array is
+    made), so that a spec of 10**15 rollouts is refused at once."""
+    init = spec["initial"]
+    if init["kind"] == "list":
+        n = len(init["states"])
+    elif init["kind"] == "grid":
+        n = 1
+        for axis in init["axes"].values():
+            n *= int(axis["n"])
+    else:
+        n = int(init["n"])
+    sweep = spec["sweep"]
+    if sweep is not None and sweep["combine"] != "zip":
+        n *= len(sweep["values"]) if sweep["kind"] == "values" else int(sweep["n"])
+    return n
+
+
+def check_size(spec: Mapping[str, Any], model: fa.Model) -> None:
+    """`SpecError` if the run's recorded arrays (rollouts x records x (state, input and
+    recorded outputs)) cannot fit in the memory the process may take (the limit `fa.rollout`
+    applies: free memory, `RLIMIT_AS`/`RLIMIT_DATA`, the cgroup limit)."""
+    from flexarm.rollout import available_memory
+
+    sim = spec["simulation"]
+    n = _planned_rollouts(spec)
+    records = sim["steps"] // sim["record_every"] + 1 if sim["record_every"] else 1
+    # States, inputs, the tip position and the energy recorded for the metrics, x0.
+    width = model.nx + model.nu + 4
+    needed = n * (records * width + model.nx) * 8
+    available = available_memory()
+    if available is not None and needed > available:
+        raise SpecError(
+            "initial" if spec["sweep"] is None else "sweep",
+            f"{n} rollouts x {records} records x {width} values need {needed / 2**30:.3g} GiB "
+            f"but only {available / 2**30:.3g} GiB is available: use fewer rollouts, a larger "
+            "simulation.record_every, or split the run",
+        )
+
+
 def _sweep_values(sweep: dict[str, Any]) -> np.ndarray:
     kind = sweep["kind"]
     if kind == "values":
@@ -167,6 +207,7 @@ def resolve(spec: dict[str, Any]) -> Resolved:
     ctx = BuildContext(model=model, target=target, key="controller", reference=spec["reference"])
     controller, ctrl_resolved = centry.build(ctx, ctrl_cfg)
 
+    check_size(spec, model)
     x0 = _initial_states(model, spec["initial"], target)
 
     models: list[fa.Model] | None = None

@@ -242,7 +242,14 @@ def _simulation(s: Mapping[str, Any]) -> dict[str, Any]:
     if (sim["steps"] is None) == (sim["duration"] is None):
         raise SpecError("simulation", "give exactly one of 'steps' or 'duration'")
     if sim["steps"] is None:
-        steps = round(sim["duration"] / sim["dt"])
+        ratio = sim["duration"] / sim["dt"]
+        if not ratio < 2.0**62:  # also inf and nan: round() would raise OverflowError
+            raise SpecError(
+                "simulation.duration",
+                f"duration / dt = {ratio:.3g} steps is far too many (duration = "
+                f"{sim['duration']} s, dt = {sim['dt']} s)",
+            )
+        steps = round(ratio)
         if steps < 1 or abs(steps * sim["dt"] - sim["duration"]) > 1e-9 * max(1.0, sim["duration"]):
             raise SpecError(
                 "simulation.duration",
