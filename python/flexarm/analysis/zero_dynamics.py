@@ -111,17 +111,71 @@ class MechanicalZeroDynamics:
         return np.concatenate([z[k:], self.vector_field(z[:k], z[k:])])
 
     def simulate(
-        self, eta0, etad0, t_span, *, t_eval=None, rtol=1e-10, atol=1e-12, method="DOP853", **kwargs
-    ):
+        self, eta0, etad0, t_span, *, t_eval=None, rtol=1e-10, atol=1e-12, method="DOP853",
+        state_bound=1e6, max_evals=2_000_000, **kwargs,
+    ):  # fmt: skip
         """Integrate the zero dynamics with `scipy.integrate.solve_ivp`.
 
         Returns the `OdeResult` with extra fields `eta` (T, k), `etad` (T, k),
-        `q` (T, nq) and `u` (T, m) (the input that keeps `y = 0`).
+        `q` (T, nq), `u` (T, m) (the input that keeps `y = 0`) and `outcome`: `"ok"`,
+        `"diverged"` (a component of `(eta, etad)` passed `state_bound`, as rollouts flag
+        it; the result stops there, `status == 1`), `"non_finite"` (the vector field
+        overflowed) or `"step_failure"` (the solver failed, or took more than `max_evals`
+        evaluations of the vector field). Unstable (non-minimum-phase) zero dynamics thus end
+        with what was computed instead of integrating an exploding state for minutes.
         """
         z0 = np.concatenate([np.atleast_1d(eta0), np.atleast_1d(etad0)]).astype(float)
-        res = integrate.solve_ivp(
-            self.rhs, t_span, z0, t_eval=t_eval, rtol=rtol, atol=atol, method=method, **kwargs
-        )
+        user_events = kwargs.pop("events", None)
+        events = [] if user_events is None else (
+            [user_events] if callable(user_events) else list(user_events)
+        )  # fmt: skip
+
+        def beyond_bound(t, z):
+            big = np.max(np.abs(z))
+            return state_bound - big if np.isfinite(big) else -1.0
+
+        beyond_bound.terminal = True
+        beyond_bound.direction = -1
+        evals = [0]
+        last_good = [float(t_span[0])]
+
+        def rhs(t, z):
+            evals[0] += 1
+            if evals[0] > max_evals:
+                raise _Stop("step_failure", f"more than max_evals = {max_evals} evaluations")
+            f = self.rhs(t, z)
+            if not (np.isfinite(f).all() and np.isfinite(z).all()):
+                raise _Stop("non_finite", f"the zero dynamics are not finite at t = {t:.6g} s")
+            last_good[0] = max(last_good[0], float(t))
+            return f
+
+        def solve(span):
+            return integrate.solve_ivp(
+                rhs, span, z0, t_eval=None if t_eval is None else
+                np.asarray(t_eval)[np.asarray(t_eval) <= span[1]],
+                rtol=rtol, atol=atol, method=method, events=[*events, beyond_bound], **kwargs,
+            )  # fmt: skip
+
+        try:
+            res = solve(t_span)
+            outcome = "ok" if res.status == 0 else "step_failure"
+            if res.status == 1 and res.t_events[-1].size:
+                outcome = "diverged"
+            elif res.status == 1:
+                outcome = "ok"  # a terminal event of the caller's
+        except _Stop as stop:
+            # Integrate again to the last time the vector field was fine: the same steps, so
+            # it stops short of the failure and returns what was computed.
+            outcome = stop.outcome
+            evals[0] = -(10**18)  # no budget for the second pass
+            try:
+                res = solve((t_span[0], last_good[0] * (1 - 1e-12)))
+            except _Stop:
+                res = integrate.solve_ivp(rhs, (t_span[0], t_span[0]), z0)
+            res.message = stop.message
+            res.status = -1
+        res.outcome = outcome
+        res.success = outcome == "ok"
         k = self.n_eta
         Z = res.y.T
         res.eta, res.etad = Z[:, :k], Z[:, k:]
@@ -243,3 +297,12 @@ def zero_dynamics(
         )
     N = _sign_fix(linalg.null_space(C_q))
     return MechanicalZeroDynamics(model, q_eq, C_q, N)
+
+
+class _Stop(Exception):
+    """Ends an integration of the zero dynamics early with `outcome` ("non_finite",
+    "step_failure")."""
+
+    def __init__(self, outcome: str, message: str) -> None:
+        super().__init__(message)
+        self.outcome, self.message = outcome, message
