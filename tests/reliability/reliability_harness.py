@@ -12,6 +12,7 @@ import resource
 import signal
 import subprocess
 import sys
+import tempfile
 import textwrap
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -64,10 +65,11 @@ def run_cases(
     cases = list(cases)
     payload = json.dumps([(c.name, textwrap.dedent(c.code)) for c in cases])
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONWARNINGS="ignore")
-    proc = subprocess.run(
-        [sys.executable, "-c", CHILD], input=payload, capture_output=True, text=True,
-        timeout=timeout, preexec_fn=_limit_memory(max_bytes), env=env,
-    )  # fmt: skip
+    with tempfile.TemporaryDirectory() as cwd:  # whatever a case writes by default
+        proc = subprocess.run(
+            [sys.executable, "-c", CHILD], input=payload, capture_output=True, text=True,
+            timeout=timeout, preexec_fn=_limit_memory(max_bytes), env=env, cwd=cwd,
+        )  # fmt: skip
     assert proc.returncode == 0, f"child ended with {proc.returncode}: {proc.stderr[-2000:]}"
     outcomes = {o["name"]: o for o in map(json.loads, proc.stdout.splitlines())}
     assert len(outcomes) == len(cases), proc.stderr[-2000:]
