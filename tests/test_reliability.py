@@ -16,6 +16,7 @@ import time
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
+from helpers import assert_status_matches_records
 from hypothesis import strategies as st
 
 import flexarm as fa
@@ -126,6 +127,8 @@ def test_fuzz_two_link_constructor(kwargs) -> None:
         model, fa.controllers.ZeroInput(), np.array([0.5, 0.5, 0.0, 0.0]), dt=0.01, steps=20
     )
     assert res.status[0] in fa.STATUS_NAMES
+    assert_status_matches_records(res, 20)
+
 
 
 @settings(max_examples=300, deadline=None, derandomize=True)
@@ -189,7 +192,9 @@ def test_ctrl_c_interrupts_a_long_batch(n, controller) -> None:
     out, _ = proc.communicate(timeout=60)
     words = out.split()
     assert words[0] == "interrupted", out
-    assert float(words[1]) - sent < 20.0
+    # Loose on purpose (a loaded 2-core machine); benchmarks/interrupt_latency.py measures
+    # the milliseconds (target <= 50 ms).
+    assert float(words[1]) - sent < 1.0
 
 
 def test_non_finite_input_is_flagged_at_its_step() -> None:

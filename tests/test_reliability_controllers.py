@@ -17,6 +17,7 @@ from datetime import timedelta
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
+from helpers import assert_fuzz_accepted, assert_status_matches_records
 from hypothesis import strategies as st
 
 import flexarm as fa
@@ -149,7 +150,9 @@ def test_every_controller_kind_builds_for_a_model_of_the_right_size() -> None:
         (CHAIN, C.JointPD([0.0, 0.0], 1.0, 1.0)),
     ]  # fmt: skip
     for model, ctrl in kinds:
-        assert roll(model, ctrl).status[0] in fa.STATUS_NAMES
+        res = roll(model, ctrl)
+        assert res.status[0] in fa.STATUS_NAMES
+        assert_status_matches_records(res, 5)
 
 
 @pytest.mark.parametrize(
@@ -455,6 +458,7 @@ def run_target(name: str, make) -> None:
         return
     FUZZ_COUNT[name + " accepted"] = FUZZ_COUNT.get(name + " accepted", 0) + 1
     assert res.status[0] in fa.STATUS_NAMES
+    assert_status_matches_records(res, 20)
 
 
 @pytest.mark.parametrize("name", sorted(TARGETS))
@@ -463,3 +467,9 @@ def run_target(name: str, make) -> None:
 def test_fuzz_controller_constructors(name, data) -> None:
     make = data.draw(TARGETS[name][1]())
     run_target(name, make)
+
+
+def test_fuzzing_had_accepted_cases() -> None:
+    # Runs after the fuzz tests of this file (pytest keeps file order): the counters show the
+    # fuzzing reached past validation for every target, not only into refusals.
+    assert_fuzz_accepted(FUZZ_COUNT)

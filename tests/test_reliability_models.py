@@ -18,6 +18,7 @@ from datetime import timedelta
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, example, given, settings
+from helpers import assert_fuzz_accepted, assert_status_matches_records
 from hypothesis import strategies as st
 
 import flexarm as fa
@@ -514,6 +515,7 @@ def accepted_rolls_out(model: fa.Model) -> None:
             continue
         res = fa.rollout(model, ctrl, x0, dt=1e-3, steps=20)
         assert res.status[0] in fa.STATUS_NAMES
+        assert_status_matches_records(res, 20)
 
 
 def fuzz(name: str, build) -> None:
@@ -694,3 +696,9 @@ def test_summary_mode_memory_of_a_large_flexible_batch() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     base, peak = (int(v) for v in out.stdout.split())
     assert peak - base < 150 * 1024, f"peak RSS grew by {(peak - base) / 1024:.0f} MiB"
+
+
+def test_fuzzing_had_accepted_cases() -> None:
+    # Runs after the fuzz tests of this file (pytest keeps file order): the counters show the
+    # fuzzing reached past validation for every target, not only into refusals.
+    assert_fuzz_accepted(FUZZ_COUNT)

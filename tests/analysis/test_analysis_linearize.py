@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from analysis_refmodels import LumpedBeam, SeedAcrobot
 
+import flexarm
 import flexarm.analysis as fa
 
 
@@ -116,3 +117,15 @@ def test_nonlinear_iosystem_simulates(acrobot):
     # hanging pendulum released at 0.2 rad: tip stays on a circle of radius <= l1 + l2
     assert np.all(np.hypot(res.outputs[0], res.outputs[1]) <= 1.5 + 1e-12)
     assert res.states.shape == (4, 51)
+    # That bound holds for any angles; the check with teeth: the same motion from a second
+    # implementation (the Rust engine's seed Acrobot, Dormand-Prince at rtol 1e-10), to the
+    # accuracy of the iosystem's solve_ivp run at rtol 1e-9 (1e-6 m is ~1000x its error).
+    tight = control.input_output_response(
+        nl, t, 0.0, x0, solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}
+    )
+    ref = flexarm.rollout(
+        flexarm.Acrobot.seed(), flexarm.controllers.ZeroInput(), x0, dt=0.01, steps=50,
+        integrator="dopri5", rtol=1e-10, atol=1e-12, outputs=["tip_position"],
+    )  # fmt: skip
+    assert np.abs(tight.outputs.T - ref.y[0]).max() < 1e-6
+    assert np.ptp(ref.y[0, :, 0]) > 0.05  # the tip does swing

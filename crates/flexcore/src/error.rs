@@ -93,7 +93,10 @@ impl fmt::Display for ModelError {
                 write!(f, "inertial coupling is singular at this state")
             }
             ModelError::NonFinite => {
-                write!(f, "a state or an intermediate value is not finite (numerical blow-up)")
+                write!(
+                    f,
+                    "a state or an intermediate value is not finite (numerical blow-up)"
+                )
             }
         }
     }

@@ -13,7 +13,9 @@ pub fn real_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'p
     let py = obj.py();
     let np = py.import("numpy")?;
     if obj.is_none() {
-        return Err(type_error(format!("{name} must be an array of real numbers, got None")));
+        return Err(type_error(format!(
+            "{name} must be an array of real numbers, got None"
+        )));
     }
     let arr = np
         .call_method1("asarray", (obj,))
@@ -30,7 +32,9 @@ pub fn real_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'p
         _ => None,
     };
     if let Some(what) = what {
-        return Err(type_error(format!("{name} must be an array of real numbers, got {what}")));
+        return Err(type_error(format!(
+            "{name} must be an array of real numbers, got {what}"
+        )));
     }
     np.call_method1("ascontiguousarray", (arr, "float64"))
         .map_err(|e| type_error(format!("{name}: cannot convert to a float64 array ({e})")))
@@ -55,7 +59,11 @@ pub fn shape_str(shape: &[usize]) -> String {
         [n] => format!("({n},)"),
         _ => format!(
             "({})",
-            shape.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ")
+            shape
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     }
 }
@@ -71,12 +79,16 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 pub fn real_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     let real = obj.py().import("numbers")?.getattr("Real")?;
     if obj.is_instance_of::<PyBool>() || !obj.is_instance(&real)? {
-        return Err(type_error(format!("{name} must be a number, got {}", type_name(obj))));
+        return Err(type_error(format!(
+            "{name} must be a number, got {}",
+            type_name(obj)
+        )));
     }
     obj.extract::<f64>().map_err(|_| {
         value_error(format!(
             "{name} = {} is invalid: expected a finite number",
-            obj.repr().map_or_else(|_| "?".to_string(), |r| r.to_string())
+            obj.repr()
+                .map_or_else(|_| "?".to_string(), |r| r.to_string())
         ))
     })
 }
@@ -85,10 +97,15 @@ pub fn real_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
 /// `>= minimum` and representable; a clear error naming `name` instead of `OverflowError`.
 pub fn count_arg(obj: &Bound<'_, PyAny>, name: &str, minimum: usize) -> PyResult<usize> {
     if obj.is_instance_of::<PyBool>() || !obj.hasattr("__index__")? {
-        return Err(type_error(format!("{name} must be an integer, got {}", type_name(obj))));
+        return Err(type_error(format!(
+            "{name} must be an integer, got {}",
+            type_name(obj)
+        )));
     }
     let index = obj.call_method0("__index__")?;
-    let shown = index.repr().map_or_else(|_| "?".to_string(), |r| r.to_string());
+    let shown = index
+        .repr()
+        .map_or_else(|_| "?".to_string(), |r| r.to_string());
     match index.extract::<usize>() {
         Ok(v) if v >= minimum => Ok(v),
         Ok(_) => Err(value_error(format!(

@@ -20,8 +20,8 @@ use flexcore::rollout::{
 };
 use flexcore::Mechanism;
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::prelude::*;
 use pyo3::exceptions::PyMemoryError;
+use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::RecvTimeoutError;
@@ -220,12 +220,7 @@ fn zeroed(len: usize, what: &str) -> PyResult<Vec<f64>> {
 
 /// Refuses a batch whose recorded arrays (`N * T * (nx + nu + ny)` float64) exceed
 /// `memory_limit` bytes (what the caller found available), before anything is allocated.
-fn check_memory(
-    n: usize,
-    t: usize,
-    width: usize,
-    memory_limit: Option<usize>,
-) -> PyResult<()> {
+fn check_memory(n: usize, t: usize, width: usize, memory_limit: Option<usize>) -> PyResult<()> {
     let needed = n
         .checked_mul(t)
         .and_then(|v| v.checked_mul(width))
@@ -375,8 +370,14 @@ fn run_lockstep<M: Mechanism>(
     check_memory(n0, t_rec, nx + nu + recorded.ny(), memory_limit)?;
     let dims = |w: usize| format!("({n0}, {t_rec}, {w})");
     let records = (
-        zeroed(n0 * t_rec * nx, &format!("the recorded states x {}", dims(nx)))?,
-        zeroed(n0 * t_rec * nu, &format!("the recorded inputs u {}", dims(nu)))?,
+        zeroed(
+            n0 * t_rec * nx,
+            &format!("the recorded states x {}", dims(nx)),
+        )?,
+        zeroed(
+            n0 * t_rec * nu,
+            &format!("the recorded inputs u {}", dims(nu)),
+        )?,
     );
     let mut lock = Lockstep::with_records(models, nu, x0, *cfg, records).map_err(param_err)?;
     let n = lock.n_rollouts();
@@ -402,12 +403,18 @@ fn run_lockstep<M: Mechanism>(
         let period = cfg.control_every.min(cfg.steps);
         let work_size = n.saturating_mul(period).saturating_mul(nx);
         let lock_ref = &mut lock;
-        let advanced = run_released(py, &cancel, &no_progress, 0, work_size, None, || {
-            match &pool {
+        let advanced = run_released(
+            py,
+            &cancel,
+            &no_progress,
+            0,
+            work_size,
+            None,
+            || match &pool {
                 Some(p) => p.install(|| lock_ref.advance_cancellable(&u, &cancel)),
                 None => lock_ref.advance_cancellable(&u, &cancel),
-            }
-        });
+            },
+        );
         if let Err(e) = advanced {
             lock.cancel();
             return Err(e);
@@ -529,7 +536,17 @@ pub fn rollout_settings(
     atol: &Bound<'_, PyAny>,
     state_bound: &Bound<'_, PyAny>,
     threads: &Bound<'_, PyAny>,
-) -> PyResult<(f64, usize, usize, usize, String, f64, f64, f64, Option<usize>)> {
+) -> PyResult<(
+    f64,
+    usize,
+    usize,
+    usize,
+    String,
+    f64,
+    f64,
+    f64,
+    Option<usize>,
+)> {
     let (cfg, integrator, rtol, atol, threads) = parse_settings(
         dt,
         steps,
@@ -646,7 +663,16 @@ pub fn rollout<'py>(
             match &native {
                 Some(c) => run_native(py, &ms, c, &x0, &cfg, &outputs, threads, prog, memory_limit),
                 None => run_lockstep(
-                    py, &ms, controller, nu, &x0, &cfg, &outputs, threads, prog, memory_limit,
+                    py,
+                    &ms,
+                    controller,
+                    nu,
+                    &x0,
+                    &cfg,
+                    &outputs,
+                    threads,
+                    prog,
+                    memory_limit,
                 ),
             }
         }};

@@ -86,9 +86,15 @@ mod tests {
         // numerical blow-up (status non_finite), not a mass matrix that lost definiteness.
         let mut m = DMatrix::from_row_slice(2, 2, &[f64::INFINITY, 1.0, 1.0, 3.0]);
         let mut b = [1.0_f64, 2.0];
-        assert_eq!(solve_spd_in_place(&mut m, &mut b), Err(ModelError::NonFinite));
+        assert_eq!(
+            solve_spd_in_place(&mut m, &mut b),
+            Err(ModelError::NonFinite)
+        );
         let mut m = DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 3.0]);
         let mut b = [f64::NAN, 2.0];
-        assert_eq!(solve_spd_in_place(&mut m, &mut b), Err(ModelError::NonFinite));
+        assert_eq!(
+            solve_spd_in_place(&mut m, &mut b),
+            Err(ModelError::NonFinite)
+        );
     }
 }

@@ -173,8 +173,7 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
                 ) {
                     lane.status = s;
                 }
-                if lane.status.code != StatusCode::Ok && lane.status.code != StatusCode::Cancelled
-                {
+                if lane.status.code != StatusCode::Ok && lane.status.code != StatusCode::Cancelled {
                     let j = first_unwritten_record(&cfg, lane.status.step);
                     poison_records(rx, nx, j);
                     poison_records(ru, nu, j);

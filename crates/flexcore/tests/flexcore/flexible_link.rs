@@ -125,7 +125,8 @@ fn exact_solver_reproduces_limits() {
     }
     let w = exact_frequencies(2, 0.0, 0.0, 0.0);
     for (wi, beta) in w.iter().zip([3.92660, 7.06858]) {
-        assert!((wi / (EI / RHO).sqrt()).sqrt() - beta < 5e-5);
+        // Two-sided: the pinned-free roots beta_n L of tan(beta L) = tanh(beta L).
+        assert!(((wi / (EI / RHO).sqrt()).sqrt() - beta).abs() < 5e-5);
     }
 }
 
