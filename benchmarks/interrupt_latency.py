@@ -26,7 +26,8 @@ import numpy as np
 import flexarm as fa
 C = fa.controllers
 a = fa.Acrobot.seed()
-case, n, steps, every, delay = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
+case, delay = sys.argv[1], float(sys.argv[5])
+n, steps, every = (int(v) for v in sys.argv[2:5])
 x0 = np.tile(a.upright(), (n, 1)) + 0.01
 ctrl = {
     "native": C.ZeroInput(),
@@ -86,7 +87,8 @@ def main() -> None:
         worst = max(good) if good else float("nan")
         rows.append({"case": label, "worst_ms": round(worst * 1e3, 1),
                      "all_ms": [round(t * 1e3, 1) for t in good]})  # fmt: skip
-        print(f"{label:40s} worst {worst * 1e3:7.1f} ms  ({', '.join(f'{t * 1e3:.1f}' for t in good)})")
+        each = ", ".join(f"{t * 1e3:.1f}" for t in good)
+        print(f"{label:40s} worst {worst * 1e3:7.1f} ms  ({each})")
     print(json.dumps(rows))
 
 

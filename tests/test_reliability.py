@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
 from helpers import assert_status_matches_records
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import flexarm as fa
@@ -128,7 +128,6 @@ def test_fuzz_two_link_constructor(kwargs) -> None:
     )
     assert res.status[0] in fa.STATUS_NAMES
     assert_status_matches_records(res, 20)
-
 
 
 @settings(max_examples=300, deadline=None, derandomize=True)

@@ -16,8 +16,8 @@ from datetime import timedelta
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
 from helpers import assert_fuzz_accepted, assert_status_matches_records
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import flexarm as fa

@@ -16,23 +16,46 @@ BIG = "a = fa.Acrobot.seed()\nx0 = np.tile(a.upright(), (200000, 1))\n"
 
 MEMORY = [
     # The issue's reproducer: 8.6 GB of records under a 3 GiB address-space limit.
-    Case("native", BIG + "fa.rollout(a, C.ZeroInput(), x0, dt=0.002, steps=1340)",
-         "MemoryError", ("GiB", "200000 rollouts", "1341 records")),
-    Case("callback", BIG + "fa.rollout(a, C.Callback(lambda t, x: np.zeros((len(x), 1))), "
-         "x0, dt=0.002, steps=1340)", "MemoryError", ("GiB", "200000 rollouts")),
+    Case(
+        "native",
+        BIG + "fa.rollout(a, C.ZeroInput(), x0, dt=0.002, steps=1340)",
+        "MemoryError",
+        ("GiB", "200000 rollouts", "1341 records"),
+    ),
+    Case(
+        "callback",
+        BIG + "fa.rollout(a, C.Callback(lambda t, x: np.zeros((len(x), 1))), "
+        "x0, dt=0.002, steps=1340)",
+        "MemoryError",
+        ("GiB", "200000 rollouts"),
+    ),
     # Past the up-front check (no limit passed): the allocation itself is refused, fallibly.
-    Case("allocation native", BIG + "fa._flexpy.rollout([a.native], "
-         "C.ZeroInput().build(a), x0, dt=0.002, steps=1340)", "MemoryError",
-         ("x (200000, 1341, 4)", "bytes", "refused")),
-    Case("allocation callback", BIG + "fa._flexpy.rollout([a.native], "
-         "lambda t, x: np.zeros((len(x), 1)), x0, dt=0.002, steps=1340)", "MemoryError",
-         ("(200000, 1341, 4)", "refused")),
+    Case(
+        "allocation native",
+        BIG + "fa._flexpy.rollout([a.native], C.ZeroInput().build(a), x0, dt=0.002, steps=1340)",
+        "MemoryError",
+        ("x (200000, 1341, 4)", "bytes", "refused"),
+    ),
+    Case(
+        "allocation callback",
+        BIG + "fa._flexpy.rollout([a.native], "
+        "lambda t, x: np.zeros((len(x), 1)), x0, dt=0.002, steps=1340)",
+        "MemoryError",
+        ("(200000, 1341, 4)", "refused"),
+    ),
     # The limit is the smallest of free memory and the rlimit: it reads below 3 GiB here.
-    Case("limit read", "from flexarm.rollout import available_memory\n"
-         "result = 0 < available_memory() < 3 * 2**30", None),
+    Case(
+        "limit read",
+        "from flexarm.rollout import available_memory\nresult = 0 < available_memory() < 3 * 2**30",
+        None,
+    ),
     # And a batch that fits still runs.
-    Case("small ok", "a = fa.Acrobot.seed()\nresult = fa.rollout(a, C.ZeroInput(), "
-         "a.upright(), dt=0.01, steps=10).ok.all()", None),
+    Case(
+        "small ok",
+        "a = fa.Acrobot.seed()\nresult = fa.rollout(a, C.ZeroInput(), "
+        "a.upright(), dt=0.01, steps=10).ok.all()",
+        None,
+    ),
 ]
 
 
@@ -62,32 +85,52 @@ a = fa.Acrobot.seed()
 """
 
 CTRL_C = [
-    Case("long control period native", INTERRUPT + """
+    Case(
+        "long control period native",
+        INTERRUPT
+        + """
 x0 = np.tile(a.upright(), (4, 1)) + 0.01
 latency = interrupted_after(lambda: fa.rollout(a, C.ZeroInput(), x0, dt=1e-3,
     steps=10**9, control_every=10**7, record_every=0, threads=2))
 result = latency < 1.0
-""", None),
-    Case("long control period callback", INTERRUPT + """
+""",
+        None,
+    ),
+    Case(
+        "long control period callback",
+        INTERRUPT
+        + """
 x0 = np.tile(a.upright(), (4, 1)) + 0.01
 latency = interrupted_after(lambda: fa.rollout(a, C.Callback(lambda t, x: np.zeros((4, 1))),
     x0, dt=1e-3, steps=10**9, control_every=10**7, record_every=0, threads=2))
 result = latency < 1.0
-""", None),
-    Case("large record", INTERRUPT + """
+""",
+        None,
+    ),
+    Case(
+        "large record",
+        INTERRUPT
+        + """
 x0 = np.tile(a.upright(), (64, 1)) + 0.01
 # 64 x 400001 x 5 x 8 B = 1 GB recorded: no NaN fill of it after the interrupt.
 latency = interrupted_after(lambda: fa.rollout(a, C.ZeroInput(), x0, dt=1e-4, steps=400000,
     integrator="dopri5", threads=2), delay=0.5)
 result = latency < 1.0
-""", None),
-    Case("simd lanes", INTERRUPT + """
+""",
+        None,
+    ),
+    Case(
+        "simd lanes",
+        INTERRUPT
+        + """
 x0 = np.tile(a.upright(), (8, 1)) + 0.01
 K = C.StateFeedback(np.zeros((1, 4)))
 latency = interrupted_after(lambda: fa.rollout(a, K, x0, dt=1e-3, steps=10**9,
     control_every=10**7, record_every=0, threads=2))
 result = latency < 1.0
-""", None),
+""",
+        None,
+    ),
 ]
 
 
@@ -96,7 +139,9 @@ def test_ctrl_c_ends_every_kind_of_batch_within_a_second() -> None:
 
 
 POOLS = [
-    Case("bounded pools", """
+    Case(
+        "bounded pools",
+        """
 def threads_now():
     for line in open("/proc/self/status"):
         if line.startswith("Threads:"):
@@ -110,7 +155,9 @@ for t in range(1, 33):
 import time
 time.sleep(0.5)
 result = threads_now() < 200
-""", None),
+""",
+        None,
+    ),
 ]
 
 

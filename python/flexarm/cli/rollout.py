@@ -69,8 +69,7 @@ def check_write_target(path: Path, prefix: str, create_folder: bool = False) -> 
             folder.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise UsageError(
-                f"{prefix}: cannot create the output folder {str(folder)!r}: "
-                f"{exc.strerror or exc}"
+                f"{prefix}: cannot create the output folder {str(folder)!r}: {exc.strerror or exc}"
             ) from exc
     if not folder.is_dir():
         raise UsageError(f"{prefix}: output folder {str(folder)!r} does not exist")

@@ -82,9 +82,7 @@ class FlexibleLink(LinkedModel):
         if not isinstance(p.boundary, str):
             # The native builder reads `None` as "not given" (the default): refuse it here so
             # that an explicit `boundary=None` is not silently replaced.
-            raise TypeError(
-                f"boundary must be a string such as 'clamped_free', got {p.boundary!r}"
-            )
+            raise TypeError(f"boundary must be a string such as 'clamped_free', got {p.boundary!r}")
         given: dict[str, Any] = {
             "length": p.length,
             "linear_density": p.linear_density,

@@ -17,7 +17,13 @@
 //! A rollout that fails (non-finite state or input, a state component beyond `state_bound`,
 //! a model error such as a mass matrix that lost definiteness, an adaptive-step failure) stops,
 //! is flagged with the step at which the bad state appeared, and its remaining records are NaN;
-//! its `x_final` is the last good state. The other rollouts carry on.
+//! its `x_final` is the last good state. The other rollouts carry on. An overflow inside an
+//! integrator stage is `NonFinite` (a blow-up); `ModelError` is kept for a truly invalid model
+//! state (a finite mass matrix that is not positive definite).
+//!
+//! Cancellation (Ctrl-C) is polled before every step, so even a control period of millions of
+//! steps stops at once; a cancelled rollout's later records are left unwritten (not filled
+//! with NaN), since its caller discards a cancelled batch.
 
 mod batch;
 mod config;
