@@ -484,7 +484,7 @@ fn parse_settings(
         }
     }
     let state_bound = real_arg(state_bound, "state_bound")?;
-    if !(state_bound > 0.0) {
+    if state_bound.is_nan() || state_bound <= 0.0 {
         return Err(value_error(format!(
             "state_bound = {} is invalid: expected a number > 0",
             py_float(state_bound)
