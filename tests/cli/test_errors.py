@@ -48,8 +48,10 @@ CASES = [
     ("sweep_unknown_parameter", SMALL + '[sweep]\nparameter = "mass"\nvalues = [1.0]\n',
      "key 'sweep.parameter': expected a numeric parameter of the acrobot model"),
     ("malformed_toml", edit(SMALL, "n = 8", "n = 8 ="), "invalid TOML: "),
-    ("output_path_missing_folder", SMALL + '[output]\npath = "no/such/folder/out.npz"\n',
-     "key 'output.path': output folder 'no/such/folder' does not exist"),
+    # A missing folder is created (issue 18); one that cannot be (a file is in the way) is
+    # refused before the run.
+    ("output_path_folder_is_a_file", SMALL + '[output]\npath = "bad.toml/out.npz"\n',
+     "key 'output.path': the output folder 'bad.toml' is a file, not a folder"),
     # Controller kinds with references (issue 5): keys named, one line each.
     ("joint_pd_unknown_key",
      edit(CHAIN, "natural_frequency = 5.0", "natural_frequency = 5.0\nkpp = 1"),
@@ -196,12 +198,19 @@ def test_unreadable_spec(tmp_path, kind):
 
 
 def test_output_in_missing_folder(tmp_path):
+    # Issue 18: `rollout -o` creates the output folder, as `demo -o` does.
     (tmp_path / "ok.toml").write_text(SMALL)
     proc = run_cli("rollout", "ok.toml", "-o", "missing/out.npz", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in (tmp_path / "missing").iterdir()) == [
+        "out.metrics.parquet",
+        "out.npz",
+    ]
+    # A folder that cannot be made (a file in the way) is one line, before the run.
+    proc = run_cli("rollout", "ok.toml", "-o", "ok.toml/out.npz", cwd=tmp_path)
     assert proc.returncode == 2
     line = single_error_line(proc.stderr)
-    assert line == "flexarm: error: -o: output folder 'missing' does not exist", line
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.toml"]
+    assert line == "flexarm: error: -o: the output folder 'ok.toml' is a file, not a folder", line
 
 
 def test_output_must_be_npz(tmp_path):

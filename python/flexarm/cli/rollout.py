@@ -71,6 +71,8 @@ def check_write_target(path: Path, prefix: str, create_folder: bool = False) -> 
             raise UsageError(
                 f"{prefix}: cannot create the output folder {str(folder)!r}: {exc.strerror or exc}"
             ) from exc
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"{prefix}: the output folder {str(folder)!r} is a file, not a folder")
     if not folder.is_dir():
         raise UsageError(f"{prefix}: output folder {str(folder)!r} does not exist")
     if path.is_dir():

@@ -230,7 +230,8 @@ fn forward_dynamics_rejects_non_finite_state() {
     let arm = seed_arm();
     let mut qdd = [0.0; 2];
     let r = arm.forward_dynamics(&mut (), &[0.0, f64::NAN], &[0.0, 0.0], &[0.0], &mut qdd);
-    assert_eq!(r, Err(ModelError::MassMatrixNotPositiveDefinite));
+    // Refused, and (issue 13 item 9) as a numerical blow-up, not as an indefinite matrix.
+    assert_eq!(r, Err(ModelError::NonFinite));
 }
 
 fn lqr_like_batch(threads: Option<usize>, n: usize) -> (Vec<f64>, Vec<RolloutStatus>) {
