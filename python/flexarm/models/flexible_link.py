@@ -79,7 +79,7 @@ class FlexibleLink(LinkedModel):
             params = FlexibleLinkParams(*args, **kwargs)
         self.params = params
         p = params
-        if not isinstance(p.boundary, str):
+        if p.boundary is None:
             # The native builder reads `None` as "not given" (the default): refuse it here so
             # that an explicit `boundary=None` is not silently replaced.
             raise TypeError(f"boundary must be a string such as 'clamped_free', got {p.boundary!r}")
