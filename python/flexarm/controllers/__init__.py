@@ -45,11 +45,11 @@ from .backstepping import FlexibleJointBackstepping, SeedBackstepping
 from .basic import Callback, OpenLoop, StateFeedback, ZeroInput, equilibrium_residual
 from .combinators import Saturated, SwitchCondition, Switching, ball, quadratic
 from .computed_torque import ComputedTorque
-from .fuzzy import Fuzzy, triangular_partition
-from .mlp import MLP
 from .disturbance import Disturbed, Noise, Pulse, Step
+from .fuzzy import Fuzzy, triangular_partition
 from .integral import LQI
 from .io_linearization import OutputLinearization, output_map
+from .mlp import MLP
 from .observer import LuenbergerObserver, Observer, observer_gain
 from .pd import JointPD, JointPDStrainFeedback
 from .pfl import CollocatedPFL, NonCollocatedPFL
