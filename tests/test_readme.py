@@ -53,7 +53,7 @@ def test_the_make_targets_exist():
 
 
 def test_python_block_runs_as_printed(tmp_path):
-    (code,) = blocks("python")
+    (code,) = [b for b in blocks("python") if "fa.rollout(" in b]
     work = _checkout(tmp_path)
     proc = subprocess.run(
         [sys.executable, "-c", code], cwd=work, capture_output=True, text=True, timeout=600
@@ -64,7 +64,7 @@ def test_python_block_runs_as_printed(tmp_path):
 
 
 def test_command_line_block_runs_as_printed(tmp_path):
-    (block,) = [b for b in blocks("sh") if "flexarm rollout" in b]
+    (block,) = [b for b in blocks("sh") if "flexarm demo" in b and "make" not in b]
     work = _checkout(tmp_path)
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     proc = subprocess.run(
@@ -95,3 +95,33 @@ def test_command_line_block_runs_as_printed(tmp_path):
     zeros = sorted(z[0] for z in report["channels"][0]["zeros"])
     np.testing.assert_allclose(zeros, [-np.sqrt(80 / 12), np.sqrt(80 / 12)], rtol=1e-9)
     assert "flexarm analyze: flexarm-out/demo.npz: acrobot.seed" in out
+
+
+def test_every_other_python_block_runs_as_printed(tmp_path):
+    """The snippets of the later sections (the simulator's loop, ...) run as printed too. The
+    Slurm recipe is the one exception: it needs a Slurm cluster and `dask-jobqueue`."""
+    others = [b for b in blocks("python") if "fa.rollout(" not in b and "dask_jobqueue" not in b]
+    assert others, "the README's simulator snippet is gone"
+    work = _checkout(tmp_path)
+    for code in others:
+        proc = subprocess.run(
+            [sys.executable, "-c", code], cwd=work, capture_output=True, text=True, timeout=300
+        )
+        assert proc.returncode == 0, code + proc.stderr
+
+
+def test_dask_block_runs_as_printed_on_a_local_cluster(tmp_path):
+    """The Dask section's first command (`--dask-local 2`) on a small study; the second needs a
+    running scheduler at `tcp://head:8786` and is the same code path with another address."""
+    pytest = __import__("pytest")
+    pytest.importorskip("distributed")
+    (block,) = [b for b in blocks("sh") if "--dask-local" in b]
+    line = block.splitlines()[0].split("#")[0].strip()
+    work = _checkout(tmp_path)
+    (work / "study.toml").write_text((ROOT / "examples" / "payload_sweep.toml").read_text())
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PATH=f"{Path(sys.executable).parent}:"
+               + os.environ["PATH"])  # fmt: skip
+    proc = subprocess.run(
+        ["bash", "-e", "-c", line], cwd=work, capture_output=True, text=True, env=env, timeout=300
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]

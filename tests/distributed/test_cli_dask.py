@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -190,11 +191,16 @@ def test_sigint_then_resume_on_dask_equals_local(cluster, client, local_runs, tm
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
-    assert stderr.strip().splitlines()[-1] == (
-        "flexarm: interrupted; no partial output was written"
+    # The message says what was kept and how to finish (issue 18), counted from the manifest.
+    said = re.fullmatch(
+        r"flexarm: interrupted; kept (\d+) of 16 chunks \((\d+) of \d+ rollouts\) in "
+        r".*\.parts: run the same command with --resume to finish",
+        stderr.strip().splitlines()[-1],
     )
+    assert said, stderr
     assert not out.exists()
     done = finished_chunks(parts)
+    assert int(said[1]) == len(done)
     assert 1 <= len(done) < 16, "the run was not interrupted in the middle"
     # Nothing of the interrupted run keeps running on the cluster.
     deadline = time.monotonic() + 30
