@@ -28,6 +28,7 @@ C = fa.controllers
 a = fa.Acrobot.seed()
 case, delay = sys.argv[1], float(sys.argv[5])
 n, steps, every = (int(v) for v in sys.argv[2:5])
+record_every = int(sys.argv[6])
 x0 = np.tile(a.upright(), (n, 1)) + 0.01
 ctrl = {
     "native": C.ZeroInput(),
@@ -41,29 +42,29 @@ def fire():
 threading.Timer(delay, fire).start()
 try:
     fa.rollout(a, ctrl, x0, dt=1e-4, steps=steps, control_every=every,
-               record_every=1 if every == 1 else 0, threads=2)
+               record_every=record_every, threads=2)
     print("finished before the interrupt")
 except KeyboardInterrupt:
     print(time.perf_counter() - sent[0])
 """
 
-# (label, controller, N, steps, control_every, delay before SIGINT in s)
+# (label, controller, N, steps, control_every, delay before SIGINT in s, record_every)
 CASES = [
-    ("205 MB recorded", "native", 16, 320_000, 1, 1.0),
-    ("820 MB recorded", "native", 64, 320_000, 1, 1.5),
-    ("control_every = 10**7, native", "native", 4, 10**9, 10**7, 0.5),
-    ("control_every = 10**7, callback", "callback", 4, 10**9, 10**7, 0.5),
-    ("control_every = 10**7, SIMD lanes", "simd", 8, 10**9, 10**7, 0.5),
-    ("summary mode, 4096 rollouts", "native", 4096, 10**7, 1, 0.5),
+    ("205 MB recorded", "native", 16, 320_000, 1, 1.0, 1),
+    ("820 MB recorded", "native", 64, 320_000, 1, 1.5, 1),
+    ("control_every = 10**7, native", "native", 4, 10**9, 10**7, 0.5, 0),
+    ("control_every = 10**7, callback", "callback", 4, 10**9, 10**7, 0.5, 0),
+    ("control_every = 10**7, SIMD lanes", "simd", 8, 10**9, 10**7, 0.5, 0),
+    ("summary mode, 4096 rollouts", "native", 4096, 10**7, 1, 0.5, 0),
 ]
-QUICK = [(label, c, min(n, 16), min(s, 40_000) if e == 1 else s, e, 0.3)
-         for label, c, n, s, e, _ in CASES]  # fmt: skip
+QUICK = [(label, c, min(n, 16), min(s, 40_000) if e == 1 else s, e, 0.3, r)
+         for label, c, n, s, e, _, r in CASES]  # fmt: skip
 
 
-def measure(case: str, n: int, steps: int, every: int, delay: float) -> float | None:
+def measure(case: str, n: int, steps: int, every: int, delay: float, record: int) -> float | None:
     proc = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(CHILD), case, str(n), str(steps), str(every),
-         str(delay)],
+         str(delay), str(record)],
         capture_output=True, text=True, timeout=300,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
@@ -81,8 +82,8 @@ def main() -> None:
     args = parser.parse_args()
     cases, repeat = (QUICK, 1) if args.quick else (CASES, args.repeat)
     rows = []
-    for label, case, n, steps, every, delay in cases:
-        times = [measure(case, n, steps, every, delay) for _ in range(repeat)]
+    for label, case, n, steps, every, delay, record in cases:
+        times = [measure(case, n, steps, every, delay, record) for _ in range(repeat)]
         good = [t for t in times if t is not None]
         worst = max(good) if good else float("nan")
         rows.append({"case": label, "worst_ms": round(worst * 1e3, 1),
