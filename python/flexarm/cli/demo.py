@@ -86,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"  LQR (Q = I, R = 1) gain K = {np.array2string(K.ravel(), precision=1)}")
     print(
-        f"  {n} rollouts, RK4, dt = {dt} s, {steps} steps ({steps * dt:.1f} s), every step recorded"
+        f"  {n} rollouts, RK4, dt = {dt} s, {steps} steps ({steps * dt:.1f} s), every step "
+        f"recorded for the metrics (the file keeps every {KEEP_EVERY}th)"
     )
     print(f"  status: {res.summary()}")
     print(f"  converged (|x - x_up| < 1e-3 at 5 s): {converged.sum()} / {n}")
