@@ -442,6 +442,7 @@ CONTROLLERS: dict[str, ControllerEntry] = {
             "level": number(gt=0, default=1000.0, doc="switch when dx' P dx <= level"),
         },
         build=_build_swing_up,
-        doc="Acrobot energy swing-up with a latched LQR catch (swing_up_and_balance)",
+        doc="Acrobot energy swing-up with a recoverable LQR catch: back to the swing-up when "
+        "dx' P dx > 4000 (swing_up_and_balance's leave_level)",
     ),
 }
