@@ -51,6 +51,9 @@ class TwoLinkParams:
     torque_constant: tuple[float, float] = _TWO_LINK["torque_constant"]
     back_emf: tuple[float, float] = _TWO_LINK["back_emf"]
     resistance: tuple[float, float] = _TWO_LINK["resistance"]
+    input_min: tuple[float, float] = _TWO_LINK["input_min"]
+    input_max: tuple[float, float] = _TWO_LINK["input_max"]
+    input_delay: int = _TWO_LINK["input_delay"]
 
     def resolved(self) -> dict[str, Any]:
         """Every parameter with the derived ones filled in (by Rust, as the model does)."""
@@ -70,8 +73,12 @@ class TwoLinkParams:
         given["friction_smoothing"] = _as_real(self.friction_smoothing, "friction_smoothing")
         pairs = ("gear", "rotor_inertia", "coulomb", "stribeck", "stribeck_velocity",
                  "limit_lower", "limit_upper", "limit_stiffness", "limit_damping",
-                 "torque_constant", "back_emf", "resistance")  # fmt: skip
+                 "torque_constant", "back_emf", "resistance", "input_min",
+                 "input_max")  # fmt: skip
         given["input_type"] = self.input_type
+        given["input_delay"] = (
+            self.input_delay.item() if isinstance(self.input_delay, np.integer) else self.input_delay
+        )
         for field in pairs:
             pair = [_as_real(v, f"{field}[{i}]") for i, v in enumerate(getattr(self, field))]
             if len(pair) != 2:
@@ -102,7 +109,10 @@ class TwoLinkArm(Model):
     (`limit_lower`, `limit_upper` rad, `-inf`/`inf` for none; `limit_stiffness` N m/rad,
     `limit_damping` N m s/rad: a one-sided spring-damper); `input_type="voltage"` makes the
     inputs DC-motor voltages (V; `torque_constant` N m/A, `back_emf` V s/rad, `resistance`
-    ohm per joint); see `docs/real_arms.md`.
+    ohm per joint); actuator limits `input_min`, `input_max` per joint (the input's units,
+    `-inf`/`inf` for none: the engine clamps the command and records the applied input) and a
+    pure `input_delay` in whole control periods (zero input until the first command arrives);
+    see `docs/real_arms.md`.
     Defaults, bounds and presets come from the Rust schema; Rust checks every value.
     """
 

@@ -11,11 +11,15 @@
 //! (up to the zero-order hold of the sampled control). On a flexible arm it is the rigid design,
 //! blind to the modes: the modes are excited by the torque it applies (control spillover) and,
 //! if joint measurements carried flexure, fed back (observation spillover).
+//!
+//! The law gives joint torques; behind a gear `n` (or a DC motor driven by its voltage, gain
+//! `n K_t / R`) the input is that torque divided by the input gain (`linalg::actuated_inputs`),
+//! so the rotor inertia, gear and back-EMF are compensated through `M` and `h`.
 
 // Index loops read as the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::linalg::{actuated_coordinates, check_len, gain_matrix, ModelWork};
+use super::linalg::{actuated_inputs, check_len, gain_matrix, ModelWork};
 use super::reference::Reference;
 use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
@@ -31,6 +35,8 @@ pub struct ComputedTorque<M: Mechanism> {
     kd: DMatrix<f64>,
     /// Joint driven by input `k`.
     act: Vec<usize>,
+    /// Joint torque per unit of input `k` (gear, motor constant; 1 for direct drive).
+    gain: Vec<f64>,
 }
 
 impl<M: Mechanism> ComputedTorque<M> {
@@ -43,7 +49,7 @@ impl<M: Mechanism> ComputedTorque<M> {
         kd: Vec<f64>,
     ) -> Result<Self, ParamError> {
         let nj = model.n_joints();
-        let act = actuated_coordinates(&model)?;
+        let (act, gain) = actuated_inputs(&model)?;
         if act.len() != nj {
             return Err(ParamError::new(
                 "model",
@@ -60,6 +66,7 @@ impl<M: Mechanism> ComputedTorque<M> {
             kp,
             kd,
             act,
+            gain,
         })
     }
 }
@@ -101,7 +108,7 @@ impl<M: Mechanism> ControllerInstance for CtInstance<'_, M> {
             for j in 0..nj {
                 tau += self.ws.mass[(i, j)] * self.v[j];
             }
-            *out = tau;
+            *out = tau / c.gain[k];
         }
     }
 }

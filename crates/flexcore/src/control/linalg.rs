@@ -116,29 +116,56 @@ pub(crate) fn check_limits(lower: &[f64], upper: &[f64], nu: usize) -> Result<()
     Ok(())
 }
 
-/// For each input `k`, the coordinate it drives: the model's `B` (at `q = 0`) must be a
-/// selection matrix (each column a unit vector on a joint coordinate, no joint twice). Every
-/// joint-torque model is of this form; `B` is assumed constant.
-pub(crate) fn actuated_coordinates<M: Mechanism>(model: &M) -> Result<Vec<usize>, ParamError> {
+/// For each input `k`, the joint coordinate it drives and its gain: the model's `B` (at
+/// `q = 0`) must have in each column one non-zero finite entry `g_k`, on a joint coordinate,
+/// no joint twice. `g_k` is the joint torque per unit input: 1 for direct drive, the gear
+/// ratio `n` for a geared motor, `n K_t / R` (N m/V) for a voltage-driven DC motor (whose
+/// back-EMF is then part of the model's bias `h`). A model-based law that needs joint torque
+/// `tau_k` on coordinate `act[k]` commands `u_k = tau_k / g_k`, so it acts on the geared or
+/// voltage-driven arm exactly as on the direct-drive one. `B` is assumed constant.
+pub(crate) fn actuated_inputs<M: Mechanism>(
+    model: &M,
+) -> Result<(Vec<usize>, Vec<f64>), ParamError> {
     let (nq, nu) = (model.nq(), model.nu());
     let mut data = model.make_data::<f64>();
     let mut b = DMatrix::zeros(nq, nu);
     model.input_matrix(&mut data, &vec![0.0; nq], &mut b);
-    let mut out = Vec::with_capacity(nu);
+    let mut act = Vec::with_capacity(nu);
+    let mut gain = Vec::with_capacity(nu);
     for k in 0..nu {
         let nonzero: Vec<usize> = (0..nq).filter(|&i| b[(i, k)] != 0.0).collect();
         match nonzero.as_slice() {
-            [i] if b[(*i, k)] == 1.0 && *i < model.n_joints() && !out.contains(i) => out.push(*i),
+            [i] if b[(*i, k)].is_finite() && *i < model.n_joints() && !act.contains(i) => {
+                act.push(*i);
+                gain.push(b[(*i, k)]);
+            }
             _ => {
                 return Err(ParamError::new(
                     "model",
                     format!("input matrix column {k} = {:?}", b.column(k).as_slice()),
-                    "a joint-torque model whose B is a selection of joint coordinates",
+                    "a joint-actuated model: each input drives one joint (through a gain)",
                 ))
             }
         }
     }
-    Ok(out)
+    Ok((act, gain))
+}
+
+/// For each input `k`, the coordinate it drives, for laws whose gains are joint torques
+/// per unit error (PD, IO linearization): `B` (at `q = 0`) must be a selection matrix (each
+/// column a unit vector on a joint coordinate, no joint twice), so a geared or voltage model
+/// is refused rather than given a torque as its input.
+pub(crate) fn actuated_coordinates<M: Mechanism>(model: &M) -> Result<Vec<usize>, ParamError> {
+    let (act, gain) = actuated_inputs(model)?;
+    if let Some(k) = gain.iter().position(|&g| g != 1.0) {
+        return Err(ParamError::new(
+            "model",
+            format!("input {k} drives joint {} with gain {}", act[k], gain[k]),
+            "a joint-torque model whose B is a selection of joint coordinates (gain 1: no \
+             gear, no motor model)",
+        ));
+    }
+    Ok(act)
 }
 
 /// A model's per-instance workspace: its `Data` and the `M`, `h` buffers.

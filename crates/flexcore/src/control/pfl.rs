@@ -19,13 +19,17 @@
 //!   passive rows for `qdd_a = -M_pa^-1 (M_pp v_p + h_p)`, so `M_pa` must be square and
 //!   invertible (Spong's strong inertial coupling); then `tau = M_aa qdd_a + M_ap v_p + h_a`.
 //!
+//! Geared or voltage-driven arms: the torque is divided by each input's gain (gear `n`, or a
+//! DC motor's `n K_t / R`; `linalg::actuated_inputs`), the rotor inertia and back-EMF being
+//! part of `M` and `h`, so `qdd_a = v` (or `qdd_p = v_p`) holds exactly as on direct drive.
+//!
 //! Both use an outer PD loop `v = qdd_r + Kd (qd_r - qd) + Kp (q_r - q)` on the linearized
 //! coordinates.
 
 // Index loops read as the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::linalg::{actuated_coordinates, check_len, gain_matrix, ModelWork};
+use super::linalg::{actuated_inputs, check_len, gain_matrix, ModelWork};
 use super::reference::Reference;
 use super::{ControlFault, Controller, ControllerInstance};
 use crate::error::{require_non_negative, ModelError, ParamError};
@@ -40,13 +44,15 @@ pub(crate) struct Split {
     pub act: Vec<usize>,
     /// Every other coordinate, ascending.
     pub pas: Vec<usize>,
+    /// Joint torque per unit of input `k` (1 direct drive, the gear, a motor's `n K_t / R`).
+    pub gain: Vec<f64>,
 }
 
 impl Split {
     pub fn of<M: Mechanism>(model: &M) -> Result<Self, ParamError> {
-        let act = actuated_coordinates(model)?;
+        let (act, gain) = actuated_inputs(model)?;
         let pas = (0..model.nq()).filter(|i| !act.contains(i)).collect();
-        Ok(Self { act, pas })
+        Ok(Self { act, pas, gain })
     }
 }
 
@@ -81,7 +87,8 @@ impl<M: Mechanism> PflWork<M> {
         }
     }
 
-    /// Collocated PFL: `tau = Mbar v + hbar` `(na,)` at `(q, qd)`, imposing `qdd_a = v`.
+    /// Collocated PFL: the input `u = (Mbar v + hbar) / gain` `(na,)` at `(q, qd)` (the joint
+    /// torque over the input gain), imposing `qdd_a = v`.
     pub fn collocated(
         &mut self,
         model: &M,
@@ -132,12 +139,13 @@ impl<M: Mechanism> PflWork<M> {
                 }
                 acc += mbar * v[j];
             }
-            tau[r] = acc;
+            tau[r] = acc / split.gain[r];
         }
         Ok(())
     }
 
-    /// Non-collocated PFL: `tau` imposing `qdd_p = v_p` (`np = na` required). Returns
+    /// Non-collocated PFL: the input `u` (joint torque over the input gain) imposing
+    /// `qdd_p = v_p` (`np = na` required). Returns
     /// `Ok(det M_pa)`; when `|det M_pa| < det_min` returns `Err(SingularCoupling)` and leaves
     /// `tau` untouched.
     #[allow(clippy::too_many_arguments)]
@@ -182,7 +190,7 @@ impl<M: Mechanism> PflWork<M> {
             for (j, &pj) in pas.iter().enumerate() {
                 acc += m[(ar, pj)] * vp[j];
             }
-            tau[r] = acc;
+            tau[r] = acc / split.gain[r];
         }
         Ok(det)
     }

@@ -13,8 +13,9 @@
 //! u     = clamp(tau / n, -u_max, u_max)
 //! ```
 //!
-//! `n` is the input's gear (the one nonzero entry of the input matrix column, `B = n e_a`;
-//! 1 for a direct drive), so `u_max` is in the input's units (N m of motor torque).
+//! `n` is the input's gain (the one nonzero entry of the input matrix column, `B = n e_a`:
+//! 1 for a direct drive, the gear, or a DC motor's `n K_t / R` with voltage input), so `u_max`
+//! is in the input's units (N m of motor torque, or V).
 //!
 //! Spong's 1995 paper passes `u_bar` through a saturation (and uses arctan in its pumping
 //! variant); Tedrake's form above has none, and neither has this implementation. The PD terms
@@ -40,8 +41,6 @@ use crate::model::Mechanism;
 pub struct EnergySwingUp<M: Mechanism> {
     model: M,
     split: Split,
-    /// Joint torque per unit input, `B[a, 0]`.
-    gear: f64,
     k1: f64,
     k2: f64,
     k3: f64,
@@ -75,13 +74,12 @@ impl<M: Mechanism> EnergySwingUp<M> {
         require_non_negative("k2", k2)?;
         require_non_negative("k3", k3)?;
         require_positive("u_max", u_max)?;
-        let (split, gear) = geared_split(&model)?;
+        let split = Split::of(&model)?;
         let mut data = model.make_data::<f64>();
         let e_desired = model.energy(&mut data, q_top, &[0.0, 0.0]).total();
         Ok(Self {
             model,
             split,
-            gear,
             k1,
             k2,
             k3,
@@ -93,29 +91,6 @@ impl<M: Mechanism> EnergySwingUp<M> {
     /// Target energy `E_d` (J).
     pub fn desired_energy(&self) -> f64 {
         self.e_desired
-    }
-}
-
-/// The actuated/passive split of a two-coordinate, one-input model whose input drives one
-/// joint through a gear `n != 0` (input matrix column `n e_a`), and `n`.
-fn geared_split<M: Mechanism>(model: &M) -> Result<(Split, f64), ParamError> {
-    let mut data = model.make_data::<f64>();
-    let mut b = nalgebra::DMatrix::zeros(2, 1);
-    model.input_matrix(&mut data, &[0.0, 0.0], &mut b);
-    let nonzero: Vec<usize> = (0..2).filter(|&i| b[(i, 0)] != 0.0).collect();
-    match nonzero.as_slice() {
-        [a] if b[(*a, 0)].is_finite() && *a < model.n_joints() => Ok((
-            Split {
-                act: vec![*a],
-                pas: vec![1 - *a],
-            },
-            b[(*a, 0)],
-        )),
-        _ => Err(ParamError::new(
-            "model",
-            format!("input matrix column 0 = {:?}", b.column(0).as_slice()),
-            "one input driving one joint (through a gear)",
-        )),
     }
 }
 
@@ -138,7 +113,7 @@ impl<M: Mechanism> ControllerInstance for SwingUpInstance<'_, M> {
         let u_bar = qd[p] * e;
         self.v[0] = -c.k1 * wrap_angle(q[a]) - c.k2 * qd[a] + c.k3 * u_bar;
         match self.work.collocated(&c.model, &c.split, q, qd, &self.v, u) {
-            Ok(()) => u[0] = (u[0] / c.gear).clamp(-c.u_max, c.u_max),
+            Ok(()) => u[0] = u[0].clamp(-c.u_max, c.u_max),
             Err(err) => {
                 u[0] = f64::NAN;
                 self.fault.get_or_insert(ControlFault { k, t, error: err });

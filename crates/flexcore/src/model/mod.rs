@@ -12,6 +12,7 @@
 //! tangent. Coordinates `q = [joint angles, modal coordinates link by link]`, state
 //! `x = [q, qdot]`. Equations of motion `M(q) qdd + h(q, qdot) = B(q) u`.
 
+pub mod actuation;
 pub mod chain_link;
 pub mod flexible_joint;
 pub mod flexible_link;
@@ -163,6 +164,13 @@ pub trait Mechanism: Send + Sync {
     /// The closed-form two-link arm behind this model, if it is one: the batch engine then
     /// runs it four rollouts at a time in SIMD lanes (`rollout::lanes`).
     fn as_two_link(&self) -> Option<&two_link::TwoLinkArm> {
+        None
+    }
+
+    /// The saturation and pure delay of the inputs, if the model has them: the engine applies
+    /// them between the controller and the dynamics and records the applied input
+    /// ([`actuation`]). `None` (the default) leaves the input as commanded.
+    fn actuation(&self) -> Option<&actuation::Actuation> {
         None
     }
 

@@ -42,6 +42,7 @@
 use crate::error::{
     require_finite, require_non_negative, require_positive, ModelError, ParamError,
 };
+use crate::model::actuation::Actuation;
 use crate::model::friction::JointFriction;
 use crate::model::limits::JointLimit;
 use crate::model::motor::DcMotor;
@@ -281,6 +282,8 @@ pub struct TwoLinkArm {
     /// For each joint, the index of its input, if actuated.
     input_of_joint: [Option<usize>; 2],
     nu: usize,
+    /// Input saturation and delay (engine-side; `None` by default).
+    actuation: Option<Actuation>,
     // Constant groupings (Spong's theta_1..theta_5 style), computed once.
     a1: f64, // I1 + I2 + m1 lc1^2 + m2 (l1^2 + lc2^2)
     a2: f64, // m2 l1 lc2
@@ -320,7 +323,42 @@ impl TwoLinkArm {
             input_gain: [1.0, 1.0],
             motors: None,
             emf_damping: [0.0, 0.0],
+            actuation: None,
         })
+    }
+
+    /// The arm whose actuated joint `j`'s input is clamped to `[lower[j], upper[j]]` (input
+    /// units: N m, or V with voltage input; an unactuated joint's entries are ignored) and
+    /// applied `delay` control periods after it is commanded (see [`Actuation`]). No bound
+    /// and no delay leaves the arm as it was (and on the SIMD batch path).
+    pub fn with_actuation(
+        mut self,
+        lower: [f64; 2],
+        upper: [f64; 2],
+        delay: usize,
+    ) -> Result<Self, ParamError> {
+        let joints: Vec<usize> = (0..2).filter(|&j| self.input_of_joint[j].is_some()).collect();
+        let a = Actuation {
+            lower: joints.iter().map(|&j| lower[j]).collect(),
+            upper: joints.iter().map(|&j| upper[j]).collect(),
+            delay,
+        };
+        let names: Vec<(String, String)> = joints
+            .iter()
+            .map(|j| (format!("input_min[{j}]"), format!("input_max[{j}]")))
+            .collect();
+        a.validate(&names)?;
+        // The delay line holds `delay` commands per rollout: keep it a delay, not a memory
+        // request (10^6 periods is over 15 minutes at 1 kHz).
+        if delay > MAX_INPUT_DELAY {
+            return Err(ParamError::new(
+                "input_delay",
+                delay,
+                format!("at most {MAX_INPUT_DELAY} control periods"),
+            ));
+        }
+        self.actuation = (!a.is_none()).then_some(a);
+        Ok(self)
     }
 
     /// Voltage inputs: each actuated joint's input is its DC motor's voltage (V), behind the
@@ -485,7 +523,12 @@ impl Mechanism for TwoLinkArm {
     fn as_two_link(&self) -> Option<&TwoLinkArm> {
         // The SIMD lanes implement the direct-drive closed form without friction only.
         let plain = self.transmission == Transmission::DIRECT && self.motors.is_none();
-        (plain && !self.has_friction && !self.has_limits).then_some(self)
+        let engine_plain = self.actuation.is_none();
+        (plain && engine_plain && !self.has_friction && !self.has_limits).then_some(self)
+    }
+
+    fn actuation(&self) -> Option<&Actuation> {
+        self.actuation.as_ref()
     }
 
     fn nq(&self) -> usize {
@@ -628,7 +671,7 @@ const ELBOW: &[bool] = &[false, true];
 const SHOULDER: &[bool] = &[true, false];
 
 /// The two-link parameters; `actuated` is free (two_link) or fixed (acrobot, pendubot).
-const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 26] {
+const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 29] {
     use DefaultRule::{Derived, Value as V};
     [
         Param::real(
@@ -844,6 +887,32 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 26]
             bound: Bound::Positive,
             default: V(Fixed::Vector2([1.0, 1.0])),
         },
+        Param {
+            name: "input_min",
+            unit: "N m or V",
+            doc: "lower limit of each actuated joint's input (its units: N m, V with voltage \
+                  input; -inf: none); the engine clamps and records the applied input",
+            ty: Type::Vector2,
+            bound: Bound::None,
+            default: V(Fixed::Vector2([f64::NEG_INFINITY, f64::NEG_INFINITY])),
+        },
+        Param {
+            name: "input_max",
+            unit: "N m or V",
+            doc: "upper limit of each actuated joint's input (inf: none)",
+            ty: Type::Vector2,
+            bound: Bound::None,
+            default: V(Fixed::Vector2([f64::INFINITY, f64::INFINITY])),
+        },
+        Param {
+            name: "input_delay",
+            unit: "control periods",
+            doc: "pure input delay: the input applied in control period k is the one commanded \
+                  in period k - input_delay (zero before), in whole control periods",
+            ty: Type::Integer,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Integer(0)),
+        },
     ]
 }
 
@@ -971,6 +1040,15 @@ impl TwoLinkParams {
     }
 }
 
+/// The largest `input_delay` (control periods).
+pub const MAX_INPUT_DELAY: usize = 1_000_000;
+
+/// `input_delay` as a count of control periods (the schema has checked `>= 0`).
+fn input_delay(p: &Params) -> Result<usize, ParamError> {
+    let d = p.integer("input_delay")?;
+    usize::try_from(d).map_err(|_| ParamError::new("input_delay", d, "an integer >= 0"))
+}
+
 impl TwoLinkArm {
     /// Builds the arm from a map resolved by one of the two-link schemas.
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
@@ -1001,7 +1079,12 @@ impl TwoLinkArm {
                     stiffness: k[j],
                     damping: c[j],
                 })
-            })?;
+            })?
+            .with_actuation(
+                p.vector2("input_min")?,
+                p.vector2("input_max")?,
+                input_delay(p)?,
+            )?;
         if p.choice("input_type")? == "torque" {
             return Ok(arm);
         }

@@ -64,6 +64,7 @@ pub fn run_one<M: Mechanism>(
             };
             break;
         }
+        stepper.actuate(u);
         let to = (step + cfg.control_every).min(cfg.steps);
         if let Err(s) =
             stepper.run_steps_cancellable(cfg, x, u, step, to, slot.x, slot.u, scratch, cancel)

@@ -160,18 +160,21 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
                         code: StatusCode::NonFinite,
                         step: from,
                     };
-                } else if let Err(s) = lane.stepper.run_steps_cancellable(
-                    &cfg,
-                    &mut lane.x,
-                    &lane.u,
-                    from,
-                    to,
-                    rx,
-                    ru,
-                    &mut lane.scratch,
-                    cancel,
-                ) {
-                    lane.status = s;
+                } else {
+                    lane.stepper.actuate(&mut lane.u);
+                    if let Err(s) = lane.stepper.run_steps_cancellable(
+                        &cfg,
+                        &mut lane.x,
+                        &lane.u,
+                        from,
+                        to,
+                        rx,
+                        ru,
+                        &mut lane.scratch,
+                        cancel,
+                    ) {
+                        lane.status = s;
+                    }
                 }
                 if lane.status.code != StatusCode::Ok && lane.status.code != StatusCode::Cancelled {
                     let j = first_unwritten_record(&cfg, lane.status.step);

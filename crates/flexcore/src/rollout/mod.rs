@@ -25,6 +25,7 @@
 //! steps stops at once; a cancelled rollout's later records are left unwritten (not filled
 //! with NaN), since its caller discards a cancelled batch.
 
+mod actuation;
 mod batch;
 mod config;
 mod lanes;

@@ -15,6 +15,7 @@
 //! persists between control periods of a rollout), and a reset starts a rollout afresh as a
 //! new rollout would start.
 
+use super::actuation::Actuator;
 use super::outputs::OutputSet;
 use super::stepper::{advance_interval, ModelRhs};
 use super::{check_batch, BatchOutput, RolloutConfig, RolloutStatus, StatusCode};
@@ -32,6 +33,8 @@ struct Lane<M: Mechanism> {
     jacobian: Option<DynamicsJacobian<M>>,
     /// The held input of the current control period.
     u: Vec<f64>,
+    /// The model's input saturation and delay line (inert without them).
+    actuator: Actuator,
     scratch: Vec<f64>,
     out_scratch: Vec<f64>,
     status: RolloutStatus,
@@ -123,6 +126,7 @@ impl<M: Mechanism> Simulator<M> {
                     integrator,
                     jacobian,
                     u: vec![0.0; nu],
+                    actuator: Actuator::new(model),
                     scratch: vec![0.0; nx],
                     out_scratch: vec![0.0; outputs.scratch_len()],
                     status: RolloutStatus::OK,
@@ -309,6 +313,7 @@ impl<M: Mechanism> Simulator<M> {
             lane.step = 0;
             lane.k = 0;
             lane.u.fill(0.0);
+            lane.actuator.reset();
             let xi = &mut x[i * nx..(i + 1) * nx];
             xi.copy_from_slice(&x0[i * nx..(i + 1) * nx]);
             if let Some(c) = instances.as_deref_mut() {
@@ -350,6 +355,7 @@ fn step_lane<M: Mechanism>(
             step: lane.step,
         };
     } else {
+        lane.actuator.apply(model, &mut lane.u);
         let to = lane.step + cfg.control_every;
         while lane.step < to {
             let rhs = ModelRhs {

@@ -1,6 +1,7 @@
 //! The per-rollout stepping machinery: one model workspace and one integrator, advancing a
 //! state under a held input, recording and checking each step.
 
+use super::actuation::Actuator;
 use super::{RolloutConfig, RolloutStatus, StatusCode};
 use crate::error::ModelError;
 use crate::integrate::{Integrator, IntegratorKind, OdeRhs, StepError};
@@ -19,6 +20,8 @@ pub struct Stepper<'m, M: Mechanism> {
     integrator: Integrator,
     /// Dual-number workspace for Jacobians, made only for an implicit integrator.
     jacobian: Option<DynamicsJacobian<M>>,
+    /// The model's input saturation and delay line (inert without them).
+    actuator: Actuator,
 }
 
 /// The ODE right-hand side of a model under a held input, with its Jacobian when a dual-number
@@ -58,12 +61,14 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
             data: model.make_data(),
             integrator,
             jacobian,
+            actuator: Actuator::new(model),
         }
     }
 
     /// Rebinds to another model of the same type and sizes (per-rollout parameter sets).
     pub fn set_model(&mut self, model: &'m M) {
         self.model = model;
+        self.actuator.rebind(model);
     }
 
     /// The model this stepper advances.
@@ -73,6 +78,15 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
 
     pub fn reset(&mut self) {
         self.integrator.reset();
+        self.actuator.reset();
+    }
+
+    /// Turns the controller's command `u` into the input the actuators apply (the model's
+    /// delay and saturation, `rollout::actuation`); once per control period, before
+    /// [`run_steps`](Self::run_steps), which then records the applied input.
+    #[inline]
+    pub fn actuate(&mut self, u: &mut [f64]) {
+        self.actuator.apply(self.model, u);
     }
 
     /// Advances `x` from step `from` to step `to` under the constant input `u`, recording at
