@@ -17,7 +17,8 @@ GEARED = dict(gear=(3.0, 2.0), rotor_inertia=(0.01, 0.02))
 # n K_t / R = 5 * 0.2 / 1 = 1 N m/V (joint 1), 2 * 0.1 / 0.5 = 0.4 N m/V (joint 2); back-EMF
 # friction n^2 K_t K_e / R = 1 and 0.16 N m s/rad.
 VOLTAGE = dict(input_type="voltage", gear=(5.0, 2.0), torque_constant=(0.2, 0.1),
-               back_emf=(0.2, 0.1), resistance=(1.0, 0.5), rotor_inertia=(0.001, 0.002))  # fmt: skip
+               back_emf=(0.2, 0.1), resistance=(1.0, 0.5),
+               rotor_inertia=(0.001, 0.002))  # fmt: skip
 
 
 def _arms(actuated: tuple[bool, bool]) -> dict[str, fa.TwoLinkArm]:
@@ -105,7 +106,8 @@ def test_voltage_linearization_is_the_plain_one_with_motor_gain_and_back_emf() -
     `g` and the elbow friction raised by `c`, the rotor's `n^2 J_m` on `M22`; the LQR designed on
     it balances the motor-driven arm from a perturbed upright (swing_up_and_balance)."""
     motor = dict(input_type="voltage", gear=(1.0, 10.0), torque_constant=(0.1, 0.05),
-                 back_emf=(0.1, 0.05), resistance=(1.0, 0.5), rotor_inertia=(0.0, 1e-4))  # fmt: skip
+                 back_emf=(0.1, 0.05), resistance=(1.0, 0.5),
+                 rotor_inertia=(0.0, 1e-4))  # fmt: skip
     g, c = 10 * 0.05 / 0.5, 100 * 0.05 * 0.05 / 0.5
     arm = fa.Acrobot.spong1995(**motor)
     top = np.array([math.pi, 0.0, 0.0, 0.0])
