@@ -84,17 +84,18 @@ def test_switching_with_a_callback_leg_matches_the_native_switch() -> None:
     np.testing.assert_allclose(b.x, a.x, rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("preset", ["drake"])
+@pytest.mark.parametrize("preset", ["drake", "spong1995"])
 def test_recoverable_swing_up_balances_drake_1024(preset: str) -> None:
     """1024 starts within +-0.05 rad and +-0.05 rad/s of hanging at rest, RK4 at 2 ms for
-    20 s, `swing_up_and_balance` with its defaults (recoverable). Measured 1015 / 1024
-    (99.1 %) against 1008 latched. The issue's target is 99.5 %, not reached (see
-    docs/real_arms.md); required here: >= 99 % and strictly more than latched."""
+    20 s, `swing_up_and_balance` with its defaults (recoverable, catch at 600, leave at 2000).
+    Measured 1021 / 1024 on Drake's plant (99.7 %; 1015 with the former catch level 1000,
+    1008 latched) and 1024 / 1024 on Spong's; the issue's target, required here: >= 99.5 %
+    (1019)."""
     arm = getattr(fa.Acrobot, preset)()
     ctrl = C.swing_up_and_balance(arm)
     x0 = np.random.default_rng(1995).uniform(-0.05, 0.05, (1024, 4))
     res = fa.rollout(arm, ctrl, x0, dt=0.002, steps=10_000, record_every=50)
     ok = _balanced(res)
     print(f"{preset}: {ok.sum()} / 1024 balanced")
-    assert ok.mean() >= 0.99
+    assert ok.mean() >= 0.995
     assert ok.sum() > 1008

@@ -201,7 +201,7 @@ def test_swing_up_defaults_are_the_library_defaults():
     text = text.replace('preset = "acrobot.seed"', 'preset = "acrobot.spong1995"')
     r = load(text)
     c = r.metadata["controller"]
-    assert (c["k1"], c["k2"], c["k3"], c["u_max"], c["level"]) == (20.0, 5.0, 10.0, 20.0, 1000.0)
+    assert (c["k1"], c["k2"], c["k3"], c["u_max"], c["level"]) == (20.0, 5.0, 10.0, 20.0, 600.0)
     lib = fa.controllers.swing_up_and_balance(fa.Acrobot.spong1995())
     assert np.array_equal(np.array(c["K"]), lib.K)
 

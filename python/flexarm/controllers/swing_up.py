@@ -18,9 +18,14 @@ from ._gains import real
 from .basic import StateFeedback
 from .combinators import Switching, quadratic
 
-LEAVE_LEVEL = 4000.0
+LEVEL = 600.0
+"""`swing_up_and_balance`'s default catch `level`: the LQR takes over when `x~' P x~` is below
+it. At 1000 (before) Drake's damped plant was caught at the region's edge where the LQR
+saturated at 20 N m cannot hold it (docs/real_arms.md)."""
+
+LEAVE_LEVEL = 2000.0
 """`swing_up_and_balance`'s default `leave_level`: the LQR hands back to the swing-up when
-`x~' P x~` exceeds it (4 times the default catch level 1000)."""
+`x~' P x~` exceeds it (a bit over 3 times the default catch level)."""
 
 
 class EnergySwingUp(NativeController):
@@ -65,7 +70,7 @@ def swing_up_and_balance(
     k3: float = 10.0,
     Q: Any = (10.0, 10.0, 1.0, 1.0),
     R: Any = 1.0,
-    level: float = 1000.0,
+    level: float = LEVEL,
     x_top: Any = None,
     leave_level: float | None = LEAVE_LEVEL,
 ) -> Switching:
@@ -76,13 +81,14 @@ def swing_up_and_balance(
     20 /s^2`, `k2 = 5 /s`, `k3 = 10 /(J s)`; both phases limited to `|u| <= u_max = 20 N m`;
     LQR `Q = diag(10, 10, 1, 1)`, `R = 1` on the exact linearization at `x_top = (pi, 0, 0, 0)`
     (the weights of Drake's Acrobot example); the switch happens when `x~' P x~ <= level =
-    1000`, `P` the Riccati solution (a sublevel set of the LQR cost-to-go, angle errors
-    wrapped). The switch is recoverable: when `x~' P x~ > leave_level` (default
-    `LEAVE_LEVEL`) while the LQR runs, the swing-up takes over again (a saturated LQR caught
-    at the edge of the region can lose the arm; latched, it then spins for ever);
+    600` (`LEVEL`), `P` the Riccati solution (a sublevel set of the LQR cost-to-go, angle
+    errors wrapped). The switch is recoverable: when `x~' P x~ > leave_level` (default
+    `LEAVE_LEVEL = 2000`) while the LQR runs, the swing-up takes over again (a saturated LQR
+    caught at the edge of the region can lose the arm; latched, it then spins for ever);
     `leave_level=None` latches. From rest near hanging down (1024 starts within 0.05 of rest)
-    this balances within 20 s 1024 / 1024 on Spong's Acrobot and 1015 / 1024 on Drake's
-    (1008 latched; `tests/test_switching.py`); the default gains do not catch dm_control's.
+    this balances within 20 s 1024 / 1024 on Spong's Acrobot and 1021 / 1024 on Drake's
+    (`tests/test_switching.py`; with the former catch level 1000: 1015, 1008 latched); the
+    default gains do not catch dm_control's.
 
     Returns the `Switching` controller, with the LQR gain `K` and `P` as attributes `.K`, `.P`.
     """

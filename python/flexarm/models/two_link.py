@@ -76,9 +76,8 @@ class TwoLinkParams:
                  "torque_constant", "back_emf", "resistance", "input_min",
                  "input_max")  # fmt: skip
         given["input_type"] = self.input_type
-        given["input_delay"] = (
-            self.input_delay.item() if isinstance(self.input_delay, np.integer) else self.input_delay
-        )
+        delay = self.input_delay
+        given["input_delay"] = delay.item() if isinstance(delay, np.integer) else delay
         for field in pairs:
             pair = [_as_real(v, f"{field}[{i}]") for i, v in enumerate(getattr(self, field))]
             if len(pair) != 2:

@@ -64,7 +64,11 @@ impl Actuation {
     /// Checks the bounds; `names[k]` is how input `k`'s entry is named (`input_min[1]`).
     pub fn validate(&self, names: &[(String, String)]) -> Result<(), ParamError> {
         for (k, (lo, hi)) in self.lower.iter().zip(&self.upper).enumerate() {
-            if lo.is_nan() || hi.is_nan() || lo > hi || *lo == f64::INFINITY || *hi == f64::NEG_INFINITY
+            if lo.is_nan()
+                || hi.is_nan()
+                || lo > hi
+                || *lo == f64::INFINITY
+                || *hi == f64::NEG_INFINITY
             {
                 return Err(ParamError::new(
                     format!("{}, {}", names[k].0, names[k].1),

@@ -337,7 +337,9 @@ impl TwoLinkArm {
         upper: [f64; 2],
         delay: usize,
     ) -> Result<Self, ParamError> {
-        let joints: Vec<usize> = (0..2).filter(|&j| self.input_of_joint[j].is_some()).collect();
+        let joints: Vec<usize> = (0..2)
+            .filter(|&j| self.input_of_joint[j].is_some())
+            .collect();
         let a = Actuation {
             lower: joints.iter().map(|&j| lower[j]).collect(),
             upper: joints.iter().map(|&j| upper[j]).collect(),

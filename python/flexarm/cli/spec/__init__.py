@@ -68,9 +68,9 @@ wrap_angles = true                   # default true
 # kind = "joint_pd_strain" (one flexible link, set-point reference): kp, kd (required), ks,
 #   ksd (default 0), u_max: u = kp (r - theta) - kd theta' - ks d - ksd d', d = w(L) / L.
 # kind = "swing_up" (Acrobot): energy swing-up + LQR catch at the reference (default
-#   upright), recoverable: the swing-up takes over again when dx' P dx > 4000 (leave_level);
+#   upright), recoverable: the swing-up takes over again when dx' P dx > 2000 (leave_level);
 #   swing_up_and_balance's defaults: u_max = 20, k1 = 20, k2 = 5, k3 = 10,
-#   Q = [10, 10, 1, 1], R = [1], level = 1000.
+#   Q = [10, 10, 1, 1], R = [1], level = 600.
 
 [simulation]                         # required
 integrator = "rk4"                   # euler | semi_implicit_euler | rk4 (default) | dopri5

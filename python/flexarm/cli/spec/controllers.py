@@ -439,10 +439,10 @@ CONTROLLERS: dict[str, ControllerEntry] = {
             "k3": from_schema("energy_swing_up", "k3"),
             "Q": matrix(default=[10.0, 10.0, 1.0, 1.0], doc="LQR state weight of the catch"),
             "R": matrix(default=[1.0], doc="LQR input weight of the catch"),
-            "level": number(gt=0, default=1000.0, doc="switch when dx' P dx <= level"),
+            "level": number(gt=0, default=600.0, doc="switch when dx' P dx <= level"),
         },
         build=_build_swing_up,
         doc="Acrobot energy swing-up with a recoverable LQR catch: back to the swing-up when "
-        "dx' P dx > 4000 (swing_up_and_balance's leave_level)",
+        "dx' P dx > 2000 (swing_up_and_balance's leave_level)",
     ),
 }
