@@ -61,3 +61,59 @@ impl Actuator {
         actuation.saturate(u);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::two_link::{TwoLinkArm, TwoLinkParams};
+
+    fn arm(lower: f64, upper: f64, delay: usize) -> TwoLinkArm {
+        let mut p = TwoLinkParams::spong1995();
+        p.actuated = [true, true];
+        TwoLinkArm::new(p)
+            .unwrap()
+            .with_actuation([lower, lower], [upper, upper], delay)
+            .unwrap()
+    }
+
+    #[test]
+    fn delay_line_returns_the_command_of_d_periods_ago_then_clamps() {
+        let model = arm(-2.5, 2.5, 3);
+        let mut a = Actuator::new(&model);
+        let mut applied = Vec::new();
+        for k in 0..8 {
+            let mut u = [k as f64, -(k as f64)];
+            a.apply(&model, &mut u);
+            applied.push(u);
+        }
+        // Zero for the first 3 periods, then k - 3, clamped to [-2.5, 2.5].
+        let want: Vec<[f64; 2]> = (0..8)
+            .map(|k: i32| {
+                let c = if k < 3 {
+                    0.0
+                } else {
+                    f64::from(k - 3).min(2.5)
+                };
+                [c, -c]
+            })
+            .collect();
+        assert_eq!(applied, want);
+        a.reset();
+        let mut u = [9.0, 9.0];
+        a.apply(&model, &mut u);
+        assert_eq!(u, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn no_actuation_leaves_the_command_and_the_simd_path() {
+        let model = arm(f64::NEG_INFINITY, f64::INFINITY, 0);
+        assert!(crate::model::Mechanism::actuation(&model).is_none());
+        assert!(crate::model::Mechanism::as_two_link(&model).is_some());
+        let mut a = Actuator::new(&model);
+        let mut u = [1e300, -3.0];
+        a.apply(&model, &mut u);
+        assert_eq!(u, [1e300, -3.0]);
+        let limited = arm(-1.0, 1.0, 0);
+        assert!(crate::model::Mechanism::as_two_link(&limited).is_none());
+    }
+}
