@@ -91,6 +91,7 @@
 use crate::beam::from_params::{beam_params, modal_data_from_params};
 use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, ModelError, ParamError};
+use crate::model::flexible_link_fast::{FastLink, LinkTerms};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
@@ -151,6 +152,9 @@ pub struct FlexibleLink {
     grav_first: f64,
     /// `(n,)` `a = int rho phi + m_p phi(L)` (kg).
     grav_modal: Vec<f64>,
+    /// The hot path's precomputed solve, while the modal block `M22` is constant (see
+    /// [`forward_dynamics`](Mechanism::forward_dynamics)).
+    fast: Option<FastLink>,
 }
 
 /// Workspace of a [`FlexibleLink`].
@@ -178,7 +182,7 @@ impl FlexibleLink {
         if params.centrifugal_stiffening {
             phi -= modal.centrifugal_stiffness() + modal.slope_gram() * (mp * l);
         }
-        let link = Self {
+        let mut link = Self {
             n,
             j_total: params.hub_inertia + modal.inertia() + mp * l * l + jp,
             phi,
@@ -194,7 +198,22 @@ impl FlexibleLink {
                 .collect(),
             modal,
             params,
+            fast: None,
         };
+        // The fast path holds while the modal block is constant; terms that make it state
+        // dependent leave `fast` at `None` (the dense path).
+        link.fast = FastLink::new(&LinkTerms {
+            j_total: link.j_total,
+            phi: &link.phi,
+            coupling: &link.coupling,
+            m22: &link.m22,
+            stiffness: &link.stiffness,
+            damping: &link.damping,
+            grav_first: link.grav_first,
+            grav_modal: &link.grav_modal,
+            hub_friction: params.hub_friction,
+            gravity: params.gravity,
+        });
         require_spd_at_rest(
             &link,
             "explicit modal data needs modal_first_moment consistent with inertia and modal_mass",
@@ -220,6 +239,34 @@ impl FlexibleLink {
     /// Total rigid inertia about the hub `J_T = J_h + int rho x^2 + m_p L^2 + J_p` (kg m^2).
     pub fn rigid_inertia(&self) -> f64 {
         self.j_total
+    }
+
+    /// The constants of the fast forward dynamics (constant modal block), or `None` when the
+    /// model takes the dense path. The SIMD batch path (`rollout::lanes_flexible`) runs
+    /// exactly these.
+    pub fn fast_path(&self) -> Option<&FastLink> {
+        self.fast.as_ref()
+    }
+
+    /// `qdd = M^-1 (B u - h)` by the dense path: `M` and `h` assembled in full and solved by
+    /// Cholesky ([`solve_spd_in_place`]). Serves models whose modal block is not constant, and
+    /// is the reference the fast path is tested against. `data` as in
+    /// [`Mechanism::forward_dynamics`].
+    pub fn forward_dynamics_dense<T: Real>(
+        &self,
+        data: &mut FlexibleLinkData<T>,
+        q: &[T],
+        qd: &[T],
+        u: &[T],
+        qdd: &mut [T],
+    ) -> Result<(), ModelError> {
+        self.fill_mass(q, &mut data.mass);
+        self.fill_bias(q, qd, &mut data.rhs);
+        for (o, h) in qdd.iter_mut().zip(&data.rhs) {
+            *o = -*h;
+        }
+        qdd[0] += u[0];
+        solve_spd_in_place(&mut data.mass, qdd)
     }
 
     /// `k` points `(x, y)` (m) of the deformed link in the base frame, equally spaced in the
@@ -331,13 +378,16 @@ impl Mechanism for FlexibleLink {
         u: &[T],
         qdd: &mut [T],
     ) -> Result<(), ModelError> {
-        self.fill_mass(q, &mut data.mass);
-        self.fill_bias(q, qd, &mut data.rhs);
-        for (o, h) in qdd.iter_mut().zip(&data.rhs) {
-            *o = -*h;
+        // The modal block `M22` is constant: its solve was done once, in `new`
+        // (`flexible_link_fast`), so a step costs O(n^2) with no factorization.
+        match &self.fast {
+            Some(fast) => fast.forward_dynamics(&mut data.rhs, q, qd, u[0], qdd),
+            None => self.forward_dynamics_dense(data, q, qd, u, qdd),
         }
-        qdd[0] += u[0];
-        solve_spd_in_place(&mut data.mass, qdd)
+    }
+
+    fn as_flexible_link(&self) -> Option<&FlexibleLink> {
+        Some(self)
     }
 
     fn energy<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], qd: &[T]) -> Energy<T> {

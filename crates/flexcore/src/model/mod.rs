@@ -15,6 +15,7 @@
 pub mod chain_link;
 pub mod flexible_joint;
 pub mod flexible_link;
+pub mod flexible_link_fast;
 pub mod friction;
 pub mod limits;
 pub mod motor;
@@ -163,6 +164,13 @@ pub trait Mechanism: Send + Sync {
     /// The closed-form two-link arm behind this model, if it is one: the batch engine then
     /// runs it four rollouts at a time in SIMD lanes (`rollout::lanes`).
     fn as_two_link(&self) -> Option<&two_link::TwoLinkArm> {
+        None
+    }
+
+    /// The single flexible link behind this model, if it is one: the batch engine then runs
+    /// it four rollouts at a time in SIMD lanes (`rollout::lanes_flexible`) when its fast
+    /// path applies.
+    fn as_flexible_link(&self) -> Option<&flexible_link::FlexibleLink> {
         None
     }
 

@@ -3,11 +3,12 @@
 use super::outputs::OutputSet;
 use super::pool::{min_chunk, thread_pool};
 use super::{
-    first_unwritten_record, lanes, poison_records, RolloutConfig, RolloutStatus, StatusCode,
-    Stepper,
+    first_unwritten_record, lanes, lanes_flexible, poison_records, RolloutConfig, RolloutStatus,
+    StatusCode, Stepper,
 };
 use crate::control::{Controller, ControllerInstance};
 use crate::error::ParamError;
+use crate::model::flexible_link::FlexibleLink;
 use crate::model::two_link::TwoLinkArm;
 use crate::model::Mechanism;
 use rayon::prelude::*;
@@ -276,6 +277,29 @@ pub fn run_batch_recording<M: Mechanism>(
             let mut run = |n_threads: usize| {
                 lanes::run(
                     &arms,
+                    feedback,
+                    x0,
+                    cfg,
+                    outputs,
+                    &mut slots,
+                    min_chunk(groups, n_threads),
+                    cancel,
+                    progress,
+                )
+            };
+            match threads {
+                None => run(rayon::current_num_threads()),
+                Some(t) => thread_pool(t)?.install(|| run(t)),
+            }
+            return Ok(());
+        }
+        let links: Vec<&FlexibleLink> =
+            models.iter().filter_map(|m| m.as_flexible_link()).collect();
+        if links.len() == models.len() && lanes_flexible::applies(&links, feedback, cfg) {
+            let groups = n.div_ceil(4);
+            let mut run = |n_threads: usize| {
+                lanes_flexible::run(
+                    &links,
                     feedback,
                     x0,
                     cfg,

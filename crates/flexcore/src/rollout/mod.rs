@@ -28,6 +28,7 @@
 mod batch;
 mod config;
 mod lanes;
+mod lanes_flexible;
 mod lockstep;
 mod outputs;
 mod pool;
