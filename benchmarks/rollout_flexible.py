@@ -233,8 +233,14 @@ int main(int argc, char **argv) {
 
 
 def c_reference(
-    c: LinkConstants, gain: np.ndarray, x_ref: np.ndarray, x0: np.ndarray, dt: float,
-    steps: int, repeat: int, workdir: Path,
+    c: LinkConstants,
+    gain: np.ndarray,
+    x_ref: np.ndarray,
+    x0: np.ndarray,
+    dt: float,
+    steps: int,
+    repeat: int,
+    workdir: Path,
 ) -> tuple[float, np.ndarray] | None:
     """Best wall time (s) and final states of the C reference, or None without gcc."""
     gcc = shutil.which("gcc")
@@ -257,7 +263,11 @@ def c_reference(
 
 
 def numpy_reference(
-    c: LinkConstants, gain: np.ndarray, x_ref: np.ndarray, x0: np.ndarray, dt: float,
+    c: LinkConstants,
+    gain: np.ndarray,
+    x_ref: np.ndarray,
+    x0: np.ndarray,
+    dt: float,
     steps: int,
 ) -> tuple[float, np.ndarray]:
     """Wall time (s) and final states of RK4 vectorised over the batch, stages in place."""
@@ -328,8 +338,10 @@ def flexarm_final(
 
 def side_by_side(n: int, repeat: int, sim_time: float) -> None:
     print(f"\nside by side: single link, N = {n}, RK4, final states only, best of {repeat}")
-    header = (f"{'modes':>5}{'dt ms':>8}{'flexarm 1 thr':>15}{'flexarm 2 thr':>15}{'2/1':>6}"
-              f"{'scalar C':>12}{'numpy':>12}{'fa1/C':>7}{'fa1/np':>8}{'max |dx|':>10}")  # fmt: skip
+    header = (
+        f"{'modes':>5}{'dt ms':>8}{'flexarm 1 thr':>15}{'flexarm 2 thr':>15}{'2/1':>6}"
+        f"{'scalar C':>12}{'numpy':>12}{'fa1/C':>7}{'fa1/np':>8}{'max |dx|':>10}"
+    )
     print(header)
     print("-" * len(header))
     with tempfile.TemporaryDirectory() as tmp:

@@ -219,7 +219,8 @@ impl FastLink {
         if !finite {
             return Err(ModelError::NonFinite);
         }
-        if !(sigma > T::zero()) {
+        // `sigma` is finite here, so this is `!(sigma > 0)`.
+        if sigma <= T::zero() {
             return Err(ModelError::MassMatrixNotPositiveDefinite);
         }
         let mut wr = T::zero();

@@ -126,21 +126,6 @@ impl LaneLink {
     /// `Mechanism::state_derivative` with [`FastLink::forward_dynamics`]. Returns per lane
     /// `OK` or the failure the scalar kernel reports.
     #[inline(always)]
-    fn derivative(&self, x: &[Lanes], u: Lanes, r1: &mut [Lanes], xdot: &mut [Lanes]) -> [u8; 4] {
-        match self.n {
-            1 => self.kernel(1, x, u, r1, xdot),
-            2 => self.kernel(2, x, u, r1, xdot),
-            3 => self.kernel(3, x, u, r1, xdot),
-            4 => self.kernel(4, x, u, r1, xdot),
-            5 => self.kernel(5, x, u, r1, xdot),
-            6 => self.kernel(6, x, u, r1, xdot),
-            7 => self.kernel(7, x, u, r1, xdot),
-            8 => self.kernel(8, x, u, r1, xdot),
-            n => self.kernel(n, x, u, r1, xdot),
-        }
-    }
-
-    #[inline(always)]
     fn kernel(
         &self,
         n: usize,
@@ -218,18 +203,19 @@ impl LaneLink {
         let mut bad = [OK; LANES];
         let mut probe = Lanes::new(inputs);
         for i in 0..n {
-            // `v - v` is NaN exactly when `v` is not finite.
-            probe += r1[i] - r1[i];
+            // `v * 0` is NaN exactly when `v` is not finite.
+            probe += r1[i] * zero;
         }
         let mut out = zero;
         for v in qdd.iter() {
-            out += *v - *v;
+            out += *v * zero;
         }
         let (probe, out) = (probe.to_array(), out.to_array());
         for l in 0..LANES {
             bad[l] = if probe[l].is_nan() {
                 NON_FINITE
-            } else if !(sigma[l] > 0.0) {
+            } else if sigma[l] <= 0.0 {
+                // `sigma` is finite here (the probe above), so this is `!(sigma > 0)`.
                 NOT_SPD
             } else if out[l].is_nan() {
                 NON_FINITE
@@ -242,13 +228,33 @@ impl LaneLink {
 
     /// One RK4 step in place (`x`: `nx`); mirrors `integrate::explicit::step` with the RK4
     /// tableau, which stops at the first failing stage: that stage's failure is the lane's.
-    #[inline(always)]
+    /// Returns per lane `OK` or the failure the scalar kernel reports.
+    #[inline]
     fn rk4(&self, x: &mut [Lanes], u: Lanes, h: Lanes, w: &mut Stages) -> [u8; LANES] {
-        let nx = x.len();
+        // One instance per mode count up to 8, so that every loop below has a constant length.
+        match self.n {
+            1 => self.rk4_n(1, x, u, h, w),
+            2 => self.rk4_n(2, x, u, h, w),
+            3 => self.rk4_n(3, x, u, h, w),
+            4 => self.rk4_n(4, x, u, h, w),
+            5 => self.rk4_n(5, x, u, h, w),
+            6 => self.rk4_n(6, x, u, h, w),
+            7 => self.rk4_n(7, x, u, h, w),
+            8 => self.rk4_n(8, x, u, h, w),
+            n => self.rk4_n(n, x, u, h, w),
+        }
+    }
+
+    #[inline(always)]
+    fn rk4_n(&self, n: usize, x: &mut [Lanes], u: Lanes, h: Lanes, w: &mut Stages) -> [u8; LANES] {
+        let nx = 2 * (n + 1);
+        let x = &mut x[..nx];
+        let stages = &mut w.stages[..4 * nx];
+        let stage = &mut w.stage[..nx];
         let zero = Lanes::splat(0.0);
         let mut bad = [OK; LANES];
         for s in 0..4 {
-            let (done, rest) = w.stages.split_at_mut(s * nx);
+            let (done, rest) = stages.split_at_mut(s * nx);
             for i in 0..nx {
                 let mut acc = zero;
                 for j in 0..s {
@@ -257,9 +263,10 @@ impl LaneLink {
                         acc += Lanes::splat(a) * done[j * nx + i];
                     }
                 }
-                w.stage[i] = x[i] + h * acc;
+                stage[i] = x[i] + h * acc;
             }
-            let failed = self.derivative(&w.stage, u, &mut w.r1, &mut rest[..nx]);
+            // `xdot = f(x, u)`, as `Mechanism::state_derivative` with `FastLink`.
+            let failed = self.kernel(n, stage, u, &mut w.r1, &mut rest[..nx]);
             for l in 0..LANES {
                 if bad[l] == OK {
                     bad[l] = failed[l];
@@ -271,7 +278,7 @@ impl LaneLink {
             for s in 0..4 {
                 let b = RK4.b[s];
                 if b != 0.0 {
-                    acc += Lanes::splat(b) * w.stages[s * nx + i];
+                    acc += Lanes::splat(b) * stages[s * nx + i];
                 }
             }
             x[i] += h * acc;

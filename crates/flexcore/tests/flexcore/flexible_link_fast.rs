@@ -27,18 +27,16 @@ fn link(n: usize, stiffening: bool, gravity: [f64; 2]) -> FlexibleLink {
         .unwrap()
         .with_damping_ratios(&ratios)
         .unwrap();
-    FlexibleLink::new(
-        md,
-        FlexibleLinkParams {
-            hub_inertia: 0.1,
-            tip_mass: 0.1,
-            tip_inertia: 0.004,
-            gravity,
-            hub_friction: 0.2,
-            centrifugal_stiffening: stiffening,
-        },
-    )
-    .unwrap()
+    let mut p = FlexibleLinkParams {
+        hub_inertia: 0.1,
+        tip_mass: 0.1,
+        tip_inertia: 0.004,
+        gravity,
+        hub_friction: 0.2,
+        ..Default::default()
+    };
+    p.centrifugal_stiffening = stiffening;
+    FlexibleLink::new(md, p).unwrap()
 }
 
 /// A state in the small-deflection range (tip deflection up to ~10 % of the length) with hub

@@ -205,17 +205,16 @@ fn lanes_equal_scalar_with_strides_wrap_saturation_and_per_rollout_models() {
     let mut rng = SplitMix(31);
     let models: Vec<FlexibleLink> = (0..11)
         .map(|i| {
-            link(
-                4,
-                FlexibleLinkParams {
-                    hub_inertia: rng.uniform(0.05, 0.2),
-                    tip_mass: rng.uniform(0.0, 0.2),
-                    tip_inertia: rng.uniform(0.0, 0.003),
-                    gravity: [rng.uniform(-1.0, 1.0), -9.81],
-                    hub_friction: rng.uniform(0.0, 0.1),
-                    centrifugal_stiffening: i % 2 == 0,
-                },
-            )
+            let mut p = FlexibleLinkParams {
+                hub_inertia: rng.uniform(0.05, 0.2),
+                tip_mass: rng.uniform(0.0, 0.2),
+                tip_inertia: rng.uniform(0.0, 0.003),
+                gravity: [rng.uniform(-1.0, 1.0), -9.81],
+                hub_friction: rng.uniform(0.0, 0.1),
+                ..Default::default()
+            };
+            p.centrifugal_stiffening = i % 2 == 0;
+            link(4, p)
         })
         .collect();
     // Large hub swings under gravity: the wrapped error and the torque limit both act.
