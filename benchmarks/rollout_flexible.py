@@ -425,12 +425,12 @@ def main() -> None:
     print(f"  rk4 per simulated s    p = {fit_exponent(fit['modes'], fit['rk4_sim']):.2f}"
           "  (stable dt shrinks as 1/omega_max ~ 1/n^2 once omega_max dt > 2.5)")  # fmt: skip
     print("  rosenbrock per sim. s  = per step (dt fixed at 2 ms)")
-    side_by_side(n if args.quick else SIDE_BY_SIDE_BATCH, repeat, 0.1 if args.quick else T_END)
     print(
         "break-even: rosenbrock at 2 ms beats rk4 once omega_max > 2.5 x (ros/rk4 step cost) /"
         f" 2 ms, i.e. ~{2.5 * np.median(ratios) / DT_CONTROL:.0f} rad/s at the median ratio"
         f" {np.median(ratios):.1f}"
     )
+    side_by_side(n if args.quick else SIDE_BY_SIDE_BATCH, repeat, 0.1 if args.quick else T_END)
 
 
 if __name__ == "__main__":
