@@ -59,8 +59,9 @@ fn state(rng: &mut SplitMix, n: usize) -> (Vec<f64>, Vec<f64>) {
 
 /// Both solves are backward stable on a mass matrix whose condition number is below 1e4 here,
 /// and the fast path's `sin_cos` differs from `sin`/`cos` by at most an ulp, so the
-/// accelerations agree to a few 1e-13 of the largest: 1e-11 is a wide margin that still fails
-/// for any wrong term (the smallest term of `h`, the hub friction, is ~1e-3 of the total).
+/// accelerations agree to rounding: 2.2e-14 of the largest at worst over these states. The bound
+/// 1e-12 leaves a margin of 50 and still fails for any wrong term (the smallest term of `h`,
+/// the hub friction, is ~1e-3 of the total).
 #[test]
 fn fast_path_equals_the_dense_solve() {
     let mut rng = SplitMix::new(19);
@@ -85,7 +86,7 @@ fn fast_path_equals_the_dense_solve() {
                     for i in 0..=n {
                         let d = (fast[i] - dense[i]).abs() / scale;
                         worst = worst.max(d);
-                        assert!(d < 1e-11, "n {n} stiff {stiffening} q {q:?} [{i}]: {d:e}");
+                        assert!(d < 1e-12, "n {n} stiff {stiffening} q {q:?} [{i}]: {d:e}");
                     }
                 }
             }
