@@ -16,6 +16,7 @@ pub mod actuation;
 pub mod chain_link;
 pub mod flexible_joint;
 pub mod flexible_link;
+pub mod flexible_link_fast;
 pub mod friction;
 pub mod limits;
 pub mod motor;
@@ -171,6 +172,13 @@ pub trait Mechanism: Send + Sync {
     /// them between the controller and the dynamics and records the applied input
     /// ([`actuation`]). `None` (the default) leaves the input as commanded.
     fn actuation(&self) -> Option<&actuation::Actuation> {
+        None
+    }
+
+    /// The single flexible link behind this model, if it is one: the batch engine then runs
+    /// it four rollouts at a time in SIMD lanes (`rollout::lanes_flexible`) when its fast
+    /// path applies.
+    fn as_flexible_link(&self) -> Option<&flexible_link::FlexibleLink> {
         None
     }
 

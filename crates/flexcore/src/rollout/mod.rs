@@ -29,6 +29,7 @@ mod actuation;
 mod batch;
 mod config;
 mod lanes;
+mod lanes_flexible;
 mod lockstep;
 mod outputs;
 mod pool;
