@@ -69,6 +69,24 @@ def _tqdm_bar(total: int) -> tuple[Any, Callable[[int, int], None]]:
     return bar, update
 
 
+def _on_dask(client: Any, chunk: int, model: Any, controller: Any, x0: Any, progress: Any,
+             kwargs: dict[str, Any]) -> RolloutResult:  # fmt: skip
+    from .distributed import map_rollouts
+
+    x0 = as_float_array(x0, "x0")
+    bar, callback = (
+        _tqdm_bar(x0.shape[0] if x0.ndim == 2 else 1)
+        if progress is True
+        else (None, progress or None)
+    )
+    try:
+        return map_rollouts(client, model, controller, x0, chunk=chunk, progress=callback,
+                            **kwargs)  # fmt: skip
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def _read_int(path: str) -> int | None:
     try:
         text = Path(path).read_text().split()[0]
@@ -155,12 +173,23 @@ def rollout(
     threads: int | None = None,
     progress: bool | Callable[[int, int], Any] | None = None,
     outputs: Sequence[str] = (),
+    client: Any = None,
+    chunk: int = 1024,
 ) -> RolloutResult:
     """Runs a batch of rollouts (see the module docstring). `dt` in s; `rtol`/`atol` are the
     tolerances of `integrator="dopri5"`; `threads=None` uses every core; `progress(done,
     total)` is called from time to time (`progress=True`: a tqdm bar on stderr).
     `integrator="rosenbrock"` (RODAS3, L-stable) takes one linearly implicit step per `dt` and
-    stays stable for stiff flexible modes. `outputs`: names of the outputs recorded into `y`."""
+    stays stable for stiff flexible modes. `outputs`: names of the outputs recorded into `y`.
+    With a Dask `client` the batch runs on its workers in tasks of `chunk` rollouts
+    (`flexarm.distributed.map_rollouts`; `threads` is then per task), with a result equal to
+    the local call bit for bit."""
+    if client is not None:
+        return _on_dask(client, chunk, model, controller, x0, progress, dict(
+            dt=dt, steps=steps, integrator=integrator, record_every=record_every,
+            control_every=control_every, rtol=rtol, atol=atol, state_bound=state_bound,
+            threads=threads, outputs=outputs,
+        ))  # fmt: skip
     natives = native_models(model)
     first = model if isinstance(model, Model) else model[0]
     # The settings are checked once, in Rust; Python only normalises them.

@@ -42,6 +42,24 @@ def test_map_rollouts_equals_local_rollout_bit_for_bit(client):
     assert one.x.tobytes() == ref.x.tobytes() and one.u.tobytes() == ref.u.tobytes()
 
 
+def test_rollout_with_a_client_dispatches_to_dask_bit_for_bit(client):
+    """`fa.rollout(..., client=)` runs on the cluster (chunks of 4 over 9 rollouts, the last
+    short) and equals the local call; progress callbacks count rollouts to the total."""
+    link = fa.FlexibleLink(modes=2)
+    ctrl = fa.controllers.JointPD(fa.references.setpoint([0.4]), kp=20.0, kd=2.0)
+    x0 = np.zeros((9, link.nx))
+    x0[:, 0] = np.linspace(-0.2, 0.2, 9)
+    kw = {"dt": 1e-3, "steps": 300, "record_every": 5, "outputs": ["tip_angle"]}
+    seen = []
+    dask = fa.rollout(link, ctrl, x0, client=client, chunk=4,
+                      progress=lambda d, n: seen.append((d, n)), **kw)  # fmt: skip
+    local = fa.rollout(link, ctrl, x0, **kw)
+    for name in ("t", "x", "u", "x_final", "fail_step", "y"):
+        assert getattr(dask, name).tobytes() == getattr(local, name).tobytes(), name
+    assert list(dask.status) == list(local.status)
+    assert len(seen) == 3 and seen[-1] == (9, 9)
+
+
 def test_a_failing_chunk_raises_its_error_here(client):
     acro = fa.Acrobot.seed()
     with pytest.raises(ValueError, match="dt"):

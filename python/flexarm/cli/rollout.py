@@ -6,7 +6,12 @@ Files (each written atomically: complete or absent):
   `metric_<name> (N,)`, and `metadata` (JSON: the validated spec, the resolved model
   parameters and controller gains, rollout settings, seeds, versions).
 - `OUT.metrics.parquet`: one row per rollout (index, status, swept parameter, initial state,
-  metrics).
+  metrics); with `[output] format = "dataset"` instead the folder `OUT.metrics/`, a Parquet
+  dataset of one file per chunk (`chunk-00000.parquet`, ...; `pandas.read_parquet(folder)`
+  or `pyarrow.dataset.dataset(folder)` read it as one table).
+- `[output] keep_trajectories` (a count `k`: the first `k` rollouts, or a list of indices)
+  keeps `x`, `u`, `y` in `OUT.npz` for those rollouts only, in the order given, with their
+  indices in `kept (K,)`; the other arrays stay one row per rollout.
 - While running, when the batch has more than one chunk (`[output] chunk`): `OUT.parts/`
   holds `part-00000.npz`, ... (one per finished chunk) and `manifest.json`. `--resume` reuses
   the finished chunks; after the merge the folder is removed. Rollouts are independent and
@@ -98,6 +103,7 @@ def output_paths(args: argparse.Namespace, spec: dict[str, Any], spec_path: Path
         raise UsageError(f"{prefix}: expected a path ending in .npz, got {str(out)!r}")
     check_write_target(out, prefix, create_folder=True)
     check_write_target(metrics_path(out), prefix)
+    check_write_target(dataset_dir(out), prefix)
     parts = parts_dir(out)
     if parts.exists() and not parts.is_dir():
         raise UsageError(
@@ -109,6 +115,27 @@ def output_paths(args: argparse.Namespace, spec: dict[str, Any], spec_path: Path
 
 def metrics_path(out: Path) -> Path:
     return out.with_name(out.stem + ".metrics.parquet")
+
+
+def dataset_dir(out: Path) -> Path:
+    """The metrics dataset folder of `[output] format = "dataset"`."""
+    return out.with_name(out.stem + ".metrics")
+
+
+def kept_indices(r: Resolved, spec_path: Path) -> np.ndarray | None:
+    """The rollouts whose trajectories `OUT.npz` keeps (`None`: every one)."""
+    keep = r.spec["output"].get("keep_trajectories")
+    if keep is None:
+        return None
+    if isinstance(keep, int):
+        return np.arange(min(keep, r.n), dtype=np.int64)
+    bad = [i for i in keep if i >= r.n]
+    if bad:
+        raise UsageError(
+            f"{spec_path}: key 'output.keep_trajectories': rollout {bad[0]} does not exist "
+            f"(the batch has {r.n} rollouts, indices 0..{r.n - 1})"
+        )
+    return np.asarray(keep, dtype=np.int64)
 
 
 def parts_dir(out: Path) -> Path:
@@ -387,9 +414,33 @@ def metrics_table(r: Resolved, arrays: dict[str, np.ndarray], values: dict[str, 
     return pa.table(cols, metadata=meta)
 
 
+def _write_dataset(r: Resolved, out: Path, table: Any, npz: Any) -> None:
+    """The metrics as one Parquet file per chunk in `OUT.metrics/`, beside `OUT.npz`, in the
+    order of `atomic_write_many`: the new folder is written under a temporary name, the old
+    one removed, `OUT.npz` renamed into place, then the folder; a kill never leaves a new
+    dataset beside an old or missing `.npz`."""
+    import pyarrow.parquet as pq
+
+    final = dataset_dir(out)
+    temp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
+    shutil.rmtree(temp, ignore_errors=True)
+    chunk = r.spec["output"]["chunk"]
+    try:
+        temp.mkdir()
+        for i, lo in enumerate(range(0, r.n, chunk)):
+            pq.write_table(table.slice(lo, min(chunk, r.n - lo)), temp / f"chunk-{i:05d}.parquet")
+        shutil.rmtree(final, ignore_errors=True)
+        metrics_path(out).unlink(missing_ok=True)
+        atomic_write(out, npz)
+        os.replace(temp, final)
+    except BaseException:
+        shutil.rmtree(temp, ignore_errors=True)
+        raise
+
+
 def write_results(
     r: Resolved, out: Path, arrays: dict[str, np.ndarray], values: dict[str, np.ndarray],
-    metadata: dict[str, Any],
+    metadata: dict[str, Any], keep: np.ndarray | None = None,
 ) -> tuple[Path, Path]:  # fmt: skip
     import pyarrow.parquet as pq
 
@@ -406,15 +457,21 @@ def write_results(
     if r.sweep_values is not None:
         extra["sweep_values"] = r.sweep_values
     extra.update({f"metric_{k}": v for k, v in values.items()})
-    npz = npz_writer(
-        {**metadata, "run_id": run_id},
-        **{k: arrays[k] for k in ("t", *ARRAYS, "output_names")}, **extra,
-    )  # fmt: skip
+    saved = {k: arrays[k] for k in ("t", *ARRAYS, "output_names")}
+    if keep is not None:
+        for k in ("x", "u", "y"):
+            saved[k] = np.ascontiguousarray(saved[k][keep])
+        extra["kept"] = keep
+    npz = npz_writer({**metadata, "run_id": run_id}, **saved, **extra)
     # Both files carry `run_id`; the `.npz` (the primary file) is renamed into place first,
     # after the old metrics table is removed, so a kill never leaves a new table beside an old
     # or missing `.npz`.
     try:
+        if r.spec["output"]["format"] == "dataset":
+            _write_dataset(r, out, table, npz)
+            return out, dataset_dir(out)
         atomic_write_many([(pq_path, lambda handle: pq.write_table(table, handle)), (out, npz)])
+        shutil.rmtree(dataset_dir(out), ignore_errors=True)  # a dataset of an earlier run
     except OSError as exc:
         if exc.errno in (errno.ENOSPC, errno.EDQUOT):
             raise UsageError(
@@ -435,8 +492,14 @@ def run(args: argparse.Namespace) -> int:
     except SpecError as exc:
         raise UsageError(f"{spec_path}: {exc}") from exc
     out = output_paths(args, r.spec, spec_path)
+    keep = kept_indices(r, spec_path)
     if args.plot is not None:
         check_write_target(Path(args.plot), "--plot")
+        if keep is not None:
+            raise UsageError(
+                f"{spec_path}: --plot draws every rollout's trajectory: remove "
+                "'output.keep_trajectories' or --plot"
+            )
 
     sim = r.spec["simulation"]
     if not args.quiet:
@@ -458,14 +521,14 @@ def run(args: argparse.Namespace) -> int:
     metadata = dict(r.metadata)
     metadata["spec_path"] = str(spec_path)
     metadata["command"] = ["flexarm", "rollout", *sys.argv[2:]] if sys.argv else []
-    write_results(r, out, arrays, values, metadata)
+    _, table_path = write_results(r, out, arrays, values, metadata, keep)
     shutil.rmtree(parts_dir(out), ignore_errors=True)
 
     statuses, counts = np.unique(arrays["status"], return_counts=True)
     print(f"{r.n} rollouts in {wall:.2f} s; status: "
           + ", ".join(f"{s} {c}" for s, c in zip(statuses, counts, strict=True)))  # fmt: skip
     print(mx.format_summary(mx.summarize(values), r.n))
-    print(f"wrote {out} and {metrics_path(out)}")
+    print(f"wrote {out} and {table_path}")
     if args.plot is not None:
         from . import plots
 

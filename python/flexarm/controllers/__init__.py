@@ -31,7 +31,8 @@ bounds. One module per family, as in `flexcore::control`: `basic`, `pd`, `comput
   generation in one batch).
 * Tip tracking (issue 16): `TrajectoryTracking` (feedforward plus feedback along a stable
   inverse from `flexarm.inversion`), `OutputLinearization` (`y'' = v` on `y = C q`), `LQI`
-  (integral action with anti-windup), `Disturbed(inner, [Step, Pulse, Noise], seed)`.
+  (integral action with anti-windup), `PID` (per input, derivative filter, anti-windup),
+  `Disturbed(inner, [Step, Pulse, Noise], seed)`.
 * Input shaping: `Shaper`, `ZVShaper(omega_n, zeta)`, `ZVDShaper(omega_n, zeta)`; shape a
   reference with `reference.shaped(shaper)`.
 """
@@ -53,6 +54,7 @@ from .mlp import MLP
 from .observer import LuenbergerObserver, Observer, observer_gain
 from .pd import JointPD, JointPDStrainFeedback
 from .pfl import CollocatedPFL, NonCollocatedPFL
+from .pid import PID
 from .population import Population
 from .shaping import ZVDShaper, ZVShaper
 from .swing_up import EnergySwingUp, swing_up_and_balance
@@ -70,6 +72,7 @@ __all__ = [
     "JointPD",
     "JointPDStrainFeedback",
     "LQI",
+    "PID",
     "LuenbergerObserver",
     "MLP",
     "NativeController",

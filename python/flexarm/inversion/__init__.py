@@ -14,6 +14,9 @@ motion (Bayo 1987; Devasia, Chen and Paden 1996; Kwon and Book 1994):
 * `nonlinear_stable_inversion(model, output, trajectory, ...)`: the nonlinear inverse, a
   Newton (collocation) solution of the driven zero dynamics with stable/unstable boundary
   conditions, started from the linear one; convergence reported.
+* `time_varying_lqr(model, x_d, u_ff, dt, Q, R)`: the finite-horizon discrete Riccati
+  recursion along the linearization at `x_d(t)`, the `(n, nu, nx)` gains of
+  `TrajectoryTracking`.
 * Trajectories: `RestToRest`, `PiecewisePolynomial`, `check_smoothness`.
 
 The controllers that use them are `flexarm.controllers.TrajectoryTracking` (feedforward plus
@@ -32,6 +35,7 @@ from .linear import (
 )
 from .nonlinear import NonlinearInversion, nonlinear_stable_inversion
 from .trajectories import PiecewisePolynomial, RestToRest, check_smoothness
+from .tvlqr import time_varying_lqr, zoh
 
 __all__ = [
     "LinearInversion",
@@ -44,4 +48,6 @@ __all__ = [
     "nonlinear_stable_inversion",
     "preview_inversion",
     "stable_inversion",
+    "time_varying_lqr",
+    "zoh",
 ]

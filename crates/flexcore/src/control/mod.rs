@@ -22,7 +22,7 @@
 //! * [`observer`]: Luenberger observer output feedback with reproducible measurement noise.
 //! * [`combinators`]: saturation of any controller, latched switching between two.
 //! * [`tracking`]: feedforward plus feedback along a precomputed (stable-inversion) trajectory.
-//! * [`integral`]: LQI with anti-windup; [`disturbance`]: input and measurement disturbances.
+//! * [`integral`]: LQI with anti-windup; [`pid`]: per-input PID with a derivative filter; [`disturbance`]: input and measurement disturbances.
 //! * [`io_linearization`]: `y'' = v` on an output `y = C q`.
 //! * [`StateFeedback`], [`OpenLoop`], [`ZeroInput`]: the basic laws.
 //! * [`registry`]: every kind's description (name, doc, parameters) and the generic
@@ -47,6 +47,7 @@ pub mod mlp;
 pub mod observer;
 pub mod pd;
 pub mod pfl;
+pub mod pid;
 pub mod population;
 pub mod reference;
 pub mod registry;
@@ -66,6 +67,7 @@ pub use mlp::Mlp;
 pub use observer::{counter_gaussian, LuenbergerObserver, ObserverSpec};
 pub use pd::JointPd;
 pub use pfl::{CollocatedPfl, NonCollocatedPfl, SingularPolicy};
+pub use pid::Pid;
 pub use reference::Reference;
 pub use shaping::Shaper;
 pub use swing_up::EnergySwingUp;
@@ -115,6 +117,7 @@ registry! {
         tracking::TRAJECTORY_TRACKING => tracking::build_trajectory_tracking,
         integral::LQI => integral::build_lqi,
         disturbance::DISTURBED => disturbance::build_disturbed,
+        pid::PID => pid::build_pid,
     ],
     model: [
         pd::JOINT_PD => pd::build_joint_pd,

@@ -3,9 +3,11 @@
 //! instance (after `instance()` and `reset`), at states that move around.
 
 use flexcore::control::{
-    CollocatedPfl, ComputedTorque, Controller, EnergySwingUp, FlexibleJointBackstepping,
-    FlexibleJointParams, JointPd, LuenbergerObserver, NonCollocatedPfl, ObserverSpec, Reference,
-    Saturated, SeedBackstepping, Shaper, SingularPolicy, StateFeedback, SwitchCondition, Switching,
+    AntiWindup, Channel, CollocatedPfl, ComputedTorque, Controller, Disturbance, Disturbed,
+    EnergySwingUp, FlexibleJointBackstepping, FlexibleJointParams, JointPd, Lqi,
+    LuenbergerObserver, NonCollocatedPfl, ObserverSpec, OutputLinearization, Pid, Reference,
+    Saturated, SeedBackstepping, Shaper, Signal, SingularPolicy, StateFeedback, SwitchCondition,
+    Switching, TrajectoryTracking,
 };
 use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
 use std::f64::consts::PI;
@@ -140,5 +142,138 @@ fn no_controller_allocates_in_control() {
     count(
         "LuenbergerObserver",
         &LuenbergerObserver::new(spec).unwrap(),
+    );
+}
+
+/// The tip-tracking family (issue 16): trajectory tracking with a time-varying gain, LQI,
+/// PID (filtered and measured rates), the disturbance wrapper (steps, pulses, noise on both
+/// channels) and output linearization.
+#[test]
+fn tracking_controllers_do_not_allocate_in_control() {
+    let (nx, nu, n) = (4, 2, 50);
+    let x_d: Vec<f64> = (0..n * nx).map(|i| (i as f64 * 0.01).sin()).collect();
+    let u_ff: Vec<f64> = (0..n * nu).map(|i| (i as f64 * 0.02).cos()).collect();
+    let gain: Vec<f64> = (0..n * nu * nx).map(|i| 1.0 + (i % 7) as f64).collect();
+    let inf = vec![f64::INFINITY; nu];
+    let ninf = vec![f64::NEG_INFINITY; nu];
+    count(
+        "TrajectoryTracking",
+        &TrajectoryTracking::new(
+            nx,
+            nu,
+            -0.3,
+            0.02,
+            x_d,
+            u_ff,
+            gain,
+            vec![-3.0; nu],
+            vec![3.0; nu],
+        )
+        .unwrap(),
+    );
+    count(
+        "Lqi",
+        &Lqi::new(
+            nx,
+            nu,
+            1,
+            vec![1.0; nu * nx],
+            vec![2.0; nu],
+            vec![1.0, 0.0, 0.5, 0.0],
+            vec![0.0; nx],
+            vec![0.3],
+            vec![0.0; nu],
+            vec![-1.0; nu],
+            vec![1.0; nu],
+            AntiWindup::Clamp,
+        )
+        .unwrap(),
+    );
+    let c = vec![1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+    let c_rate = vec![0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+    for rate in [None, Some(c_rate)] {
+        count(
+            "Pid",
+            &Pid::new(
+                nx,
+                nu,
+                c.clone(),
+                rate,
+                vec![0.5, -0.5],
+                vec![10.0; nu],
+                vec![5.0; nu],
+                vec![1.0; nu],
+                vec![0.01; nu],
+                vec![0.0; nu],
+                vec![-2.0; nu],
+                vec![2.0; nu],
+                AntiWindup::Clamp,
+            )
+            .unwrap(),
+        );
+    }
+    let inner: Arc<dyn Controller> = Arc::new(
+        StateFeedback::new(
+            nx,
+            nu,
+            vec![1.0; nu * nx],
+            vec![0.0; nx],
+            vec![0.0; nu],
+            ninf,
+            inf,
+            vec![false; nx],
+        )
+        .unwrap(),
+    );
+    let items = vec![
+        Disturbance {
+            channel: Channel::Input,
+            index: 1,
+            signal: Signal::Step {
+                t_on: 0.5,
+                amplitude: 0.2,
+            },
+        },
+        Disturbance {
+            channel: Channel::Measurement,
+            index: 2,
+            signal: Signal::Pulse {
+                t_on: 0.2,
+                duration: 0.1,
+                amplitude: 1.0,
+            },
+        },
+        Disturbance {
+            channel: Channel::Input,
+            index: 0,
+            signal: Signal::Noise {
+                std: 0.1,
+                bandwidth: 50.0,
+            },
+        },
+        Disturbance {
+            channel: Channel::Measurement,
+            index: 0,
+            signal: Signal::Noise {
+                std: 0.01,
+                bandwidth: 200.0,
+            },
+        },
+    ];
+    count("Disturbed", &Disturbed::new(inner, items, 7).unwrap());
+    let mut p = TwoLinkParams::spong1995();
+    p.actuated = [true, true];
+    let full = TwoLinkArm::new(p).unwrap();
+    let quintic = Reference::quintic(vec![0.0, 0.0], vec![1.0, -1.0], 0.0, 1.0).unwrap();
+    count(
+        "OutputLinearization",
+        &OutputLinearization::new(
+            full,
+            vec![1.0, 0.0, 0.3, 1.0],
+            quintic,
+            vec![100.0; 2],
+            vec![20.0; 2],
+        )
+        .unwrap(),
     );
 }

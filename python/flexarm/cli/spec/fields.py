@@ -209,6 +209,25 @@ def number_or_list(ge: float | None = None, **kw: Any) -> Field:
     return Field(check, expected, **kw)
 
 
+def kept_rollouts(**kw: Any) -> Field:
+    """A count `k >= 0` or a list of distinct rollout indices `>= 0` (checked against the
+    batch size when the batch is known)."""
+    expected = "an integer >= 0 or a list of distinct integers >= 0"
+
+    def check(value: Any, key: str) -> int | list[int]:
+        def whole(v: Any) -> bool:
+            return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+        if whole(value):
+            return int(value)
+        if isinstance(value, list) and all(whole(v) for v in value):
+            if len(set(value)) == len(value):
+                return [int(v) for v in value]
+        raise _fail(key, expected, value)
+
+    return Field(check, expected, **kw)
+
+
 def matrix(**kw: Any) -> Field:
     """A matrix as a list of equal-length rows, or a list of numbers (a diagonal)."""
     expected = "a list of numbers (a diagonal) or a list of equal-length rows of numbers"

@@ -19,6 +19,7 @@ from .fields import (
     choice,
     integer,
     is_number,
+    kept_rollouts,
     join,
     number,
     number_list,
@@ -111,9 +112,14 @@ METRICS_FIELDS = {
 }
 OUTPUT_FIELDS = {
     "path": string(doc="results file (.npz); the metrics table goes next to it (.parquet)"),
-    "format": choice(("npz",), default="npz"),
+    "format": choice(("npz", "dataset"), default="npz",
+                     doc="npz: one OUT.metrics.parquet; dataset: a Parquet dataset folder "
+                         "OUT.metrics/ with one file per chunk"),
     "chunk": integer(ge=1, default=1024, doc="rollouts per part file (for --resume)"),
-}
+    "keep_trajectories": kept_rollouts(
+        doc="trajectories kept in OUT.npz: a count (the first k rollouts) or a list of "
+            "rollout indices; every rollout where omitted"),
+}  # fmt: skip
 # How the batch runs; never what it computes (the results are the same on every backend, so
 # the section is left out of the run's digest and --resume works across backends).
 EXECUTION_FIELDS = {
