@@ -60,7 +60,7 @@ NATIVE = [
     C.ZeroInput, C.OpenLoop, C.StateFeedback, C.JointPD, C.ComputedTorque, C.CollocatedPFL,
     C.NonCollocatedPFL, C.EnergySwingUp, C.Saturated, C.Switching, C.SeedBackstepping,
     C.FlexibleJointBackstepping, C.LuenbergerObserver, C.MLP, C.Fuzzy, C.Population,
-    C.TrajectoryTracking, C.LQI, C.Disturbed, C.OutputLinearization,
+    C.TrajectoryTracking, C.LQI, C.Disturbed, C.OutputLinearization, C.PID,
 ]  # fmt: skip
 
 
@@ -88,8 +88,9 @@ def test_python_defaults_equal_the_rust_schema(cls) -> None:
 
 
 def test_the_registry_validates_names_types_and_bounds() -> None:
-    with pytest.raises(ValueError, match=r"kind = \"pid\" is invalid: expected one of zero_input"):
-        _flexpy.controller_schema("pid")
+    unknown = r"kind = \"no_pid\" is invalid: expected one of zero_input"
+    with pytest.raises(ValueError, match=unknown):
+        _flexpy.controller_schema("no_pid")
     with pytest.raises(ValueError, match=r"kd = missing is invalid"):
         _flexpy.build_controller("joint_pd", {"reference": fa.references.setpoint([0.0]).native,
                                               "kp": 1.0}, ACRO.native)  # fmt: skip

@@ -124,6 +124,8 @@ MISMATCHES = [
      r"C has 3 columns: expected nq = 4"),
     ("Disturbed", LINK, lambda: C.Disturbed(C.ZeroInput(), [C.Step(0.0, 1.0, index=1)]),
      r"disturbance 0 index = 1 is invalid: expected an input index < nu = 1"),
+    ("PID", LINK, lambda: C.PID(np.ones((1, 4)), 0.0, kp=1.0),
+     r"C has shape \(1, 4\); the model needs \(1, 8\)"),
 ]  # fmt: skip
 
 
@@ -162,6 +164,8 @@ def test_every_controller_kind_builds_for_a_model_of_the_right_size() -> None:
         (LINK, C.OutputLinearization("point:0.5", 0.0, 1.0, 1.0)),
         (LINK, C.Disturbed(C.ZeroInput(), [C.Noise(0.1, 10.0),
                                            C.Step(0.0, 1.0, 3, "measurement")])),
+        (LINK, C.PID(np.eye(1, 8), 0.0, kp=1.0, ki=1.0, kd=1.0, tf=0.01)),
+        (LINK, C.PID.on_joints(LINK, 0.5, kp=1.0, ki=1.0, kd=1.0)),
     ]  # fmt: skip
     for model, ctrl in kinds:
         res = roll(model, ctrl)
@@ -219,6 +223,9 @@ def test_every_controller_kind_builds_for_a_model_of_the_right_size() -> None:
          "disturbances must be Step, Pulse or Noise, got float"),
         (lambda: C.OutputLinearization("tip_angle", None, 1.0, 1.0), TypeError,
          "reference must be a Reference"),
+        (lambda: C.PID("C", 0.0), TypeError, "C must be an array of numbers"),
+        (lambda: C.PID(np.eye(1, 8), 0.0, anti_windup="soft"), ValueError,
+         "anti_windup = 'soft' is invalid"),
     ],
 )  # fmt: skip
 def test_wrong_types_name_the_argument(make, exc, match) -> None:

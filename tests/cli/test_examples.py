@@ -98,6 +98,11 @@ def rebuild(meta: dict, arrays: dict):
     elif c["kind"] == "collocated_pfl":
         ctrl = saturated(C.CollocatedPFL(reference_from_meta(c["reference"]), c["kp"], c["kd"]),
                          c, model.nu)  # fmt: skip
+    elif c["kind"] == "pid":
+        gains = {k: per_input(c[k], model.nu) for k in ("kp", "ki", "kd", "tf")}
+        ctrl = C.PID.on_joints(model, c["reference"], **gains,
+                               u_max=per_input(c["u_max"], model.nu),
+                               anti_windup=c["anti_windup"])  # fmt: skip
     elif c["kind"] == "joint_pd_strain":
         ctrl = C.JointPDStrainFeedback(c["setpoint"], c["kp"], c["kd"], c["ks"], c["ksd"],
                                        u_max=c["u_max"])  # fmt: skip

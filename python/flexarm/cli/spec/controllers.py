@@ -445,3 +445,8 @@ CONTROLLERS: dict[str, ControllerEntry] = {
         doc="Acrobot energy swing-up with a latched LQR catch (swing_up_and_balance)",
     ),
 }
+
+# The integral-action kinds live in their own module, which builds on the helpers above.
+from .tracking_controllers import TRACKING_CONTROLLERS  # noqa: E402
+
+CONTROLLERS.update(TRACKING_CONTROLLERS)

@@ -1,0 +1,117 @@
+"""Spec entries of the integral-action controller kinds of issue 16: `pid` (per-input PID on
+the actuated joint angles, `fa.controllers.PID.on_joints`) and `lqi` (LQR with integrators
+on the actuated joint angles, `fa.controllers.LQI.design`). Both regulate to the [reference]
+set point. The fields come from the Rust schema (`from_schema`) where the kind has them."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+import flexarm as fa
+from flexarm.controllers import actuated_joints, equilibrium_residual
+
+from .controllers import (
+    BuildContext,
+    ControllerEntry,
+    _as_square,
+    _bounds,
+    _checked,
+    _per_input,
+    _setpoint_only,
+    from_schema,
+)
+from .fields import SpecError, choice, join, matrix, number_or_list, table
+
+_WINDUP = choice(("clamp", "none"), default="clamp",
+                 doc="clamp: an integrator stops while it pushes a saturated input further out")  # fmt: skip
+
+
+def _joint_outputs(model: fa.Model) -> tuple[list[int], np.ndarray]:
+    joints = actuated_joints(model)
+    C = np.zeros((len(joints), model.nx))
+    for row, j in enumerate(joints):
+        C[row, j] = 1.0
+    return joints, C
+
+
+def _build_pid(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
+    _setpoint_only(ctx, "pid")
+    model, nu = ctx.model, ctx.model.nu
+    joints, _ = _joint_outputs(model)
+    reference = ctx.target[joints]
+    gains = {}
+    for name in ("kp", "ki", "kd", "tf"):
+        gains[name] = _bounds(cfg[name], nu, join(ctx.key, name))
+    u_max = _bounds(cfg["u_max"], nu, join(ctx.key, "u_max"))
+    ctrl = fa.controllers.PID.on_joints(
+        model, reference, **{k: _per_input(v, nu) for k, v in gains.items()},
+        u_max=_per_input(u_max, nu), anti_windup=cfg["anti_windup"],
+    )  # fmt: skip
+    _checked(ctrl, ctx)
+    return ctrl, {"kind": "pid", "joints": joints, "reference": reference.tolist(), **gains,
+                  "u_max": u_max, "anti_windup": cfg["anti_windup"]}  # fmt: skip
+
+
+def _build_lqi(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
+    _setpoint_only(ctx, "lqi")
+    model = ctx.model
+    nx, nu = model.nx, model.nu
+    joints, C = _joint_outputs(model)
+    x_eq = ctx.target
+    residual = equilibrium_residual(model, x_eq)
+    if residual > 1e-9:
+        raise SpecError(
+            "reference.state",
+            f"lqi linearizes at the set point, which is not an equilibrium (|xdot| = "
+            f"{residual:.3g})",
+        )
+    q = _as_square(cfg["lqr"]["Q"], nx, join(ctx.key, "lqr.Q"))
+    r = _as_square(cfg["lqr"]["R"], nu, join(ctx.key, "lqr.R"))
+    qi = _as_square(cfg["Qi"], len(joints), join(ctx.key, "Qi"))
+    u_max = _bounds(cfg["u_max"], nu, join(ctx.key, "u_max"))
+    try:
+        ctrl = fa.controllers.LQI.design(
+            model, C, x_eq[joints], x_eq=x_eq, Q=q, R=r, Qi=qi, u_max=_per_input(u_max, nu),
+            anti_windup=cfg["anti_windup"],
+        )  # fmt: skip
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise SpecError(join(ctx.key, "lqr"), f"LQI design failed: {exc}") from exc
+    _checked(ctrl, ctx)
+    return ctrl, {"kind": "lqi", "joints": joints, "K": ctrl.K.tolist(), "Ki": ctrl.Ki.tolist(),
+                  "lqr": {"Q": q.tolist(), "R": r.tolist()}, "Qi": qi.tolist(),
+                  "reference": x_eq[joints].tolist(), "u_max": u_max,
+                  "anti_windup": cfg["anti_windup"]}  # fmt: skip
+
+
+TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
+    "pid": ControllerEntry(
+        fields={
+            "kp": from_schema("pid", "kp"),
+            "ki": from_schema("pid", "ki"),
+            "kd": from_schema("pid", "kd"),
+            "tf": from_schema("pid", "tf"),
+            "u_max": number_or_list(ge=0, doc="torque limit (N m), default none"),
+            "anti_windup": _WINDUP,
+        },
+        build=_build_pid,
+        doc="per-input PID of the actuated joint angles to the [reference] set point, the "
+        "rate from the joint velocities (fa.controllers.PID.on_joints)",
+    ),
+    "lqi": ControllerEntry(
+        fields={
+            "lqr": table(
+                {"Q": matrix(required=True), "R": matrix(required=True)},
+                required=True,
+                doc="LQR state and input weights at the [reference] set point",
+            ),
+            "Qi": matrix(default=[1.0], doc="weight of the joint-angle integrators (one "
+                         "per actuated joint, or a number for one joint)"),  # fmt: skip
+            "u_max": number_or_list(ge=0, doc="torque limit (N m), default none"),
+            "anti_windup": _WINDUP,
+        },
+        build=_build_lqi,
+        doc="LQR with integral action on the actuated joint angles (fa.controllers.LQI)",
+    ),
+}
