@@ -11,7 +11,7 @@ import pyarrow.parquet as pq
 
 from flexarm._io import load_npz
 
-from .cli_specs import SMALL
+from cli_specs import SMALL
 
 # 8 rollouts in chunks of 3: three files, the last one short.
 CHUNKED = SMALL + "\n[output]\nchunk = 3\n"
