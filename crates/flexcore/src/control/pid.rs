@@ -377,7 +377,7 @@ mod tests {
         // Characteristic roots of s^2 + 4 s + 8: -2 +- 2i; y(0) = 0, y'(0) = b kp.
         let (sig, om) = (2.0, 2.0);
         let mut worst: f64 = 0.0;
-        for k in 0..40_000 {
+        for k in 0..100_000 {
             let t = k as f64 * h;
             inst.control(k, t, &[y], &mut u);
             let exact = 1.0
@@ -388,7 +388,7 @@ mod tests {
         }
         // The ZOH and the one-step integrator delay cost O(h) (here ~ 3e-4).
         assert!(worst < 1e-3, "{worst}");
-        // Integral action: no steady error.
+        // Integral action: no steady error (10 s, e^{-20} of the transient left).
         assert!((y - 1.0).abs() < 1e-6, "{y}");
     }
 
