@@ -45,10 +45,13 @@ def _build_pid(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
     for name in ("kp", "ki", "kd", "tf"):
         gains[name] = _bounds(cfg[name], nu, join(ctx.key, name))
     u_max = _bounds(cfg["u_max"], nu, join(ctx.key, "u_max"))
-    ctrl = fa.controllers.PID.on_joints(
-        model, reference, **{k: _per_input(v, nu) for k, v in gains.items()},
-        u_max=_per_input(u_max, nu), anti_windup=cfg["anti_windup"],
-    )  # fmt: skip
+    try:
+        ctrl = fa.controllers.PID.on_joints(
+            model, reference, **{k: _per_input(v, nu) for k, v in gains.items()},
+            u_max=_per_input(u_max, nu), anti_windup=cfg["anti_windup"],
+        )  # fmt: skip
+    except (ValueError, TypeError) as exc:
+        raise SpecError(ctx.key, str(exc)) from exc
     _checked(ctrl, ctx)
     return ctrl, {"kind": "pid", "joints": joints, "reference": reference.tolist(), **gains,
                   "u_max": u_max, "anti_windup": cfg["anti_windup"]}  # fmt: skip
@@ -88,10 +91,10 @@ def _build_lqi(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
 TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
     "pid": ControllerEntry(
         fields={
-            "kp": from_schema("pid", "kp"),
-            "ki": from_schema("pid", "ki"),
-            "kd": from_schema("pid", "kd"),
-            "tf": from_schema("pid", "tf"),
+            "kp": from_schema("pid", "kp", ge=0),
+            "ki": from_schema("pid", "ki", ge=0),
+            "kd": from_schema("pid", "kd", ge=0),
+            "tf": from_schema("pid", "tf", ge=0),
             "u_max": number_or_list(ge=0, doc="torque limit (N m), default none"),
             "anti_windup": _WINDUP,
         },

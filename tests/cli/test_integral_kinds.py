@@ -1,0 +1,68 @@
+"""The spec kinds `pid` and `lqi` (issue 16): the command's rollout equals the library's
+controller built from the same numbers, and bad keys are named."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import flexarm as fa
+from flexarm._io import load_npz
+
+LINK = """
+[model]
+preset = "flexible_link.classic"
+
+[reference]
+state = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+[simulation]
+dt = 0.001
+duration = 1.0
+record_every = 10
+
+[initial]
+kind = "list"
+states = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]
+"""
+
+
+def _run(cli, tmp_path, controller: str):
+    spec = tmp_path / "s.toml"
+    spec.write_text(LINK + "\n[controller]\n" + controller)
+    out = tmp_path / "s.npz"
+    return cli("rollout", spec, "-o", out, "--quiet"), out
+
+
+def test_pid_and_lqi_specs_equal_the_library(cli, tmp_path):
+    model = fa.FlexibleLink.classic()
+    proc, out = _run(cli, tmp_path, 'kind = "pid"\nkp = 4.0\nki = 1.0\nkd = 1.2\nu_max = 5.0\n')
+    assert proc.returncode == 0, proc.stderr
+    arrays, meta = load_npz(out)
+    c = meta["controller"]
+    assert c["kind"] == "pid" and c["joints"] == [0] and c["reference"] == [0.5]
+    lib = fa.controllers.PID.on_joints(model, 0.5, kp=4.0, ki=1.0, kd=1.2, u_max=5.0)
+    res = fa.rollout(model, lib, np.zeros(8), dt=0.001, steps=1000, record_every=10)
+    assert arrays["x"].tobytes() == res.x.tobytes()
+
+    proc, out = _run(cli, tmp_path, 'kind = "lqi"\nlqr = { Q = [100.0, 1.0, 1.0, 1.0, 1.0, '
+                     '1.0, 1.0, 1.0], R = [1.0] }\nQi = [10.0]\nu_max = 5.0\n')  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    arrays, meta = load_npz(out)
+    c = meta["controller"]
+    x_ref = np.array([0.5, 0, 0, 0, 0, 0, 0, 0], dtype=float)
+    lib = fa.controllers.LQI.design(model, np.eye(1, 8), [0.5], x_eq=x_ref, R=[1.0],
+                                    Q=[100.0] + [1.0] * 7, Qi=[10.0], u_max=[5.0])  # fmt: skip
+    assert np.array_equal(np.array(c["K"]), lib.K) and np.array_equal(np.array(c["Ki"]), lib.Ki)
+    res = fa.rollout(model, lib, np.zeros(8), dt=0.001, steps=1000, record_every=10)
+    assert arrays["x"].tobytes() == res.x.tobytes()
+
+
+def test_bad_integral_kind_keys_are_named(cli, tmp_path):
+    proc, _ = _run(cli, tmp_path, 'kind = "pid"\nkp = -1.0\n')
+    assert proc.returncode == 2 and "controller.kp" in proc.stderr
+    proc, _ = _run(cli, tmp_path, 'kind = "pid"\nkp = 1.0\nanti_windup = "soft"\n')
+    assert proc.returncode == 2 and "controller.anti_windup" in proc.stderr
+    proc, _ = _run(cli, tmp_path, 'kind = "lqi"\nQi = [1.0]\n')
+    assert proc.returncode == 2 and "controller.lqr" in proc.stderr
+    proc, _ = _run(cli, tmp_path, 'kind = "lqi"\nlqr = { Q = [1.0, 1.0], R = [1.0] }\n')
+    assert proc.returncode == 2 and "controller.lqr.Q" in proc.stderr
