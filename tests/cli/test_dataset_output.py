@@ -8,10 +8,9 @@ import numpy as np
 import pandas as pd
 import pyarrow.dataset as pads
 import pyarrow.parquet as pq
+from cli_specs import SMALL
 
 from flexarm._io import load_npz
-
-from cli_specs import SMALL
 
 # 8 rollouts in chunks of 3: three files, the last one short.
 CHUNKED = SMALL + "\n[output]\nchunk = 3\n"

@@ -380,9 +380,8 @@ mod tests {
         for k in 0..100_000 {
             let t = k as f64 * h;
             inst.control(k, t, &[y], &mut u);
-            let exact = 1.0
-                - (-sig * t).exp()
-                    * ((om * t).cos() + (sig - b * kp) / om * (om * t).sin());
+            let exact =
+                1.0 - (-sig * t).exp() * ((om * t).cos() + (sig - b * kp) / om * (om * t).sin());
             worst = worst.max((y - exact).abs());
             y = plant_step(y, u[0], a, b, h);
         }

@@ -24,8 +24,11 @@ from .controllers import (
 )
 from .fields import SpecError, choice, join, matrix, number_or_list, table
 
-_WINDUP = choice(("clamp", "none"), default="clamp",
-                 doc="clamp: an integrator stops while it pushes a saturated input further out")  # fmt: skip
+_WINDUP = choice(
+    ("clamp", "none"),
+    default="clamp",
+    doc="clamp: an integrator stops while it pushes a saturated input further out",
+)
 
 
 def _joint_outputs(model: fa.Model) -> tuple[list[int], np.ndarray]:
@@ -109,8 +112,10 @@ TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
                 required=True,
                 doc="LQR state and input weights at the [reference] set point",
             ),
-            "Qi": matrix(default=[1.0], doc="weight of the joint-angle integrators (one "
-                         "per actuated joint, or a number for one joint)"),  # fmt: skip
+            "Qi": matrix(
+                default=[1.0],
+                doc="weight of the joint-angle integrators (one per actuated joint)",
+            ),
             "u_max": number_or_list(ge=0, doc="torque limit (N m), default none"),
             "anti_windup": _WINDUP,
         },
