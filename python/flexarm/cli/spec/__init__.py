@@ -70,6 +70,11 @@ wrap_angles = true                   # default true
 # kind = "swing_up" (Acrobot): energy swing-up + latched LQR catch at the reference
 #   (default upright), swing_up_and_balance's defaults: u_max = 20, k1 = 20, k2 = 5, k3 = 10,
 #   Q = [10, 10, 1, 1], R = [1], level = 1000.
+# kind = "pid" (set-point reference): per actuated joint kp, ki, kd (default 0, >= 0), tf
+#   (derivative filter, s; the rate is read from the joint velocity), u_max, anti_windup =
+#   "clamp" (default) | "none".
+# kind = "lqi" (set-point reference): lqr = {Q, R} at the set point, Qi (default [1]) on
+#   the joint-angle integrators, u_max, anti_windup.
 
 [simulation]                         # required
 integrator = "rk4"                   # euler | semi_implicit_euler | rk4 (default) | dopri5
@@ -108,8 +113,10 @@ tip_rate_tol = 0.05                  #   and |dw(L)/dt| (m/s) of every flexible 
 
 [output]                             # optional
 path = "results.npz"                 # default SPEC.npz; -o overrides; metrics table next to
-format = "npz"                       #   it as results.metrics.parquet
+format = "npz"                       #   it as results.metrics.parquet; "dataset": the folder
+                                     #   results.metrics/, one Parquet file per chunk
 chunk = 1024                         # rollouts per part file (results.npz.parts/, --resume)
+keep_trajectories = [0, 5]           # x, u, y of these rollouts only (or a count: the first k)
 
 [execution]                          # optional: where the batch runs (same results anywhere)
 backend = "local"                    # local (default: threads in Rust) | dask (one task per chunk)
