@@ -66,3 +66,29 @@ def test_bad_integral_kind_keys_are_named(cli, tmp_path):
     assert proc.returncode == 2 and "controller.lqr" in proc.stderr
     proc, _ = _run(cli, tmp_path, 'kind = "lqi"\nlqr = { Q = [1.0, 1.0], R = [1.0] }\n')
     assert proc.returncode == 2 and "controller.lqr.Q" in proc.stderr
+
+
+def test_a_disturbed_spec_equals_the_library(cli, tmp_path):
+    """`kind = "disturbed"` around a `pid` inner table, a torque step and measurement noise:
+    the same arrays as `Disturbed(PID.on_joints(...), [Step, Noise], seed)`."""
+    proc, out = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "pid", kp = 4.0, '
+                     'ki = 1.0, kd = 1.2 }\nsteps = [[0, 0, 0.5, 0.2]]\n'
+                     'noise = [[1, 0, 0.001, 100.0]]\nseed = 3\n')  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    arrays, meta = load_npz(out)
+    assert meta["controller"]["inner"]["kind"] == "pid"
+    C = fa.controllers
+    model = fa.FlexibleLink.classic()
+    items = [C.Step(0.5, 0.2), C.Noise(0.001, 100.0, 0, "measurement")]
+    lib = C.Disturbed(C.PID.on_joints(model, 0.5, kp=4.0, ki=1.0, kd=1.2), items, seed=3)
+    res = fa.rollout(model, lib, np.zeros(8), dt=0.001, steps=1000, record_every=10)
+    assert arrays["x"].tobytes() == res.x.tobytes() and arrays["u"].tobytes() == res.u.tobytes()
+
+    proc, _ = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "pidd" }\n')
+    assert proc.returncode == 2 and "controller.inner.kind" in proc.stderr
+    proc, _ = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "zero" }\n'
+                   'steps = [[2, 0, 0.5, 0.2]]\n')  # fmt: skip
+    assert proc.returncode == 2 and "controller.steps[0]" in proc.stderr
+    proc, _ = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "zero" }\n'
+                   'steps = [[0, 3, 0.5, 0.2]]\n')  # fmt: skip
+    assert proc.returncode == 2 and "disturbance 0 index = 3 is invalid" in proc.stderr

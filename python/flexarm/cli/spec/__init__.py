@@ -75,6 +75,10 @@ wrap_angles = true                   # default true
 #   "clamp" (default) | "none".
 # kind = "lqi" (set-point reference): lqr = {Q, R} at the set point, Qi (default [1]) on
 #   the joint-angle integrators, u_max, anti_windup.
+# kind = "disturbed": inner = {kind = ..., its keys} (any other kind) with steps = [[channel,
+#   index, t_on, amplitude], ...], pulses = [[channel, index, t_on, duration, amplitude]],
+#   noise = [[channel, index, std, bandwidth]] (channel 0: input torque, N m; 1: measured
+#   state component), seed = 0.
 
 [simulation]                         # required
 integrator = "rk4"                   # euler | semi_implicit_euler | rk4 (default) | dopri5

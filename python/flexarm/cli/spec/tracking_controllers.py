@@ -1,7 +1,9 @@
-"""Spec entries of the integral-action controller kinds of issue 16: `pid` (per-input PID on
-the actuated joint angles, `fa.controllers.PID.on_joints`) and `lqi` (LQR with integrators
-on the actuated joint angles, `fa.controllers.LQI.design`). Both regulate to the [reference]
-set point. The fields come from the Rust schema (`from_schema`) where the kind has them."""
+"""Spec entries of the controller kinds of issue 16: `pid` (per-input PID on the actuated
+joint angles, `fa.controllers.PID.on_joints`) and `lqi` (LQR with integrators on the actuated
+joint angles, `fa.controllers.LQI.design`), both regulating to the [reference] set point, and
+`disturbed` (any other kind, given as the `inner` table, with input or measurement
+disturbances: `fa.controllers.Disturbed`). The fields come from the Rust schema
+(`from_schema`) where the kind has them."""
 
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from .controllers import (
     _setpoint_only,
     from_schema,
 )
-from .fields import SpecError, choice, join, matrix, number_or_list, table
+from .fields import Field, SpecError, _fail, choice, integer, join, matrix, number_or_list, table
 
 _WINDUP = choice(
     ("clamp", "none"),
@@ -91,6 +93,70 @@ def _build_lqi(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
                   "anti_windup": cfg["anti_windup"]}  # fmt: skip
 
 
+def _inner_controller(**kw: Any) -> Field:
+    """A nested `[controller]` table of any kind but `disturbed`, checked with that kind's
+    fields."""
+    expected = "a table with a controller 'kind'"
+
+    def check(value: Any, key: str) -> dict[str, Any]:
+        from .controllers import CONTROLLERS
+        from .fields import check_table
+
+        if not isinstance(value, dict) or not isinstance(value.get("kind"), str):
+            raise _fail(key, expected, value)
+        kind = value["kind"]
+        kinds = sorted(k for k in CONTROLLERS if k != "disturbed")
+        if kind not in kinds:
+            raise SpecError(join(key, "kind"), f"expected one of {', '.join(kinds)}, got "
+                            f"{kind!r}")  # fmt: skip
+        rest = {k: v for k, v in value.items() if k != "kind"}
+        return {"kind": kind, **check_table(rest, CONTROLLERS[kind].fields, key)}
+
+    return Field(check, expected, **kw)
+
+
+_CHANNELS = {0: "input", 1: "measurement"}
+
+
+def _rows(cfg: dict[str, Any], name: str, width: int, key: str) -> list[list[float]]:
+    rows = cfg[name]
+    if rows is None:
+        return []
+    rows = [rows] if rows and not isinstance(rows[0], list) else rows
+    for i, row in enumerate(rows):
+        if len(row) != width or row[0] not in _CHANNELS or float(row[1]) != int(row[1]):
+            raise SpecError(
+                f"{join(key, name)}[{i}]",
+                f"expected [channel (0 input, 1 measurement), index, ...] with {width} "
+                f"numbers, got {row}",
+            )
+    return rows
+
+
+def _build_disturbed(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
+    from .controllers import CONTROLLERS
+
+    inner_cfg = cfg["inner"]
+    inner_ctx = BuildContext(model=ctx.model, target=ctx.target, key=join(ctx.key, "inner"),
+                             reference=ctx.reference)  # fmt: skip
+    inner, inner_resolved = CONTROLLERS[inner_cfg["kind"]].build(inner_ctx, inner_cfg)
+    C = fa.controllers
+    items: list[Any] = []
+    for r in _rows(cfg, "steps", 4, ctx.key):
+        items.append(C.Step(r[2], r[3], int(r[1]), _CHANNELS[int(r[0])]))
+    for r in _rows(cfg, "pulses", 5, ctx.key):
+        items.append(C.Pulse(r[2], r[3], r[4], int(r[1]), _CHANNELS[int(r[0])]))
+    for r in _rows(cfg, "noise", 4, ctx.key):
+        items.append(C.Noise(r[2], r[3], int(r[1]), _CHANNELS[int(r[0])]))
+    try:
+        ctrl = C.Disturbed(inner, items, seed=cfg["seed"])
+    except (ValueError, TypeError) as exc:
+        raise SpecError(ctx.key, str(exc)) from exc
+    _checked(ctrl, ctx)
+    return ctrl, {"kind": "disturbed", "inner": inner_resolved, "steps": cfg["steps"],
+                  "pulses": cfg["pulses"], "noise": cfg["noise"], "seed": cfg["seed"]}  # fmt: skip
+
+
 TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
     "pid": ControllerEntry(
         fields={
@@ -121,5 +187,25 @@ TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
         },
         build=_build_lqi,
         doc="LQR with integral action on the actuated joint angles (fa.controllers.LQI)",
+    ),
+    "disturbed": ControllerEntry(
+        fields={
+            "inner": _inner_controller(
+                required=True, doc="the disturbed controller: a table with its own kind and keys"
+            ),  # fmt: skip
+            "steps": matrix(
+                doc="rows [channel, index, t_on (s), amplitude]; channel 0: "
+                "input (N m), 1: measured state component"
+            ),  # fmt: skip
+            "pulses": matrix(doc="rows [channel, index, t_on (s), duration (s), amplitude]"),
+            "noise": matrix(
+                doc="rows [channel, index, std, bandwidth (rad/s)]: band-limited "
+                "Gaussian noise, per rollout"
+            ),  # fmt: skip
+            "seed": integer(ge=0, default=0, doc="noise seed (with each rollout's index)"),
+        },
+        build=_build_disturbed,
+        doc="another kind (inner) with torque or measurement steps, pulses and noise "
+        "(fa.controllers.Disturbed)",
     ),
 }
