@@ -45,7 +45,7 @@ def test_map_rollouts_equals_local_rollout_bit_for_bit(client):
 def test_rollout_with_a_client_dispatches_to_dask_bit_for_bit(client):
     """`fa.rollout(..., client=)` runs on the cluster (chunks of 4 over 9 rollouts, the last
     short) and equals the local call; progress callbacks count rollouts to the total."""
-    link = fa.FlexibleLink(modes=2)
+    link = fa.FlexibleLink.classic(modes=2)
     ctrl = fa.controllers.JointPD(fa.references.setpoint([0.4]), kp=20.0, kd=2.0)
     x0 = np.zeros((9, link.nx))
     x0[:, 0] = np.linspace(-0.2, 0.2, 9)
