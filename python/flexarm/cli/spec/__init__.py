@@ -79,6 +79,11 @@ wrap_angles = true                   # default true
 #   index, t_on, amplitude], ...], pulses = [[channel, index, t_on, duration, amplitude]],
 #   noise = [[channel, index, std, bandwidth]] (channel 0: input torque, N m; 1: measured
 #   state component), seed = 0.
+# kind = "trajectory_tracking" (one input): trajectory = {output = "tip_angle", y0 = 0, y1,
+#   duration, smoothness = 3, accuracy = 1e-6, dt = 1e-3}: the stable inverse of that
+#   rest-to-rest move (flexarm.inversion), plus lqr = {Q, R} around x_d(t), time_varying =
+#   false (true: time_varying_lqr), u_max. Rollout time 0 is the trajectory's -t_pre; the
+#   [reference] state is the move's end rest state.
 
 [simulation]                         # required
 integrator = "rk4"                   # euler | semi_implicit_euler | rk4 (default) | dopri5

@@ -24,7 +24,20 @@ from .controllers import (
     _setpoint_only,
     from_schema,
 )
-from .fields import Field, SpecError, _fail, choice, integer, join, matrix, number_or_list, table
+from .fields import (
+    Field,
+    SpecError,
+    _fail,
+    boolean,
+    choice,
+    integer,
+    join,
+    matrix,
+    number,
+    number_or_list,
+    string,
+    table,
+)
 
 _WINDUP = choice(
     ("clamp", "none"),
@@ -157,6 +170,72 @@ def _build_disturbed(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]
                   "pulses": cfg["pulses"], "noise": cfg["noise"], "seed": cfg["seed"]}  # fmt: skip
 
 
+def _build_trajectory_tracking(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
+    """The linear stable inverse of the `trajectory` move of `output` (deviation coordinates
+    of the linearization at rest, `x = 0`), then feedforward plus LQR around `x_d(t)`
+    (constant, or along the trajectory with `time_varying`). The rollout's time 0 is the
+    trajectory's `-t_pre`; the [reference] state must be the move's end rest state."""
+    from flexarm import inversion as inv
+    from flexarm.errors import ParameterError
+
+    _setpoint_only(ctx, "trajectory_tracking")
+    model = ctx.model
+    nx, nu = model.nx, model.nu
+    traj = cfg["trajectory"]
+    tkey = join(ctx.key, "trajectory")
+    x_eq = np.zeros(nx)
+    try:
+        A, B, Cm = inv.linear_system(model, traj["output"], x_eq)
+        move = inv.RestToRest(traj["y0"], traj["y1"], traj["duration"],
+                              smoothness=traj["smoothness"])  # fmt: skip
+        res = inv.stable_inversion(A, B, Cm, move, dt=traj["dt"], accuracy=traj["accuracy"])
+    except (ParameterError, ValueError) as exc:
+        raise SpecError(tkey, str(exc)) from exc
+    end = np.asarray(res.x[-1]) + x_eq
+    if np.max(np.abs(end - ctx.target)) > 1e-6 * max(1.0, float(np.max(np.abs(end)))):
+        raise SpecError(
+            "reference.state",
+            "trajectory_tracking ends at the move's final rest state; expected "
+            f"{np.round(end, 9).tolist()}, got {ctx.target.tolist()}",
+        )
+    q = _as_square(cfg["lqr"]["Q"], nx, join(ctx.key, "lqr.Q"))
+    r = _as_square(cfg["lqr"]["R"], nu, join(ctx.key, "lqr.R"))
+    try:
+        if cfg["time_varying"]:
+            K = inv.time_varying_lqr(model, np.asarray(res.x) + x_eq, res.u, traj["dt"], q, r)
+        else:
+            K = fa.lqr(model, x_eq, q, r)
+    except Exception as exc:  # python-control raises several kinds
+        raise SpecError(join(ctx.key, "lqr"), f"LQR design failed: {exc}") from exc
+    u_max = _bounds(cfg["u_max"], nu, join(ctx.key, "u_max"))
+    tracking = fa.controllers.TrajectoryTracking
+    ctrl = tracking.from_inversion(res, K, x_eq=x_eq, u_max=_per_input(u_max, nu))
+    _checked(ctrl, ctx)
+    resolved = {
+        "kind": "trajectory_tracking", "trajectory": dict(traj), "t_pre": res.t_pre,
+        "t_post": res.t_post, "t_start": float(res.t[0]), "lqr": {"Q": q.tolist(),
+        "R": r.tolist()}, "time_varying": cfg["time_varying"], "u_max": u_max,
+    }  # fmt: skip
+    if not cfg["time_varying"]:
+        resolved["K"] = np.asarray(K).tolist()
+    return ctrl, resolved
+
+
+_TRAJECTORY = {
+    "output": string(
+        default="tip_angle", doc="the tracked output (tip_angle, point:<alpha>, joint, ...)"
+    ),  # fmt: skip
+    "y0": number(default=0.0, doc="start value of the output (rad)"),
+    "y1": number(required=True, doc="end value of the output (rad)"),
+    "duration": number(gt=0, required=True, doc="move time (s); pre-/post-actuation added"),
+    "smoothness": integer(ge=1, default=3, doc="continuous derivatives of the move"),
+    "accuracy": number(
+        gt=0, le=0.5, default=1e-6, doc="window ends' distance from rest, relative"
+    ),  # fmt: skip
+    "dt": number(gt=0, default=1e-3, doc="sample interval of x_d, u_ff (and K) (s)"),
+}
+
+
 TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
     "pid": ControllerEntry(
         fields={
@@ -207,5 +286,25 @@ TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
         build=_build_disturbed,
         doc="another kind (inner) with torque or measurement steps, pulses and noise "
         "(fa.controllers.Disturbed)",
+    ),
+    "trajectory_tracking": ControllerEntry(
+        fields={
+            "trajectory": table(
+                _TRAJECTORY, required=True, doc="the stable-inversion move of one output"
+            ),  # fmt: skip
+            "lqr": table(
+                {"Q": matrix(required=True), "R": matrix(required=True)},
+                required=True,
+                doc="LQR weights of the feedback around x_d(t)",
+            ),
+            "time_varying": boolean(
+                default=False,
+                doc="LQR gains along x_d(t) (time_varying_lqr), not the constant one at rest",
+            ),
+            "u_max": number_or_list(ge=0, doc="torque limit (N m), default none"),
+        },
+        build=_build_trajectory_tracking,
+        doc="stable inversion of a rest-to-rest output move plus LQR around x_d(t) "
+        "(fa.controllers.TrajectoryTracking); time 0 is the trajectory's -t_pre",
     ),
 }

@@ -1,5 +1,6 @@
-"""The spec kinds `pid` and `lqi` (issue 16): the command's rollout equals the library's
-controller built from the same numbers, and bad keys are named."""
+"""The spec kinds of issue 16 (`pid`, `lqi`, `disturbed`, `trajectory_tracking`): the
+command's rollout equals the library's controller built from the same numbers, and bad keys
+are named."""
 
 from __future__ import annotations
 
@@ -92,3 +93,49 @@ def test_a_disturbed_spec_equals_the_library(cli, tmp_path):
     proc, _ = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "zero" }\n'
                    'steps = [[0, 3, 0.5, 0.2]]\n')  # fmt: skip
     assert proc.returncode == 2 and "disturbance 0 index = 3 is invalid" in proc.stderr
+
+
+TRACK = """kind = "trajectory_tracking"
+trajectory = { output = "tip_angle", y1 = 0.5, duration = 1.0 }
+lqr = { Q = [10000.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0], R = [1.0] }
+u_max = 3.0
+"""
+
+
+def test_a_trajectory_tracking_spec_equals_the_library(cli, tmp_path):
+    """The stable inverse of a 0.5 rad tip move plus LQR: the same arrays as
+    `TrajectoryTracking.from_inversion(stable_inversion(...), lqr(...))`; with
+    `time_varying = true` the gains along the trajectory."""
+    from flexarm import inversion as inv
+
+    proc, out = _run(cli, tmp_path, TRACK)
+    assert proc.returncode == 0, proc.stderr
+    arrays, meta = load_npz(out)
+    model = fa.FlexibleLink.classic()
+    A, B, Cm = inv.linear_system(model, "tip_angle")
+    res = inv.stable_inversion(A, B, Cm, inv.RestToRest(0.0, 0.5, 1.0, smoothness=3),
+                               dt=1e-3, accuracy=1e-6)  # fmt: skip
+    assert meta["controller"]["t_pre"] == res.t_pre
+    q = np.diag([10000.0] + [1.0] * 7)
+    lib = fa.controllers.TrajectoryTracking.from_inversion(res, fa.lqr(model, np.zeros(8), q,
+                                                           np.eye(1)), u_max=[3.0])  # fmt: skip
+    ref = fa.rollout(model, lib, np.zeros(8), dt=0.001, steps=1000, record_every=10)
+    assert arrays["x"].tobytes() == ref.x.tobytes()
+
+    proc, out = _run(cli, tmp_path, TRACK + "time_varying = true\n")
+    assert proc.returncode == 0, proc.stderr
+    K = inv.time_varying_lqr(model, res.x, res.u, 1e-3, q, np.eye(1))
+    lib = fa.controllers.TrajectoryTracking.from_inversion(res, K, u_max=[3.0])
+    ref = fa.rollout(model, lib, np.zeros(8), dt=0.001, steps=1000, record_every=10)
+    assert load_npz(out)[0]["x"].tobytes() == ref.x.tobytes()
+
+
+def test_bad_trajectory_tracking_specs_are_named(cli, tmp_path):
+    proc, _ = _run(cli, tmp_path, TRACK.replace("y1 = 0.5", "y1 = 0.4"))
+    assert proc.returncode == 2 and "reference.state" in proc.stderr
+    assert "final rest state" in proc.stderr
+    proc, _ = _run(cli, tmp_path, TRACK.replace("duration = 1.0", "duration = 1.0, "
+                                                "smoothness = 1"))  # fmt: skip
+    assert proc.returncode == 2 and "controller.trajectory" in proc.stderr
+    proc, _ = _run(cli, tmp_path, TRACK.replace("{ output", "{ outputs"))
+    assert proc.returncode == 2 and "controller.trajectory" in proc.stderr
