@@ -103,6 +103,17 @@ def rebuild(meta: dict, arrays: dict):
         ctrl = C.PID.on_joints(model, c["reference"], **gains,
                                u_max=per_input(c["u_max"], model.nu),
                                anti_windup=c["anti_windup"])  # fmt: skip
+    elif c["kind"] == "trajectory_tracking":
+        from flexarm import inversion as inv
+
+        tr = c["trajectory"]
+        A, B, Cm = inv.linear_system(model, tr["output"])
+        move = inv.RestToRest(tr["y0"], tr["y1"], tr["duration"], smoothness=tr["smoothness"])
+        res = inv.stable_inversion(A, B, Cm, move, dt=tr["dt"], accuracy=tr["accuracy"])
+        q, r = np.array(c["lqr"]["Q"]), np.array(c["lqr"]["R"])
+        K = (inv.time_varying_lqr(model, res.x, res.u, tr["dt"], q, r) if c["time_varying"]
+             else fa.lqr(model, np.zeros(model.nx), q, r))  # fmt: skip
+        ctrl = C.TrajectoryTracking.from_inversion(res, K, u_max=per_input(c["u_max"], model.nu))
     elif c["kind"] == "joint_pd_strain":
         ctrl = C.JointPDStrainFeedback(c["setpoint"], c["kp"], c["kd"], c["ks"], c["ksd"],
                                        u_max=c["u_max"])  # fmt: skip
