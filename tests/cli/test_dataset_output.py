@@ -51,6 +51,16 @@ def test_a_dataset_has_one_file_per_chunk_and_reads_as_the_single_table(cli, tmp
     for key in ("t", "x_final", "status", "fail_step", "x0"):
         assert np.array_equal(kept[key], full[key]), key
 
+    # Run again over the dataset (replaced whole), then as a single file (the folder goes).
+    again = cli("rollout", data, "-o", tmp_path / "data.npz", "--quiet")
+    assert again.returncode == 0, again.stderr
+    assert sorted(p.name for p in folder.iterdir()) == files
+    single_again = cli("rollout", plain, "-o", tmp_path / "data.npz", "--quiet")
+    assert single_again.returncode == 0, single_again.stderr
+    assert not folder.exists() and (tmp_path / "data.metrics.parquet").exists()
+    leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
+    assert leftovers == [], leftovers
+
 
 def test_keep_a_count_and_bad_keep_values(cli, tmp_path):
     spec = _write(tmp_path, "few", SMALL + "\n[output]\nkeep_trajectories = 2\n")

@@ -103,7 +103,12 @@ def output_paths(args: argparse.Namespace, spec: dict[str, Any], spec_path: Path
         raise UsageError(f"{prefix}: expected a path ending in .npz, got {str(out)!r}")
     check_write_target(out, prefix, create_folder=True)
     check_write_target(metrics_path(out), prefix)
-    check_write_target(dataset_dir(out), prefix)
+    dataset = dataset_dir(out)
+    if dataset.exists() and not dataset.is_dir():
+        raise UsageError(
+            f"{prefix}: {str(dataset)!r} (where a metrics dataset goes) is a file, not a "
+            "folder: remove it"
+        )
     parts = parts_dir(out)
     if parts.exists() and not parts.is_dir():
         raise UsageError(
