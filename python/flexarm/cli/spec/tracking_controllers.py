@@ -184,6 +184,12 @@ def _build_trajectory_tracking(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[
     traj = cfg["trajectory"]
     tkey = join(ctx.key, "trajectory")
     x_eq = np.zeros(nx)
+    if traj["duration"] / traj["dt"] > _MAX_SAMPLES:
+        raise SpecError(
+            join(tkey, "dt"),
+            f"duration / dt = {traj['duration'] / traj['dt']:.3g} samples of the move; "
+            f"expected at most {_MAX_SAMPLES:.0e} (a larger dt or a shorter move)",
+        )
     try:
         A, B, Cm = inv.linear_system(model, traj["output"], x_eq)
         move = inv.RestToRest(traj["y0"], traj["y1"], traj["duration"],
@@ -220,6 +226,9 @@ def _build_trajectory_tracking(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[
         resolved["K"] = np.asarray(K).tolist()
     return ctrl, resolved
 
+
+# The trajectory is held in memory as (n, nx) samples (and (n, nu, nx) gains).
+_MAX_SAMPLES = 1e6
 
 _TRAJECTORY = {
     "output": string(
