@@ -139,3 +139,22 @@ def test_bad_trajectory_tracking_specs_are_named(cli, tmp_path):
     assert proc.returncode == 2 and "controller.trajectory" in proc.stderr
     proc, _ = _run(cli, tmp_path, TRACK.replace("{ output", "{ outputs"))
     assert proc.returncode == 2 and "controller.trajectory" in proc.stderr
+
+
+def test_an_output_linearization_spec_equals_the_library(cli, tmp_path):
+    """`y'' = v` on the reflected tip to its value at the set point (0.5 rad at rest)."""
+    spec = 'kind = "output_linearization"\nnatural_frequency = 10.0\nu_max = 5.0\n'
+    proc, out = _run(cli, tmp_path, spec)
+    assert proc.returncode == 0, proc.stderr
+    arrays, meta = load_npz(out)
+    assert meta["controller"]["setpoint"] == [0.5]
+    C = fa.controllers
+    model = fa.FlexibleLink.classic()
+    law = C.OutputLinearization.from_natural_frequency(
+        "reflected_tip", fa.references.setpoint([0.5]), 10.0, 1.0
+    )
+    ref = fa.rollout(model, C.Saturated(law, [5.0]), np.zeros(8), dt=0.001, steps=1000,
+                     record_every=10)  # fmt: skip
+    assert arrays["x"].tobytes() == ref.x.tobytes()
+    proc, _ = _run(cli, tmp_path, spec + 'output = "tip_speed"\n')
+    assert proc.returncode == 2 and "controller.output" in proc.stderr

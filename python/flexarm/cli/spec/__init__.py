@@ -84,6 +84,9 @@ wrap_angles = true                   # default true
 #   rest-to-rest move (flexarm.inversion), plus lqr = {Q, R} around x_d(t), time_varying =
 #   false (true: time_varying_lqr), u_max. Rollout time 0 is the trajectory's -t_pre; the
 #   [reference] state is the move's end rest state.
+# kind = "output_linearization": y'' = v on output = "reflected_tip" (or point:<alpha>, one
+#   per input; minimum phase) to its value at the set point; natural_frequency (rad/s),
+#   damping_ratio = 1, u_max.
 
 [simulation]                         # required
 integrator = "rk4"                   # euler | semi_implicit_euler | rk4 (default) | dopri5

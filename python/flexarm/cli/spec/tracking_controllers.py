@@ -227,6 +227,35 @@ def _build_trajectory_tracking(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[
     return ctrl, resolved
 
 
+def _build_output_linearization(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
+    """`y'' = v` on the output, regulated to its value at the [reference] set point."""
+    from flexarm.controllers.io_linearization import output_map
+    from flexarm.errors import ParameterError
+
+    _setpoint_only(ctx, "output_linearization")
+    model = ctx.model
+    okey = join(ctx.key, "output")
+    try:
+        C = output_map(model, cfg["output"])
+    except (ParameterError, ValueError) as exc:
+        raise SpecError(okey, str(exc)) from exc
+    if C.shape[0] != model.nu:
+        raise SpecError(okey, f"expected one output per input ({model.nu}), got {C.shape[0]}")
+    y_r = (C @ ctx.target[: model.nq]).tolist()
+    C_ = fa.controllers
+    law = C_.OutputLinearization.from_natural_frequency(
+        cfg["output"], fa.references.setpoint(y_r), cfg["natural_frequency"],
+        cfg["damping_ratio"], n=model.nu,
+    )  # fmt: skip
+    u_max = _bounds(cfg["u_max"], model.nu, join(ctx.key, "u_max"))
+    ctrl = law if u_max is None else C_.Saturated(law, _per_input(u_max, model.nu))
+    _checked(ctrl, ctx)
+    return ctrl, {"kind": "output_linearization", "output": cfg["output"], "setpoint": y_r,
+                  "kp": np.atleast_1d(law.kp).tolist(), "kd": np.atleast_1d(law.kd).tolist(),
+                  "natural_frequency": cfg["natural_frequency"],
+                  "damping_ratio": cfg["damping_ratio"], "u_max": u_max}  # fmt: skip
+
+
 # The trajectory is held in memory as (n, nx) samples (and (n, nu, nx) gains).
 _MAX_SAMPLES = 1e6
 
@@ -315,5 +344,22 @@ TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
         build=_build_trajectory_tracking,
         doc="stable inversion of a rest-to-rest output move plus LQR around x_d(t) "
         "(fa.controllers.TrajectoryTracking); time 0 is the trajectory's -t_pre",
+    ),
+    "output_linearization": ControllerEntry(
+        fields={
+            "output": string(
+                default="reflected_tip",
+                doc="an output linear in q, one per "
+                "input: reflected_tip, point:<alpha> (alpha < critical), ...",
+            ),  # fmt: skip
+            "natural_frequency": number(
+                gt=0, required=True, doc="outer loop w (rad/s): kp = w^2, kd = 2 z w"
+            ),  # fmt: skip
+            "damping_ratio": number(ge=0, default=1.0, doc="outer loop z"),
+            "u_max": number_or_list(ge=0, doc="torque limit (N m), default none"),
+        },
+        build=_build_output_linearization,
+        doc="input-output linearization y'' = v of a minimum-phase output, to its value at "
+        "the [reference] set point (fa.controllers.OutputLinearization)",
     ),
 }
