@@ -39,7 +39,7 @@ CASES = [
      "key 'initial.std': not accepted with kind = \"uniform\""),
     ("unknown_preset", edit(SMALL, '"acrobot.seed"', '"acrobot.seeds"'),
      "key 'model.preset': expected one of \"acrobot.seed\""),
-    ("unknown_controller", edit(SMALL, '"state_feedback"', '"pid"'),
+    ("unknown_controller", edit(SMALL, '"state_feedback"', '"no_pid"'),
      "key 'controller.kind': expected one of \"zero\", \"open_loop\", \"state_feedback\""),
     ("bad_equilibrium", edit(SMALL, 'equilibrium = "upright"', 'equilibrium = [1, 0, 0, 0]'),
      "key 'controller.equilibrium': the LQR point is not an equilibrium"),
