@@ -5,9 +5,11 @@ are named."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import flexarm as fa
 from flexarm._io import load_npz
+from flexarm.cli import spec as sp
 
 LINK = """
 [model]
@@ -25,6 +27,15 @@ record_every = 10
 kind = "list"
 states = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]
 """
+
+
+def _error(controller: str) -> str:
+    """The `SpecError` of the spec with this `[controller]` (resolved in this process: the
+    command prints the same message, see `test_bad_integral_kind_keys_are_named`)."""
+    doc = sp.tomllib.loads(LINK + "\n[controller]\n" + controller)
+    with pytest.raises(sp.SpecError) as info:
+        sp.resolve(sp.validate(doc))
+    return str(info.value)
 
 
 def _run(cli, tmp_path, controller: str):
@@ -61,12 +72,13 @@ def test_pid_and_lqi_specs_equal_the_library(cli, tmp_path):
 def test_bad_integral_kind_keys_are_named(cli, tmp_path):
     proc, _ = _run(cli, tmp_path, 'kind = "pid"\nkp = -1.0\n')
     assert proc.returncode == 2 and "controller.kp" in proc.stderr
-    proc, _ = _run(cli, tmp_path, 'kind = "pid"\nkp = 1.0\nanti_windup = "soft"\n')
-    assert proc.returncode == 2 and "controller.anti_windup" in proc.stderr
-    proc, _ = _run(cli, tmp_path, 'kind = "lqi"\nQi = [1.0]\n')
-    assert proc.returncode == 2 and "controller.lqr" in proc.stderr
-    proc, _ = _run(cli, tmp_path, 'kind = "lqi"\nlqr = { Q = [1.0, 1.0], R = [1.0] }\n')
-    assert proc.returncode == 2 and "controller.lqr.Q" in proc.stderr
+    assert _error('kind = "pid"\nkp = -1.0\n') in proc.stderr
+    message = _error('kind = "pid"\nkp = 1.0\nanti_windup = "soft"\n')
+    assert "controller.anti_windup" in message, message
+    message = _error('kind = "lqi"\nQi = [1.0]\n')
+    assert "controller.lqr" in message, message
+    message = _error('kind = "lqi"\nlqr = { Q = [1.0, 1.0], R = [1.0] }\n')
+    assert "controller.lqr.Q" in message, message
 
 
 def test_a_disturbed_spec_equals_the_library(cli, tmp_path):
@@ -85,14 +97,12 @@ def test_a_disturbed_spec_equals_the_library(cli, tmp_path):
     res = fa.rollout(model, lib, np.zeros(8), dt=0.001, steps=1000, record_every=10)
     assert arrays["x"].tobytes() == res.x.tobytes() and arrays["u"].tobytes() == res.u.tobytes()
 
-    proc, _ = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "pidd" }\n')
-    assert proc.returncode == 2 and "controller.inner.kind" in proc.stderr
-    proc, _ = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "zero" }\n'
-                   'steps = [[2, 0, 0.5, 0.2]]\n')  # fmt: skip
-    assert proc.returncode == 2 and "controller.steps[0]" in proc.stderr
-    proc, _ = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "zero" }\n'
-                   'steps = [[0, 3, 0.5, 0.2]]\n')  # fmt: skip
-    assert proc.returncode == 2 and "disturbance 0 index = 3 is invalid" in proc.stderr
+    message = _error('kind = "disturbed"\ninner = { kind = "pidd" }\n')
+    assert "controller.inner.kind" in message, message
+    message = _error('kind = "disturbed"\ninner = { kind = "zero" }\nsteps = [[2, 0, 0.5, 0.2]]\n')
+    assert "controller.steps[0]" in message, message
+    message = _error('kind = "disturbed"\ninner = { kind = "zero" }\nsteps = [[0, 3, 0.5, 0.2]]\n')
+    assert "disturbance 0 index = 3 is invalid" in message, message
 
 
 TRACK = """kind = "trajectory_tracking"
@@ -130,15 +140,14 @@ def test_a_trajectory_tracking_spec_equals_the_library(cli, tmp_path):
     assert load_npz(out)[0]["x"].tobytes() == ref.x.tobytes()
 
 
-def test_bad_trajectory_tracking_specs_are_named(cli, tmp_path):
-    proc, _ = _run(cli, tmp_path, TRACK.replace("y1 = 0.5", "y1 = 0.4"))
-    assert proc.returncode == 2 and "reference.state" in proc.stderr
-    assert "final rest state" in proc.stderr
-    proc, _ = _run(cli, tmp_path, TRACK.replace("duration = 1.0", "duration = 1.0, "
-                                                "smoothness = 1"))  # fmt: skip
-    assert proc.returncode == 2 and "controller.trajectory" in proc.stderr
-    proc, _ = _run(cli, tmp_path, TRACK.replace("{ output", "{ outputs"))
-    assert proc.returncode == 2 and "controller.trajectory" in proc.stderr
+def test_bad_trajectory_tracking_specs_are_named():
+    message = _error(TRACK.replace("y1 = 0.5", "y1 = 0.4"))
+    assert "reference.state" in message, message
+    assert "final rest state" in message, message
+    message = _error(TRACK.replace("duration = 1.0", "duration = 1.0, smoothness = 1"))
+    assert "controller.trajectory" in message, message
+    message = _error(TRACK.replace("{ output", "{ outputs"))
+    assert "controller.trajectory" in message, message
 
 
 def test_an_output_linearization_spec_equals_the_library(cli, tmp_path):
@@ -156,5 +165,5 @@ def test_an_output_linearization_spec_equals_the_library(cli, tmp_path):
     ref = fa.rollout(model, C.Saturated(law, [5.0]), np.zeros(8), dt=0.001, steps=1000,
                      record_every=10)  # fmt: skip
     assert arrays["x"].tobytes() == ref.x.tobytes()
-    proc, _ = _run(cli, tmp_path, spec + 'output = "tip_speed"\n')
-    assert proc.returncode == 2 and "controller.output" in proc.stderr
+    message = _error(spec + 'output = "tip_speed"\n')
+    assert "controller.output" in message, message
