@@ -71,6 +71,23 @@ wrap_angles = true                   # default true
 #   upright), recoverable: the swing-up takes over again when dx' P dx > 2000 (leave_level);
 #   swing_up_and_balance's defaults: u_max = 20, k1 = 20, k2 = 5, k3 = 10,
 #   Q = [10, 10, 1, 1], R = [1], level = 600.
+# kind = "pid" (set-point reference): per actuated joint kp, ki, kd (default 0, >= 0), tf
+#   (derivative filter, s; the rate is read from the joint velocity), u_max, anti_windup =
+#   "clamp" (default) | "none".
+# kind = "lqi" (set-point reference): lqr = {Q, R} at the set point, Qi (default [1]) on
+#   the joint-angle integrators, u_max, anti_windup.
+# kind = "disturbed": inner = {kind = ..., its keys} (any other kind) with steps = [[channel,
+#   index, t_on, amplitude], ...], pulses = [[channel, index, t_on, duration, amplitude]],
+#   noise = [[channel, index, std, bandwidth]] (channel 0: input torque, N m; 1: measured
+#   state component), seed = 0.
+# kind = "trajectory_tracking" (one input): trajectory = {output = "tip_angle", y0 = 0, y1,
+#   duration, smoothness = 3, accuracy = 1e-6, dt = 1e-3}: the stable inverse of that
+#   rest-to-rest move (flexarm.inversion), plus lqr = {Q, R} around x_d(t), time_varying =
+#   false (true: time_varying_lqr), u_max. Rollout time 0 is the trajectory's -t_pre; the
+#   [reference] state is the move's end rest state.
+# kind = "output_linearization": y'' = v on output = "reflected_tip" (or point:<alpha>, one
+#   per input; minimum phase) to its value at the set point; natural_frequency (rad/s),
+#   damping_ratio = 1, u_max.
 
 [simulation]                         # required
 integrator = "rk4"                   # euler | semi_implicit_euler | rk4 (default) | dopri5
@@ -109,8 +126,10 @@ tip_rate_tol = 0.05                  #   and |dw(L)/dt| (m/s) of every flexible 
 
 [output]                             # optional
 path = "results.npz"                 # default SPEC.npz; -o overrides; metrics table next to
-format = "npz"                       #   it as results.metrics.parquet
+format = "npz"                       #   it as results.metrics.parquet; "dataset": the folder
+                                     #   results.metrics/, one Parquet file per chunk
 chunk = 1024                         # rollouts per part file (results.npz.parts/, --resume)
+keep_trajectories = [0, 5]           # x, u, y of these rollouts only (or a count: the first k)
 
 [execution]                          # optional: where the batch runs (same results anywhere)
 backend = "local"                    # local (default: threads in Rust) | dask (one task per chunk)

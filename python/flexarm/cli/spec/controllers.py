@@ -446,3 +446,8 @@ CONTROLLERS: dict[str, ControllerEntry] = {
         "dx' P dx > 2000 (swing_up_and_balance's leave_level)",
     ),
 }
+
+# The integral-action kinds live in their own module, which builds on the helpers above.
+from .tracking_controllers import TRACKING_CONTROLLERS  # noqa: E402
+
+CONTROLLERS.update(TRACKING_CONTROLLERS)
