@@ -287,7 +287,10 @@ def deformed_shapes(model: Model, q: npt.ArrayLike, points_per_link: int) -> _F6
 
 def build_info() -> dict[str, Any]:
     """How the module was compiled: `arch`, `cpu_features` (SIMD features compiled in, e.g.
-    `["sse4.2", "avx", "avx2", "fma"]` for `-C target-cpu=native` on a recent x86-64), `debug`."""
+    `["sse4.2", "avx", "avx2", "fma"]` for `-C target-cpu=native` on a recent x86-64), `debug`,
+    `simd_level` (the SIMD lane kernels in use, chosen at run time: `"baseline"`, `"avx2"` or
+    `"avx512"`, capped by the `FLEXARM_SIMD` environment variable), `simd_detected` (the best
+    level of this CPU) and `simd_lanes` (rollouts advanced together at that level)."""
 
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
 def rollout(

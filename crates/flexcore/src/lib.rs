@@ -23,6 +23,7 @@ pub mod model;
 pub mod rollout;
 pub mod scalar;
 pub mod schema;
+pub mod simd;
 
 pub use error::{ModelError, ParamError};
 pub use model::{Energy, Mechanism, OutputKind};

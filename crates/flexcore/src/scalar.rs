@@ -16,15 +16,15 @@ pub trait Real: RealField + Copy {
         nalgebra::convert(value)
     }
 
-    /// `(sin, cos)` in one call. For `f64` this is the 4-lane `wide::f64x4::sin_cos` (Agner
-    /// Fog's VCL algorithm) evaluated on a splat, lane 0: the same arithmetic as the SIMD batch
-    /// path (`rollout::lanes`), so a rollout gives the same bits whichever path runs it. Other
-    /// scalars (dual numbers) use their own `sin_cos`. The type test folds at compile time.
+    /// `(sin, cos)` in one call. For `f64` this is the lane `sin_cos` of [`crate::simd`] on
+    /// one lane: the same operations as the SIMD batch path (`rollout::lanes`) at every width
+    /// and CPU level, so a rollout gives the same bits whichever path runs it. Other scalars
+    /// (dual numbers) use their own `sin_cos`. The type test folds at compile time.
     #[inline(always)]
     fn sin_cos_fast(self) -> (Self, Self) {
         if let Some(&v) = (&self as &dyn Any).downcast_ref::<f64>() {
-            let (s, c) = wide::f64x4::splat(v).sin_cos();
-            (Self::c(s.as_array()[0]), Self::c(c.as_array()[0]))
+            let (s, c) = crate::simd::Lanes::<1>::splat(v).sin_cos();
+            (Self::c(s.0[0]), Self::c(c.0[0]))
         } else {
             self.sin_cos()
         }

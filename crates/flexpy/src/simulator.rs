@@ -29,6 +29,11 @@ use std::sync::{Arc, Mutex};
 /// above the cost of a release and a rayon dispatch.
 const PARALLEL_WORK: usize = 16_384;
 
+/// [`PARALLEL_WORK`] when the simulator steps in SIMD lanes (`Core::uses_lanes`): a state
+/// update costs about a third there, and 4096 updates (N = 1024 two-link arms, one interval)
+/// are still about 15 us of work per thread against a few us for a release and a dispatch.
+const PARALLEL_WORK_LANES: usize = 4_096;
+
 enum AnySim {
     TwoLink(Core<TwoLinkArm>),
     FlexibleLink(Core<FlexibleLink>),
@@ -314,7 +319,13 @@ impl Simulator {
             let mut xs = self.state.bind(py).readwrite();
             let mut ys = self.outputs.bind(py).readwrite();
             let (xs, ys) = (xs.as_slice_mut()?, ys.as_slice_mut()?);
-            let parallel = n * self.control_every * self.nx >= PARALLEL_WORK;
+            let lanes = sim_dispatch!(&self.inner, s => s.uses_lanes());
+            let threshold = if lanes && given.is_some() {
+                PARALLEL_WORK_LANES
+            } else {
+                PARALLEL_WORK
+            };
+            let parallel = n * self.control_every * self.nx >= threshold;
             let pool = self.pool.clone();
             let core = &mut self.inner;
             let mut instances = self.law.as_mut().map(|l| l.instances());

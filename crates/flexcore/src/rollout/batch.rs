@@ -272,7 +272,7 @@ pub fn run_batch_recording<M: Mechanism>(
     if let Some(feedback) = controller.as_state_feedback() {
         let arms: Vec<&TwoLinkArm> = models.iter().filter_map(|m| m.as_two_link()).collect();
         if arms.len() == models.len() && lanes::applies(&arms, feedback, cfg) {
-            let groups = n.div_ceil(4);
+            let groups = n.div_ceil(lanes::width());
             let mut run = |n_threads: usize| {
                 lanes::run(
                     &arms,

@@ -1,17 +1,21 @@
-//! The SIMD batch path: the closed-form two-link arm under plain state feedback with RK4, four
-//! rollouts at a time in `wide::f64x4` lanes.
+//! The SIMD batch path: the closed-form two-link arm under plain state feedback with RK4,
+//! `W` rollouts at a time in [`Lanes<W>`] (4 on baseline x86-64 and AVX2, 8 on AVX-512), the
+//! kernel chosen at run time by [`simd::level`](crate::simd::level).
 //!
 //! This is the benchmark case of the field (an Acrobot balanced by LQR) and the one where the
 //! scalar engine is bound by two `sin_cos` per right-hand side. Here one vector `sin_cos` serves
-//! four rollouts. The lanes reproduce the scalar path operation for operation (the same
-//! formulas in the same order, the same `sin_cos` algorithm: [`Real::sin_cos_fast`] evaluates
-//! `f64x4::sin_cos` on a splat), so a rollout gives the same bits whichever path runs it; the
-//! tests in `tests/lanes.rs` check this bit for bit against [`run_one`](super::run_one).
+//! `W` rollouts. The lanes reproduce the scalar path operation for operation (the same
+//! formulas in the same order, the same `sin_cos`: [`Real::sin_cos_fast`] evaluates the lane
+//! `sin_cos` on one lane; the same angle wrapping and clamping), so a rollout gives the same
+//! bits whichever path, width or CPU level runs it; the tests in `tests/lanes.rs` check this
+//! bit for bit against [`run_one`](super::run_one) at every level the CPU has.
 //!
-//! Rollouts are grouped by index (`4 g .. 4 g + 3`), never by thread, so results do not depend
-//! on the thread count. A short last group is padded with copies of its last rollout, whose
-//! results are discarded. A lane that fails stops (its state is frozen at the last good value,
-//! later records are NaN) while the others go on, exactly as in the scalar path.
+//! Rollouts are grouped by index (`W g .. W g + W - 1`), never by thread, so results do not
+//! depend on the thread count. A short last group is padded with copies of its last rollout,
+//! whose results are discarded. A lane that fails stops (its state is frozen at the last good
+//! value, later records are NaN) while the others go on, exactly as in the scalar path. The
+//! common case (every lane live and fine) is decided with vector masks; the per-lane
+//! bookkeeping runs only when some lane fails.
 //!
 //! [`Real::sin_cos_fast`]: crate::scalar::Real::sin_cos_fast
 
@@ -26,12 +30,9 @@ use crate::control::StateFeedback;
 use crate::integrate::{tableau::RK4, IntegratorKind};
 use crate::model::two_link::{TwoLinkArm, TwoLinkConstants};
 use crate::model::Mechanism;
-use crate::scalar::wrap_angle;
+use crate::simd::{self, Kernel, Lanes, Mask};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use wide::f64x4;
-
-const LANES: usize = 4;
 
 /// Whether the lane path serves this batch: two-link models with one actuation pattern,
 /// a plain state feedback, RK4.
@@ -49,18 +50,23 @@ pub(super) fn applies(
             .all(|m| m.constants().input_of_joint == pattern)
 }
 
+/// Rollouts per lane group at the level in use (the grouping the batch is split by).
+pub(super) fn width() -> usize {
+    simd::level().width()
+}
+
 /// Per-lane model constants as vectors.
 #[derive(Clone, Copy)]
-struct LaneModel {
-    a1: f64x4,
-    a2: f64x4,
-    a3: f64x4,
-    neg_g1: f64x4,
-    neg_g2: f64x4,
-    b1: f64x4,
-    b2: f64x4,
-    gx: f64x4,
-    gy: f64x4,
+pub(super) struct LaneModel<const W: usize> {
+    a1: Lanes<W>,
+    a2: Lanes<W>,
+    a3: Lanes<W>,
+    neg_g1: Lanes<W>,
+    neg_g2: Lanes<W>,
+    b1: Lanes<W>,
+    b2: Lanes<W>,
+    gx: Lanes<W>,
+    gy: Lanes<W>,
     input_of_joint: [Option<usize>; 2],
 }
 
@@ -69,12 +75,46 @@ const OK: u8 = 0;
 const NON_FINITE: u8 = 1;
 const NOT_SPD: u8 = 2;
 
-fn gather(c: &[TwoLinkConstants; LANES], f: impl Fn(&TwoLinkConstants) -> f64) -> f64x4 {
-    f64x4::new([f(&c[0]), f(&c[1]), f(&c[2]), f(&c[3])])
+#[inline(always)]
+fn gather<const W: usize>(
+    c: &[TwoLinkConstants; W],
+    f: impl Fn(&TwoLinkConstants) -> f64,
+) -> Lanes<W> {
+    Lanes::new(std::array::from_fn(|l| f(&c[l])))
 }
 
-impl LaneModel {
-    fn new(c: &[TwoLinkConstants; LANES]) -> Self {
+/// Vector masks of a mass-matrix test: `finite` (`det` and `m11` finite) and `spd`
+/// (`det > 0 && m11 > 0`).
+#[derive(Clone, Copy)]
+struct MassTest<const W: usize> {
+    finite: Mask<W>,
+    spd: Mask<W>,
+}
+
+impl<const W: usize> MassTest<W> {
+    #[inline(always)]
+    fn fine(self) -> bool {
+        (self.finite & self.spd).all()
+    }
+
+    /// Per lane `OK`, `NON_FINITE` (stage state overflowed) or `NOT_SPD`.
+    #[inline(always)]
+    fn codes(self) -> [u8; W] {
+        std::array::from_fn(|l| {
+            if !self.finite.test(l) {
+                NON_FINITE
+            } else if !self.spd.test(l) {
+                NOT_SPD
+            } else {
+                OK
+            }
+        })
+    }
+}
+
+impl<const W: usize> LaneModel<W> {
+    #[inline(always)]
+    pub(super) fn new(c: &[TwoLinkConstants; W]) -> Self {
         Self {
             a1: gather(c, |k| k.a1),
             a2: gather(c, |k| k.a2),
@@ -90,11 +130,15 @@ impl LaneModel {
         }
     }
 
-    /// `xdot = f(x, u)`; mirrors `TwoLinkArm::forward_dynamics`. Returns per lane `OK`, or the
-    /// failure of its mass matrix test: `NON_FINITE` if `det` or `m11` is not finite (the stage state
-    /// overflowed), else `NOT_SPD` when `!(det > 0 && m11 > 0)`.
+    /// `xdot = f(x, u)`; mirrors `TwoLinkArm::forward_dynamics`, and returns its mass matrix
+    /// test (`!(det > 0 && m11 > 0)` fails; non-finite `det` or `m11` is an overflow).
     #[inline(always)]
-    fn derivative(&self, x: &[f64x4; 4], u: &[f64x4; 2], xdot: &mut [f64x4; 4]) -> [u8; LANES] {
+    fn derivative(
+        &self,
+        x: &[Lanes<W>; 4],
+        u: &[Lanes<W>; 2],
+        xdot: &mut [Lanes<W>; 4],
+    ) -> MassTest<W> {
         let (s1, c1) = x[0].sin_cos();
         let (s2, c2) = x[1].sin_cos();
         let s12 = s1 * c2 + c1 * s2;
@@ -109,61 +153,60 @@ impl LaneModel {
         let grav1 = self.neg_g1 * (self.gx * c1 + self.gy * s1) + grav12;
         let h1 = -a2s * (w2 * (w1 + w1 + w2)) + grav1 + self.b1 * w1;
         let h2 = a2s * w1 * w1 + grav12 + self.b2 * w2;
-        let zero = f64x4::splat(0.0);
+        let zero = Lanes::splat(0.0);
         let tau1 = self.input_of_joint[0].map_or(zero, |k| u[k]);
         let tau2 = self.input_of_joint[1].map_or(zero, |k| u[k]);
         let (r1, r2) = (tau1 - h1, tau2 - h2);
         let det = m11 * m22 - m12 * m12;
-        let inv_det = f64x4::splat(1.0) / det;
+        let inv_det = Lanes::splat(1.0) / det;
         xdot[0] = w1;
         xdot[1] = w2;
         xdot[2] = (m22 * r1 - m12 * r2) * inv_det;
         xdot[3] = (m11 * r2 - m12 * r1) * inv_det;
-        let (det, m11) = (det.to_array(), m11.to_array());
-        let mut bad = [OK; LANES];
-        for l in 0..LANES {
-            if !(det[l].is_finite() && m11[l].is_finite()) {
-                bad[l] = NON_FINITE;
-            } else if !(det[l] > 0.0 && m11[l] > 0.0) {
-                bad[l] = NOT_SPD;
-            }
+        MassTest {
+            finite: det.is_finite() & m11.is_finite(),
+            spd: det.simd_gt(zero) & m11.simd_gt(zero),
         }
-        bad
     }
 
     /// One RK4 step in place; mirrors `integrate::explicit::step` with the RK4 tableau.
+    /// Returns per lane `OK` or the failure of the first failing stage.
     #[inline(always)]
-    fn rk4(&self, x: &mut [f64x4; 4], u: &[f64x4; 2], h: f64x4) -> [u8; LANES] {
-        let mut k = [[f64x4::splat(0.0); 4]; 4];
-        let mut bad = [OK; LANES];
+    fn rk4(&self, x: &mut [Lanes<W>; 4], u: &[Lanes<W>; 2], h: Lanes<W>) -> Option<[u8; W]> {
+        let mut k = [[Lanes::splat(0.0); 4]; 4];
+        let mut bad: Option<[u8; W]> = None;
         for s in 0..4 {
-            let mut stage = [f64x4::splat(0.0); 4];
+            let mut stage = [Lanes::splat(0.0); 4];
             for i in 0..4 {
-                let mut acc = f64x4::splat(0.0);
+                let mut acc = Lanes::splat(0.0);
                 for j in 0..s {
                     let a = RK4.a[s][j];
                     if a != 0.0 {
-                        acc += f64x4::splat(a) * k[j][i];
+                        acc += Lanes::splat(a) * k[j][i];
                     }
                 }
                 stage[i] = x[i] + h * acc;
             }
-            let mut out = [f64x4::splat(0.0); 4];
-            let failed = self.derivative(&stage, u, &mut out);
+            let mut out = [Lanes::splat(0.0); 4];
+            let test = self.derivative(&stage, u, &mut out);
             k[s] = out;
-            // The first failing stage decides, as in the scalar integrator.
-            for l in 0..LANES {
-                if bad[l] == OK {
-                    bad[l] = failed[l];
+            if !test.fine() {
+                // The first failing stage decides, as in the scalar integrator.
+                let codes = test.codes();
+                let b = bad.get_or_insert([OK; W]);
+                for l in 0..W {
+                    if b[l] == OK {
+                        b[l] = codes[l];
+                    }
                 }
             }
         }
         for i in 0..4 {
-            let mut acc = f64x4::splat(0.0);
+            let mut acc = Lanes::splat(0.0);
             for (s, ks) in k.iter().enumerate() {
                 let b = RK4.b[s];
                 if b != 0.0 {
-                    acc += f64x4::splat(b) * ks[i];
+                    acc += Lanes::splat(b) * ks[i];
                 }
             }
             x[i] += h * acc;
@@ -172,168 +215,194 @@ impl LaneModel {
     }
 }
 
-/// `u = clamp(u_ff - K (x - x_ref))` lane by lane; mirrors `StateFeedback::evaluate`.
-#[inline(always)]
-fn feedback(ctrl: &StateFeedback, x: &[f64x4; 4], u: &mut [f64x4; 2]) {
-    for r in 0..ctrl.nu {
-        let row = &ctrl.gain[r * 4..(r + 1) * 4];
-        let mut acc = f64x4::splat(ctrl.u_ff[r]);
-        for i in 0..4 {
-            let mut e = x[i] - f64x4::splat(ctrl.x_ref[i]);
-            if ctrl.wrap[i] {
-                e = f64x4::new(e.to_array().map(wrap_angle));
+impl<const W: usize> LaneModel<W> {
+    /// One RK4 interval of the live lanes of `x` under `u`, with the scalar path's checks
+    /// (`advance_interval`): `None` when every lane was live and is fine (the common case,
+    /// decided with vector masks; `all_live` says whether every lane is live). Else the new
+    /// status code per lane (`Ok` for lanes that go on or were already stopped): a lane that
+    /// fails is cleared in `live` and keeps its last good state; live lanes advance.
+    #[inline(always)]
+    pub(super) fn step_checked(
+        &self,
+        x: &mut [Lanes<W>; 4],
+        u: &[Lanes<W>; 2],
+        h: Lanes<W>,
+        bound: Lanes<W>,
+        live: &mut [bool; W],
+        all_live: bool,
+    ) -> Option<[StatusCode; W]> {
+        let mut next = *x;
+        let model_failed = self.rk4(&mut next, u, h);
+        if all_live && model_failed.is_none() {
+            let mut fine = Mask::splat(true);
+            for v in next.iter() {
+                fine = fine & v.is_finite() & v.abs().simd_le(bound);
             }
-            acc -= f64x4::splat(row[i]) * e;
+            if fine.all() {
+                *x = next;
+                return None;
+            }
         }
-        // f64::clamp per lane: NaN stays NaN, as in the scalar path.
-        let (lo, hi) = (ctrl.u_min[r], ctrl.u_max[r]);
-        u[r] = f64x4::new(acc.to_array().map(|v| v.clamp(lo, hi)));
+        let model_failed = model_failed.unwrap_or([OK; W]);
+        let bound = bound.0[0];
+        let mut codes = [StatusCode::Ok; W];
+        for l in 0..W {
+            if !live[l] {
+                continue;
+            }
+            codes[l] = if model_failed[l] == NON_FINITE {
+                StatusCode::NonFinite
+            } else if model_failed[l] == NOT_SPD {
+                StatusCode::ModelError
+            } else {
+                let mut code = StatusCode::Ok;
+                for v in next.iter().map(|v| v.0[l]) {
+                    if !v.is_finite() {
+                        code = StatusCode::NonFinite;
+                        break;
+                    }
+                    if v.abs() > bound {
+                        code = StatusCode::Diverged;
+                    }
+                }
+                code
+            };
+            if codes[l] != StatusCode::Ok {
+                live[l] = false;
+            }
+        }
+        let keep = Mask::from_bools(*live);
+        for i in 0..4 {
+            x[i] = keep.select(next[i], x[i]);
+        }
+        Some(codes)
     }
 }
 
-fn lane(v: &[f64x4], l: usize) -> impl Iterator<Item = f64> + '_ {
-    v.iter().map(move |x| x.as_array()[l])
+/// `u = clamp(u_ff - K (x - x_ref))` lane by lane; mirrors `StateFeedback::evaluate`.
+#[inline(always)]
+fn feedback<const W: usize>(ctrl: &StateFeedback, x: &[Lanes<W>; 4], u: &mut [Lanes<W>; 2]) {
+    for r in 0..ctrl.nu {
+        let row = &ctrl.gain[r * 4..(r + 1) * 4];
+        let mut acc = Lanes::splat(ctrl.u_ff[r]);
+        for i in 0..4 {
+            let mut e = x[i] - Lanes::splat(ctrl.x_ref[i]);
+            if ctrl.wrap[i] {
+                e = e.wrap_angle();
+            }
+            acc -= Lanes::splat(row[i]) * e;
+        }
+        u[r] = acc.clamp(ctrl.u_min[r], ctrl.u_max[r]);
+    }
 }
 
-/// Runs one group of up to four rollouts (`slots`, with their models and initial states).
-#[allow(clippy::too_many_arguments)]
-fn run_group(
-    models: [&TwoLinkArm; LANES],
+/// Writes record `j` (`x` and the first `nu` inputs) of every live lane into its rollout's row.
+#[inline(always)]
+fn write_record<const W: usize>(
+    slots: &mut [RolloutSlot<'_>],
+    live: &[bool; W],
+    x: &[Lanes<W>; 4],
+    u: &[Lanes<W>; 2],
+    nu: usize,
+    j: usize,
+) {
+    for (l, slot) in slots.iter_mut().enumerate() {
+        if live[l] {
+            let row = &mut slot.x[j * 4..(j + 1) * 4];
+            for i in 0..4 {
+                row[i] = x[i].0[l];
+            }
+            let row = &mut slot.u[j * nu..(j + 1) * nu];
+            for (r, dst) in row.iter_mut().enumerate() {
+                *dst = u[r].0[l];
+            }
+        }
+    }
+}
+
+/// Stops every live lane with `code` at `step`.
+#[inline(always)]
+fn stop_all<const W: usize>(
+    live: &mut [bool; W],
+    status: &mut [RolloutStatus; W],
+    code: StatusCode,
+    step: usize,
+) {
+    for l in 0..W {
+        if live[l] {
+            status[l] = RolloutStatus { code, step };
+            live[l] = false;
+        }
+    }
+}
+
+/// Runs one group of up to `W` rollouts (`slots`, with their models and initial states).
+#[inline(always)]
+fn run_group<const W: usize>(
+    models: &[&TwoLinkArm; W],
     ctrl: &StateFeedback,
     cfg: &RolloutConfig,
-    x0: [&[f64]; LANES],
+    x0: &[&[f64]; W],
     slots: &mut [RolloutSlot<'_>],
     cancel: &AtomicBool,
 ) {
     let nu = ctrl.nu;
     let used = slots.len();
-    let model = LaneModel::new(&models.map(|m| m.constants()));
-    let h = f64x4::splat(cfg.dt);
-    let mut x = [f64x4::splat(0.0); 4];
-    for (i, xi) in x.iter_mut().enumerate() {
-        *xi = f64x4::new([x0[0][i], x0[1][i], x0[2][i], x0[3][i]]);
-    }
-    let mut u = [f64x4::splat(0.0); 2];
-    let mut status = [RolloutStatus::OK; LANES];
+    let model = LaneModel::<W>::new(&models.map(|m| m.constants()));
+    let h = Lanes::splat(cfg.dt);
+    let x_init: [Lanes<W>; 4] = std::array::from_fn(|i| Lanes::new(x0.map(|r| r[i])));
+    let mut x = x_init;
+    let mut u = [Lanes::splat(0.0); 2];
+    let mut status = [RolloutStatus::OK; W];
     // Lanes past `used` are padding (copies of the last rollout): they run like the others but
     // are never recorded or reported.
-    let mut live = [true; LANES];
-    let bound = f64x4::splat(cfg.state_bound);
-    let record = |slots: &mut [RolloutSlot<'_>],
-                  live: &[bool; LANES],
-                  x: &[f64x4; 4],
-                  u: &[f64x4; 2],
-                  step: usize| {
-        if cfg.record_every != 0 && step % cfg.record_every == 0 {
-            let j = step / cfg.record_every;
-            for (l, slot) in slots.iter_mut().enumerate() {
-                if live[l] {
-                    for (dst, v) in slot.x[j * 4..(j + 1) * 4].iter_mut().zip(lane(x, l)) {
-                        *dst = v;
-                    }
-                    for (dst, v) in slot.u[j * nu..(j + 1) * nu]
-                        .iter_mut()
-                        .zip(lane(&u[..nu], l))
-                    {
-                        *dst = v;
-                    }
-                }
-            }
-        }
-    };
+    let mut live = [true; W];
+    let bound = Lanes::splat(cfg.state_bound);
+    let every = cfg.record_every;
 
     let mut step = 0;
     while step < cfg.steps && live[..used].iter().any(|&a| a) {
         if cancel.load(Ordering::Relaxed) {
-            for l in 0..LANES {
-                if live[l] {
+            stop_all(&mut live, &mut status, StatusCode::Cancelled, step);
+            break;
+        }
+        feedback(ctrl, &x, &mut u);
+        let mut u_finite = Mask::splat(true);
+        for r in 0..nu {
+            u_finite = u_finite & u[r].is_finite();
+        }
+        if !u_finite.all() {
+            for l in 0..W {
+                if live[l] && !u_finite.test(l) {
                     status[l] = RolloutStatus {
-                        code: StatusCode::Cancelled,
+                        code: StatusCode::NonFinite,
                         step,
                     };
                     live[l] = false;
                 }
             }
-            break;
-        }
-        feedback(ctrl, &x, &mut u);
-        for l in 0..LANES {
-            if live[l] && lane(&u[..nu], l).any(|v| !v.is_finite()) {
-                status[l] = RolloutStatus {
-                    code: StatusCode::NonFinite,
-                    step,
-                };
-                live[l] = false;
-            }
         }
         let to = (step + cfg.control_every).min(cfg.steps);
+        let mut all_live = live.iter().all(|&a| a);
         for s in step..to {
             // Polled every step (a relaxed load), so a long control period stops at once.
             if cancel.load(Ordering::Relaxed) {
-                for l in 0..LANES {
-                    if live[l] {
-                        status[l] = RolloutStatus {
-                            code: StatusCode::Cancelled,
-                            step: s,
-                        };
-                        live[l] = false;
-                    }
-                }
+                stop_all(&mut live, &mut status, StatusCode::Cancelled, s);
                 break;
             }
-            record(slots, &live, &x, &u, s);
-            let mut next = x;
-            let model_failed = model.rk4(&mut next, &u, h);
-            // The common case, checked with vector masks: every lane live and fine.
-            let all_fine = live.iter().all(|&a| a)
-                && model_failed.iter().all(|&b| b == OK)
-                && next
-                    .iter()
-                    .all(|v| (v.is_finite() & v.abs().simd_le(bound)).all());
-            if all_fine {
-                x = next;
-                continue;
+            if every != 0 && s % every == 0 {
+                write_record(slots, &live, &x, &u, nu, s / every);
             }
-            let failed_at = s + 1;
-            for l in 0..LANES {
-                if !live[l] {
-                    continue;
-                }
-                let code = if model_failed[l] == NON_FINITE {
-                    StatusCode::NonFinite
-                } else if model_failed[l] == NOT_SPD {
-                    StatusCode::ModelError
-                } else {
-                    let mut code = StatusCode::Ok;
-                    for v in lane(&next, l) {
-                        if !v.is_finite() {
-                            code = StatusCode::NonFinite;
-                            break;
-                        }
-                        if v.abs() > cfg.state_bound {
-                            code = StatusCode::Diverged;
-                        }
-                    }
-                    code
-                };
-                if code != StatusCode::Ok {
-                    status[l] = RolloutStatus {
-                        code,
-                        step: failed_at,
-                    };
-                    live[l] = false;
-                }
-            }
-            // Failed lanes keep their last good state; live lanes advance.
-            for i in 0..4 {
-                let (old, new) = (x[i].to_array(), next[i].to_array());
-                let mut merged = old;
-                for l in 0..LANES {
-                    if live[l] {
-                        merged[l] = new[l];
+            if let Some(codes) = model.step_checked(&mut x, &u, h, bound, &mut live, all_live) {
+                for l in 0..W {
+                    if codes[l] != StatusCode::Ok {
+                        status[l] = RolloutStatus {
+                            code: codes[l],
+                            step: s + 1,
+                        };
                     }
                 }
-                x[i] = f64x4::new(merged);
+                all_live = live.iter().all(|&a| a);
             }
             if !live[..used].iter().any(|&a| a) {
                 break;
@@ -341,8 +410,8 @@ fn run_group(
         }
         step = to;
     }
-    if cfg.record_every != 0 && cfg.steps % cfg.record_every == 0 {
-        record(slots, &live, &x, &u, cfg.steps);
+    if every != 0 && cfg.steps % every == 0 {
+        write_record(slots, &live, &x, &u, nu, cfg.steps / every);
     }
     for (l, slot) in slots.iter_mut().enumerate() {
         // A cancelled batch is discarded by its caller: no NaN fill of its tail.
@@ -351,14 +420,39 @@ fn run_group(
             poison_records(slot.x, 4, j);
             poison_records(slot.u, nu, j);
         }
-        for (dst, v) in slot.x_final.iter_mut().zip(lane(&x, l)) {
-            *dst = v;
+        for (i, dst) in slot.x_final.iter_mut().enumerate() {
+            *dst = x[i].0[l];
         }
         *slot.status = status[l];
     }
 }
 
-/// Runs the whole batch in lane groups (rayon over groups).
+/// One group of rollouts as a [`Kernel`]: builds the per-lane models and states at the
+/// kernel's width and runs [`run_group`].
+struct Group<'a, 's> {
+    models: &'a [&'a TwoLinkArm],
+    ctrl: &'a StateFeedback,
+    x0: &'a [f64],
+    cfg: &'a RolloutConfig,
+    first: usize,
+    slots: &'a mut [RolloutSlot<'s>],
+    cancel: &'a AtomicBool,
+}
+
+impl Kernel for Group<'_, '_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<const W: usize>(self) {
+        let (first, len) = (self.first, self.slots.len());
+        let index = |l: usize| (first + l).min(first + len - 1);
+        let one = self.models.len() == 1;
+        let m: [&TwoLinkArm; W] = std::array::from_fn(|l| self.models[if one { 0 } else { index(l) }]);
+        let s: [&[f64]; W] = std::array::from_fn(|l| &self.x0[index(l) * 4..index(l) * 4 + 4]);
+        run_group::<W>(&m, self.ctrl, self.cfg, &s, self.slots, self.cancel)
+    }
+}
+
+/// Runs the whole batch in lane groups of [`width`] rollouts (rayon over groups).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn run(
     models: &[&TwoLinkArm],
@@ -371,23 +465,29 @@ pub(super) fn run(
     cancel: &AtomicBool,
     progress: &AtomicUsize,
 ) {
+    let level = simd::level();
+    let w = level.width();
     slots
-        .par_chunks_mut(LANES)
+        .par_chunks_mut(w)
         .enumerate()
         .with_min_len(min_groups_per_task)
         .for_each_init(
             || vec![0.0; outputs.scratch_len()],
             |out_scratch, (g, group)| {
-                let first = g * LANES;
-                let index = |l: usize| (first + l).min(first + group.len() - 1);
-                let model_of = |l: usize| models[if models.len() == 1 { 0 } else { index(l) }];
-                let state_of = |l: usize| &x0[index(l) * 4..index(l) * 4 + 4];
-                let lane_models = [model_of(0), model_of(1), model_of(2), model_of(3)];
-                let lane_x0 = [state_of(0), state_of(1), state_of(2), state_of(3)];
-                run_group(lane_models, ctrl, cfg, lane_x0, group, cancel);
+                let first = g * w;
+                let kernel = Group {
+                    models,
+                    ctrl,
+                    x0,
+                    cfg,
+                    first,
+                    slots: group,
+                    cancel,
+                };
+                simd::dispatch(level, kernel);
                 // Outputs from the recorded states, by the scalar model code (as the scalar path).
                 for (l, slot) in group.iter_mut().enumerate() {
-                    let model = lane_models[l];
+                    let model = models[if models.len() == 1 { 0 } else { first + l }];
                     outputs.record(
                         model,
                         &mut model.make_data::<f64>(),

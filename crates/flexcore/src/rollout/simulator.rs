@@ -14,15 +14,22 @@
 //! integrator, including the adaptive one (its step-size memory persists between calls as it
 //! persists between control periods of a rollout), and a reset starts a rollout afresh as a
 //! new rollout would start.
+//!
+//! Two-link arms in the closed form under RK4 with given inputs are stepped `W` rollouts at a
+//! time in the batch engine's SIMD lanes (`rollout::lanes`, the same bits as the scalar
+//! stepper, at the level [`simd::level`](crate::simd::level) picks); the other cases (other
+//! models, integrators, built-in controllers) step one rollout at a time.
 
+use super::lanes::LaneModel;
 use super::outputs::OutputSet;
 use super::stepper::{advance_interval, ModelRhs};
 use super::{check_batch, BatchOutput, RolloutConfig, RolloutStatus, StatusCode};
 use crate::control::ControllerInstance;
 use crate::error::ParamError;
-use crate::integrate::Integrator;
+use crate::integrate::{Integrator, IntegratorKind};
 use crate::linearize::DynamicsJacobian;
 use crate::model::Mechanism;
+use crate::simd::{self, Kernel, Lanes};
 use rayon::prelude::*;
 
 /// What persists of one rollout between steps (its state is a row of the caller's buffer).
@@ -43,6 +50,9 @@ struct Lane<M: Mechanism> {
 
 /// `(i, ((lane i, its state row), its output row))`, as the step's iterators yield them.
 type LaneRows<'a, M> = (usize, ((&'a mut Lane<M>, &'a mut [f64]), &'a mut [f64]));
+
+/// `(g, ((lanes of group g, their state rows), their output rows))` for the SIMD path.
+type GroupRows<'a, M> = (usize, ((&'a mut [Lane<M>], &'a mut [f64]), &'a mut [f64]));
 
 /// [`LaneRows`] with the rollout's controller instance.
 type ControlledRows<'a, 'c, M> = (
@@ -75,6 +85,9 @@ pub struct Simulator<M: Mechanism> {
     lanes: Vec<Lane<M>>,
     /// `(N,)` stand-in output rows when there are no outputs.
     spare: Vec<f64>,
+    /// Whether [`step`](Self::step) runs the SIMD lanes: every model a closed-form two-link
+    /// arm (`Mechanism::as_two_link`) with one actuation pattern, RK4.
+    lane_path: bool,
 }
 
 impl<M: Mechanism> Simulator<M> {
@@ -131,6 +144,12 @@ impl<M: Mechanism> Simulator<M> {
                 }
             })
             .collect();
+        let pattern = models[0].as_two_link().map(|a| a.constants().input_of_joint);
+        let lane_path = cfg.integrator == IntegratorKind::Rk4
+            && pattern.is_some()
+            && models
+                .iter()
+                .all(|m| m.as_two_link().map(|a| a.constants().input_of_joint) == pattern);
         Ok(Self {
             models,
             cfg,
@@ -139,6 +158,7 @@ impl<M: Mechanism> Simulator<M> {
             outputs,
             lanes,
             spare: vec![0.0; n],
+            lane_path,
         })
     }
 
@@ -160,6 +180,11 @@ impl<M: Mechanism> Simulator<M> {
     }
     pub fn config(&self) -> &RolloutConfig {
         &self.cfg
+    }
+    /// Whether [`step`](Self::step) runs the SIMD lanes (a state update costs about a third
+    /// of the scalar stepper's there, so the binding spreads smaller batches over threads).
+    pub fn uses_lanes(&self) -> bool {
+        self.lane_path
     }
 
     /// Status of rollout `i` (`step` counts sample intervals since its last reset).
@@ -189,6 +214,42 @@ impl<M: Mechanism> Simulator<M> {
             (y, ny)
         };
         let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
+        if self.lane_path {
+            let level = simd::level();
+            let w = level.width();
+            let group = |(g, ((lanes, xg), yg)): GroupRows<'_, M>| {
+                let first = g * w;
+                let len = lanes.len();
+                let kernel = SimGroup {
+                    models,
+                    cfg,
+                    outputs,
+                    first,
+                    lanes,
+                    x: xg,
+                    u: &u[first * nu..(first + len) * nu],
+                    y: yg,
+                    ny,
+                };
+                simd::dispatch(level, kernel);
+            };
+            if parallel {
+                self.lanes
+                    .par_chunks_mut(w)
+                    .zip(x.par_chunks_mut(w * nx))
+                    .zip(y.par_chunks_mut(w * width))
+                    .enumerate()
+                    .for_each(group);
+            } else {
+                self.lanes
+                    .chunks_mut(w)
+                    .zip(x.chunks_mut(w * nx))
+                    .zip(y.chunks_mut(w * width))
+                    .enumerate()
+                    .for_each(group);
+            }
+            return;
+        }
         let work = |(i, ((lane, xi), yi)): LaneRows<'_, M>| {
             let model = &models[if models.len() == 1 { 0 } else { i }];
             let input = Input::Given(&u[i * nu..(i + 1) * nu]);
@@ -376,5 +437,128 @@ fn step_lane<M: Mechanism>(
         outputs.eval(model, &mut lane.data, x, &mut lane.out_scratch, y);
     } else {
         y.fill(f64::NAN);
+    }
+}
+
+/// One control period of a group of up to `W` rollouts in SIMD lanes, with given inputs: the
+/// same bits, statuses and step counts as [`step_lane`] rollout by rollout. A short group is
+/// padded with copies of its last rollout (computed, never written back).
+struct SimGroup<'a, M: Mechanism> {
+    models: &'a [M],
+    cfg: &'a RolloutConfig,
+    outputs: &'a OutputSet,
+    /// Index of the group's first rollout.
+    first: usize,
+    lanes: &'a mut [Lane<M>],
+    /// `(len, 4)` state rows.
+    x: &'a mut [f64],
+    /// `(len, nu)` inputs.
+    u: &'a [f64],
+    /// `(len, ny)` output rows (`(len, 1)` stand-ins when `ny = 0`).
+    y: &'a mut [f64],
+    ny: usize,
+}
+
+impl<M: Mechanism> Kernel for SimGroup<'_, M> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<const W: usize>(self) {
+        let Self {
+            models,
+            cfg,
+            outputs,
+            first,
+            lanes,
+            x,
+            u,
+            y,
+            ny,
+        } = self;
+        let len = lanes.len();
+        let nu = lanes[0].u.len();
+        let width = y.len() / len;
+        let model_of = |i: usize| &models[if models.len() == 1 { 0 } else { first + i }];
+        // Rollouts that take part (the others stopped earlier and are left as they are).
+        let mut active = [false; W];
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            if lane.status.code != StatusCode::Ok {
+                continue;
+            }
+            active[l] = true;
+            lane.u.copy_from_slice(&u[l * nu..(l + 1) * nu]);
+            lane.k += 1;
+            if lane.u.iter().any(|v| !v.is_finite()) {
+                lane.status = RolloutStatus {
+                    code: StatusCode::NonFinite,
+                    step: lane.step,
+                };
+            }
+        }
+        let src = |l: usize| l.min(len - 1);
+        let mut live: [bool; W] =
+            std::array::from_fn(|l| lanes[src(l)].status.code == StatusCode::Ok);
+        if live[..len].iter().any(|&a| a) {
+            let arm = |l: usize| {
+                model_of(src(l))
+                    .as_two_link()
+                    .expect("lane_path holds only closed-form two-link arms")
+                    .constants()
+            };
+            let model = LaneModel::<W>::new(&std::array::from_fn(arm));
+            let mut xl: [Lanes<W>; 4] =
+                std::array::from_fn(|i| Lanes::new(std::array::from_fn(|l| x[src(l) * 4 + i])));
+            let ul: [Lanes<W>; 2] = std::array::from_fn(|r| {
+                Lanes::new(std::array::from_fn(|l| {
+                    lanes[src(l)].u.get(r).copied().unwrap_or(0.0)
+                }))
+            });
+            let (h, bound) = (Lanes::splat(cfg.dt), Lanes::splat(cfg.state_bound));
+            let mut done = [0usize; W];
+            let mut all_live = live.iter().all(|&a| a);
+            for s in 0..cfg.control_every {
+                let was_live = live;
+                if let Some(codes) = model.step_checked(&mut xl, &ul, h, bound, &mut live, all_live)
+                {
+                    for l in 0..len {
+                        if codes[l] != StatusCode::Ok {
+                            lanes[l].status = RolloutStatus {
+                                code: codes[l],
+                                step: lanes[l].step + s + 1,
+                            };
+                        }
+                    }
+                    all_live = live.iter().all(|&a| a);
+                }
+                for l in 0..W {
+                    if was_live[l] && live[l] {
+                        done[l] = s + 1;
+                    }
+                }
+                if !live[..len].iter().any(|&a| a) {
+                    break;
+                }
+            }
+            for l in 0..len {
+                if active[l] && lanes[l].u.iter().all(|v| v.is_finite()) {
+                    lanes[l].step += done[l];
+                    for i in 0..4 {
+                        x[l * 4 + i] = xl[i].0[l];
+                    }
+                }
+            }
+        }
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            if !active[l] {
+                continue;
+            }
+            let yl = &mut y[l * width..l * width + ny];
+            if lane.status.code == StatusCode::Ok {
+                let xi = &x[l * 4..(l + 1) * 4];
+                outputs.eval(model_of(l), &mut lane.data, xi, &mut lane.out_scratch, yl);
+            } else {
+                yl.fill(f64::NAN);
+            }
+        }
     }
 }

@@ -1,0 +1,273 @@
+//! `Lanes<W>`: `W` doubles operated on elementwise, and `Mask<W>`, a per-lane condition.
+//!
+//! Every operation is a loop over `[f64; W]` marked `#[inline(always)]`, so it is compiled
+//! inside the kernel that uses it, with that kernel's instruction set (see [`super::Level`]):
+//! LLVM turns each loop into one SSE2, AVX2 or AVX-512 instruction per register. Every operation
+//! is a correctly rounded IEEE operation on each lane (add, sub, mul, div, sqrt, compare,
+//! select, bit operations), never a fused multiply-add: a lane's result does not depend on the
+//! width, the lane index or the instruction set. The API follows `wide::f64x4` (`new`, `splat`,
+//! `to_array`, arithmetic, `sqrt`, `sin_cos`, `simd_le`, `blend`) so kernels written against
+//! `wide` port by changing the type.
+
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
+
+/// `W` `f64` lanes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(transparent)]
+pub struct Lanes<const W: usize>(pub [f64; W]);
+
+/// A per-lane condition: all bits set (true) or clear (false) in each lane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(transparent)]
+pub struct Mask<const W: usize>(pub [u64; W]);
+
+/// Four lanes: AVX2, or two SSE2 registers on the baseline.
+pub type F64x4 = Lanes<4>;
+/// Eight lanes: one AVX-512 register.
+pub type F64x8 = Lanes<8>;
+
+const SIGN: u64 = 1 << 63;
+const EXP: u64 = 0x7ff0_0000_0000_0000;
+
+#[inline(always)]
+fn map<const W: usize>(a: [f64; W], f: impl Fn(f64) -> f64) -> [f64; W] {
+    let mut out = [0.0; W];
+    for l in 0..W {
+        out[l] = f(a[l]);
+    }
+    out
+}
+
+#[inline(always)]
+fn zip<const W: usize>(a: [f64; W], b: [f64; W], f: impl Fn(f64, f64) -> f64) -> [f64; W] {
+    let mut out = [0.0; W];
+    for l in 0..W {
+        out[l] = f(a[l], b[l]);
+    }
+    out
+}
+
+#[inline(always)]
+fn cmp<const W: usize>(a: [f64; W], b: [f64; W], f: impl Fn(f64, f64) -> bool) -> Mask<W> {
+    let mut out = [0u64; W];
+    for l in 0..W {
+        out[l] = if f(a[l], b[l]) { u64::MAX } else { 0 };
+    }
+    Mask(out)
+}
+
+impl<const W: usize> Lanes<W> {
+    /// The lane width.
+    pub const WIDTH: usize = W;
+
+    #[inline(always)]
+    pub fn new(v: [f64; W]) -> Self {
+        Self(v)
+    }
+    #[inline(always)]
+    pub fn splat(v: f64) -> Self {
+        Self([v; W])
+    }
+    #[inline(always)]
+    pub fn to_array(self) -> [f64; W] {
+        self.0
+    }
+    #[inline(always)]
+    pub fn as_array(&self) -> &[f64; W] {
+        &self.0
+    }
+    /// Lanes from the raw bits of `u64`s.
+    #[inline(always)]
+    pub fn from_bits(b: [u64; W]) -> Self {
+        let mut out = [0.0; W];
+        for l in 0..W {
+            out[l] = f64::from_bits(b[l]);
+        }
+        Self(out)
+    }
+    #[inline(always)]
+    pub fn to_bits(self) -> [u64; W] {
+        let mut out = [0u64; W];
+        for l in 0..W {
+            out[l] = self.0[l].to_bits();
+        }
+        out
+    }
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        let mut b = self.to_bits();
+        for v in b.iter_mut() {
+            *v &= !SIGN;
+        }
+        Self::from_bits(b)
+    }
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        Self(map(self.0, f64::sqrt))
+    }
+    /// Finite lanes (not NaN, not infinite).
+    #[inline(always)]
+    pub fn is_finite(self) -> Mask<W> {
+        let b = self.to_bits();
+        let mut out = [0u64; W];
+        for l in 0..W {
+            out[l] = if b[l] & EXP != EXP { u64::MAX } else { 0 };
+        }
+        Mask(out)
+    }
+    #[inline(always)]
+    pub fn simd_lt(self, o: Self) -> Mask<W> {
+        cmp(self.0, o.0, |a, b| a < b)
+    }
+    #[inline(always)]
+    pub fn simd_le(self, o: Self) -> Mask<W> {
+        cmp(self.0, o.0, |a, b| a <= b)
+    }
+    #[inline(always)]
+    pub fn simd_gt(self, o: Self) -> Mask<W> {
+        cmp(self.0, o.0, |a, b| a > b)
+    }
+    #[inline(always)]
+    pub fn simd_ge(self, o: Self) -> Mask<W> {
+        cmp(self.0, o.0, |a, b| a >= b)
+    }
+    /// `self` with the sign bit flipped where `signs` has its sign bit set.
+    #[inline(always)]
+    pub fn flip_signs_by_bits(self, signs: [u64; W]) -> Self {
+        let mut b = self.to_bits();
+        for l in 0..W {
+            b[l] ^= signs[l] & SIGN;
+        }
+        Self::from_bits(b)
+    }
+    /// `f64::clamp(lo, hi)` lane by lane (a NaN lane stays NaN): the same two comparisons.
+    #[inline(always)]
+    pub fn clamp(self, lo: f64, hi: f64) -> Self {
+        let (lo, hi) = (Self::splat(lo), Self::splat(hi));
+        let x = self.simd_lt(lo).select(lo, self);
+        x.simd_gt(hi).select(hi, x)
+    }
+}
+
+impl<const W: usize> Mask<W> {
+    #[inline(always)]
+    pub fn splat(v: bool) -> Self {
+        Self([if v { u64::MAX } else { 0 }; W])
+    }
+    #[inline(always)]
+    pub fn from_bools(v: [bool; W]) -> Self {
+        let mut out = [0u64; W];
+        for l in 0..W {
+            out[l] = if v[l] { u64::MAX } else { 0 };
+        }
+        Self(out)
+    }
+    #[inline(always)]
+    pub fn test(&self, l: usize) -> bool {
+        self.0[l] != 0
+    }
+    #[inline(always)]
+    pub fn all(self) -> bool {
+        let mut acc = u64::MAX;
+        for l in 0..W {
+            acc &= self.0[l];
+        }
+        acc != 0
+    }
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        let mut acc = 0;
+        for l in 0..W {
+            acc |= self.0[l];
+        }
+        acc != 0
+    }
+    /// `t` where the mask is set, else `f` (a bitwise select: exact, NaN payloads kept).
+    #[inline(always)]
+    pub fn select(self, t: Lanes<W>, f: Lanes<W>) -> Lanes<W> {
+        let (tb, fb) = (t.to_bits(), f.to_bits());
+        let mut out = [0u64; W];
+        for l in 0..W {
+            out[l] = (tb[l] & self.0[l]) | (fb[l] & !self.0[l]);
+        }
+        Lanes::from_bits(out)
+    }
+    /// `wide`'s name for [`Mask::select`].
+    #[inline(always)]
+    pub fn blend(self, t: Lanes<W>, f: Lanes<W>) -> Lanes<W> {
+        self.select(t, f)
+    }
+}
+
+macro_rules! binary {
+    ($tr:ident, $f:ident, $tra:ident, $fa:ident, $op:tt) => {
+        impl<const W: usize> $tr for Lanes<W> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                Self(zip(self.0, o.0, |a, b| a $op b))
+            }
+        }
+        impl<const W: usize> $tra for Lanes<W> {
+            #[inline(always)]
+            fn $fa(&mut self, o: Self) {
+                *self = *self $op o;
+            }
+        }
+    };
+}
+binary!(Add, add, AddAssign, add_assign, +);
+binary!(Sub, sub, SubAssign, sub_assign, -);
+binary!(Mul, mul, MulAssign, mul_assign, *);
+
+impl<const W: usize> Div for Lanes<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        Self(zip(self.0, o.0, |a, b| a / b))
+    }
+}
+
+impl<const W: usize> Neg for Lanes<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self(map(self.0, |a| -a))
+    }
+}
+
+impl<const W: usize> BitAnd for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        let mut out = self.0;
+        for l in 0..W {
+            out[l] &= o.0[l];
+        }
+        Self(out)
+    }
+}
+
+impl<const W: usize> BitOr for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        let mut out = self.0;
+        for l in 0..W {
+            out[l] |= o.0[l];
+        }
+        Self(out)
+    }
+}
+
+impl<const W: usize> Not for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        let mut out = self.0;
+        for v in out.iter_mut() {
+            *v = !*v;
+        }
+        Self(out)
+    }
+}

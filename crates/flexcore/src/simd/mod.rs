@@ -1,0 +1,147 @@
+//! SIMD lanes with run-time CPU dispatch.
+//!
+//! [`Lanes<W>`] is `W` doubles with elementwise IEEE operations (no fused multiply-add), so a
+//! kernel written once over `Lanes<W>` gives the same bits at every width and on every CPU.
+//! The kernels are compiled several times, once per [`Level`], inside
+//! `#[target_feature(enable = ...)]` functions (the lane operations are `#[inline(always)]`,
+//! so they take the instruction set of the kernel they are inlined into), and [`level`] picks
+//! one at run time from the CPU's features. A portable build (no `-C target-cpu=native`, as
+//! `pip install` makes) therefore runs the AVX2 or AVX-512 kernels on a CPU that has them.
+//!
+//! `FLEXARM_SIMD=baseline|avx2|avx512` (read once, at the first batch) caps the level, for
+//! measurements and tests; a level the CPU lacks falls back to the best one it has.
+
+mod lanes;
+mod trig;
+
+pub use lanes::{F64x4, F64x8, Lanes, Mask};
+pub use trig::mask_bools;
+
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// An instruction-set level of the lane kernels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    /// x86-64 baseline (SSE2), or any other architecture: 4 lanes in 128-bit registers.
+    Baseline,
+    /// AVX2 (256-bit): 4 lanes.
+    Avx2,
+    /// AVX-512 F/DQ/VL (512-bit): 8 lanes.
+    Avx512,
+}
+
+impl Level {
+    /// The name reported by `flexarm.build_info()` and accepted by `FLEXARM_SIMD`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Baseline => "baseline",
+            Level::Avx2 => "avx2",
+            Level::Avx512 => "avx512",
+        }
+    }
+
+    /// Rollouts advanced together by this level's kernels.
+    pub fn width(self) -> usize {
+        match self {
+            Level::Avx512 => 8,
+            _ => 4,
+        }
+    }
+
+    fn from_u8(v: u8) -> Self {
+        match v {
+            2 => Level::Avx512,
+            1 => Level::Avx2,
+            _ => Level::Baseline,
+        }
+    }
+
+    fn parse(s: &str) -> Option<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "baseline" | "sse2" | "portable" => Some(Level::Baseline),
+            "avx2" => Some(Level::Avx2),
+            "avx512" | "avx-512" => Some(Level::Avx512),
+            _ => None,
+        }
+    }
+}
+
+/// The best level this CPU supports.
+pub fn detected() -> Level {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            return Level::Avx512;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Level::Avx2;
+        }
+    }
+    Level::Baseline
+}
+
+const UNSET: u8 = u8::MAX;
+static CHOSEN: AtomicU8 = AtomicU8::new(UNSET);
+
+/// The level the lane kernels run at: [`detected`], capped by `FLEXARM_SIMD` if set.
+pub fn level() -> Level {
+    let v = CHOSEN.load(Ordering::Relaxed);
+    if v != UNSET {
+        return Level::from_u8(v);
+    }
+    let best = detected();
+    let chosen = std::env::var("FLEXARM_SIMD")
+        .ok()
+        .and_then(|s| Level::parse(&s))
+        .map_or(best, |asked| asked.min(best));
+    CHOSEN.store(chosen as u8, Ordering::Relaxed);
+    chosen
+}
+
+/// Runs the lane kernels at `asked` (capped at [`detected`]) from now on, process-wide;
+/// returns the level in use. Results are the same bits at every level: this is for
+/// measurements and for the tests that show it.
+pub fn set_level(asked: Level) -> Level {
+    let chosen = asked.min(detected());
+    CHOSEN.store(chosen as u8, Ordering::Relaxed);
+    chosen
+}
+
+/// A lane kernel: code generic over the lane width, run by [`dispatch`] at the width and with
+/// the instruction set of a level. `run` must be `#[inline(always)]` (and everything it calls
+/// on lanes), so that it is compiled inside the level's `#[target_feature]` function.
+pub trait Kernel {
+    type Output;
+    fn run<const W: usize>(self) -> Self::Output;
+}
+
+/// Runs `kernel` at `level` (which must not exceed [`detected`]: [`level`] and [`set_level`]
+/// guarantee it): `W = 8` on AVX-512, else `W = 4`.
+#[inline]
+pub fn dispatch<K: Kernel>(level: Level, kernel: K) -> K::Output {
+    assert!(level <= detected(), "SIMD level {level:?} beyond this CPU");
+    match level {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has AVX-512 F/DQ/VL (asserted above).
+        Level::Avx512 => unsafe { run_avx512(kernel) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has AVX2 (asserted above).
+        Level::Avx2 => unsafe { run_avx2(kernel) },
+        _ => kernel.run::<4>(),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2<K: Kernel>(kernel: K) -> K::Output {
+    kernel.run::<4>()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+unsafe fn run_avx512<K: Kernel>(kernel: K) -> K::Output {
+    kernel.run::<8>()
+}
