@@ -249,15 +249,37 @@ def flexarm_rates(n: int, repeat: int) -> dict[str, float]:
     work = n * STEPS / 1e6
     one = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS, threads=1), repeat)
     every = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS), repeat)
-    info = fa._flexpy.build_info()
+    info = fa.build_info()
     return {"one": work / one, "all": work / every, "level": info["simd_level"]}
+
+
+def measure(n: int, c_ref, repeat: int) -> dict[str, float]:
+    """Million steps/s of every implementation at batch size `n` (in this process)."""
+    model, ctrl, gain, x_up = problem()
+    x0 = initial_states(n, x_up)
+    work = n * STEPS / 1e6
+    one = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS, threads=1), repeat)
+    every = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS), repeat)
+    c = best_time(lambda: c_ref(x0, gain, x_up), repeat) if c_ref else float("nan")
+    nb = NumpyInPlace(n)
+    t_np = best_time(lambda: nb.rollout(x0, gain, x_up), 1 if n >= 1024 else repeat)
+    # scipy integrates one rollout at a time: time one and scale (its cost is linear in N).
+    t_sp = best_time(lambda: scipy_rollout(x0[0], gain, x_up), 1) * n
+    return {
+        "one": work / one,
+        "all": work / every,
+        "c": work / c,
+        "numpy": work / t_np,
+        "scipy": work / t_sp,
+    }
 
 
 def in_subprocess(python: str, n: int, repeat: int, env_extra: dict[str, str]):
     """`flexarm_rates` in another interpreter (another build, or a capped SIMD level)."""
+    here = str(Path(__file__).parent)
     code = (
-        "import json, sys; sys.path.insert(0, %r); import rollout_acrobot as b; "
-        "print(json.dumps(b.flexarm_rates(%d, %d)))" % (str(Path(__file__).parent), n, repeat)
+        f"import json, sys; sys.path.insert(0, {here!r}); import rollout_acrobot as b; "
+        f"print(json.dumps(b.flexarm_rates({n}, {repeat})))"
     )
     env = {**os.environ, **env_extra}
     out = subprocess.run([python, "-c", code], env=env, capture_output=True, text=True)
@@ -276,7 +298,7 @@ def main() -> None:
 
     model, ctrl, gain, x_up = problem()
     sizes = args.sizes or ([1, 64, 1024] if args.quick else [1, 64, 1024, 4096])
-    info = fa._flexpy.build_info()
+    info = fa.build_info()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
         f"cores: {os.cpu_count()}, load average {load:.2f}; RK4, dt = {DT}, {STEPS} steps, "
@@ -293,23 +315,7 @@ def main() -> None:
         print(header)
         rows = {}
         for n in sizes:
-            x0 = initial_states(n, x_up)
-            work = n * STEPS / 1e6
-            rep = args.repeat
-            one = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS, threads=1), rep)
-            every = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS), rep)
-            c = best_time(lambda: c_ref(x0, gain, x_up), rep) if c_ref else float("nan")
-            nb = NumpyInPlace(n)
-            t_np = best_time(lambda: nb.rollout(x0, gain, x_up), 1 if n >= 1024 else rep)
-            # scipy integrates one rollout at a time: time one and scale (linear in N).
-            t_sp = best_time(lambda: scipy_rollout(x0[0], gain, x_up), 1) * n
-            row = rows[n] = {
-                "one": work / one,
-                "all": work / every,
-                "c": work / c,
-                "numpy": work / t_np,
-                "scipy": work / t_sp,
-            }
+            row = rows[n] = measure(n, c_ref, args.repeat)
             print(
                 f"{n:>6} {row['one']:>12.2f} M {row['all']:>10.2f} M {row['c']:>8.2f} M "
                 f"{row['numpy']:>7.3f} M {row['scipy']:>7.4f} M {row['one'] / row['c']:>7.2f} "

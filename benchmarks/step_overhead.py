@@ -137,6 +137,14 @@ def main() -> None:
         rows.append(("mujoco mj_step (RK4)", 1,
                      per_call(lambda: mujoco.mj_step(mj_model, data), calls, repeat)))  # fmt: skip
 
+    import os
+
+    info = fa.build_info()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"load average {load:.2f}; flexarm SIMD level {info['simd_level']} "
+        f"({info['simd_lanes']} lanes; the simulator steps two-link arms under RK4 in them)"
+    )
     print(f"{'what':42s} {'N':>5s} {'us/call':>10s} {'us/env-step':>12s}")
     for name, n, seconds in rows:
         print(f"{name:42s} {n:5d} {seconds * 1e6:10.2f} {seconds * 1e6 / n:12.4f}")

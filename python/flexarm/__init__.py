@@ -24,6 +24,7 @@ from typing import Any
 
 from . import controllers, references
 from ._flexpy import __version__ as __version__
+from ._flexpy import build_info
 from .errors import (
     DegenerateSystemError,
     FlexarmError,
@@ -77,6 +78,7 @@ __all__ = [
     "TwoLinkArm",
     "TwoLinkParams",
     "analysis",
+    "build_info",
     "controllers",
     "design",
     "distributed",

@@ -446,7 +446,8 @@ impl Kernel for Group<'_, '_> {
         let (first, len) = (self.first, self.slots.len());
         let index = |l: usize| (first + l).min(first + len - 1);
         let one = self.models.len() == 1;
-        let m: [&TwoLinkArm; W] = std::array::from_fn(|l| self.models[if one { 0 } else { index(l) }]);
+        let m: [&TwoLinkArm; W] =
+            std::array::from_fn(|l| self.models[if one { 0 } else { index(l) }]);
         let s: [&[f64]; W] = std::array::from_fn(|l| &self.x0[index(l) * 4..index(l) * 4 + 4]);
         run_group::<W>(&m, self.ctrl, self.cfg, &s, self.slots, self.cancel)
     }

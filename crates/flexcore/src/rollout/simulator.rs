@@ -144,7 +144,9 @@ impl<M: Mechanism> Simulator<M> {
                 }
             })
             .collect();
-        let pattern = models[0].as_two_link().map(|a| a.constants().input_of_joint);
+        let pattern = models[0]
+            .as_two_link()
+            .map(|a| a.constants().input_of_joint);
         let lane_path = cfg.integrator == IntegratorKind::Rk4
             && pattern.is_some()
             && models

@@ -203,7 +203,11 @@ fn lanes_equal_scalar_with_strides_wrap_saturation_and_per_rollout_models() {
     let slow = via_scalar(&models, &ctrl, &x0, &cfg);
     at_every_level(|level| {
         let fast = via_engine(&models, &ctrl, &x0, &cfg, None);
-        assert_identical(&fast, &slow, &format!("strided, wrapped, saturated, {level:?}"));
+        assert_identical(
+            &fast,
+            &slow,
+            &format!("strided, wrapped, saturated, {level:?}"),
+        );
     });
     cfg.record_every = 0;
     let slow = via_scalar(&models, &ctrl, &x0, &cfg);
@@ -231,17 +235,17 @@ fn lanes_flag_failures_like_scalar() {
         simd::set_level(level);
         let fast = via_engine(std::slice::from_ref(&arm), &ctrl, &x0, &cfg, Some(2));
         assert!(
-        fast.st
-            .iter()
-            .any(|s| s.code != flexcore::rollout::StatusCode::Ok),
-        "no rollout failed: the test needs some"
-    );
-    assert!(
-        fast.st
-            .iter()
-            .any(|s| s.code == flexcore::rollout::StatusCode::Ok),
-        "all failed: the test needs some to survive"
-    );
+            fast.st
+                .iter()
+                .any(|s| s.code != flexcore::rollout::StatusCode::Ok),
+            "no rollout failed: the test needs some"
+        );
+        assert!(
+            fast.st
+                .iter()
+                .any(|s| s.code == flexcore::rollout::StatusCode::Ok),
+            "all failed: the test needs some to survive"
+        );
         // NaN records compare by bits too (the poisoning is the same NaN).
         assert_identical(&fast, &slow, &format!("failures, {level:?}"));
     }
@@ -294,7 +298,17 @@ fn arguments() -> Vec<f64> {
     let mut v: Vec<f64> = (0..4000).map(|_| rng.uniform(-40.0, 40.0)).collect();
     v.extend((0..400).map(|_| rng.uniform(-1e6, 1e6)));
     v.extend((-64..=64).map(|k| k as f64 * std::f64::consts::FRAC_PI_4));
-    v.extend([0.0, -0.0, 1e-300, -1e-300, 1e15, -3e15, 1e17, 1e300, f64::MAX]);
+    v.extend([
+        0.0,
+        -0.0,
+        1e-300,
+        -1e-300,
+        1e15,
+        -3e15,
+        1e17,
+        1e300,
+        f64::MAX,
+    ]);
     v.extend([f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
     v
 }
@@ -328,8 +342,16 @@ fn lane_sin_cos_is_accurate_and_the_same_bits_at_every_width() {
                 assert!((c - x.cos()).abs() <= tol, "cos({x:e}) = {c:e}");
             }
             let (fs, fc) = flexcore::Real::sin_cos_fast(x);
-            assert_eq!(fs.to_bits(), s.to_bits(), "sin_cos_fast({x:e}) is not the lanes'");
-            assert_eq!(fc.to_bits(), c.to_bits(), "sin_cos_fast({x:e}) is not the lanes'");
+            assert_eq!(
+                fs.to_bits(),
+                s.to_bits(),
+                "sin_cos_fast({x:e}) is not the lanes'"
+            );
+            assert_eq!(
+                fc.to_bits(),
+                c.to_bits(),
+                "sin_cos_fast({x:e}) is not the lanes'"
+            );
         }
     }
 }
@@ -397,7 +419,11 @@ fn lane_wrap_angle_equals_the_scalar_wrap() {
     // (`a = 0 - pi` is nonzero, so its neighbours by bits are finite).
     for edge in [-2.0 * PI, 0.0, 2.0 * PI, 4.0 * PI] {
         let a = edge - PI;
-        xs.extend([a, f64::from_bits(a.to_bits() + 1), f64::from_bits(a.to_bits() - 1)]);
+        xs.extend([
+            a,
+            f64::from_bits(a.to_bits() + 1),
+            f64::from_bits(a.to_bits() - 1),
+        ]);
     }
     for chunk in xs.chunks(4) {
         let mut a = [0.0; 4];
@@ -466,8 +492,12 @@ fn simulator_lanes_equal_its_scalar_steps() {
     }
     let scalar_status: Vec<_> = (0..n).map(|i| scalar.status(i)).collect();
     let scalar_steps: Vec<_> = (0..n).map(|i| scalar.steps_taken(i)).collect();
-    assert!(scalar_status.iter().any(|s| s.code != flexcore::rollout::StatusCode::Ok));
-    assert!(scalar_status.iter().any(|s| s.code == flexcore::rollout::StatusCode::Ok));
+    assert!(scalar_status
+        .iter()
+        .any(|s| s.code != flexcore::rollout::StatusCode::Ok));
+    assert!(scalar_status
+        .iter()
+        .any(|s| s.code == flexcore::rollout::StatusCode::Ok));
 
     at_every_level(|level| {
         for parallel in [false, true] {
