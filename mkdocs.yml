@@ -33,6 +33,7 @@ nav:
   - Gallery: gallery/
   - API reference: reference/
   - Design notes: design.md
+  - Performance: performance.md
 
 markdown_extensions:
   - admonition
