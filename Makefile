@@ -13,10 +13,15 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip 'maturin>=1.9.4,<2'
 
-# The native module is built for this machine's CPU (AVX2/FMA/AVX-512 where present): the
-# SIMD batch path runs about twice as fast as with the portable x86-64 baseline. `make setup
-# PORTABLE=1` builds for any x86-64 (e.g. before copying the build to other machines).
-# Results are bit-identical for any thread count within one build, not across CPU targets.
+# The native module is built for this machine's CPU (AVX2/FMA/AVX-512 where present). The
+# SIMD batch kernels (the two-link arm under state feedback, the simulator's step) choose their
+# instruction set at run time in every build (`flexarm.build_info()["simd_level"]`), so a
+# portable build runs them with AVX2/AVX-512 too; the rest of the engine (the flexible models,
+# the chains, the scalar paths) is compiled for the build target only, which is why the
+# default stays native until the portable build is measured at the native speed on an idle
+# machine (`FLEXARM_PORTABLE_PYTHON=... make bench`, see docs/performance.md). `make setup
+# PORTABLE=1` builds for any x86-64 (e.g. before copying the build to other machines). The SIMD
+# lanes give the same bits in both builds; see docs/performance.md for the rest.
 PORTABLE ?=
 CPU_FLAGS := $(if $(PORTABLE),,-C target-cpu=native)
 

@@ -9,6 +9,9 @@
 //! `to_array`, arithmetic, `sqrt`, `sin_cos`, `simd_le`, `blend`) so kernels written against
 //! `wide` port by changing the type.
 
+// Index loops over lanes on purpose: LLVM vectorises them into one instruction per operation.
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
 /// `W` `f64` lanes.

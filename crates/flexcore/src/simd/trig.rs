@@ -12,6 +12,11 @@
 //! Arguments with `|x| >= 2^52 pi / 2` (about 7e15 rad) give `sin = +-0`, `cos = +-1` (no
 //! meaningful reduction exists there); infinities and NaN give NaN.
 
+// The constants exactly as VCL (and `wide`) publish them: their decimal text is the reference.
+#![allow(clippy::excessive_precision)]
+// Index loops over lanes on purpose: LLVM vectorises them into one instruction per operation.
+#![allow(clippy::needless_range_loop)]
+
 use super::{Lanes, Mask};
 
 const P0SIN: f64 = -1.666_666_666_666_663_072_95E-1;

@@ -507,7 +507,7 @@ fn simulator_lanes_equal_its_scalar_steps() {
             // Open-loop inputs are indexed by control period since the rollout's last reset.
             let mut period = vec![0usize; n];
             let mut u_k = vec![0.0; n];
-            for k in 0..t {
+            for (k, (x_want, y_want)) in scalar_trace.iter().enumerate() {
                 if k == t / 2 {
                     sim.reset(&mut x, &x0, Some(&mask), &mut y, None).unwrap();
                     for i in 0..n {
@@ -526,8 +526,8 @@ fn simulator_lanes_equal_its_scalar_steps() {
                     assert_eq!(allocations() - before, 0, "{level:?}: a step allocated");
                 }
                 let what = format!("{level:?}, parallel {parallel}, period {k}");
-                assert!(same_bits(&x, &scalar_trace[k].0), "{what}: states differ");
-                assert!(same_bits(&y, &scalar_trace[k].1), "{what}: outputs differ");
+                assert!(same_bits(&x, x_want), "{what}: states differ");
+                assert!(same_bits(&y, y_want), "{what}: outputs differ");
             }
             for i in 0..n {
                 assert_eq!(sim.status(i), scalar_status[i], "{level:?}: status {i}");
