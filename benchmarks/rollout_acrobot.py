@@ -154,7 +154,9 @@ class NumpyInPlace:
         n = x0.shape[0]
         xs = np.empty((n, STEPS + 1, 4))
         us = np.empty((n, STEPS + 1, 1))
-        x = np.ascontiguousarray(x0.T)
+        # A copy: for N = 1, `ascontiguousarray(x0.T)` would be a view and the loop would
+        # overwrite the caller's `x0`.
+        x = np.array(x0.T, order="C")
         tau = np.empty(n)
         e = np.empty((4, n))
         k1, k2, k3, k4 = self.k
