@@ -18,8 +18,9 @@ $(BIN)/python:
 # instruction set at run time in every build (`flexarm.build_info()["simd_level"]`), so a
 # portable build runs them with AVX2/AVX-512 too; the rest of the engine (the flexible models,
 # the chains, the scalar paths) is compiled for the build target only, which is why the
-# default stays native until the portable build is measured at the native speed on an idle
-# machine (`FLEXARM_PORTABLE_PYTHON=... make bench`, see docs/performance.md). `make setup
+# default stays native: on the lane path the portable build measured as fast or faster (its
+# AVX-512 kernel keeps 512-bit vectors whole, docs/performance.md), but the flexible models'
+# scalar paths were not measured portable yet (`FLEXARM_PORTABLE_PYTHON=... make bench`). `make setup
 # PORTABLE=1` builds for any x86-64 (e.g. before copying the build to other machines). The SIMD
 # lanes give the same bits in both builds; see docs/performance.md for the rest.
 PORTABLE ?=
