@@ -35,8 +35,9 @@ use crate::scalar::wrap_angle;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// The lane type: four `f64` rollouts side by side.
-type Lanes = wide::f64x4;
+/// The lane type: four `f64` rollouts side by side (the same FMA-free arithmetic and `sin_cos`
+/// as [`Real::sin_cos_fast`], so the scalar fast path gives the same bits).
+type Lanes = crate::simd::Lanes<LANES>;
 
 const LANES: usize = 4;
 
