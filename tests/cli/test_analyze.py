@@ -6,7 +6,7 @@ import json
 import math
 
 import numpy as np
-from conftest import EXAMPLES, run_cli
+from helpers import EXAMPLES, run_cli
 
 import flexarm as fa
 

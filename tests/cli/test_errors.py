@@ -6,8 +6,7 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from cli_specs import CHAIN, FLEX, SMALL
-from conftest import run_cli
+from helpers import CHAIN, FLEX, SMALL, run_cli
 
 
 def edit(text: str, old: str, new: str) -> str:

@@ -9,8 +9,7 @@ import math
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from cli_specs import PASSIVE
-from conftest import EXAMPLES, run_cli
+from helpers import EXAMPLES, PASSIVE, run_cli
 
 import flexarm as fa
 from flexarm._io import load_npz

@@ -10,7 +10,7 @@ import copy
 import math
 
 import pytest
-from cli_specs import CHAIN, FLEX, PASSIVE, SMALL
+from helpers import CHAIN, FLEX, PASSIVE, SMALL
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

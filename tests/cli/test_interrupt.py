@@ -11,8 +11,7 @@ import time
 
 import numpy as np
 import pyarrow.parquet as pq
-from cli_specs import LONG
-from conftest import default_sigint, flexarm_cmd, run_cli
+from helpers import LONG, default_sigint, flexarm_cmd, run_cli
 
 from flexarm._io import load_npz
 

@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from cli_specs import SMALL
-from conftest import EXAMPLES, run_cli
+from helpers import EXAMPLES, SMALL, run_cli
 from PIL import Image
 
 import flexarm as fa

@@ -10,8 +10,7 @@ import struct
 import subprocess
 import termios
 
-from cli_specs import LONG
-from conftest import default_sigint, flexarm_cmd, run_cli
+from helpers import LONG, default_sigint, flexarm_cmd, run_cli
 
 
 def run_on_terminal(*args):

@@ -7,7 +7,7 @@ sweep, run three ways."""
 from __future__ import annotations
 
 import numpy as np
-from conftest import run_cli
+from helpers import run_cli
 
 from flexarm._io import load_npz
 

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from cli_specs import CHAIN, FLEX, SMALL
+from helpers import CHAIN, FLEX, SMALL
 
 import flexarm as fa
 from flexarm.cli import spec as sp

@@ -14,73 +14,12 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from dask_cli import default_sigint, flexarm_cmd, run_cli
+from helpers import LONG_DASK as LONG
+from helpers import SWEEP, default_sigint, flexarm_cmd, run_cli
 
 from flexarm.cli.spec import SpecError, spec_digest, tomllib, validate
 
 pytest.importorskip("distributed")
-
-# A Monte Carlo sweep: 3 masses x 8 initial states in chunks of 5 (the last one short).
-SWEEP = """
-[model]
-preset = "acrobot.seed"
-
-[controller]
-kind = "state_feedback"
-lqr = { Q = [1.0, 1.0, 1.0, 1.0], R = [1.0] }
-equilibrium = "upright"
-
-[simulation]
-dt = 0.002
-steps = 500
-record_every = 5
-
-[initial]
-kind = "uniform"
-half_width = [0.05, 0.05, 0.1, 0.1]
-n = 8
-seed = 3
-
-[sweep]
-parameter = "m2"
-values = [7.5, 8.0, 8.5]
-
-[execution]
-chunk = 5
-"""
-
-# Long enough to be interrupted: 16 chunks of 4 rollouts, each a fraction of a second.
-LONG = """
-[model]
-preset = "acrobot.seed"
-
-[controller]
-kind = "state_feedback"
-lqr = { Q = [1.0, 1.0, 1.0, 1.0], R = [1.0] }
-equilibrium = "upright"
-
-[simulation]
-dt = 0.001
-steps = 40000
-record_every = 1000
-
-[initial]
-kind = "uniform"
-half_width = [0.02, 0.02, 0.05, 0.05]
-n = 4
-seed = 3
-
-[sweep]
-parameter = "m2"
-kind = "uniform"
-low = 7.5
-high = 8.5
-n = 16
-seed = 5
-
-[output]
-chunk = 4
-"""
 
 
 def assert_same_results(a, b):

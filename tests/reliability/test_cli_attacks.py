@@ -9,25 +9,12 @@ from __future__ import annotations
 import os
 
 import pytest
+from helpers import acrobot_lqr_spec
 from reliability_harness import Case, assert_all_survive, run_cases
 
-SPEC = """
-[model]
-preset = "acrobot.seed"
-[controller]
-kind = "state_feedback"
-lqr = { Q = [1.0, 1.0, 1.0, 1.0], R = [1.0] }
-equilibrium = "upright"
-[simulation]
-dt = 0.01
-steps = 100
-record_every = 10
-[initial]
-kind = "uniform"
-half_width = [0.02, 0.02, 0.05, 0.05]
-n = 4
-seed = 3
-"""
+SPEC = acrobot_lqr_spec(
+    dt=0.01, steps=100, record_every=10, half_width="[0.02, 0.02, 0.05, 0.05]", n=4
+)
 
 SETUP = f"""
 import contextlib, errno, io, json, os, pathlib, tempfile

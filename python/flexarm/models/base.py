@@ -271,10 +271,12 @@ def _tuples(params: dict[str, Any]) -> dict[str, Any]:
     return {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()}
 
 
-def _as_real(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    return float(value)
+def _listed(value: Any) -> Any:
+    """A tuple or array as a list of Python scalars (what the native builder reads); anything
+    else as it is, for Rust to refuse by name if it is of the wrong type."""
+    if isinstance(value, tuple | list | np.ndarray):
+        return [v.item() if isinstance(v, np.generic) else v for v in value]
+    return value
 
 
 class LinkedModel(Model):

@@ -8,8 +8,8 @@ from collections.abc import Sequence
 from typing import Any
 
 from .. import _flexpy
-from .base import LinkedModel
-from .planar_chain import Link, _gravity_vector, _links
+from .base import LinkedModel, _listed
+from .planar_chain import Link, _links, _resolved_gravity
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,15 +43,15 @@ class FlexibleJointArm(LinkedModel):
         for i, j in enumerate(self.joints):
             if not isinstance(j, ElasticJoint):
                 raise TypeError(f"joints[{i}] must be a fa.ElasticJoint, got {type(j).__name__}")
-        self.gravity = _gravity_vector(gravity)
         self._native = _flexpy.build_model(
             "flexible_joint_arm",
             {
                 "links": [link.spec() for link in self.links],
                 "joints": [dataclasses.asdict(j) for j in self.joints],
-                "gravity": list(self.gravity),
+                "gravity": _listed(gravity),
             },
         )
+        self.gravity = _resolved_gravity(self._native)
         resolved = self._native.parameters()["links"]
         self.links = tuple(link._resolved(r) for link, r in zip(self.links, resolved, strict=True))
 

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 
 from .. import _flexpy
-from .base import LinkedModel, _as_real, schema_defaults
-from .modal import _damping, _explicit, _floats, _is_real
+from .base import LinkedModel, _listed, schema_defaults
+from .modal import _damping, _explicit, _is_real
 
 _LINK1 = schema_defaults("flexible_link")
 
@@ -35,14 +35,12 @@ class FlexibleLinkParams:
     modal: Mapping[str, Any] | None = _LINK1["modal"]
 
 
-def _gravity_vector_or_g(g: Any) -> list[float]:
-    """A 2-vector, or a bare number `g` as shorthand for `(0, -g)` (m/s^2)."""
+def _gravity_vector_or_g(g: Any) -> Any:
+    """A bare number `g` as the vector `(0, -g)` (m/s^2) it is shorthand for; a sequence as a
+    list (Rust checks it is a 2-vector of numbers, naming `gravity`)."""
     if _is_real(g):
         return [0.0, -float(g)]
-    vec = _floats(g, "gravity", "a number or a 2-vector (m/s^2)")
-    if len(vec) != 2:
-        raise ValueError(f"gravity = {g!r} is invalid: expected a number or a 2-vector (m/s^2)")
-    return vec
+    return _listed(g)
 
 
 class FlexibleLink(LinkedModel):
@@ -79,10 +77,8 @@ class FlexibleLink(LinkedModel):
             params = FlexibleLinkParams(*args, **kwargs)
         self.params = params
         p = params
-        if p.boundary is None:
-            # The native builder reads `None` as "not given" (the default): refuse it here so
-            # that an explicit `boundary=None` is not silently replaced.
-            raise TypeError(f"boundary must be a string such as 'clamped_free', got {p.boundary!r}")
+        # Types and values are Rust's to check, naming the field (an explicit `None` for a
+        # parameter with a default too: `boundary must be a string: ..., got NoneType None`).
         given: dict[str, Any] = {
             "length": p.length,
             "linear_density": p.linear_density,
@@ -95,7 +91,7 @@ class FlexibleLink(LinkedModel):
             "modal": None if p.modal is None else _explicit(p.modal),
         }
         for name in ("hub_inertia", "tip_mass", "tip_inertia", "hub_friction"):
-            given[name] = _as_real(getattr(p, name), name)
+            given[name] = getattr(p, name)
         self._native = _flexpy.build_model("flexible_link", given)
 
     @classmethod

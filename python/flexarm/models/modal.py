@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from .. import _flexpy
+from .base import _listed
 
 BOUNDARIES = ("clamped_free", "clamped_mass")
 
@@ -17,22 +18,10 @@ def _is_real(value: Any) -> bool:
     return isinstance(value, int | float | np.floating | np.integer) and not isinstance(value, bool)
 
 
-def _floats(value: Any, name: str, expected: str) -> list[float]:
-    """A sequence of numbers as floats; `TypeError` naming `name` for anything else."""
-    try:
-        items = list(value)
-    except TypeError:
-        raise TypeError(f"{name} must be {expected}, got {type(value).__name__}") from None
-    for i, v in enumerate(items):
-        if not _is_real(v):
-            raise TypeError(f"{name}[{i}] must be a number, got {type(v).__name__}")
-    return [float(v) for v in items]
-
-
 def _damping(value: Any) -> Any:
-    if _is_real(value):
-        return float(value)
-    return _floats(value, "damping_ratio", "a number or one number per mode")
+    """A damping ratio as the builder reads it: a number as it is, a sequence as a list (Rust
+    checks the types and values, naming `damping_ratio`)."""
+    return _listed(value)
 
 
 def _beam(
@@ -66,11 +55,11 @@ def modal_parts(
     return _flexpy.modal_parts(spec, tip_mass=tip_mass, tip_inertia=tip_inertia)
 
 
-def _explicit(modal: Mapping[str, Any]) -> dict[str, Any]:
+def _explicit(modal: Mapping[str, Any]) -> Any:
+    """An explicit modal description with its arrays as float64 arrays; anything but a
+    mapping as it is (Rust refuses it, naming `modal`; it also names a missing field)."""
     if not isinstance(modal, Mapping):
-        raise TypeError(f"modal must be a mapping of ModalParts fields, got {type(modal).__name__}")
-    if "modal_mass" not in modal:
-        raise ValueError("modal.modal_mass is missing (required for an explicit modal description)")
+        return modal
     return {k: (np.ascontiguousarray(v, dtype=np.float64) if not np.isscalar(v) else v)
             for k, v in modal.items()}  # fmt: skip
 

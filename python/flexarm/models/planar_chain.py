@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 
 from .. import _flexpy
-from .base import LinkedModel
-from .modal import _damping, _explicit, _floats
+from .base import LinkedModel, _listed
+from .modal import _damping, _explicit
 
 
 def _link_defaults() -> dict[str, Any]:
@@ -146,11 +146,10 @@ def _links(links: Any, actuated: Any) -> tuple[Link, ...]:
     return links
 
 
-def _gravity_vector(g: Any) -> tuple[float, float]:
-    vec = tuple(_floats(g, "gravity", "a 2-vector (m/s^2)"))
-    if len(vec) != 2:
-        raise ValueError(f"gravity = {g!r} is invalid: expected a 2-vector (m/s^2)")
-    return (vec[0], vec[1])
+def _resolved_gravity(native: _flexpy.Model) -> tuple[float, float]:
+    """The gravity vector the native model was built with (m/s^2; Rust checked it)."""
+    gx, gy = native.parameters()["gravity"]
+    return (gx, gy)
 
 
 class PlanarChain(LinkedModel):
@@ -170,11 +169,11 @@ class PlanarChain(LinkedModel):
         actuated: Sequence[bool] | None = None,
     ) -> None:
         self.links = _links(links, actuated)
-        self.gravity = _gravity_vector(gravity)
         self._native = _flexpy.build_model(
             "planar_chain",
-            {"links": [link.spec() for link in self.links], "gravity": list(self.gravity)},
+            {"links": [link.spec() for link in self.links], "gravity": _listed(gravity)},
         )
+        self.gravity = _resolved_gravity(self._native)
         resolved = self._native.parameters()["links"]
         self.links = tuple(link._resolved(r) for link, r in zip(self.links, resolved, strict=True))
 

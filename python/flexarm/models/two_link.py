@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from .. import _flexpy
-from .base import Model, _as_real, _tuples, schema_defaults
+from .base import Model, _listed, _tuples, schema_defaults
 
 _TWO_LINK = schema_defaults("two_link")
 
@@ -57,35 +57,11 @@ class TwoLinkParams:
         return _tuples(_flexpy.build_model("two_link", self._given()).parameters())
 
     def _given(self) -> dict[str, Any]:
-        """The parameters as given, types normalised (`TypeError` naming a non-number)."""
-        given: dict[str, Any] = {}
-        for field in ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "b1", "b2"):
-            value = getattr(self, field)
-            if value is not None:
-                given[field] = _as_real(value, field)
-        # Sizes and values are Rust's to check (`gravity = 5.0 is invalid: expected a
-        # 2-vector`); only sequences are unpacked here.
-        given["gravity"] = _listed(self.gravity)
-        given["actuated"] = _listed(self.actuated)
-        given["friction_smoothing"] = _as_real(self.friction_smoothing, "friction_smoothing")
-        pairs = ("gear", "rotor_inertia", "coulomb", "stribeck", "stribeck_velocity",
-                 "limit_lower", "limit_upper", "limit_stiffness", "limit_damping",
-                 "torque_constant", "back_emf", "resistance")  # fmt: skip
-        given["input_type"] = self.input_type
-        for field in pairs:
-            pair = [_as_real(v, f"{field}[{i}]") for i, v in enumerate(getattr(self, field))]
-            if len(pair) != 2:
-                raise ValueError(f"{field} must have two entries, got {getattr(self, field)!r}")
-            given[field] = pair
-        return given
-
-
-def _listed(value: Any) -> Any:
-    """A tuple or array as a list (what the native builder reads); anything else as is, for
-    Rust to refuse by name."""
-    if isinstance(value, tuple | list | np.ndarray):
-        return [v.item() if isinstance(v, np.generic) else v for v in value]
-    return value
+        """The parameters as given, tuples and arrays as lists (`None` for a derived one:
+        Rust derives it). Rust checks every type, size and value, naming the field
+        (`m1 must be a number, got str 'heavy'`, `gear = [1.0] is invalid: expected a
+        2-vector of numbers`)."""
+        return {f.name: _listed(getattr(self, f.name)) for f in dataclasses.fields(self)}
 
 
 class TwoLinkArm(Model):
