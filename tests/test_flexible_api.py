@@ -33,7 +33,6 @@ BASE = dict(length=1.0, linear_density=1.0, flexural_rigidity=10.0, hub_inertia=
          r"^damping_ratio = length 2 is invalid"),
         (lambda: fa.FlexibleLink(**(BASE | dict(gravity=(float("nan"), -9.81)))),
          r"^gravity\[0\] = NaN is invalid"),
-        (lambda: fa.FlexibleLink(**(BASE | dict(length="1"))), r"^length = '1' is invalid"),
         (lambda: fa.PlanarChain([fa.Link.rigid(1.0, 1.0), fa.Link.rigid(1.0, -1)]),
          r"^links\[1\]\.length = -1 is invalid"),
         (lambda: fa.PlanarChain([fa.Link.rigid(0.0, 1.0)]), r"^links\[0\]\.mass = 0 is invalid"),
@@ -61,6 +60,13 @@ BASE = dict(length=1.0, linear_density=1.0, flexural_rigidity=10.0, hub_inertia=
 def test_bad_parameters_are_named(build, match) -> None:
     with pytest.raises(ValueError, match=match):
         build()
+
+
+def test_a_parameter_of_the_wrong_type_is_named() -> None:
+    # (This was a row of the table above while a wrong type was a ValueError; Rust's builder
+    # now raises a TypeError naming the field, the type expected and the type given.)
+    with pytest.raises(TypeError, match=r"^length must be a number, got str '1'"):
+        fa.FlexibleLink(**(BASE | dict(length="1")))
 
 
 def test_bad_explicit_modal_arrays_are_named() -> None:

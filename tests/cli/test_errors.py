@@ -89,7 +89,8 @@ CASES = [
     ("computed_torque_underactuated", edit(SMALL, 'kind = "state_feedback"\nlqr = { Q = [1.0, '
                                            '1.0, 1.0, 1.0], R = [1.0] }\nequilibrium = "upright"',
                                            'kind = "computed_torque"\nkp = 1.0\nkd = 1.0'),
-     "key 'controller': ComputedTorque needs every joint actuated"),
+     "key 'controller': model = 1 of 2 joints actuated is invalid: expected every joint "
+     "actuated"),
     ("swing_up_unknown_key", edit(SMALL, 'kind = "state_feedback"\nlqr = { Q = [1.0, 1.0, 1.0, '
                                   '1.0], R = [1.0] }', 'kind = "swing_up"\nk4 = 1.0'),
      "key 'controller.k4': unknown key"),

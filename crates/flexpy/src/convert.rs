@@ -1,11 +1,11 @@
 //! numpy <-> Rust conversions with shape checks that name the argument.
 
-use crate::errors::{type_error, value_error};
+use crate::errors::{internal_error, type_error, value_error};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyBool;
 
-/// `obj` as a C-contiguous float64 numpy array. Accepts what holds real numbers (floats,
+/// `obj` as a C-contiguous, aligned float64 numpy array. Accepts what holds real numbers (floats,
 /// integers, booleans, in any array-like, as numpy converts them); refuses, with a `TypeError`
 /// naming `name`, `None`, complex numbers (numpy would silently keep the real part) and
 /// arrays of other objects (numpy would turn `None` into NaN).
@@ -36,8 +36,13 @@ pub fn real_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'p
             "{name} must be an array of real numbers, got {what}"
         )));
     }
-    np.call_method1("ascontiguousarray", (arr, "float64"))
-        .map_err(|e| type_error(format!("{name}: cannot convert to a float64 array ({e})")))
+    // Strided (`a[:, ::2]`) and other-byte-order arrays are copied by `ascontiguousarray`
+    // (which also makes a scalar shape `(1,)`), unaligned ones (Dask's zero-copy buffers) by
+    // `require`: accepted as copies, never refused.
+    let contiguous = np
+        .call_method1("ascontiguousarray", (arr, "float64"))
+        .map_err(|e| type_error(format!("{name}: cannot convert to a float64 array ({e})")))?;
+    np.call_method1("require", (contiguous, py.None(), "A"))
 }
 
 /// A float64 array as a flat row-major Vec plus its shape (see [`real_array`] for what is
@@ -48,7 +53,7 @@ pub fn flat_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, Vec<u
     let shape = arr.shape().to_vec();
     let data = arr
         .as_slice()
-        .map_err(|e| value_error(format!("{name}: {e}")))?
+        .map_err(|e| internal_error(format!("{name}: not contiguous after copying ({e})")))?
         .to_vec();
     Ok((data, shape))
 }

@@ -8,7 +8,7 @@ use crate::errors::{guard, model_err, param_err};
 use crate::spec;
 use flexcore::beam::ModalData;
 use flexcore::error::require_non_negative;
-use flexcore::linearize::{output_jacobian, output_value, state_derivative, state_jacobians};
+use flexcore::linearize::{output_jacobian, state_jacobians};
 use flexcore::model::chain_link::LinkBody;
 use flexcore::model::flexible_joint::FlexibleJointArm;
 use flexcore::model::flexible_link::FlexibleLink;
@@ -133,16 +133,17 @@ fn require_finite(values: &[f64], name: &str, width: Option<usize>) -> PyResult<
     }
 }
 
-/// A finite float64 vector of length `n` named `name`. A float64 C-contiguous numpy array
-/// is read in place (no conversion through numpy); anything else numpy converts.
+/// A finite float64 vector of length `n` named `name`. A float64 C-contiguous, aligned numpy
+/// array is read in place (no conversion through numpy); anything else (strided, unaligned,
+/// other dtypes, lists) numpy copies first.
 fn finite_vector(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
     let fast = obj
         .cast::<PyArray1<f64>>()
         .ok()
-        .filter(|a| a.len() == n && a.is_c_contiguous())
-        .map(|a| a.readonly());
+        .filter(|a| a.len() == n)
+        .and_then(|a| a.readonly().as_slice().ok().map(<[f64]>::to_vec));
     let v = match fast {
-        Some(a) => a.as_slice()?.to_vec(),
+        Some(v) => v,
         None => vector(obj, name, n)?,
     };
     require_finite(&v, name, None)?;
@@ -159,6 +160,23 @@ fn finite_rows(obj: &Bound<'_, PyAny>, name: &str, width: usize) -> PyResult<(Ve
     }
     require_finite(&data, name, Some(width))?;
     Ok((data, shape[0]))
+}
+
+/// Finite rows `x (N, nx)` and `u (N, nu)` with one `u` row per state, and `N`.
+fn finite_row_pairs(
+    x: &Bound<'_, PyAny>,
+    u: &Bound<'_, PyAny>,
+    nx: usize,
+    nu: usize,
+) -> PyResult<(Vec<f64>, Vec<f64>, usize)> {
+    let (x, n) = finite_rows(x, "x", nx)?;
+    let (u, nu_rows) = finite_rows(u, "u", nu)?;
+    if nu_rows != n {
+        return Err(value_error(format!(
+            "u must have shape ({n}, {nu}) (one row per state), got ({nu_rows}, {nu})"
+        )));
+    }
+    Ok((x, u, n))
 }
 
 /// Row-major copy of an `(r, c)` matrix into `out` (as `to_array2` lays it out).
@@ -224,11 +242,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let nq = self.inner.nq();
         let q = finite_vector(q, "q", nq)?;
-        guard(|| {
-            let mut out = DMatrix::zeros(nq, nq);
-            dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.mass_matrix(&mut d, &q, &mut out) });
-            to_array2(py, &out)
-        })
+        guard(|| PyArray1::from_vec(py, self.mass_matrix_rows(&q, 1)).reshape([nq, nq]))
     }
 
     /// Bias `h(q, qdot)`, shape `(nq,)`.
@@ -240,11 +254,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let nq = self.inner.nq();
         let (q, qd) = (finite_vector(q, "q", nq)?, finite_vector(qd, "qd", nq)?);
-        guard(|| {
-            let mut out = vec![0.0; nq];
-            dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.bias(&mut d, &q, &qd, &mut out) });
-            Ok(to_array1(py, out))
-        })
+        guard(|| Ok(to_array1(py, self.bias_rows(&q, &qd, 1))))
     }
 
     /// Input matrix `B(q)`, shape `(nq, nu)`.
@@ -255,11 +265,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (nq, nu) = (self.inner.nq(), self.inner.nu());
         let q = finite_vector(q, "q", nq)?;
-        guard(|| {
-            let mut out = DMatrix::zeros(nq, nu);
-            dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.input_matrix(&mut d, &q, &mut out) });
-            to_array2(py, &out)
-        })
+        guard(|| PyArray1::from_vec(py, self.input_matrix_rows(&q, 1)).reshape([nq, nu]))
     }
 
     /// `xdot = f(x, u)`, shape `(nx,)`.
@@ -273,20 +279,15 @@ impl Model {
             finite_vector(x, "x", 2 * self.inner.nq())?,
             finite_vector(u, "u", self.inner.nu())?,
         );
-        guard(|| {
-            let xdot =
-                dispatch!(&*self.inner, m => state_derivative(m, &x, &u)).map_err(model_err)?;
-            Ok(to_array1(py, xdot))
-        })
+        guard(|| Ok(to_array1(py, self.forward_dynamics_rows(&x, &u, 1)?)))
     }
 
     /// `(kinetic, potential)` energy (J) at `x`.
     fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
-        let nq = self.inner.nq();
-        let x = finite_vector(x, "x", 2 * nq)?;
+        let x = finite_vector(x, "x", 2 * self.inner.nq())?;
         guard(|| {
-            let e = dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.energy(&mut d, &x[..nq], &x[nq..]) });
-            Ok((e.kinetic, e.potential))
+            let e = self.energy_rows(&x, 1);
+            Ok((e[0], e[1]))
         })
     }
 
@@ -310,15 +311,8 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let kind = parse_output(name)?;
         let x = finite_vector(x, "x", 2 * self.inner.nq())?;
-        guard(|| {
-            let y = dispatch!(&*self.inner, m => output_value(m, kind, &x)).ok_or_else(|| {
-                value_error(format!(
-                    "this {} model has no output {name:?}",
-                    self.inner.kind()
-                ))
-            })?;
-            Ok(to_array1(py, y))
-        })
+        let ny = self.output_len(kind, name)?;
+        guard(|| Ok(to_array1(py, self.output_rows(kind, ny, &x, 1))))
     }
 
     /// Exact `(A (nx, nx), B (nx, nu))` of `xdot = f(x, u)` at `(x, u)` (dual numbers).
@@ -328,14 +322,14 @@ impl Model {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
     ) -> PyResult<MatrixPair<'py>> {
-        let (x, u) = (
-            finite_vector(x, "x", 2 * self.inner.nq())?,
-            finite_vector(u, "u", self.inner.nu())?,
-        );
+        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let (x, u) = (finite_vector(x, "x", nx)?, finite_vector(u, "u", nu)?);
         guard(|| {
-            let (a, b) =
-                dispatch!(&*self.inner, m => state_jacobians(m, &x, &u)).map_err(model_err)?;
-            Ok((to_array2(py, &a)?, to_array2(py, &b)?))
+            let (a, b) = self.linearization_rows(&x, &u, 1)?;
+            Ok((
+                PyArray1::from_vec(py, a).reshape([nx, nx])?,
+                PyArray1::from_vec(py, b).reshape([nx, nu])?,
+            ))
         })
     }
 
@@ -369,29 +363,8 @@ impl Model {
         u: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
-        let (x, n) = finite_rows(x, "x", nx)?;
-        let (u, nu_rows) = finite_rows(u, "u", nu)?;
-        if nu_rows != n {
-            return Err(value_error(format!(
-                "u must have shape ({n}, {nu}) (one row per state), got ({nu_rows}, {nu})"
-            )));
-        }
-        guard(|| {
-            let mut out = vec![0.0; n * nx];
-            dispatch!(&*self.inner, m => {
-                let mut d = m.make_data::<f64>();
-                for i in 0..n {
-                    m.state_derivative(
-                        &mut d,
-                        &x[i * nx..(i + 1) * nx],
-                        &u[i * nu..(i + 1) * nu],
-                        &mut out[i * nx..(i + 1) * nx],
-                    )
-                    .map_err(model_err)?;
-                }
-            });
-            PyArray1::from_vec(py, out).reshape([n, nx])
-        })
+        let (x, u, n) = finite_row_pairs(x, u, nx, nu)?;
+        guard(|| PyArray1::from_vec(py, self.forward_dynamics_rows(&x, &u, n)?).reshape([n, nx]))
     }
 
     /// `mass_matrix` of every row of `q (N, nq)` -> `(N, nq, nq)`.
@@ -402,18 +375,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let nq = self.inner.nq();
         let (q, n) = finite_rows(q, "q", nq)?;
-        guard(|| {
-            let mut out = vec![0.0; n * nq * nq];
-            let mut mass = DMatrix::zeros(nq, nq);
-            dispatch!(&*self.inner, m => {
-                let mut d = m.make_data::<f64>();
-                for i in 0..n {
-                    m.mass_matrix(&mut d, &q[i * nq..(i + 1) * nq], &mut mass);
-                    write_row_major(&mass, &mut out[i * nq * nq..(i + 1) * nq * nq]);
-                }
-            });
-            PyArray1::from_vec(py, out).reshape([n, nq, nq])
-        })
+        guard(|| PyArray1::from_vec(py, self.mass_matrix_rows(&q, n)).reshape([n, nq, nq]))
     }
 
     /// `input_matrix` of every row of `q (N, nq)` -> `(N, nq, nu)`.
@@ -424,18 +386,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let (nq, nu) = (self.inner.nq(), self.inner.nu());
         let (q, n) = finite_rows(q, "q", nq)?;
-        guard(|| {
-            let mut out = vec![0.0; n * nq * nu];
-            let mut b = DMatrix::zeros(nq, nu);
-            dispatch!(&*self.inner, m => {
-                let mut d = m.make_data::<f64>();
-                for i in 0..n {
-                    m.input_matrix(&mut d, &q[i * nq..(i + 1) * nq], &mut b);
-                    write_row_major(&b, &mut out[i * nq * nu..(i + 1) * nq * nu]);
-                }
-            });
-            PyArray1::from_vec(py, out).reshape([n, nq, nu])
-        })
+        guard(|| PyArray1::from_vec(py, self.input_matrix_rows(&q, n)).reshape([n, nq, nu]))
     }
 
     /// `bias` of every row: `q (N, nq)`, `qd (N, nq)` -> `(N, nq)`.
@@ -453,17 +404,7 @@ impl Model {
                 "qd must have shape ({n}, {nq}) (as q), got ({n_qd}, {nq})"
             )));
         }
-        guard(|| {
-            let mut out = vec![0.0; n * nq];
-            dispatch!(&*self.inner, m => {
-                let mut d = m.make_data::<f64>();
-                for i in 0..n {
-                    let r = i * nq..(i + 1) * nq;
-                    m.bias(&mut d, &q[r.clone()], &qd[r.clone()], &mut out[r]);
-                }
-            });
-            PyArray1::from_vec(py, out).reshape([n, nq])
-        })
+        guard(|| PyArray1::from_vec(py, self.bias_rows(&q, &qd, n)).reshape([n, nq]))
     }
 
     /// `energy` of every row of `x (N, nx)` -> `(N, 2)` (kinetic, potential; J).
@@ -472,20 +413,8 @@ impl Model {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let nq = self.inner.nq();
-        let (x, n) = finite_rows(x, "x", 2 * nq)?;
-        guard(|| {
-            let mut out = vec![0.0; n * 2];
-            dispatch!(&*self.inner, m => {
-                let mut d = m.make_data::<f64>();
-                for (xi, oi) in x.chunks_exact(2 * nq).zip(out.chunks_exact_mut(2)) {
-                    let e = m.energy(&mut d, &xi[..nq], &xi[nq..]);
-                    oi[0] = e.kinetic;
-                    oi[1] = e.potential;
-                }
-            });
-            PyArray1::from_vec(py, out).reshape([n, 2])
-        })
+        let (x, n) = finite_rows(x, "x", 2 * self.inner.nq())?;
+        guard(|| PyArray1::from_vec(py, self.energy_rows(&x, n)).reshape([n, 2]))
     }
 
     /// Output `name` of every row of `x (N, nx)` -> `(N, ny)`.
@@ -496,24 +425,9 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let kind = parse_output(name)?;
-        let nx = 2 * self.inner.nq();
-        let (x, n) = finite_rows(x, "x", nx)?;
-        let ny = dispatch!(&*self.inner, m => m.output_len(kind)).ok_or_else(|| {
-            value_error(format!(
-                "this {} model has no output {name:?}",
-                self.inner.kind()
-            ))
-        })?;
-        guard(|| {
-            let mut out = vec![0.0; n * ny];
-            dispatch!(&*self.inner, m => {
-                let mut d = m.make_data::<f64>();
-                for (xi, yi) in x.chunks_exact(nx).zip(out.chunks_exact_mut(ny)) {
-                    m.output(&mut d, kind, &xi[..nx / 2], yi);
-                }
-            });
-            PyArray1::from_vec(py, out).reshape([n, ny])
-        })
+        let (x, n) = finite_rows(x, "x", 2 * self.inner.nq())?;
+        let ny = self.output_len(kind, name)?;
+        guard(|| PyArray1::from_vec(py, self.output_rows(kind, ny, &x, n)).reshape([n, ny]))
     }
 
     /// `linearization` of every row: `x (N, nx)`, `u (N, nu)` -> `(A (N, nx, nx), B (N, nx,
@@ -525,29 +439,12 @@ impl Model {
         u: &Bound<'py, PyAny>,
     ) -> PyResult<MatrixPairs<'py>> {
         let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
-        let (x, n) = finite_rows(x, "x", nx)?;
-        let (u, nu_rows) = finite_rows(u, "u", nu)?;
-        if nu_rows != n {
-            return Err(value_error(format!(
-                "u must have shape ({n}, {nu}) (one row per state), got ({nu_rows}, {nu})"
-            )));
-        }
+        let (x, u, n) = finite_row_pairs(x, u, nx, nu)?;
         guard(|| {
-            let mut a_out = vec![0.0; n * nx * nx];
-            let mut b_out = vec![0.0; n * nx * nu];
-            for i in 0..n {
-                let (a, b) = dispatch!(&*self.inner, m => state_jacobians(
-                    m,
-                    &x[i * nx..(i + 1) * nx],
-                    &u[i * nu..(i + 1) * nu],
-                ))
-                .map_err(model_err)?;
-                write_row_major(&a, &mut a_out[i * nx * nx..(i + 1) * nx * nx]);
-                write_row_major(&b, &mut b_out[i * nx * nu..(i + 1) * nx * nu]);
-            }
+            let (a, b) = self.linearization_rows(&x, &u, n)?;
             Ok((
-                PyArray1::from_vec(py, a_out).reshape([n, nx, nx])?,
-                PyArray1::from_vec(py, b_out).reshape([n, nx, nu])?,
+                PyArray1::from_vec(py, a).reshape([n, nx, nx])?,
+                PyArray1::from_vec(py, b).reshape([n, nx, nu])?,
             ))
         })
     }
@@ -654,6 +551,143 @@ impl Model {
             self.inner.nu()
         )
     }
+}
+
+/// The row loops behind the single and batched queries: `n` rows of flat row-major inputs in,
+/// `n` row-major results out, one workspace for all rows (a single call is `n = 1`, so both
+/// give the same bits).
+impl Model {
+    fn mass_matrix_rows(&self, q: &[f64], n: usize) -> Vec<f64> {
+        let nq = self.inner.nq();
+        let mut mass = DMatrix::zeros(nq, nq);
+        dispatch!(&*self.inner, m => {
+            let mut d = m.make_data::<f64>();
+            map_rows(&[(q, nq)], n, nq * nq, |r, out| {
+                m.mass_matrix(&mut d, r[0], &mut mass);
+                write_row_major(&mass, out);
+            })
+        })
+    }
+
+    fn input_matrix_rows(&self, q: &[f64], n: usize) -> Vec<f64> {
+        let (nq, nu) = (self.inner.nq(), self.inner.nu());
+        let mut b = DMatrix::zeros(nq, nu);
+        dispatch!(&*self.inner, m => {
+            let mut d = m.make_data::<f64>();
+            map_rows(&[(q, nq)], n, nq * nu, |r, out| {
+                m.input_matrix(&mut d, r[0], &mut b);
+                write_row_major(&b, out);
+            })
+        })
+    }
+
+    fn bias_rows(&self, q: &[f64], qd: &[f64], n: usize) -> Vec<f64> {
+        let nq = self.inner.nq();
+        dispatch!(&*self.inner, m => {
+            let mut d = m.make_data::<f64>();
+            map_rows(&[(q, nq), (qd, nq)], n, nq, |r, out| {
+                m.bias(&mut d, r[0], r[1], out);
+            })
+        })
+    }
+
+    fn forward_dynamics_rows(&self, x: &[f64], u: &[f64], n: usize) -> PyResult<Vec<f64>> {
+        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let mut failed = None;
+        let out = dispatch!(&*self.inner, m => {
+            let mut d = m.make_data::<f64>();
+            map_rows(&[(x, nx), (u, nu)], n, nx, |r, out| {
+                if failed.is_none() {
+                    failed = m.state_derivative(&mut d, r[0], r[1], out).err();
+                }
+            })
+        });
+        failed.map_or(Ok(out), |e| Err(model_err(e)))
+    }
+
+    /// `(kinetic, potential)` per row.
+    fn energy_rows(&self, x: &[f64], n: usize) -> Vec<f64> {
+        let nq = self.inner.nq();
+        dispatch!(&*self.inner, m => {
+            let mut d = m.make_data::<f64>();
+            map_rows(&[(x, 2 * nq)], n, 2, |r, out| {
+                let e = m.energy(&mut d, &r[0][..nq], &r[0][nq..]);
+                out.copy_from_slice(&[e.kinetic, e.potential]);
+            })
+        })
+    }
+
+    /// The size of output `kind` (`name` as the user wrote it), or an error naming it.
+    fn output_len(&self, kind: OutputKind, name: &str) -> PyResult<usize> {
+        dispatch!(&*self.inner, m => m.output_len(kind)).ok_or_else(|| {
+            value_error(format!(
+                "this {} model has no output {name:?}",
+                self.inner.kind()
+            ))
+        })
+    }
+
+    fn output_rows(&self, kind: OutputKind, ny: usize, x: &[f64], n: usize) -> Vec<f64> {
+        let nq = self.inner.nq();
+        dispatch!(&*self.inner, m => {
+            let mut d = m.make_data::<f64>();
+            map_rows(&[(x, 2 * nq)], n, ny, |r, out| {
+                m.output(&mut d, kind, &r[0][..nq], out);
+            })
+        })
+    }
+
+    /// `(A (n, nx, nx), B (n, nx, nu))` row-major.
+    fn linearization_rows(&self, x: &[f64], u: &[f64], n: usize) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let mut failed = None;
+        // A and B of a row side by side in one output row, split below.
+        let ab = dispatch!(&*self.inner, m => {
+            map_rows(&[(x, nx), (u, nu)], n, nx * (nx + nu), |r, out| {
+                if failed.is_some() {
+                    return;
+                }
+                match state_jacobians(m, r[0], r[1]) {
+                    Ok((a, b)) => {
+                        let (oa, ob) = out.split_at_mut(nx * nx);
+                        write_row_major(&a, oa);
+                        write_row_major(&b, ob);
+                    }
+                    Err(e) => failed = Some(e),
+                }
+            })
+        });
+        if let Some(e) = failed {
+            return Err(model_err(e));
+        }
+        let (mut a, mut b) = (
+            Vec::with_capacity(n * nx * nx),
+            Vec::with_capacity(n * nx * nu),
+        );
+        for row in ab.chunks_exact(nx * (nx + nu)) {
+            a.extend_from_slice(&row[..nx * nx]);
+            b.extend_from_slice(&row[nx * nx..]);
+        }
+        Ok((a, b))
+    }
+}
+
+/// `eval(rows, out)` for each of the `n` rows: `rows[j]` is row `i` of `inputs[j]` (a flat
+/// row-major array of rows `width_j` wide), `out` row `i` of the result (`width` wide).
+fn map_rows(
+    inputs: &[(&[f64], usize)],
+    n: usize,
+    width: usize,
+    mut eval: impl FnMut(&[&[f64]], &mut [f64]),
+) -> Vec<f64> {
+    let mut out = vec![0.0; n * width];
+    let mut rows: Vec<&[f64]> = Vec::with_capacity(inputs.len());
+    for i in 0..n {
+        rows.clear();
+        rows.extend(inputs.iter().map(|(data, w)| &data[i * w..(i + 1) * w]));
+        eval(&rows, &mut out[i * width..(i + 1) * width]);
+    }
+    out
 }
 
 /// The model kinds `build_model` knows (`flexcore::model::SCHEMAS`).

@@ -249,6 +249,32 @@ fn check_memory(n: usize, t: usize, width: usize, memory_limit: Option<usize>) -
     )))
 }
 
+/// The shape `(n, t, w)` of a record, for messages.
+fn dims(n: usize, t: usize, w: usize) -> String {
+    format!("({n}, {t}, {w})")
+}
+
+/// The zeroed state and input records `x (n, t, nx)`, `u (n, t, nu)` of a batch, after
+/// checking that all its records (`ny` outputs too) fit `memory_limit`: the one allocation
+/// path of the native and the callback rollouts.
+fn state_input_records(
+    (n, t): (usize, usize),
+    (nx, nu, ny): (usize, usize, usize),
+    memory_limit: Option<usize>,
+) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    check_memory(n, t, nx + nu + ny, memory_limit)?;
+    Ok((
+        zeroed(
+            n * t * nx,
+            &format!("the recorded states x {}", dims(n, t, nx)),
+        )?,
+        zeroed(
+            n * t * nu,
+            &format!("the recorded inputs u {}", dims(n, t, nu)),
+        )?,
+    ))
+}
+
 #[allow(clippy::too_many_arguments)]
 fn run_native<M: Mechanism>(
     py: Python<'_>,
@@ -267,14 +293,16 @@ fn run_native<M: Mechanism>(
     let ny = recorded.ny();
     let n = x0.len() / nx.max(1);
     let t = cfg.n_records();
-    check_memory(n, t, nx + nu + ny, memory_limit)?;
-    let dims = |w: usize| format!("({n}, {t}, {w})");
+    let (x, u) = state_input_records((n, t), (nx, nu, ny), memory_limit)?;
     let mut out = Outputs {
-        x: zeroed(n * t * nx, &format!("the recorded states x {}", dims(nx)))?,
-        u: zeroed(n * t * nu, &format!("the recorded inputs u {}", dims(nu)))?,
+        x,
+        u,
         x_final: zeroed(n * nx, "the final states")?,
         status: vec![RolloutStatus::OK; n],
-        y: zeroed(n * t * ny, &format!("the recorded outputs y {}", dims(ny)))?,
+        y: zeroed(
+            n * t * ny,
+            &format!("the recorded outputs y {}", dims(n, t, ny)),
+        )?,
     };
     let cancel = AtomicBool::new(false);
     let progress = AtomicUsize::new(0);
@@ -367,18 +395,7 @@ fn run_lockstep<M: Mechanism>(
     let recorded = OutputSet::new(names, models).map_err(param_err)?;
     let nx = models[0].nx();
     let (n0, t_rec) = (x0.len() / nx.max(1), cfg.n_records());
-    check_memory(n0, t_rec, nx + nu + recorded.ny(), memory_limit)?;
-    let dims = |w: usize| format!("({n0}, {t_rec}, {w})");
-    let records = (
-        zeroed(
-            n0 * t_rec * nx,
-            &format!("the recorded states x {}", dims(nx)),
-        )?,
-        zeroed(
-            n0 * t_rec * nu,
-            &format!("the recorded inputs u {}", dims(nu)),
-        )?,
-    );
+    let records = state_input_records((n0, t_rec), (nx, nu, recorded.ny()), memory_limit)?;
     let mut lock = Lockstep::with_records(models, nu, x0, *cfg, records).map_err(param_err)?;
     let n = lock.n_rollouts();
     let pool = match threads {

@@ -1,11 +1,14 @@
 //! Model descriptions from plain Python values (dicts, lists, floats, numpy arrays).
 //!
-//! Every error is a `ValueError` naming the field as the user wrote it, with the path into the
-//! description (`links[1].length = -1 is invalid: expected a finite number > 0`). Unknown keys
-//! are errors too, so a misspelt parameter never silently takes its default.
+//! Every error names the field as the user wrote it, with the path into the description: a
+//! value of the wrong Python type is a `ParameterTypeError` (a `TypeError`: `links[1].length
+//! must be a number, got str '1'`), a value of the right type out of its range or of the
+//! wrong size a `ParameterError` (a `ValueError`: `links[1].length = -1 is invalid: expected
+//! a finite number > 0`). Unknown keys are errors too, so a misspelt parameter never silently
+//! takes its default.
 
 use crate::convert::flat_f64;
-use crate::errors::value_error;
+use crate::errors::{type_error, value_error};
 use flexcore::beam::{BoundaryCondition, ModalData, ModalParts, UniformBeam};
 use flexcore::ParamError;
 use nalgebra::DMatrix;
@@ -22,6 +25,67 @@ fn invalid(prefix: &str, key: &str, value: impl std::fmt::Display, expected: &st
     prefixed(prefix, ParamError::new(key, value, expected))
 }
 
+/// The `TypeError` of a value `v` of the wrong Python type for `field`: the field, the type
+/// expected, the type received and (shortened) the value.
+pub fn wrong_type(field: &str, expected: &str, v: &Bound<'_, PyAny>) -> PyErr {
+    let mut shown = repr(v);
+    if shown.chars().count() > 40 {
+        shown = shown.chars().take(37).collect::<String>() + "...";
+    }
+    type_error(format!(
+        "{field} must be {expected}, got {} {shown}",
+        type_name(v)
+    ))
+}
+
+fn type_name(v: &Bound<'_, PyAny>) -> String {
+    v.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "object".into())
+}
+
+/// A real number: Python and numpy ints and floats (not bools, not strings). An integer too
+/// large for a float is a value error, not a type error.
+fn real(v: &Bound<'_, PyAny>, field: &str, expected: &str) -> PyResult<f64> {
+    if v.is_instance_of::<pyo3::types::PyBool>() || v.is_instance_of::<pyo3::types::PyString>() {
+        return Err(wrong_type(field, expected, v));
+    }
+    v.extract::<f64>().map_err(|_| {
+        if v.is_instance_of::<pyo3::types::PyInt>() {
+            param_error(ParamError::new(field, repr(v), "a finite number"))
+        } else {
+            wrong_type(field, expected, v)
+        }
+    })
+}
+
+/// The items of a sequence (a list, tuple or 1-D array; not a string or a dict), or a
+/// `TypeError` naming `field` and `expected`.
+fn items<'py>(
+    v: &Bound<'py, PyAny>,
+    field: &str,
+    expected: &str,
+) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    if v.is_instance_of::<pyo3::types::PyString>() || v.cast::<PyDict>().is_ok() || v.len().is_err()
+    {
+        return Err(wrong_type(field, expected, v));
+    }
+    v.try_iter()
+        .map_err(|_| wrong_type(field, expected, v))?
+        .collect()
+}
+
+/// A sequence of real numbers; an entry of another type is a `TypeError` naming it
+/// (`gravity[0] must be a number, got str 'x'`).
+fn reals(v: &Bound<'_, PyAny>, field: &str, expected: &str) -> PyResult<Vec<f64>> {
+    items(v, field, expected)?
+        .iter()
+        .enumerate()
+        .map(|(i, item)| real(item, &format!("{field}[{i}]"), "a number"))
+        .collect()
+}
+
 /// A description: a dict with only the allowed keys.
 pub struct Spec<'py> {
     dict: Bound<'py, PyDict>,
@@ -32,18 +96,15 @@ impl<'py> Spec<'py> {
     pub fn new(obj: &Bound<'py, PyAny>, prefix: &str, allowed: &[&str]) -> PyResult<Self> {
         let name = prefix.trim_end_matches('.');
         let dict = obj.cast::<PyDict>().map_err(|_| {
-            value_error(format!(
-                "{} must be a dict, got {}",
+            wrong_type(
                 if name.is_empty() {
                     "the description"
                 } else {
                     name
                 },
-                obj.get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_default()
-            ))
+                "a dict",
+                obj,
+            )
         })?;
         for key in dict.keys() {
             let k: String = key
@@ -81,11 +142,7 @@ impl<'py> Spec<'py> {
             (None, Some(d)) => return Ok(d),
             (None, None) => return Err(self.required(key).unwrap_err()),
         };
-        if v.is_instance_of::<pyo3::types::PyBool>() {
-            return Err(invalid(&self.prefix, key, v, "a number"));
-        }
-        v.extract::<f64>()
-            .map_err(|_| invalid(&self.prefix, key, repr(&v), "a number"))
+        real(&v, &format!("{}{key}", self.prefix), "a number")
     }
 
     pub fn f64(&self, key: &str) -> PyResult<f64> {
@@ -94,8 +151,9 @@ impl<'py> Spec<'py> {
 
     pub fn usize(&self, key: &str) -> PyResult<usize> {
         let v = self.required(key)?;
-        if v.is_instance_of::<pyo3::types::PyBool>() {
-            return Err(invalid(&self.prefix, key, v, "an integer >= 0"));
+        let field = format!("{}{key}", self.prefix);
+        if v.is_instance_of::<pyo3::types::PyBool>() || !v.hasattr("__index__")? {
+            return Err(wrong_type(&field, "an integer >= 0", &v));
         }
         v.extract::<usize>()
             .map_err(|_| invalid(&self.prefix, key, repr(&v), "an integer >= 0"))
@@ -106,15 +164,14 @@ impl<'py> Spec<'py> {
             None => Ok(default.to_string()),
             Some(v) => v
                 .extract::<String>()
-                .map_err(|_| invalid(&self.prefix, key, repr(&v), "a string")),
+                .map_err(|_| wrong_type(&format!("{}{key}", self.prefix), "a string", &v)),
         }
     }
 
     /// A 1-D float array (any array-like).
     pub fn vector(&self, key: &str) -> PyResult<Vec<f64>> {
         let v = self.required(key)?;
-        let (data, shape) = flat_f64(&v, &format!("{}{key}", self.prefix))
-            .map_err(|e| value_error(e.to_string()))?;
+        let (data, shape) = flat_f64(&v, &format!("{}{key}", self.prefix))?;
         if shape.len() != 1 {
             return Err(invalid(
                 &self.prefix,
@@ -129,8 +186,7 @@ impl<'py> Spec<'py> {
     /// A 2-D float array (any array-like), as a matrix.
     pub fn matrix(&self, key: &str) -> PyResult<DMatrix<f64>> {
         let v = self.required(key)?;
-        let (data, shape) = flat_f64(&v, &format!("{}{key}", self.prefix))
-            .map_err(|e| value_error(e.to_string()))?;
+        let (data, shape) = flat_f64(&v, &format!("{}{key}", self.prefix))?;
         if shape.len() != 2 {
             return Err(invalid(
                 &self.prefix,
@@ -323,19 +379,17 @@ fn param_error(e: ParamError) -> PyErr {
     value_error(e.to_string())
 }
 
-/// A parameter dict as `Params` (types converted as the schema says; bounds, defaults and
-/// unknown names are left to [`Schema::resolve`]). `None` values count as not given.
+/// A parameter dict as `Params` (types converted as the schema says; bounds and defaults are
+/// left to [`Schema::resolve`]). `None` counts as not given for a parameter whose default is
+/// optional or derived.
 pub fn params_from_dict(obj: &Bound<'_, PyAny>, schema: &Schema, prefix: &str) -> PyResult<Params> {
     let name = prefix.trim_end_matches('.');
     let dict = obj.cast::<PyDict>().map_err(|_| {
-        value_error(format!(
-            "{} must be a dict of parameters, got {}",
+        wrong_type(
             if name.is_empty() { "params" } else { name },
-            obj.get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default()
-        ))
+            "a dict of parameters",
+            obj,
+        )
     })?;
     let mut out = Params::new();
     for (key, value) in dict.iter() {
@@ -344,57 +398,79 @@ pub fn params_from_dict(obj: &Bound<'_, PyAny>, schema: &Schema, prefix: &str) -
                 "{name}: parameter names must be strings, got {key}"
             ))
         })?;
-        if value.is_none() {
-            continue;
-        }
         let Some(p) = schema.param(&k) else {
             return Err(param_error(schema.unknown(prefix, &k, repr(&value))));
         };
         let field = format!("{prefix}{k}");
+        if value.is_none() {
+            // `None` leaves an optional or derived parameter to its rule; a parameter with a
+            // plain default would silently take it, so `None` there is a wrong type.
+            if matches!(p.default, DefaultRule::Value(_)) {
+                return Err(wrong_type(&field, &p.ty.expected(), &value));
+            }
+            continue;
+        }
         out.set(&k, value_from_py(&value, p.ty, &field)?);
     }
     Ok(out)
 }
 
+/// `v` as the schema type `ty` of `field`: a value of the wrong Python type is a `TypeError`
+/// naming the field, the type expected and the type given; a container of the wrong size (a
+/// 3-vector for a 2-vector, a 2-D array for one number per mode) a `ValueError`. Ranges are
+/// [`Schema::resolve`]'s.
 fn value_from_py(v: &Bound<'_, PyAny>, ty: Type, field: &str) -> PyResult<Value> {
-    let wrong = || param_error(ParamError::new(field, repr(v), ty.expected()));
+    let expected = ty.expected();
+    let wrong_size = || param_error(ParamError::new(field, repr(v), &expected));
     let is_bool = v.is_instance_of::<PyBool>();
     Ok(match ty {
-        Type::Real => {
-            if is_bool {
-                return Err(wrong());
-            }
-            Value::Real(v.extract::<f64>().map_err(|_| wrong())?)
-        }
+        Type::Real => Value::Real(real(v, field, &expected)?),
         Type::Integer => {
-            if is_bool {
-                return Err(wrong());
+            if is_bool || !v.hasattr("__index__")? {
+                return Err(wrong_type(field, &expected, v));
             }
-            Value::Integer(v.extract::<i64>().map_err(|_| wrong())?)
+            // An integer beyond i64 is of the right type and out of range.
+            Value::Integer(v.extract::<i64>().map_err(|_| wrong_size())?)
         }
-        Type::Bool => Value::Bool(v.extract::<bool>().map_err(|_| wrong())?),
-        Type::Choice(_) => Value::Choice(v.extract::<String>().map_err(|_| wrong())?),
-        Type::Vector2 => Value::Vector2(v.extract::<[f64; 2]>().map_err(|_| wrong())?),
-        Type::BoolList => Value::Bools(v.extract::<Vec<bool>>().map_err(|_| wrong())?),
+        Type::Bool => Value::Bool(
+            v.extract::<bool>()
+                .map_err(|_| wrong_type(field, &expected, v))?,
+        ),
+        Type::Choice(_) => Value::Choice(
+            v.extract::<String>()
+                .map_err(|_| wrong_type(field, &expected, v))?,
+        ),
+        Type::Vector2 => {
+            let xs = reals(v, field, &expected)?;
+            Value::Vector2(xs.try_into().map_err(|_| wrong_size())?)
+        }
+        Type::BoolList => {
+            let flags = items(v, field, &expected)?
+                .iter()
+                .enumerate()
+                .map(|(i, item)| {
+                    item.extract::<bool>()
+                        .map_err(|_| wrong_type(&format!("{field}[{i}]"), "a bool", item))
+                })
+                .collect::<PyResult<_>>()?;
+            Value::Bools(flags)
+        }
         Type::RealOrList => {
             if !is_bool && v.extract::<f64>().is_ok() && v.len().is_err() {
                 Value::Real(v.extract::<f64>()?)
             } else {
-                let (data, shape) = flat_f64(v, field).map_err(|_| wrong())?;
-                if shape.len() != 1 {
-                    return Err(wrong());
+                let given = items(v, field, &expected)?;
+                // A 2-D array (rows that are sequences themselves) is the wrong size, not type.
+                if given.iter().any(|item| {
+                    item.len().is_ok() && !item.is_instance_of::<pyo3::types::PyString>()
+                }) {
+                    return Err(wrong_size());
                 }
-                Value::Reals(data)
+                Value::Reals(reals(v, field, &expected)?)
             }
         }
         Type::Tables(sub) => {
-            if v.cast::<PyDict>().is_ok() || v.extract::<String>().is_ok() {
-                return Err(wrong());
-            }
-            let items: Vec<Bound<'_, PyAny>> = v
-                .try_iter()
-                .map_err(|_| wrong())?
-                .collect::<PyResult<_>>()?;
+            let items = items(v, field, &expected)?;
             Value::Tables(
                 items
                     .iter()
@@ -405,7 +481,7 @@ fn value_from_py(v: &Bound<'_, PyAny>, ty: Type, field: &str) -> PyResult<Value>
         }
         Type::Modal => {
             if v.cast::<PyDict>().is_err() {
-                return Err(wrong());
+                return Err(wrong_type(field, &expected, v));
             }
             let prefix = match field.strip_suffix("modal") {
                 // The single link's arrays are its own fields; a chain link's are under `modal.`.

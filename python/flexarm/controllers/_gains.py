@@ -4,13 +4,14 @@ joint inertia they are scaled by, selecting a reference's entries for the driven
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 import numpy as np
 
-from .._validation import as_float_array, require_finite
+from .._validation import broadcast_bounds
 from ..models import Model
-from ..references import Reference, as_reference
+from ..references import as_reference
 from ._base import NativeController
 
 
@@ -47,26 +48,20 @@ def pd_gains(
     return (j * w**2).tolist(), (2.0 * damping_ratio * w * j).tolist()
 
 
-def gain(value: Any, name: str, n: int) -> np.ndarray:
-    """A gain as given (scalar -> diagonal `(n,)`, `(n,)` diagonal, `(n, n)` matrix), flat."""
-    arr = as_float_array(value, name)
-    if np.ndim(value) == 0:
-        arr = np.full(n, float(arr[0]))
-    if arr.shape not in ((n,), (n, n)):
-        raise ValueError(f"{name} must be a number, shape ({n},) or ({n}, {n}), got {arr.shape}")
-    require_finite(arr, name)
-    return np.ascontiguousarray(arr.reshape(-1))
+def broadcast(value: Any, n: int) -> Any:
+    """A number as `(n,)` (one entry per loop); anything else as given: Rust checks the type,
+    shape (`(n,)`, or `(n, n)` for a gain matrix) and values, naming the parameter."""
+    if isinstance(value, numbers.Real) or (isinstance(value, np.ndarray) and value.ndim == 0):
+        return np.full(n, float(value))
+    return value
 
 
-def per_input(value: Any, name: str, n: int) -> np.ndarray:
-    """A per-input gain: scalar (broadcast) or `(n,)`."""
-    arr = as_float_array(value, name)
-    if np.ndim(value) == 0:
-        arr = np.full(n, float(arr[0]))
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must be a number or have shape ({n},), got {arr.shape}")
-    require_finite(arr, name)
-    return arr
+def input_limits(u_max: Any, u_min: Any, nu: int) -> tuple[list[float], list[float]]:
+    """`(u_min, u_max)` (N m), `nu` floats each, from a number or `(nu,)` each: `u_max`
+    defaults to no limit and `u_min` to `-u_max`."""
+    hi = broadcast_bounds(u_max, "u_max", nu, np.inf)
+    lo = [-v for v in hi] if u_min is None else broadcast_bounds(u_min, "u_min", nu, -np.inf)
+    return lo, hi
 
 
 def real(value: Any, name: str) -> float:
@@ -74,11 +69,6 @@ def real(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise TypeError(f"{name} must be a number, got {type(value).__name__}")
     return float(value)
-
-
-def check_reference(reference: Reference, n: int, what: str) -> None:
-    if reference.n != n:
-        raise ValueError(f"reference has {reference.n} joints; the model needs {n} ({what})")
 
 
 class Tracking(NativeController):
@@ -93,11 +83,10 @@ class Tracking(NativeController):
 __all__ = [
     "Tracking",
     "actuated_joints",
-    "check_reference",
-    "gain",
+    "broadcast",
+    "input_limits",
     "joint_inertia",
     "pd_gains",
-    "per_input",
     "real",
     "select_joints",
 ]

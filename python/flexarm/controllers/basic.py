@@ -14,9 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_float_array, broadcast_bounds, require_finite
+from .._validation import as_float_array, require_finite
 from ..models import Model
 from ._base import Controller, NativeController
+from ._gains import input_limits
 
 
 def wrap_flags(model: Model, wrap_angles: bool) -> list[bool]:
@@ -122,11 +123,7 @@ class StateFeedback(NativeController):
         if u_ff.shape != (nu,):
             raise ValueError(f"u_ff must have shape ({nu},), got {u_ff.shape}")
         require_finite(u_ff, "u_ff")
-        u_max = broadcast_bounds(self.u_max, "u_max", nu, np.inf)
-        if self.u_min is None:
-            u_min = [-v for v in u_max]
-        else:
-            u_min = broadcast_bounds(self.u_min, "u_min", nu, -np.inf)
+        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         for i, (lo, hi) in enumerate(zip(u_min, u_max, strict=True)):
             if lo > hi:
                 raise ValueError(f"u_min[{i}] = {lo} > u_max[{i}] = {hi}")

@@ -8,10 +8,10 @@ from typing import Any
 import numpy as np
 
 from .. import _flexpy
-from .._validation import as_float_array, broadcast_bounds
+from .._validation import as_float_array
 from ..models import Model
 from ._base import Controller, NativeController, native_inner
-from ._gains import real
+from ._gains import input_limits, real
 from .basic import wrap_flags
 
 
@@ -40,12 +40,7 @@ class Saturated(NativeController):
 
     def native_params(self, model: Model) -> dict[str, Any]:
         nu = model.nu
-        u_max = broadcast_bounds(self.u_max, "u_max", nu, np.inf)
-        u_min = (
-            [-v for v in u_max]
-            if self.u_min is None
-            else broadcast_bounds(self.u_min, "u_min", nu, -np.inf)
-        )
+        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         msg = "Saturated needs a native inner controller (not a Callback)"
         return {"inner": native_inner(self.inner, model, msg), "u_min": u_min, "u_max": u_max}
 

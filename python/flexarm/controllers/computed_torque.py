@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..models import Model
-from ._gains import Tracking, check_reference, gain, pd_gains
+from ._gains import Tracking, broadcast, pd_gains
 
 
 class ComputedTorque(Tracking):
@@ -33,17 +33,13 @@ class ComputedTorque(Tracking):
         return cls(reference, kp, kd)
 
     def native_params(self, model: Model) -> dict[str, Any]:
+        # Rust refuses an underactuated model (`model = 1 of 2 joints actuated is invalid:
+        # expected every joint actuated`) and a reference of the wrong size.
         n = model.n_joints
-        if model.nu != n:
-            raise ValueError(
-                f"ComputedTorque needs every joint actuated: the model has nu = {model.nu} "
-                f"inputs for {n} joints (use CollocatedPFL for an underactuated arm)"
-            )
-        check_reference(self.reference, n, "one per joint")
         return {
             "reference": self.reference.native,
-            "kp": gain(self.kp, "kp", n),
-            "kd": gain(self.kd, "kd", n),
+            "kp": broadcast(self.kp, n),
+            "kd": broadcast(self.kd, n),
         }
 
 

@@ -7,9 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_float_array, broadcast_bounds, require_finite
+from .._validation import as_float_array, require_finite
 from ..models import Model
 from ._base import NativeController
+from ._gains import input_limits
 
 
 class LQI(NativeController):
@@ -90,12 +91,7 @@ class LQI(NativeController):
         nu, nx = model.nu, model.nx
         if self.K.shape != (nu, nx):
             raise ValueError(f"K has shape {self.K.shape}; the model needs ({nu}, {nx})")
-        u_max = broadcast_bounds(self.u_max, "u_max", nu, np.inf)
-        u_min = (
-            [-v for v in u_max]
-            if self.u_min is None
-            else broadcast_bounds(self.u_min, "u_min", nu, -np.inf)
-        )
+        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         return {
             "K": self.K, "Ki": self.Ki, "C": self.C, "reference": self.reference,
             "x_ref": self.x_ref, "u_ff": self.u_ff, "u_max": u_max, "u_min": u_min,

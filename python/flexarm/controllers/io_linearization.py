@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..models import Model
-from ._gains import Tracking, check_reference, gain, pd_gains
+from ._gains import Tracking, broadcast, pd_gains
 
 
 def output_map(model: Model, output: Any, *, seed: int = 0) -> np.ndarray:
@@ -67,12 +67,11 @@ class OutputLinearization(Tracking):
     def native_params(self, model: Model) -> dict[str, Any]:
         C = output_map(model, self.output)
         n = model.nu
-        check_reference(self.reference, n, "one per output")
         return {
             "C": C,
             "reference": self.reference.native,
-            "kp": gain(self.kp, "kp", n),
-            "kd": gain(self.kd, "kd", n),
+            "kp": broadcast(self.kp, n),
+            "kd": broadcast(self.kd, n),
         }
 
 

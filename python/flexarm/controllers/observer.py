@@ -7,9 +7,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._validation import as_float_array, broadcast_bounds, positive_float, require_finite
+from .._validation import as_float_array, positive_float, require_finite
 from ..models import Model
 from ._base import NativeController
+from ._gains import input_limits
 from .basic import wrap_flags
 
 if TYPE_CHECKING:
@@ -189,12 +190,7 @@ class LuenbergerObserver(NativeController):
         x_op = np.zeros(nx) if self.x_op is None else self.x_op
         if x_op.shape != (nx,):
             raise ValueError(f"x_op must have shape ({nx},), got {x_op.shape}")
-        u_max = broadcast_bounds(self.u_max, "u_max", nu, np.inf)
-        u_min = (
-            [-v for v in u_max]
-            if self.u_min is None
-            else broadcast_bounds(self.u_min, "u_min", nu, -np.inf)
-        )
+        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         return {
             "nx": nx,
             "nu": nu,

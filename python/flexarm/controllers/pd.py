@@ -12,15 +12,7 @@ import numpy as np
 from .. import _flexpy
 from ..models import Model
 from ._base import Controller
-from ._gains import (
-    Tracking,
-    actuated_joints,
-    check_reference,
-    joint_inertia,
-    pd_gains,
-    per_input,
-    real,
-)
+from ._gains import Tracking, actuated_joints, broadcast, joint_inertia, pd_gains, real
 from .basic import StateFeedback
 
 
@@ -64,11 +56,10 @@ class JointPD(Tracking):
         return cls(reference, kp, kd, gravity_compensation=gravity_compensation)
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        check_reference(self.reference, model.nu, "one per input")
         return {
             "reference": self.reference.native,
-            "kp": per_input(self.kp, "kp", model.nu),
-            "kd": per_input(self.kd, "kd", model.nu),
+            "kp": broadcast(self.kp, model.nu),
+            "kd": broadcast(self.kd, model.nu),
             "gravity_compensation": self.gravity_compensation,
         }
 

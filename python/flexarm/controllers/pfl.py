@@ -6,7 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..models import Model
-from ._gains import Tracking, check_reference, gain, pd_gains
+from ._gains import Tracking, broadcast, pd_gains
 
 
 class CollocatedPFL(Tracking):
@@ -33,11 +33,10 @@ class CollocatedPFL(Tracking):
 
     def native_params(self, model: Model) -> dict[str, Any]:
         n = model.nu
-        check_reference(self.reference, n, "one per actuated joint")
         return {
             "reference": self.reference.native,
-            "kp": gain(self.kp, "kp", n),
-            "kd": gain(self.kd, "kd", n),
+            "kp": broadcast(self.kp, n),
+            "kd": broadcast(self.kd, n),
         }
 
 
@@ -69,11 +68,10 @@ class NonCollocatedPFL(Tracking):
 
     def native_params(self, model: Model) -> dict[str, Any]:
         n = model.nu
-        check_reference(self.reference, model.nq - n, "one per passive coordinate")
         return {
             "reference": self.reference.native,
-            "kp": gain(self.kp, "kp", n),
-            "kd": gain(self.kd, "kd", n),
+            "kp": broadcast(self.kp, n),
+            "kd": broadcast(self.kd, n),
             "det_min": self.det_min,
             "singular": self.singular,
         }

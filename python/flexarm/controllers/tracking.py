@@ -7,9 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_float_array, broadcast_bounds, require_finite
+from .._validation import as_float_array, require_finite
 from ..models import Model
 from ._base import NativeController
+from ._gains import input_limits
 
 
 class TrajectoryTracking(NativeController):
@@ -78,12 +79,7 @@ class TrajectoryTracking(NativeController):
             raise ValueError(
                 f"u_ff has shape {self.u_ff.shape}; expected ({self.x_d.shape[0]}, {nu})"
             )
-        u_max = broadcast_bounds(self.u_max, "u_max", nu, np.inf)
-        u_min = (
-            [-v for v in u_max]
-            if self.u_min is None
-            else broadcast_bounds(self.u_min, "u_min", nu, -np.inf)
-        )
+        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         return {
             "t_start": self.t_start, "dt": self.dt, "x_d": self.x_d, "u_ff": self.u_ff,
             "K": self.K, "u_max": u_max, "u_min": u_min,
