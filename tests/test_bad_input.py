@@ -88,7 +88,9 @@ def test_controller_and_model_sizes_must_match(setup) -> None:
         )
     with pytest.raises(ValueError, match=r"K\[0, 1\] = nan is not finite"):
         fa.controllers.StateFeedback(np.array([[1.0, np.nan, 0, 0]]))
-    with pytest.raises(ValueError, match=r"u_min\[0\] = 3.0 > u_max\[0\] = 1.0"):
+    with pytest.raises(
+        ValueError, match=r"u_min\[0\], u_max\[0\] = 3, 1 is invalid: expected u_min <= u_max"
+    ):
         fa.rollout(
             model,
             fa.controllers.StateFeedback(np.ones((1, 4)), u_min=3.0, u_max=1.0),

@@ -57,7 +57,7 @@ MISMATCHES = [
     ("StateFeedback", LINK, lambda: C.StateFeedback(np.ones((1, 4))),
      r"K has shape \(1, 4\); the model needs \(1, 8\)"),
     ("StateFeedback.x_ref", LINK, lambda: C.StateFeedback(np.ones((1, 8)), x_ref=np.zeros(4)),
-     r"x_ref must have shape \(8,\), got \(4,\)"),
+     r"x_ref = length 4 is invalid: expected shape \(nx,\) \(8 values\)"),
     ("Callback", LINK, lambda: C.Callback(lambda t, x: np.zeros((1, 2))),
      r"returned shape \[1, 2\]; expected \(1, 1\)"),
     ("JointPD", LINK, lambda: C.JointPD([0.0, 0.0], 1.0, 1.0),

@@ -115,22 +115,15 @@ class StateFeedback(NativeController):
             raise ValueError(
                 f"K has shape {self.K.shape}; the model needs ({model.nu}, {model.nx})"
             )
-        x_ref = np.zeros(nx) if self.x_ref is None else self.x_ref
-        if x_ref.shape != (nx,):
-            raise ValueError(f"x_ref must have shape ({nx},), got {x_ref.shape}")
-        require_finite(x_ref, "x_ref")
-        u_ff = np.zeros(nu) if self.u_ff is None else self.u_ff
-        if u_ff.shape != (nu,):
-            raise ValueError(f"u_ff must have shape ({nu},), got {u_ff.shape}")
-        require_finite(u_ff, "u_ff")
+        # Rust checks the sizes and values of x_ref, u_ff and the limits (`x_ref = length 4
+        # is invalid: expected shape (nx,) (8 values)`, `u_min[0], u_max[0] = 3, 1 is
+        # invalid: expected u_min <= u_max`); the size of K against the model is checked here
+        # because the law is built without the model.
         u_min, u_max = input_limits(self.u_max, self.u_min, nu)
-        for i, (lo, hi) in enumerate(zip(u_min, u_max, strict=True)):
-            if lo > hi:
-                raise ValueError(f"u_min[{i}] = {lo} > u_max[{i}] = {hi}")
         return {
             "K": self.K,
-            "x_ref": x_ref,
-            "u_ff": u_ff,
+            "x_ref": np.zeros(nx) if self.x_ref is None else self.x_ref,
+            "u_ff": np.zeros(nu) if self.u_ff is None else self.u_ff,
             "u_min": u_min,
             "u_max": u_max,
             "wrap": wrap_flags(model, self.wrap_angles),
