@@ -64,7 +64,8 @@ ARGUMENTS = [
         "TypeError",
         ("x0",),
     ),
-    Case("gravity 5.0", "fa.TwoLinkArm(gravity=5.0)", "ValueError", ("gravity", "5.0")),
+    # A number where the 2-vector goes is a wrong type (issue 11: Rust's builder says so).
+    Case("gravity 5.0", "fa.TwoLinkArm(gravity=5.0)", "TypeError", ("gravity", "5.0")),
     Case("gravity 3-vector", "fa.TwoLinkArm(gravity=(0, 1, 2))", "ValueError", ("gravity",)),
     Case("preset actuated", "fa.Acrobot.seed(actuated=(True, True))", "ValueError", ("actuated",)),
     Case(
