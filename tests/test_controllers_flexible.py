@@ -69,6 +69,25 @@ def _ct_nominal_mode(link) -> tuple[float, float]:
     return float(abs(first)), float(-first.real / abs(first))
 
 
+def _ct_nominal_mode_fd(link, h: float = 1e-6) -> tuple[float, float]:
+    """`_ct_nominal_mode` with `A`, `B` by central differences of `forward_dynamics` (a
+    second route to the linearization)."""
+    nx = link.nx
+    z, u0 = np.zeros(nx), np.zeros(1)
+    a = np.column_stack(
+        [(link.forward_dynamics(z + h * e, u0) - link.forward_dynamics(z - h * e, u0)) / (2 * h)
+         for e in np.eye(nx)]
+    )  # fmt: skip
+    b = (link.forward_dynamics(z, u0 + h) - link.forward_dynamics(z, u0 - h))[:, None] / (2 * h)
+    k = np.zeros((1, nx))
+    m11 = link.mass_matrix(np.zeros(link.nq))[0, 0]
+    k[0, 0], k[0, link.nq] = m11 * KP, m11 * KD
+    ev = np.linalg.eigvals(a - b @ k)
+    osc = ev[ev.imag > 1e-6]
+    first = osc[np.argmin(np.abs(osc))]
+    return float(abs(first)), float(-first.real / abs(first))
+
+
 def test_rigid_computed_torque_leaves_tip_vibration_and_strain_feedback_damps_it(link):
     """Computed torque designed on the rigid model (modal coordinates set to zero) tracks a
     1 rad quintic move in 1 s at the joint (error < 0.02 rad after it) but leaves the tip
@@ -104,6 +123,14 @@ def test_zv_shaped_reference_cuts_tip_vibration_at_the_nominal_frequency(link):
     tip vibration cut >= 10x (measured 61x; not more because the arm's motion shifts the mode
     and the second mode is left unshaped). ZVD cuts more (measured 146x)."""
     wn, zeta = _ct_nominal_mode(link)
+    # 8.94 rad/s and 0.047 are a regression pin (this function's output when the test was
+    # written, 2 and 2 significant digits, tolerance one unit of the last digit). The
+    # quantity itself is checked independently here: the same closed loop from a
+    # central-difference linearization of `forward_dynamics` (step 1e-6: truncation ~1e-12,
+    # rounding ~1e-10 relative on the entries) gives the same mode to 1e-6, so the pin guards
+    # the engine's exact (dual-number) linearization, not just itself.
+    fd_wn, fd_zeta = _ct_nominal_mode_fd(link)
+    assert wn == pytest.approx(fd_wn, rel=1e-6) and zeta == pytest.approx(fd_zeta, rel=1e-6)
     assert wn == pytest.approx(8.94, abs=0.01) and zeta == pytest.approx(0.047, abs=1e-3)
     base = R.quintic([0.0], [1.0], duration=1.0)
     raw = _residual(link, _run(link, C.ComputedTorque(base, KP, KD)))
@@ -146,6 +173,15 @@ def _closed_loop(link, obs, c_meas):
     return np.linalg.eigvals(np.vstack([top, bot]))
 
 
+def _closed_loop_by_control(link, obs):
+    """Closed-loop poles of the plant and `u = -K xhat`, `xhat' = (A - B K - L C) xhat + L y`
+    (the observer's own matrices) by `control.feedback` (positive feedback of `y -> u`)."""
+    plant = fa.linearize(link, np.zeros(link.nx), outputs=["tip_angle"])
+    plant = control.ss(plant.A, plant.B, plant.C, plant.D)
+    ctrl = control.ss(obs.A - obs.B @ obs.K - obs.L @ obs.C, obs.L, -obs.K, 0.0)
+    return control.poles(control.feedback(plant, ctrl, sign=1))
+
+
 def test_rigid_observer_shows_observation_spillover_three_mode_observer_does_not(link):
     """The tip angle is `theta + d`: the rigid-model observer reads the modal deflection `d` as
     rigid motion (observation spillover, `C_e x_e` in Balas's terms) and feeds it back through
@@ -161,6 +197,15 @@ def test_rigid_observer_shows_observation_spillover_three_mode_observer_does_not
     for poles in ((-10.0, -12.0), (-20.0, -22.0), (-40.0, -44.0)):
         obs_rigid, obs_full, c_tip = _observers(link, poles)
         re_max.append(_closed_loop(link, obs_rigid, c_tip).real.max())
+        # Second route to the same loop: python-control's interconnection of the plant
+        # (linearized, tip-angle output) and the observer-based controller y -> u.
+        assert _closed_loop_by_control(link, obs_rigid).real.max() == pytest.approx(
+            re_max[-1], abs=1e-8
+        )
+    # [-0.25, 1.70, 3.56] is a regression pin (these eigenvalues when the test was written,
+    # to 0.01 /s). What the test argues, stable for the slow observer and unstable for the
+    # faster ones, is checked independently by the interconnection above and, in the
+    # nonlinear system, by the rollouts below.
     np.testing.assert_allclose(re_max, [-0.25, 1.70, 3.56], atol=0.01)
     obs_rigid, obs_full, c_tip = _observers(link)
     assert _closed_loop(link, obs_full, c_tip).real.max() < -0.5

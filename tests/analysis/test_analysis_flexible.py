@@ -12,6 +12,7 @@ from __future__ import annotations
 import control
 import numpy as np
 import pytest
+import scipy.linalg
 from beam_exact import (
     clamped_mass_roots,
     critical_alpha_exact,
@@ -103,6 +104,23 @@ def test_tip_angle_zeros_are_real_pairs_non_minimum_phase() -> None:
     # (measured), still one zero in the right half plane.
     damped = zeros_of(link(3, ZETA), "tip_angle")
     real_d = np.sort(damped[np.abs(damped.imag) < 1e-9 * np.abs(damped).max()].real)
+    # [-33.522, 37.347] is a regression pin (measured when the test was written, to 1e-3).
+    # Independent of the transmission-zero code (a staircase reduction): the QZ eigenvalues of
+    # the whole Rosenbrock pencil [[A, B], [C, 0]] - s [[I, 0], [0, 0]], the infinite ones
+    # (|beta| ~ 0) dropped; the real ones agree to 1e-8 relative (QZ backward error on an
+    # 9x9 pencil scaled ~1e4).
+    damped_model = link(3, ZETA)
+    sys = analysis.linearize(damped_model, rest(damped_model), outputs=["tip_angle"])
+    a, b, c = np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C)
+    n = a.shape[0]
+    pencil = np.block([[a, b], [c, np.zeros((1, 1))]])
+    e = np.zeros((n + 1, n + 1))
+    e[:n, :n] = np.eye(n)
+    alpha, beta = scipy.linalg.eigvals(pencil, e, homogeneous_eigvals=True)
+    finite = np.abs(beta) > 1e-9 * np.abs(alpha).max()
+    qz = alpha[finite] / beta[finite]
+    real_qz = np.sort(qz[np.abs(qz.imag) < 1e-9 * np.abs(qz).max()].real)
+    np.testing.assert_allclose(real_qz, real_d, rtol=1e-8)
     np.testing.assert_allclose(real_d, [-33.522, 37.347], atol=1e-3)
     # The exact tip problem has no zero on the imaginary axis below 1000 rad/s (b < 10).
     assert omega(point_zero_roots(1, 1.0, MU, "imag"), L, RHO, EI).min(initial=np.inf) > 1000
@@ -334,6 +352,19 @@ def test_rigid_lqr_with_tip_measurement_is_destabilized_by_spillover() -> None:
         # b c = -2.869, +1.262, -0.372 (modes 1-3): modes 1 and 3.  The rigid mode has
         # b0 c0 = 1 / J > 0.
         bc = Bm[3::2, 0] * Cm[1, 3::2]
+        # Independent of `modal_analysis_at` / `modal_state_space`: mass-normalized modes of
+        # the model's own M and K = -M A_qq by a symmetric generalized eigensolver; b_k c_k is
+        # invariant under the modes' signs (1e-8: eigenvector rounding of a 4x4 problem).
+        plant = link(3, zeta)
+        nq = plant.nq
+        m_q = plant.mass_matrix(np.zeros(nq))
+        a_full, _ = plant.linearization(rest(plant), [0.0])
+        _, phi = scipy.linalg.eigh(-m_q @ a_full[nq:, :nq], m_q)
+        c_tip = plant.output_jacobian(rest(plant), "tip_angle")[0, :nq]
+        b_q = plant.input_matrix(np.zeros(nq))[:, 0]
+        np.testing.assert_allclose(bc, (phi.T @ b_q * (c_tip @ phi))[1:], rtol=1e-8)
+        # [-2.8686, 1.2624, -0.37177] is a regression pin of these products (measured when
+        # the test was written, 5 significant digits, 1e-4).
         np.testing.assert_allclose(bc, [-2.8686, 1.2624, -0.37177], rtol=1e-4)
         assert abs(Bm[1, 0] * Cm[1, 1] - 1 / J_RIGID) < 1e-12
         if zeta == 0.0:  # predicted +4.90 1/s for mode 1, measured 4.82: within 5 %

@@ -63,7 +63,25 @@ def test_optimum_keeps_inertia_and_beats_uniform(design, opt_hub):
     assert abs(r.optimum.total_inertia / r.target_inertia - 1) < 1e-12
     assert r.uniform.total_inertia == pytest.approx(r.target_inertia, rel=1e-13)
     # Beats the uniform link of equal inertia: 51.228 -> 124.811 rad/s (+143.6 %), the numbers
-    # reported in the flexarm.design docstring (1e-3 absolute on the gain).
+    # reported in the flexarm.design docstring (1e-3 absolute on the gain). 51.2276 is exact
+    # theory, not only a pin: the uniform link is one segment for the transfer-matrix solution
+    # (design_reference, exact for piecewise-uniform beams), which the 120-element mesh
+    # matches to its h^4 error (measured ~1e-9; 1e-7 asserted, as in the stepped test).
+    # 124.811 and 1.4364 are regression pins of SLSQP's optimum (measured when the test was
+    # written, 6 and 5 digits): the optimum is checked independently by a second algorithm
+    # (test_trust_constr_agrees), by optimality under feasible perturbations
+    # (test_optimum_is_a_constrained_local_maximum), by a 400-element mesh and a
+    # finite-difference solver (test_optimum_frequency_confirmed_independently) and, for the
+    # exactly solvable stepped profile, by transfer matrices (slow test below).
+    t_u = r.uniform_thickness
+    dens, e, width = design.material.density, design.material.youngs_modulus, design.width
+    exact_uniform = transfer_frequencies(
+        [(design.length, dens * width * t_u, e * width * t_u**3 / 12)],
+        1,
+        hub_inertia=design.hub_inertia,
+        tip_mass=design.payload_mass,
+    )[0]
+    assert r.uniform_first_frequency == pytest.approx(exact_uniform, rel=1e-7)
     assert r.uniform_first_frequency == pytest.approx(51.2276, rel=1e-5)
     assert r.first_frequency == pytest.approx(124.811, rel=1e-4)
     assert r.gain == pytest.approx(1.4364, abs=1e-3)
@@ -100,11 +118,22 @@ def test_mass_cap_and_clamped_objective(design):
     capped = optimize_shape(design, "hub_pinned", max_mass=0.675)
     assert capped.optimum.mass <= 0.675 * (1 + 1e-9)
     assert capped.inertia_error < 1e-6
-    # Fixed inertia AND fixed mass leave little freedom: +2.0 % (measured 0.0204).
+    # Fixed inertia AND fixed mass leave little freedom: +2.0 % (measured 0.0204; a
+    # regression pin of SLSQP's optimum, 1e-3 absolute on the gain).
     assert capped.gain == pytest.approx(0.0204, abs=1e-3)
     clamped = optimize_shape(design, "clamped")
     assert clamped.inertia_error < 1e-6
-    # Clamped-with-payload objective: 20.432 -> 76.300 rad/s (+273.4 %).
+    # Clamped-with-payload objective: 20.432 -> 76.300 rad/s (+273.4 %; regression pin of
+    # the optimum, 2e-3 on the gain). The uniform end is exact theory: one segment for the
+    # transfer-matrix solution, clamped with the payload (1e-7, the mesh's h^4 error).
+    t_u = clamped.uniform_thickness
+    dens, e, width = design.material.density, design.material.youngs_modulus, design.width
+    exact = transfer_frequencies(
+        [(design.length, dens * width * t_u, e * width * t_u**3 / 12)],
+        1,
+        tip_mass=design.payload_mass,
+    )[0]
+    assert clamped.uniform_first_frequency == pytest.approx(exact, rel=1e-7)
     assert clamped.gain == pytest.approx(2.7343, abs=2e-3)
 
 
@@ -160,7 +189,8 @@ def test_bernstein_profile():
     assert np.all(b >= 0)
     np.testing.assert_allclose(b.sum(axis=0), 1.0, rtol=1e-14)
     # A quadratic (3 parameters) already gives almost the 5-point piecewise-linear gain:
-    # measured +143.05 % vs +143.64 %.
+    # measured +143.05 % vs +143.64 % (a regression pin of SLSQP's optimum, 1e-3 on the gain;
+    # the optimizer and the mesh are checked independently by the tests above).
     d3 = LinkDesign(profile="bernstein", n_control=3)
     r = optimize_shape(d3)
     assert r.inertia_error < 1e-6
