@@ -8,6 +8,8 @@ import matplotlib.image
 import numpy as np
 import pytest
 
+import flexarm as fa
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
@@ -56,27 +58,75 @@ def test_equal_inertia_same_controller(example):
     assert np.median(p) == pytest.approx(0.1, rel=0.15)
 
 
-def test_tip_angle_map_matches_the_model_output(example):
-    # The example gets the tip angle from the exact Jacobian of the (linear) output
-    # theta + w(L)/L; check it against model.output on some states of the recorded runs.
+def rerun(mod, study, name, rows):
+    """Rollouts `rows` of candidate `name` run again, alone, with the engine recording the
+    tip angle and the hub angle (`outputs`, evaluated in Rust from each recorded state): an
+    independent source for what the example derives from its states."""
+    c = next(c for c in study["candidates"] if c.name == name)
+    models = [c.model.replace(tip_mass=float(m)) for m in study["payloads"][rows]]
+    ctrl, _, _ = mod.hub_pd(study["optimum"].target_inertia, c.model.nq)
+    return c, fa.rollout(
+        models,
+        ctrl,
+        np.zeros((len(rows), c.model.nx)),
+        dt=mod.DT,
+        steps=int(round(mod.DURATION / mod.DT)),
+        control_every=mod.CONTROL_EVERY,
+        record_every=mod.CONTROL_EVERY,
+        outputs=["tip_angle", "joint"],
+    )
+
+
+def median_rows(values):
+    """The two rollouts whose mean is the median of 64 values."""
+    return np.argsort(values, kind="stable")[31:33]
+
+
+@pytest.fixture(scope="module")
+def reruns(example):
     mod, _, study = example
-    for c in study["candidates"]:
-        r = study["runs"][c.name]
-        c_tip = c.model.output_jacobian(np.zeros(c.model.nx), "tip_angle")[0]
-        for k in (100, 400, 1500):
-            x = c.model.check_state(study_state(r, k, c.model))
-            assert x @ c_tip == pytest.approx(c.model.output(x, "tip_angle")[0], rel=1e-12)
+    out = {}
+    for name in ("uniform", "optimized"):
+        rows = median_rows(study["runs"][name]["residual"])
+        out[name] = (rows, *rerun(mod, study, name, rows))
+    return out
+
+
+def test_tip_angle_map_matches_the_engine_output(example, reruns):
+    # The example gets the tip angle from the exact Jacobian of the (linear) output
+    # theta + w(L)/L applied to its recorded states, and the deflection as (tip angle -
+    # hub angle) L. The engine's own `tip_angle` and `joint` outputs of the same rollouts run
+    # again must agree: the rows of a batch are independent (same law, same RK4 steps), so
+    # to rounding (1e-12 rad; the angles are O(1) rad).
+    mod, _, study = example
+    for name, (rows, c, res) in reruns.items():
+        r = study["runs"][name]
+        assert res.ok.all()
+        tip, hub = res.output("tip_angle")[..., 0], res.output("joint")[..., 0]
+        np.testing.assert_allclose(r["tip_angle"][rows], tip, rtol=0, atol=1e-12)
+        deflection = (tip - hub) * c.modal.length
+        np.testing.assert_allclose(r["deflection"][rows], deflection, rtol=0, atol=1e-12)
         assert np.isfinite(r["tip_angle"]).all()
         assert r["tip_angle"][:, -1] == pytest.approx(mod.MOVE, abs=mod.BAND)
 
 
-def study_state(run, k, model):
-    """A state with the recorded hub angle and made-up modal coordinates (the example keeps
-    only outputs, not states)."""
-    x = np.zeros(model.nx)
-    x[0] = run["tip_angle"][0, k]
-    x[1 : model.nq] = np.linspace(-1e-3, 2e-3, model.nq - 1) * (1 + k / 1000)
-    return x
+def test_median_residual_ratio_from_the_engine_outputs(example, reruns):
+    # The reported ratio of median residual vibrations, recomputed from an independent
+    # source: the two median rollouts of each link run again with the deflection taken
+    # from the engine's outputs, the RMS over the residual window done here. Agreement to
+    # 1e-9 relative (rounding of the tip angle, 1e-12 rad, against a residual deflection of
+    # 1e-7 .. 1e-3 m times the 1 m link).
+    mod, _, study = example
+    medians = {}
+    for name, (rows, c, res) in reruns.items():
+        defl = (res.output("tip_angle")[..., 0] - res.output("joint")[..., 0]) * c.modal.length
+        window = res.t >= mod.RESIDUAL_FROM
+        rms = np.sqrt(np.mean(defl[:, window] ** 2, axis=1))
+        np.testing.assert_allclose(rms, study["runs"][name]["residual"][rows], rtol=1e-9)
+        medians[name] = rms.mean()
+    assert study["residual_ratio"] == pytest.approx(
+        medians["uniform"] / medians["optimized"], rel=1e-8
+    )
 
 
 def test_optimized_link_vibrates_less_and_settles_faster(example):
