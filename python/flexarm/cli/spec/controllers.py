@@ -134,6 +134,27 @@ def _as_square(value: Any, n: int, key: str) -> np.ndarray:
     return arr
 
 
+def _lqr_weights(
+    q_value: Any, r_value: Any, nx: int, nu: int, key: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """`(Q (nx, nx), R (nu, nu))` from a spec's weights (diagonals or full matrices), refused
+    here with the spec key (`<key>.Q` / `<key>.R`) unless `Q` is symmetric positive
+    semidefinite and `R` symmetric positive definite (`flexarm.linear.check_weights`, the
+    check `fa.lqr` makes; the fast path of `_lqr_gain` would otherwise solve the Riccati
+    equation for an indefinite `Q` and return a gain that minimises nothing)."""
+    from flexarm.linear import check_weights
+
+    q = _as_square(q_value, nx, join(key, "Q"))
+    r = _as_square(r_value, nu, join(key, "R"))
+    try:
+        check_weights(q, r)
+    except ValueError as exc:
+        message = str(exc)
+        name = "R" if message.startswith("R ") else "Q"
+        raise SpecError(join(key, name), message.split(" is invalid: ", 1)[-1]) from exc
+    return q, r
+
+
 def _bounds(value: Any, nu: int, key: str) -> Any:
     if isinstance(value, list) and len(value) != nu:
         raise SpecError(key, f"expected a number or a list of {nu} numbers, got {len(value)}")
@@ -168,8 +189,7 @@ def _build_state_feedback(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, 
                 eq_key,
                 f"the LQR point is not an equilibrium of the model (|xdot| = {residual:.3g})",
             )
-        q = _as_square(cfg["lqr"]["Q"], nx, join(ctx.key, "lqr.Q"))
-        r = _as_square(cfg["lqr"]["R"], nu, join(ctx.key, "lqr.R"))
+        q, r = _lqr_weights(cfg["lqr"]["Q"], cfg["lqr"]["R"], nx, nu, join(ctx.key, "lqr"))
         try:
             k = _lqr_gain(model, x_eq, q, r)
         except Exception as exc:  # python-control raises several kinds
@@ -350,8 +370,7 @@ def _build_swing_up(ctx: BuildContext, cfg: dict[str, Any]) -> tuple[Any, dict]:
     if residual > 1e-9:
         raise SpecError("reference.state", f"the balance point is not an equilibrium of the "
                         f"model (|xdot| = {residual:.3g})")  # fmt: skip
-    q = _as_square(cfg["Q"], model.nx, join(ctx.key, "Q"))
-    r = _as_square(cfg["R"], model.nu, join(ctx.key, "R"))
+    q, r = _lqr_weights(cfg["Q"], cfg["R"], model.nx, model.nu, ctx.key)
     gains = {k: cfg[k] for k in ("k1", "k2", "k3")}
     try:
         ctrl = fa.controllers.swing_up_and_balance(
