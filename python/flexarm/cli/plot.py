@@ -5,6 +5,7 @@ trajectories, and for batches metric histograms and a success map), from the fil
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from .errors import UsageError
@@ -16,7 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "metric histograms of RESULTS.npz, as a PNG.")  # fmt: skip
     p.add_argument("results", metavar="RESULTS.npz", help="written by `flexarm rollout`, "
                    "`flexarm demo` or `RolloutResult.save`")  # fmt: skip
-    p.add_argument("-o", "--out", metavar="PNG", help="figure (default: RESULTS.png)")
+    p.add_argument("-o", "--out", metavar="PNG", help="figure (default: RESULTS.png); in an "
+                   "existing folder (or a path ending in /): RESULTS.png there")  # fmt: skip
     p.add_argument("--shown", type=int, default=16, help="rollouts drawn in the line plots")
     p.set_defaults(run=run)
 
@@ -48,11 +50,25 @@ def check_out(path: Path, option: str, suffix: str) -> None:
         raise UsageError(f"{option}: output folder {str(folder)!r} does not exist")
 
 
+def figure_path(src: Path, out: str | None) -> Path:
+    """Where the figure of `src` goes: `out`, or `<out>/<src stem>.png` when `out` is an
+    existing folder or ends in a path separator (a folder that must exist), or
+    `<src>.png` beside the results file."""
+    if out is None:
+        return src.with_suffix(".png")
+    if out.endswith(("/", os.sep)) or Path(out).is_dir():
+        folder = Path(out)
+        if not folder.is_dir():
+            raise UsageError(f"-o: output folder {str(folder)!r} does not exist")
+        return folder / src.with_suffix(".png").name
+    return Path(out)
+
+
 def run(args: argparse.Namespace) -> int:
     from . import plots
 
     src = Path(args.results)
-    out = Path(args.out) if args.out else src.with_suffix(".png")
+    out = figure_path(src, args.out)
     check_out(out, "-o", ".png")
     if args.shown < 1:
         raise UsageError(f"--shown = {args.shown}: expected an integer >= 1")
