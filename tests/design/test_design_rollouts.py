@@ -102,7 +102,7 @@ def test_tip_angle_map_matches_the_engine_output(example, reruns):
     for name, (rows, c, res) in reruns.items():
         r = study["runs"][name]
         assert res.ok.all()
-        tip, hub = res.output("tip_angle")[..., 0], res.output("joint")[..., 0]
+        tip, hub = res.output("tip_angle:0"), res.output("joint:0")
         np.testing.assert_allclose(r["tip_angle"][rows], tip, rtol=0, atol=1e-12)
         deflection = (tip - hub) * c.modal.length
         np.testing.assert_allclose(r["deflection"][rows], deflection, rtol=0, atol=1e-12)
@@ -119,7 +119,7 @@ def test_median_residual_ratio_from_the_engine_outputs(example, reruns):
     mod, _, study = example
     medians = {}
     for name, (rows, c, res) in reruns.items():
-        defl = (res.output("tip_angle")[..., 0] - res.output("joint")[..., 0]) * c.modal.length
+        defl = (res.output("tip_angle:0") - res.output("joint:0")) * c.modal.length
         window = res.t >= mod.RESIDUAL_FROM
         rms = np.sqrt(np.mean(defl[:, window] ** 2, axis=1))
         np.testing.assert_allclose(rms, study["runs"][name]["residual"][rows], rtol=1e-9)
