@@ -279,11 +279,9 @@ def python_model(
     metadata: dict[str, Any], arrays: dict[str, np.ndarray] | None = None, i: int | None = None
 ):  # type: ignore[no-untyped-def]
     """The `flexarm` model (a `fa.Model` subclass, with names and the analysis methods) a
-    results file was run with, or `None` for a kind written by `save` that cannot yet be
-    rebuilt from its engine parameters in Python (planar chains, flexible-joint arms: the
-    native model serves there)."""
-    from . import models as m
-
+    results file was run with, rebuilt from the parameters its metadata carries (the Rust
+    schema's, `model.parameters()`, for files of `save` and `demo`; the spec's for files of
+    `flexarm rollout`), for every model kind."""
     model = metadata["model"]
     params = dict(model["params"])
     sweep = metadata.get("sweep")
@@ -293,14 +291,53 @@ def python_model(
         from .cli.spec import MODELS
 
         return MODELS[model["kind"]].build(**params)
-    classes = {
+    return model_from_parameters(model["kind"], params)
+
+
+def model_from_parameters(kind: str, params: dict[str, Any]):  # type: ignore[no-untyped-def]
+    """The Python model of `kind` from its schema parameters (`model.parameters()`, as a
+    results file stores them: nested tables as lists of dicts, arrays as lists), the same
+    model bit for bit (the classes pass them to `_flexpy.build_model` unchanged)."""
+    from . import models as m
+
+    simple = {
         "acrobot": m.Acrobot,
         "pendubot": m.Pendubot,
         "two_link": m.TwoLinkArm,
         "flexible_link": m.FlexibleLink,
     }
-    cls = classes.get(model["kind"])
-    return None if cls is None else cls(**params)
+    if kind in simple:
+        return simple[kind](**params)
+    fields = {f.name for f in dataclasses.fields(m.Link)}
+
+    def links() -> list[Any]:
+        return [m.Link(**{k: v for k, v in p.items() if k in fields}) for p in params["links"]]
+
+    if kind == "planar_chain":
+        return m.PlanarChain(links(), gravity=params["gravity"])
+    if kind == "flexible_joint_arm":
+        joints = [m.ElasticJoint(**j) for j in params["joints"]]
+        return m.FlexibleJointArm(links(), joints, gravity=params["gravity"])
+    raise ResultsFileError(f"model kind {kind!r} cannot be rebuilt in Python")
+
+
+def input_labels(model: Any) -> list[str]:
+    """What each input of `model` (a `fa.Model`) is, in input order (`["elbow torque"]` for
+    an Acrobot): the Rust schema's `input_names` of its kind at the joints the inputs act on
+    (`flexcore::schema::Schema::input_name`; `{joint}` in the last name stands for any
+    further joint, numbered from 1). `input k` where a kind names none."""
+    from . import _flexpy
+
+    names = list(_flexpy.schema(model.kind)["input_names"])
+    joints = model.actuated_joints() if hasattr(model, "actuated_joints") else []
+    labels = []
+    for k in range(int(model.nu)):
+        j = joints[k] if k < len(joints) else None
+        if j is None or not names or (j >= len(names) and "{joint}" not in names[-1]):
+            labels.append(f"input {k + 1}")
+        else:
+            labels.append(names[min(j, len(names) - 1)].replace("{joint}", str(j + 1)))
+    return labels
 
 
 def _json_safe(value: Any) -> Any:
@@ -325,6 +362,7 @@ def model_metadata(model: Any) -> dict[str, Any]:
         "preset": None,
         "params": _json_safe(native.parameters()),
         "state_names": list(model.state_names()) if hasattr(model, "state_names") else [],
+        "input_names": input_labels(model) if hasattr(model, "actuated_joints") else [],
         "nq": int(native.nq),
         "nu": int(native.nu),
         "n_joints": int(native.n_joints),
@@ -530,7 +568,7 @@ def load(path: str | os.PathLike[str], max_bytes: int | None = None) -> RolloutR
     validated first and reads at most `max_bytes` (default: the available memory)."""
     path = Path(path)
     arrays, metadata = read_results(path, max_bytes)
-    model = python_model(metadata) or native_model(metadata)
+    model = python_model(metadata)
     rollout = metadata.get("rollout") or {}
     n, t_count, _ = arrays["x"].shape
     y = arrays.get("y", np.zeros((n, t_count, 0)))

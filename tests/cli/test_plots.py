@@ -181,7 +181,9 @@ def test_tracking_overview_draws_reference_every_input_and_tip_deflection(tmp_pa
         np.testing.assert_allclose(lines["reference"].get_ydata(), expect, rtol=0, atol=1e-12)
     labels = [ln.get_label() for ln in axes[0, 2].lines]
     n_drawn = len(np.unique(np.linspace(0, arrays["x"].shape[0] - 1, 16).round()))
-    assert len(axes[0, 2].lines) == 2 * n_drawn and {"input 1", "input 2"} <= set(labels)
+    # Every input, named after its joint (the Rust schema's input names).
+    assert len(axes[0, 2].lines) == 2 * n_drawn
+    assert {"joint 1 torque", "joint 2 torque"} <= set(labels)
     model = plots.model_of(meta, arrays, 0)
     info = model.modal_info()
     w1 = arrays["x"][0, :, 2:4] @ np.asarray(info[0]["tip_deflection"])

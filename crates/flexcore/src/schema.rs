@@ -255,6 +255,10 @@ pub struct Schema {
     pub doc: &'static str,
     pub params: &'static [Param],
     pub presets: &'static [Preset],
+    /// What the input at each joint is, in joint order (`"elbow torque"`), for labels; the
+    /// last entry, when it contains `{joint}`, names every further joint (1-based number).
+    /// Empty for a nested table. The instance's inputs are those of its actuated joints.
+    pub input_names: &'static [&'static str],
 }
 
 /// A parameter value (see the module docs for the mapping to Python).
@@ -413,6 +417,17 @@ impl Params {
 }
 
 impl Schema {
+    /// The name of the input acting at joint `joint` (0-based; see
+    /// [`Schema::input_names`]), or `None` for a schema without input names.
+    pub fn input_name(&self, joint: usize) -> Option<String> {
+        let last = self.input_names.len().checked_sub(1)?;
+        let pattern = self.input_names[joint.min(last)];
+        if joint > last && !pattern.contains("{joint}") {
+            return None;
+        }
+        Some(pattern.replace("{joint}", &(joint + 1).to_string()))
+    }
+
     /// The parameter called `name`.
     pub fn param(&self, name: &str) -> Option<&Param> {
         self.params.iter().find(|p| p.name == name)
@@ -580,6 +595,7 @@ mod tests {
             default: DefaultRule::Required,
         }],
         presets: &[],
+        input_names: &[],
     };
 
     fn half_l(p: &Params) -> Option<Value> {
@@ -620,7 +636,47 @@ mod tests {
             },
         ],
         presets: &[],
+        input_names: &["base torque", "joint {joint} torque"],
     };
+
+    #[test]
+    fn input_names_per_joint_with_a_pattern_for_the_rest() {
+        assert_eq!(S.input_name(0).as_deref(), Some("base torque"));
+        assert_eq!(S.input_name(1).as_deref(), Some("joint 2 torque"));
+        assert_eq!(S.input_name(6).as_deref(), Some("joint 7 torque"));
+        assert_eq!(SUB.input_name(0), None);
+        let fixed = Schema {
+            input_names: &["shoulder torque", "elbow torque"],
+            ..SUB
+        };
+        assert_eq!(fixed.input_name(1).as_deref(), Some("elbow torque"));
+        assert_eq!(fixed.input_name(2), None);
+    }
+
+    #[test]
+    fn every_model_names_the_input_of_each_of_its_joints() {
+        use crate::model::{flexible_joint, flexible_link, planar_chain, two_link, SCHEMAS};
+        let name = |s: &Schema, j: usize| s.input_name(j);
+        assert_eq!(name(&two_link::ACROBOT, 1).as_deref(), Some("elbow torque"));
+        assert_eq!(
+            name(&two_link::PENDUBOT, 0).as_deref(),
+            Some("shoulder torque")
+        );
+        assert_eq!(
+            name(&flexible_link::FLEXIBLE_LINK, 0).as_deref(),
+            Some("hub torque")
+        );
+        let chain = &planar_chain::PLANAR_CHAIN;
+        assert_eq!(name(chain, 2).as_deref(), Some("joint 3 torque"));
+        let arm = &flexible_joint::FLEXIBLE_JOINT_ARM;
+        assert_eq!(name(arm, 0).as_deref(), Some("motor 1 torque"));
+        // Every kind names at least the joints its models can have (two for the two-link
+        // family, any number for the chains).
+        for s in SCHEMAS {
+            let joints = if s.kind == "flexible_link" { 1 } else { 2 };
+            assert!((0..joints).all(|j| s.input_name(j).is_some()), "{}", s.kind);
+        }
+    }
 
     #[test]
     fn defaults_derived_rules_and_nested_paths() {

@@ -458,6 +458,7 @@ pub fn schema_to_dict<'py>(py: Python<'py>, s: &Schema) -> PyResult<Bound<'py, P
         presets.set_item(p.name, p.doc)?;
     }
     d.set_item("presets", presets)?;
+    d.set_item("input_names", s.input_names.to_vec())?;
     let params = PyList::empty(py);
     for p in s.params {
         let e = PyDict::new(py);

@@ -20,7 +20,7 @@ import numpy as np
 from .. import _flexpy
 from .._io import atomic_write
 from ..angles import wrap_angle
-from ..results import native_model
+from ..results import input_labels, native_model, python_model
 from . import metrics as mx
 
 # Points per flexible link in drawings (rigid-only models are drawn with 2, the joints).
@@ -39,6 +39,17 @@ def _pyplot():  # type: ignore[no-untyped-def]
 def model_of(metadata: Mapping[str, Any], arrays: Mapping[str, np.ndarray], i: int):  # type: ignore[no-untyped-def]
     """The native model of rollout `i` (the sweep's value substituted when there is one)."""
     return native_model(dict(metadata), dict(arrays), i)
+
+
+def input_names_of(metadata: Mapping[str, Any], nu: int) -> list[str]:
+    """The input labels of a results file written without them (`flexarm rollout`, older
+    files): from the model rebuilt from its metadata (`flexarm.results.input_labels`), or
+    `input k` if it cannot be rebuilt."""
+    try:
+        labels = input_labels(python_model(dict(metadata)))
+    except (ValueError, TypeError, KeyError):
+        labels = []
+    return labels if len(labels) == nu else [f"input {j + 1}" for j in range(nu)]
 
 
 def points_per_link(model: Any) -> int:
@@ -212,7 +223,7 @@ def overview(arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any], path
     ax = axes[0, 2]
     nu = u.shape[2]
     styles = ["-", "--", ":", "-."]
-    inputs = meta_model.get("input_names") or [f"input {j + 1}" for j in range(nu)]
+    inputs = meta_model.get("input_names") or input_names_of(metadata, nu)
     for c, i in zip(colors, picked, strict=True):
         for j in range(nu):
             ax.plot(t, u[i, :, j], styles[j % 4], color=c, lw=0.8,

@@ -247,6 +247,7 @@ pub static LINK: Schema = Schema {
           at the link's base and its tip payload",
     params: &LINK_PARAMS,
     presets: &[],
+    input_names: &[],
 };
 
 /// The rigid-body load of the links beyond a joint, the arm straight: mass (kg), first moment

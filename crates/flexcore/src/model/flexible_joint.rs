@@ -292,6 +292,7 @@ pub static ELASTIC_JOINT: Schema = Schema {
         ),
     ],
     presets: &[],
+    input_names: &[],
 };
 
 /// Spong's flexible-joint arm.
@@ -319,6 +320,7 @@ pub static FLEXIBLE_JOINT_ARM: Schema = Schema {
         CHAIN_GRAVITY,
     ],
     presets: &[],
+    input_names: &["motor {joint} torque"],
 };
 
 impl FlexibleJointArm {

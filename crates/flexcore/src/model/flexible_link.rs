@@ -504,6 +504,7 @@ pub static FLEXIBLE_LINK: Schema = Schema {
                 .expect("the classic preset is valid")
         },
     }],
+    input_names: &["hub torque"],
 };
 
 impl FlexibleLink {

@@ -670,6 +670,7 @@ pub static PLANAR_CHAIN: Schema = Schema {
         CHAIN_GRAVITY,
     ],
     presets: &[],
+    input_names: &["joint {joint} torque"],
 };
 
 /// The links of a map resolved by a schema with a `links` table list. Built from the tip

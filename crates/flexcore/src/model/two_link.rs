@@ -906,6 +906,7 @@ pub static TWO_LINK: Schema = Schema {
     doc: "rigid two-link planar arm in closed form (Acrobot, Pendubot or fully actuated)",
     params: &two_link_params(ELBOW, Bound::None),
     presets: two_link_presets!([false, true]),
+    input_names: &["shoulder torque", "elbow torque"],
 };
 
 /// The two-link arm actuated at the elbow only.
@@ -915,6 +916,7 @@ pub static ACROBOT: Schema = Schema {
     doc: "two-link arm actuated at the elbow only",
     params: &two_link_params(ELBOW, Bound::Fixed),
     presets: two_link_presets!([false, true]),
+    input_names: &["shoulder torque", "elbow torque"],
 };
 
 /// The two-link arm actuated at the shoulder only.
@@ -924,6 +926,7 @@ pub static PENDUBOT: Schema = Schema {
     doc: "two-link arm actuated at the shoulder only",
     params: &two_link_params(SHOULDER, Bound::Fixed),
     presets: two_link_presets!([true, false]),
+    input_names: &["shoulder torque", "elbow torque"],
 };
 
 impl TwoLinkParams {
