@@ -125,25 +125,29 @@ fn run_released<R: Send>(
             });
             let mut interrupted: Option<PyErr> = None;
             let mut last_reported = usize::MAX;
+            let mut tick = 0usize;
             // Wake on completion at once (a panic drops the sender: also a wake-up), else every
-            // 20 ms to let Python handle signals and report progress.
+            // 10 ms to let Python handle signals (a Ctrl-C waits at most that long) and every
+            // other wake-up (20 ms) to report progress.
             while let Err(RecvTimeoutError::Timeout) =
-                done_rx.recv_timeout(Duration::from_millis(20))
+                done_rx.recv_timeout(Duration::from_millis(10))
             {
                 if interrupted.is_some() {
                     continue;
                 }
+                tick += 1;
                 let done = progress.load(Ordering::Relaxed);
+                let report = tick % 2 == 0 && done != last_reported;
                 let r = Python::attach(|py| -> PyResult<()> {
                     py.check_signals()?;
-                    if let Some(cb) = progress_cb {
-                        if done != last_reported {
-                            cb.call1(py, (done, total))?;
-                        }
+                    if let Some(cb) = progress_cb.filter(|_| report) {
+                        cb.call1(py, (done, total))?;
                     }
                     Ok(())
                 });
-                last_reported = done;
+                if report {
+                    last_reported = done;
+                }
                 if let Err(e) = r {
                     cancel.store(true, Ordering::Relaxed);
                     interrupted = Some(e);
@@ -280,7 +284,7 @@ fn run_native<M: Mechanism>(
     let progress = AtomicUsize::new(0);
     let ctrl = controller.inner.clone();
     let work_size = n.saturating_mul(cfg.steps).saturating_mul(nx);
-    let result = run_released(py, &cancel, &progress, n, work_size, progress_cb, || {
+    let released = run_released(py, &cancel, &progress, n, work_size, progress_cb, || {
         run_batch_recording(
             models,
             &*ctrl,
@@ -297,9 +301,26 @@ fn run_native<M: Mechanism>(
             &cancel,
             &progress,
         )
-    })?;
+    });
+    let result = match released {
+        Ok(r) => r,
+        Err(e) => {
+            free_in_background(out);
+            return Err(e);
+        }
+    };
     result.map_err(param_err)?;
     Ok((out, recorded))
+}
+
+/// Drops `buffers` on a short-lived thread, so that an interrupted batch raises at once
+/// instead of after the kernel has unmapped every touched page of its records (tens of
+/// milliseconds for the 820 MB case of `benchmarks/interrupt_latency.py`). If no thread can
+/// be started, they are dropped here.
+fn free_in_background<T: Send + 'static>(buffers: T) {
+    let _ = std::thread::Builder::new()
+        .name("flexarm-free".into())
+        .spawn(move || drop(buffers));
 }
 
 /// A callable's name for messages: its `__qualname__` (or its repr).
