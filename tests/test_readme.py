@@ -125,3 +125,32 @@ def test_dask_block_runs_as_printed_on_a_local_cluster(tmp_path):
         ["bash", "-e", "-c", line], cwd=work, capture_output=True, text=True, env=env, timeout=300
     )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+
+
+def test_bench_commands_run_as_printed_with_quick(tmp_path):
+    """The benchmark section's two commands, each exactly as printed (continuation lines
+    joined as bash joins them) plus `--quick` (the README says so: the full runs take
+    minutes), write every file `flexarm bench run` promises."""
+    pytest = __import__("pytest")
+    pytest.importorskip("cma")
+    (block,) = [b for b in blocks("sh") if "flexarm bench run" in b]
+    commands = [c.strip() for c in block.replace("\\\n", " ").splitlines() if c.strip()]
+    assert len(commands) == 2 and all(c.startswith("flexarm bench run ") for c in commands)
+    assert "add `--quick` to either" in README
+    work = _checkout(tmp_path)
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PATH=f"{Path(sys.executable).parent}:"
+               + os.environ["PATH"])  # fmt: skip
+    for command in commands:
+        proc = subprocess.run(
+            ["bash", "-e", "-c", command + " --quick"], cwd=work, capture_output=True,
+            text=True, env=env, timeout=300,
+        )  # fmt: skip
+        assert proc.returncode == 0, command + proc.stdout[-2000:] + proc.stderr[-2000:]
+        assert proc.stdout.startswith("--quick: budget 16, seed 0, 4 training and 8 evaluation")
+        out = work / command.split(" -o ")[1].split()[0]
+        for name in ("rollouts.parquet", "summary.parquet", "summary.md", "tuning.json",
+                     "metrics.png", "trajectories.png"):  # fmt: skip
+            assert (out / name).stat().st_size > 100, (command, name)
+        families = command.split("--controllers ")[1].split()[0].split(",")
+        summary = (out / "summary.md").read_text()
+        assert all(f"`{f}`" in summary or f in summary for f in families), summary

@@ -242,7 +242,9 @@ def model_kinds() -> list[str]:
 
 def schema(kind: str) -> dict[str, Any]:
     """The parameter schema of a model kind, described once in Rust (`flexcore::schema`):
-    `{"kind", "title" (the Python class), "doc", "presets": {name: doc}, "params": [...]}`,
+    `{"kind", "title" (the Python class), "doc", "presets": {name: doc}, "input_names"
+    (what the input at each joint is; a last entry with `{joint}` names any further joint),
+    "params": [...]}`,
     each parameter `{"name", "unit" (SI), "doc", "type", "bounds", "default", "default_doc",
     "required", "choices", "schema"}`. `type` is one of `real`, `integer`, `bool`, `choice`
     (`choices` lists the options), `vector2` (`[x, y]`), `bool_list`, `real_or_list` (one

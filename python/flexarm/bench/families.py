@@ -41,57 +41,47 @@ def _target(task: Task) -> list[float]:
     return list(task.x_ref[: task.nominal.n_joints])
 
 
-def pd(task: Task) -> Family:
-    nj = task.nominal.n_joints
+def _joint_reference(task: Task):  # type: ignore[no-untyped-def]
+    """What joint-space laws track: the quintic hub move of the tracking task, else the
+    task's target."""
     if task.name == "flexible_tip_tracking":
         from .tasks import _TRACK
 
-        ref = quintic([_TRACK[0]], [_TRACK[1]], _TRACK[2])
-    else:
-        ref = _target(task)
-    start = np.r_[np.full(nj, 2.0), np.full(nj, 1.0)]
+        return quintic([_TRACK[0]], [_TRACK[1]], _TRACK[2])
+    return _target(task)
+
+
+# Joint-gain families, `kp` and `kd` per joint: (law, start kp, start kd, upper kp, upper kd
+# (lower bounds 0), kp unit, kd unit, doc).
+_JOINT_GAINS: dict[str, tuple[Callable[..., C.Controller], float, float, float, float, str, str,
+                              str]] = {
+    "pd": (C.JointPD, 2.0, 1.0, 30.0, 6.0, "N m/rad", "N m s/rad", "joint PD"),
+    "computed_torque": (C.ComputedTorque, 4.0, 4.0, 100.0, 20.0, "1/s^2", "1/s",
+                        "computed torque on the rigid model"),
+}  # fmt: skip
+
+
+def _joint_gain_family(name: str, task: Task) -> Family:
+    law, kp0, kd0, kp_hi, kd_hi, kp_unit, kd_unit, doc = _JOINT_GAINS[name]
+    nj = task.nominal.n_joints
+    ref = _joint_reference(task)
     return Family(
-        "pd",
-        start,
+        name,
+        np.r_[np.full(nj, kp0), np.full(nj, kd0)],
         np.zeros(2 * nj),
-        np.r_[np.full(nj, 30.0), np.full(nj, 6.0)],
-        lambda p: C.JointPD(ref, list(p[:nj]), list(p[nj:])),
-        names=[f"kp{i} (N m/rad)" for i in range(nj)] + [f"kd{i} (N m s/rad)" for i in range(nj)],
-        doc="joint PD",
+        np.r_[np.full(nj, kp_hi), np.full(nj, kd_hi)],
+        lambda p: law(ref, list(p[:nj]), list(p[nj:])),
+        names=[f"kp{i} ({kp_unit})" for i in range(nj)] + [f"kd{i} ({kd_unit})" for i in range(nj)],
+        doc=doc,
     )
 
 
-def strain_pd(task: Task) -> Family:
-    target = float(task.x_ref[0])
-    return Family(
-        "strain_pd",
-        np.array([2.0, 1.0, 0.0, 0.0]),
-        np.array([0.0, 0.0, -20.0, -5.0]),
-        np.array([30.0, 6.0, 20.0, 5.0]),
-        lambda p: C.JointPDStrainFeedback(target, p[0], p[1], p[2], p[3]),
-        names=["kp (N m/rad)", "kd (N m s/rad)", "ks (N m/rad)", "ksd (N m s/rad)"],
-        doc="joint PD with tip-deflection feedback",
-    )
+def pd(task: Task) -> Family:
+    return _joint_gain_family("pd", task)
 
 
 def computed_torque(task: Task) -> Family:
-    nj = task.nominal.n_joints
-    if task.name == "flexible_tip_tracking":
-        from .tasks import _TRACK
-
-        ref = quintic([_TRACK[0]], [_TRACK[1]], _TRACK[2])
-    else:
-        ref = _target(task)
-    start = np.r_[np.full(nj, 4.0), np.full(nj, 4.0)]
-    return Family(
-        "computed_torque",
-        start,
-        np.zeros(2 * nj),
-        np.r_[np.full(nj, 100.0), np.full(nj, 20.0)],
-        lambda p: C.ComputedTorque(ref, list(p[:nj]), list(p[nj:])),
-        names=[f"kp{i} (1/s^2)" for i in range(nj)] + [f"kd{i} (1/s)" for i in range(nj)],
-        doc="computed torque on the rigid model",
-    )
+    return _joint_gain_family("computed_torque", task)
 
 
 def _lqr(task: Task, p: np.ndarray) -> C.StateFeedback:
@@ -100,33 +90,52 @@ def _lqr(task: Task, p: np.ndarray) -> C.StateFeedback:
     )
 
 
-def lqr(task: Task) -> Family:
-    return Family(
-        "lqr",
-        _LQR_START.copy(),
-        np.full(5, -2.0),
-        np.full(5, 3.0),
-        lambda p: _lqr(task, p),
-        names=[f"log10 Q{i}" for i in range(4)] + ["log10 R"],
-        doc="LQR at the upright",
+def _swing_up(task: Task, p: np.ndarray) -> C.Controller:
+    return C.swing_up_and_balance(
+        task.nominal, task.u_max, k1=p[0], k2=p[1], k3=p[2], level=10.0 ** p[3]
     )
+
+
+# Families with a fixed parameter vector: (start, lower, upper, parameter names, doc, law
+# from the task and the parameters).
+_FIXED: dict[str, tuple[list[float], list[float], list[float], list[str], str,
+                        Callable[[Task, np.ndarray], C.Controller]]] = {
+    "strain_pd": ([2.0, 1.0, 0.0, 0.0], [0.0, 0.0, -20.0, -5.0], [30.0, 6.0, 20.0, 5.0],
+                  ["kp (N m/rad)", "kd (N m s/rad)", "ks (N m/rad)", "ksd (N m s/rad)"],
+                  "joint PD with tip-deflection feedback",
+                  lambda task, p: C.JointPDStrainFeedback(float(task.x_ref[0]), p[0], p[1], p[2],
+                                                          p[3])),
+    "lqr": (list(_LQR_START), [-2.0] * 5, [3.0] * 5,
+            [f"log10 Q{i}" for i in range(4)] + ["log10 R"], "LQR at the upright", _lqr),
+    "swing_up_lqr": ([20.0, 5.0, 10.0, 3.0], [1.0, 0.5, 0.5, 1.0], [60.0, 20.0, 40.0, 4.0],
+                     ["k1 (1/s^2)", "k2 (1/s)", "k3 (1/(J s))", "log10 level"],
+                     "energy swing-up switching to LQR", _swing_up),
+}  # fmt: skip
+
+
+def _fixed_family(name: str, task: Task) -> Family:
+    start, lower, upper, names, doc, law = _FIXED[name]
+    return Family(
+        name,
+        np.array(start),
+        np.array(lower),
+        np.array(upper),
+        lambda p: law(task, p),
+        names=list(names),
+        doc=doc,
+    )
+
+
+def strain_pd(task: Task) -> Family:
+    return _fixed_family("strain_pd", task)
+
+
+def lqr(task: Task) -> Family:
+    return _fixed_family("lqr", task)
 
 
 def swing_up_lqr(task: Task) -> Family:
-    def build(p: np.ndarray) -> C.Controller:
-        return C.swing_up_and_balance(
-            task.nominal, task.u_max, k1=p[0], k2=p[1], k3=p[2], level=10.0 ** p[3]
-        )
-
-    return Family(
-        "swing_up_lqr",
-        np.array([20.0, 5.0, 10.0, 3.0]),
-        np.array([1.0, 0.5, 0.5, 1.0]),
-        np.array([60.0, 20.0, 40.0, 4.0]),
-        build,
-        names=["k1 (1/s^2)", "k2 (1/s)", "k3 (1/(J s))", "log10 level"],
-        doc="energy swing-up switching to LQR",
-    )
+    return _fixed_family("swing_up_lqr", task)
 
 
 MLP_HIDDEN = 8
@@ -210,6 +219,7 @@ def fuzzy(task: Task) -> Family:
 
 FAMILIES: dict[str, dict[str, Callable[[Task], Family]]] = {
     "flexible_rest_to_rest": {"pd": pd, "strain_pd": strain_pd, "mlp": mlp, "fuzzy": fuzzy},
+    "flexible_rest_to_rest_noisy": {"pd": pd, "strain_pd": strain_pd, "mlp": mlp, "fuzzy": fuzzy},
     "flexible_tip_tracking": {"pd": pd, "computed_torque": computed_torque},
     "acrobot_swing_up": {"swing_up_lqr": swing_up_lqr, "mlp": mlp},
     "acrobot_balance": {"lqr": lqr, "mlp": mlp, "fuzzy": fuzzy},

@@ -8,10 +8,13 @@ seeded: the training set (`split="train"`) from `SeedSequence([seed, 0])`, the e
 (`split="eval"`) from `SeedSequence([seed, 1])`, drawn independently, so a tuner that only
 asks for the training set cannot fit the evaluation set.
 
-Sensors: the engine's state-feedback controllers read the exact state at each control
-sample (zero-order hold on the input); there is no measurement noise, quantization or input
-delay in the engine's closed loop for these laws (only `LuenbergerObserver` adds noise), so
-the tasks measure the state exactly and say so in their `doc`.
+Sensors: the controllers read the state at each control sample (zero-order hold on the
+input), exactly unless the task has `sensor_noise`: then every controller runs inside the
+native `Disturbed` wrapper with band-limited Gaussian measurement noise on the listed state
+components, seeded by the task's `seed` and the rollout index: every controller evaluated
+on its own sees the same noise on the same plant (in a tuning generation, member `j` gets the
+realizations of rollouts `j n .. (j + 1) n - 1`). Quantization and input delay
+are not modelled: the engine has neither in the closed loop of these laws.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import Controller, Population, Saturated
+from ..controllers import Controller, Disturbed, Noise, Population, Saturated
 from ..models import Model
 from ..rollout import RolloutResult, rollout
 
@@ -62,7 +65,10 @@ class Task:
     metric name -> weight of the objective; `failure_penalty`: the cost of a rollout that
     failed (not `ok`, or a weighted metric not finite); `succeeded(metrics) -> (n,) bool`.
     `dt` (s), `steps`, `control_every` (the controller's sample period is `dt *
-    control_every`), `u_max` (N m, per input), `outputs`: recorded model outputs."""
+    control_every`), `u_max` (N m, per input), `outputs`: recorded model outputs.
+    `sensor_noise`: `(state index, std, bandwidth)` rows, measurement noise of standard
+    deviation `std` (the component's unit) and corner frequency `bandwidth` (rad/s) added to
+    what the controller measures."""
 
     name: str
     version: int
@@ -84,6 +90,7 @@ class Task:
     n_train: int = 16
     n_eval: int = 64
     seed: int = 0
+    sensor_noise: tuple[tuple[int, float, float], ...] = ()
 
     @property
     def label(self) -> str:
@@ -99,6 +106,14 @@ class Task:
         if split not in SPLITS:
             raise ValueError(f"split = {split!r} is invalid: expected one of {SPLITS}")
         return _plants(self, split)
+
+    def _sensed(self, controller: Controller) -> Controller:
+        """`controller` reading the state through the task's sensors."""
+        if not self.sensor_noise:
+            return controller
+        noise = [Noise(std, bandwidth, index=int(i), channel="measurement")
+                 for i, std, bandwidth in self.sensor_noise]  # fmt: skip
+        return Disturbed(controller, noise, seed=self.seed)
 
     def cost(self, metrics: Mapping[str, np.ndarray], ok: np.ndarray) -> np.ndarray:
         """`(n,)` objective per rollout: `sum_k weights[k] * metrics[k]`, or `failure_penalty`
@@ -125,7 +140,7 @@ class Task:
             raise ValueError("controllers is empty: expected at least one controller")
         n = len(plants)
         # The actuator's limit belongs to the task: every controller runs saturated.
-        limited = [Saturated(m, [self.u_max] * self.nominal.nu) for m in members]
+        limited = [Saturated(self._sensed(m), [self.u_max] * self.nominal.nu) for m in members]
         ctrl = Population(limited, n, design_model=self.nominal)
         models = list(plants.models) * len(members)
         x0 = np.tile(plants.x0, (len(members), 1))

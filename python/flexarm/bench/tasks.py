@@ -1,8 +1,10 @@
 """The benchmark tasks (`TASKS`, name -> `Task`; `task(name)`), version 1 each.
 
 Every task states its plant distribution, actuator, sensors, horizon, metrics and objective
-in its `doc`. Sensors: the exact state at each control sample for every task (the engine has
-no measurement noise, quantization or input delay in the closed loop of these laws).
+in its `doc`. Sensors: the exact state at each control sample, except
+`flexible_rest_to_rest_noisy` (encoder and tachometer noise on the hub through the native
+`Disturbed` wrapper; quantization and input delay are not modelled: the engine has neither in
+the closed loop of these laws).
 Disturbance pulses are applied as the velocity jump they cause at `t = 0` (an impulse `J`
 on the joints gives `qdot(0+) = M(q)^-1 J`): the engine has no external-force input.
 """
@@ -18,6 +20,26 @@ from ..cli import metrics as M
 from ..models import Acrobot, FlexibleLink, Link, Pendubot, PlanarChain
 from ..rollout import RolloutResult
 from .task import PlantSet, Task
+
+# The numbers every task fixes, one row per task: integration step dt (s), steps, control
+# period (steps), record period (steps), torque limit u_max (N m per input), failure penalty,
+# training and evaluation set sizes. Each task's `doc` states them in words.
+_SETTINGS_FIELDS = (
+    "dt", "steps", "control_every", "record_every", "u_max", "failure_penalty", "n_train",
+    "n_eval",
+)  # fmt: skip
+_SETTINGS: dict[str, tuple[float, int, int, int, float, float, int, int]] = {
+    "flexible_rest_to_rest": (2e-3, 1500, 5, 5, 2.0, 20.0, 16, 64),
+    "flexible_tip_tracking": (2e-3, 1250, 5, 5, 2.0, 50.0, 16, 64),
+    "acrobot_swing_up": (5e-3, 2400, 2, 4, 20.0, 100.0, 8, 32),
+    "acrobot_balance": (5e-3, 800, 2, 4, 10.0, 100.0, 16, 64),
+    "pendubot_balance": (5e-3, 800, 2, 4, 10.0, 100.0, 16, 64),
+    "flexible_chain_point_to_point": (1e-3, 3000, 10, 10, 3.0, 20.0, 8, 32),
+}
+
+
+def _settings(name: str) -> dict[str, float | int]:
+    return dict(zip(_SETTINGS_FIELDS, _SETTINGS[name], strict=True))
 
 
 def _horizon_if_nan(t_settle: np.ndarray, horizon: float) -> np.ndarray:
@@ -87,6 +109,7 @@ def flexible_rest_to_rest() -> Task:
     return Task(
         name="flexible_rest_to_rest",
         version=1,
+        **_settings("flexible_rest_to_rest"),
         doc=(
             "Flexible single link (`FlexibleLink.classic`, 2 clamped-mass modes, horizontal "
             "plane) moved at rest from theta0 ~ U(-0.1, 0.1) rad to a hub and tip angle of "
@@ -103,16 +126,31 @@ def flexible_rest_to_rest() -> Task:
         metrics=_rest_to_rest_metrics,
         weights={"settling_time": 1.0, "tip_vibration": 100.0, "final_tip_error": 10.0},
         succeeded=lambda m: m["settled"],
-        dt=2e-3,
-        steps=1500,
-        control_every=5,
-        record_every=5,
-        u_max=2.0,
         x_ref=np.r_[_LINK_TARGET, np.zeros(nominal.nx - 1)],
         outputs=("tip_position", "tip_angle"),
-        failure_penalty=20.0,
-        n_train=16,
-        n_eval=64,
+    )
+
+
+# Hub angle and rate as an encoder and a tachometer would give them: 1 mrad and 0.02 rad/s
+# standard deviation, 300 rad/s corner frequency (above the two modes, below the 628 rad/s
+# control rate). Rows (std, bandwidth rad/s) for the hub angle, then the hub rate.
+_HUB_NOISE = ((1e-3, 300.0), (2e-2, 300.0))
+
+
+def flexible_rest_to_rest_noisy() -> Task:
+    base = flexible_rest_to_rest()
+    hub_angle, hub_rate = 0, base.nominal.nq
+    rows = zip((hub_angle, hub_rate), _HUB_NOISE, strict=True)
+    noise = tuple((i, std, bw) for i, (std, bw) in rows)
+    return base.replace(
+        name="flexible_rest_to_rest_noisy",
+        doc=base.doc.replace(
+            "Sensors: exact state.",
+            "Sensors: the state, with band-limited Gaussian noise on the hub angle (std "
+            "1 mrad) and the hub rate (std 0.02 rad/s), corner frequency 300 rad/s, sampled at "
+            "the control times (the native `Disturbed` wrapper; seeded by rollout).",
+        ),
+        sensor_noise=noise,
     )
 
 
@@ -146,6 +184,7 @@ def flexible_tip_tracking() -> Task:
     return Task(
         name="flexible_tip_tracking",
         version=1,
+        **_settings("flexible_tip_tracking"),
         doc=(
             "Flexible single link (as in flexible_rest_to_rest, same plant distribution, "
             "starting at rest at theta0 = 0): the tip angle should follow a quintic from 0 to "
@@ -160,16 +199,8 @@ def flexible_tip_tracking() -> Task:
         metrics=_tracking_metrics,
         weights={"rms_tip_error": 100.0},
         succeeded=lambda m: m["tracked"],
-        dt=2e-3,
-        steps=1250,
-        control_every=5,
-        record_every=5,
-        u_max=2.0,
         x_ref=np.r_[_TRACK[1], np.zeros(nominal.nx - 1)],
         outputs=("tip_angle",),
-        failure_penalty=50.0,
-        n_train=16,
-        n_eval=64,
     )
 
 
@@ -222,6 +253,7 @@ def acrobot_swing_up() -> Task:
     return Task(
         name="acrobot_swing_up",
         version=1,
+        **_settings("acrobot_swing_up"),
         doc=(
             "Acrobot (Spong 1995 parameters, `Acrobot.spong1995`) from hanging-down starts "
             "(angles and rates U(-0.1, 0.1)) swung up to the upright and balanced. Plants: "
@@ -237,15 +269,7 @@ def acrobot_swing_up() -> Task:
         metrics=_balance_metrics,
         weights={"settling_time": 1.0, "final_error": 5.0},
         succeeded=lambda m: m["balanced"],
-        dt=5e-3,
-        steps=2400,
-        control_every=2,
-        record_every=4,
-        u_max=20.0,
         x_ref=_TOP,
-        failure_penalty=100.0,
-        n_train=8,
-        n_eval=32,
     )
 
 
@@ -253,6 +277,7 @@ def _balance_task(name: str, make: Callable[..., object], nominal: object, label
     return Task(
         name=name,
         version=1,
+        **_settings(name),
         doc=(
             f"{label} (Spong 1995 parameters) balanced at the upright after a disturbance pulse: "
             "an impulse J ~ U(-0.3, 0.3) N m s on each joint at t = 0, applied as the velocity "
@@ -266,15 +291,7 @@ def _balance_task(name: str, make: Callable[..., object], nominal: object, label
         metrics=_balance_metrics,
         weights={"settling_time": 1.0, "final_error": 5.0, "rms_torque": 0.05},
         succeeded=lambda m: m["balanced"],
-        dt=5e-3,
-        steps=800,
-        control_every=2,
-        record_every=4,
-        u_max=10.0,
         x_ref=_TOP,
-        failure_penalty=100.0,
-        n_train=16,
-        n_eval=64,
     )
 
 
@@ -333,6 +350,7 @@ def flexible_chain_point_to_point() -> Task:
     return Task(
         name="flexible_chain_point_to_point",
         version=1,
+        **_settings("flexible_chain_point_to_point"),
         doc=(
             "Two-link flexible chain (De Luca-Siciliano kinematics, `PlanarChain` of two 0.5 m "
             "flexible links with one clamped mode each, 0.05 kg m^2 joint inertias, horizontal "
@@ -347,21 +365,14 @@ def flexible_chain_point_to_point() -> Task:
         metrics=_chain_metrics,
         weights={"settling_time": 1.0, "tip_vibration": 100.0},
         succeeded=lambda m: m["settled"],
-        dt=1e-3,
-        steps=3000,
-        control_every=10,
-        record_every=10,
-        u_max=3.0,
         x_ref=np.r_[_CHAIN_TARGET, np.zeros(nominal.nx - 2)],
         outputs=("tip_position",),
-        failure_penalty=20.0,
-        n_train=8,
-        n_eval=32,
     )
 
 
 TASKS: dict[str, Callable[[], Task]] = {
     "flexible_rest_to_rest": flexible_rest_to_rest,
+    "flexible_rest_to_rest_noisy": flexible_rest_to_rest_noisy,
     "flexible_tip_tracking": flexible_tip_tracking,
     "acrobot_swing_up": acrobot_swing_up,
     "acrobot_balance": acrobot_balance,

@@ -1,7 +1,8 @@
 """`flexarm bench`: the controller benchmark (`flexarm.bench`).
 
 * `flexarm bench list`: the tasks (name, version, doc) and their controller families;
-* `flexarm bench run TASK --controllers pd,mlp --budget 2000 --seeds 0 1 2 -o DIR`: tunes
+* `flexarm bench run TASK --controllers pd,mlp --budget 2000 --seeds 0 1 2 -o DIR` (add
+  `--quick` for a check of the pipeline in seconds): tunes
   every family with the same budget (rollouts per seed) on the task's training set, evaluates
   the untuned start and the tuned controllers on the evaluation set, and writes
   `rollouts.parquet`, `summary.parquet`, `summary.md`, `tuning.json`, `metrics.png`,
@@ -13,6 +14,9 @@ from __future__ import annotations
 import argparse
 
 from .errors import UsageError
+
+# `--quick`: the same command at a size that runs in seconds (README commands are tested so).
+QUICK = {"budget": 16, "n_train": 4, "n_eval": 8}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--n-eval", type=int, default=None, help="evaluation plants (task default)")
     r.add_argument("-o", "--out", default="flexarm-bench", help="output folder (created)")
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: all)")
+    r.add_argument("--quick", action="store_true", help="a check of the whole pipeline at a "
+                   f"small size: budget {QUICK['budget']}, the first seed, {QUICK['n_train']} "
+                   f"training and {QUICK['n_eval']} evaluation plants (results not "
+                   "meaningful)")  # fmt: skip
     r.add_argument("--no-plot", action="store_true", help="skip the PNGs")
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(run=run_bench)
@@ -62,14 +70,22 @@ def run_bench(args: argparse.Namespace) -> int:
             if value < 1:
                 raise UsageError(f"--{key.replace('_', '-')} = {value} is invalid: expected >= 1")
             changes[key] = value
+    budget, seeds = args.budget, args.seeds
+    if args.quick:
+        changes.update(n_train=QUICK["n_train"], n_eval=QUICK["n_eval"])
+        budget, seeds = QUICK["budget"], seeds[:1]
+        print(
+            f"--quick: budget {budget}, seed {seeds[0]}, {QUICK['n_train']} training and "
+            f"{QUICK['n_eval']} evaluation plants (a check of the pipeline, not results)"
+        )
     task = task.replace(**changes)
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     try:
         out = compare.compare(
             task,
             names,
-            budget=args.budget,
-            seeds=args.seeds,
+            budget=budget,
+            seeds=seeds,
             method=args.method,
             out=args.out,
             threads=args.threads,
