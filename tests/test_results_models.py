@@ -86,3 +86,15 @@ def test_overview_labels_inputs_by_name(tmp_path, monkeypatch):
     plots.overview(arrays, meta, tmp_path / "o2.png")
     rebuilt = {ln.get_label() for ln in figures[1].axes[2].lines}
     assert {"shoulder torque", "elbow torque"} <= rebuilt
+
+
+def test_signal_names_follow_the_joint_the_input_acts_on():
+    # python-control signal names (issue 18): the Acrobot's only input is the elbow torque.
+    expected = {"acrobot": ["tau2"], "pendubot": ["tau1"], "two_link": ["tau1", "tau2"],
+                "flexible_link": ["tau1"], "planar_chain": ["tau1", "tau3"],
+                "flexible_joint_arm": ["tau1", "tau2"]}  # fmt: skip
+    for kind, (make, _) in MODELS.items():
+        model = make()
+        assert model.input_names() == expected[kind], kind
+    acro = fa.Acrobot.seed()
+    assert fa.linearize(acro, acro.upright(), outputs=["joint:0"]).input_labels == ["tau2"]

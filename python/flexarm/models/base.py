@@ -220,7 +220,9 @@ class Model:
         return q + ["d" + name for name in q]
 
     def input_names(self) -> list[str]:
-        return [f"tau{i + 1}" for i in range(self.nu)]
+        """`tau<j>` after the joint `j` (from 1) each input acts on: `["tau2"]` for the
+        Acrobot's elbow."""
+        return [f"tau{j + 1}" for j in self.actuated_joints()]
 
     def output_names(self, name: str) -> list[str]:
         x0 = np.zeros(self.nx)
