@@ -33,6 +33,7 @@ class FlexibleLinkParams:
     centrifugal_stiffening: bool = _LINK1["centrifugal_stiffening"]
     hub_friction: float = _LINK1["hub_friction"]
     modal: Mapping[str, Any] | None = _LINK1["modal"]
+    second_order: bool = _LINK1["second_order"]
 
 
 def _gravity_vector_or_g(g: Any) -> list[float]:
@@ -56,8 +57,11 @@ class FlexibleLink(LinkedModel):
     payload's centre, turning with the tip tangent); `modes` assumed modes from the `boundary`
     eigenproblem (`"clamped_mass"`, default: the cantilever with this payload; or
     `"clamped_free"`); modal `damping_ratio` (one for all modes or one per mode); hub viscous
-    `hub_friction` (N m s/rad); `centrifugal_stiffening` (off by default, as in the classical
-    models; turn it on for slews approaching the first clamped frequency).
+    `hub_friction` (N m s/rad); `centrifugal_stiffening` (on by default: physically right for a
+    rotating link; off only to compare with the classical linear models or `PlanarChain`,
+    which omit it); `second_order` (off by default: also keep the foreshortening of the beam
+    and of the payload in the kinetic energy and under gravity, for tip slopes up to about
+    0.5 rad; needs `centrifugal_stiffening` and a uniform beam; docs/large_deflection.md).
 
     `gravity` is a vector `(g_x, g_y)` (m/s^2, any direction in the plane); a bare number `g`
     is shorthand for `(0, -g)`. It defaults to `(0, 0)`: the classic one-link flexible arm
@@ -92,6 +96,7 @@ class FlexibleLink(LinkedModel):
             "damping_ratio": _damping(p.damping_ratio),
             "gravity": _gravity_vector_or_g(p.gravity),
             "centrifugal_stiffening": bool(p.centrifugal_stiffening),
+            "second_order": bool(p.second_order),
             "modal": None if p.modal is None else _explicit(p.modal),
         }
         for name in ("hub_inertia", "tip_mass", "tip_inertia", "hub_friction"):

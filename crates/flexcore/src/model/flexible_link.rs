@@ -38,20 +38,23 @@
 //! with hub viscous friction `b` and diagonal modal damping `D` ([`ModalData::modal_damping`]
 //! with this payload).
 //!
-//! ## Centrifugal stiffening (flag, default off)
+//! ## Centrifugal stiffening (flag, default on)
 //!
 //! The model above is linear in the deflection: it neglects the axial foreshortening
-//! `u_f(x) = -1/2 int_0^x w'^2`. Keeping it to second order adds
+//! `u_f(x) = -1/2 int_0^x w'^2`. Keeping its leading effect adds
 //! `-1/2 thetadot^2 delta^T (K_c + m_p L G) delta` to `T` (`K_c` = `centrifugal_stiffness`,
 //! `G` = `slope_gram`), i.e. replaces `Phi` by `Phi - K_c - m_p L G` everywhere; in `h_delta` this
-//! is the stiffening `+thetadot^2 (K_c + m_p L G) delta`. The flag stays off by default because
-//! (1) the classical one-link models (Cannon-Schmitz, De Luca-Siciliano) and the general
-//! [`planar_chain`](super::planar_chain) (which must reproduce this model) omit it, (2) it only
-//! matters when `thetadot` approaches the first clamped frequency, and (3) it is consistent only
-//! together with the other second-order foreshortening effects, of which gravity's
-//! (the weight of a hanging link stiffens it) is not included. Turn it on for fast slews: without
-//! it the `-thetadot^2 Phi delta` term softens the beam and, for `thetadot^2` above the first
-//! `K/Phi` ratio, predicts a spurious divergence (Kane, Ryan and Banerjee 1987).
+//! is the stiffening `+thetadot^2 (K_c + m_p L G) delta`. It is on by default because it is
+//! physically right for a rotating link: without it the `-thetadot^2 Phi delta` term softens the
+//! beam and, for `thetadot^2` above the first `K/Phi` ratio, predicts a spurious divergence
+//! (Kane, Ryan and Banerjee 1987); against a geometrically exact beam (an ANCF cable,
+//! `benchmarks/validate_exudyn.py`) it divides the error of a slow slew by about four. Turn it
+//! off only to compare with models that omit it: the classical one-link models (Cannon-Schmitz,
+//! De Luca-Siciliano) and the general [`planar_chain`](super::planar_chain), which must reproduce
+//! this model with the flag off. Linearizations at rest (`thetadot = 0`) do not depend on it.
+//! It is the only second-order term kept by default; the others (the foreshortening's own
+//! kinetic energy, gravity acting on the shortened link) come with `second_order`
+//! ([`flexible_link_second_order`](super::flexible_link_second_order), `docs/large_deflection.md`).
 //!
 //! # Linearized frequencies and the hub-pinned characteristic equation
 //!
@@ -91,6 +94,7 @@
 use crate::beam::from_params::{beam_params, modal_data_from_params};
 use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, ModelError, ParamError};
+use crate::model::flexible_link_second_order::SecondOrder;
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
@@ -111,13 +115,18 @@ pub struct FlexibleLinkParams {
     pub gravity: [f64; 2],
     /// Hub viscous friction `b` (N m s/rad), `>= 0`.
     pub hub_friction: f64,
-    /// Include centrifugal stiffening (see the module docs). Default `false`.
+    /// Include centrifugal stiffening (see the module docs). Default `true`.
     pub centrifugal_stiffening: bool,
+    /// Include the second-order foreshortening terms
+    /// ([`flexible_link_second_order`](super::flexible_link_second_order)); needs
+    /// `centrifugal_stiffening`. Default `false`.
+    pub second_order: bool,
 }
 
 impl Default for FlexibleLinkParams {
-    /// No hub inertia, payload or friction, gravity `(0, -9.81)` (`docs/design.md`), no stiffening.
-    /// (The schema's default, [`FLEXIBLE_LINK`], is horizontal instead: see there.)
+    /// No hub inertia, payload or friction, gravity `(0, -9.81)` (`docs/design.md`),
+    /// centrifugal stiffening on, no second-order terms. (The schema's default,
+    /// [`FLEXIBLE_LINK`], is horizontal instead: see there.)
     fn default() -> Self {
         Self {
             hub_inertia: 0.0,
@@ -125,7 +134,8 @@ impl Default for FlexibleLinkParams {
             tip_inertia: 0.0,
             gravity: [0.0, -9.81],
             hub_friction: 0.0,
-            centrifugal_stiffening: false,
+            centrifugal_stiffening: true,
+            second_order: false,
         }
     }
 }
@@ -151,6 +161,8 @@ pub struct FlexibleLink {
     grav_first: f64,
     /// `(n,)` `a = int rho phi + m_p phi(L)` (kg).
     grav_modal: Vec<f64>,
+    /// The foreshortening terms when `second_order` is on.
+    second_order: Option<SecondOrder>,
 }
 
 /// Workspace of a [`FlexibleLink`].
@@ -192,6 +204,7 @@ impl FlexibleLink {
             grav_modal: (0..n)
                 .map(|i| modal.modal_integral()[i] + mp * t[i])
                 .collect(),
+            second_order: second_order_terms(&modal, &params)?,
             modal,
             params,
         };
@@ -307,10 +320,16 @@ impl Mechanism for FlexibleLink {
 
     fn mass_matrix<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], out: &mut DMatrix<T>) {
         self.fill_mass(q, out);
+        if let Some(so) = &self.second_order {
+            so.add_mass(q, out);
+        }
     }
 
     fn bias<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], qd: &[T], out: &mut [T]) {
         self.fill_bias(q, qd, out);
+        if let Some(so) = &self.second_order {
+            so.add_bias(q, qd, self.params.gravity, out);
+        }
     }
 
     fn input_matrix<T: Real>(
@@ -333,6 +352,10 @@ impl Mechanism for FlexibleLink {
     ) -> Result<(), ModelError> {
         self.fill_mass(q, &mut data.mass);
         self.fill_bias(q, qd, &mut data.rhs);
+        if let Some(so) = &self.second_order {
+            so.add_mass(q, &mut data.mass);
+            so.add_bias(q, qd, self.params.gravity, &mut data.rhs);
+        }
         for (o, h) in qdd.iter_mut().zip(&data.rhs) {
             *o = -*h;
         }
@@ -362,11 +385,17 @@ impl Mechanism for FlexibleLink {
         let [gx, gy] = self.params.gravity;
         let (g, gx) = (T::c(-gy), T::c(gx));
         let (s, c) = (th.sin(), th.cos());
-        Energy {
+        let mut e = Energy {
             kinetic: half * m11 * thd * thd + thd * cross + half * flex,
             potential: half * elastic + g * (a_delta * s - T::c(self.grav_first) * c)
                 - gx * (T::c(self.grav_first) * s + a_delta * c),
+        };
+        if let Some(so) = &self.second_order {
+            let (kinetic, potential) = so.energy(q, qd, self.params.gravity);
+            e.kinetic += kinetic;
+            e.potential += potential;
         }
+        e
     }
 
     fn dissipated_power<T: Real>(&self, _data: &mut FlexibleLinkData<T>, _q: &[T], qd: &[T]) -> T {
@@ -397,13 +426,18 @@ impl Mechanism for FlexibleLink {
             w_tip += T::c(self.modal.tip_deflection()[i]) * q[i + 1];
         }
         let l = T::c(self.modal.length());
+        // The tip's position along the link shortens with the second-order terms.
+        let l_tip = match &self.second_order {
+            Some(so) => l + so.tip_shortening(&q[1..]),
+            None => l,
+        };
         match kind {
             OutputKind::Joint => out[0] = th,
             OutputKind::Point(alpha) => out[0] = th + T::c(alpha) * w_tip / l,
             OutputKind::TipPosition => {
                 let (s, c) = (th.sin(), th.cos());
-                out[0] = l * s + w_tip * c;
-                out[1] = -l * c + w_tip * s;
+                out[0] = l_tip * s + w_tip * c;
+                out[1] = -l_tip * c + w_tip * s;
             }
         }
     }
@@ -434,7 +468,7 @@ const fn scalar(
     }
 }
 
-const FLEXIBLE_LINK_PARAMS: [Param; 13] =
+const FLEXIBLE_LINK_PARAMS: [Param; 14] =
     {
         let [length, linear_density, flexural_rigidity, modes, boundary, damping_ratio, modal] =
             beam_params(3, "clamped_mass", "required unless modal is given");
@@ -468,12 +502,21 @@ const FLEXIBLE_LINK_PARAMS: [Param; 13] =
         scalar(
             "centrifugal_stiffening",
             "",
-            "keep the second-order axial foreshortening (off, as in the classical models; turn \
-             it on for slews approaching the first clamped frequency)",
-            Fixed::Bool(false),
+            "keep the centrifugal stiffening of the rotating beam (on: physically right; turn \
+             it off only to compare with the classical linear models, Cannon-Schmitz, De Luca \
+             and Siciliano, or with planar_chain, which omit it)",
+            Fixed::Bool(true),
         ),
         scalar("hub_friction", "N m s/rad", "hub viscous friction", Fixed::Real(0.0)),
         modal,
+        scalar(
+            "second_order",
+            "",
+            "keep the second-order foreshortening of the beam and of the tip payload in the \
+             kinetic energy and gravity's potential (needs centrifugal_stiffening and a uniform \
+             beam; for tip slopes up to about 0.5 rad, docs/large_deflection.md)",
+            Fixed::Bool(false),
+        ),
     ]
     };
 
@@ -520,7 +563,26 @@ impl FlexibleLink {
                 gravity: p.vector2("gravity")?,
                 hub_friction: p.real("hub_friction")?,
                 centrifugal_stiffening: p.boolean("centrifugal_stiffening")?,
+                second_order: p.boolean("second_order")?,
             },
         )
     }
+}
+
+/// The second-order terms the parameters ask for (`None` when `second_order` is off).
+fn second_order_terms(
+    modal: &ModalData,
+    params: &FlexibleLinkParams,
+) -> Result<Option<SecondOrder>, ParamError> {
+    if !params.second_order {
+        return Ok(None);
+    }
+    if !params.centrifugal_stiffening {
+        return Err(ParamError::new(
+            "second_order",
+            "true with centrifugal_stiffening = false",
+            "centrifugal_stiffening = true (the second-order terms extend it)",
+        ));
+    }
+    SecondOrder::new(modal, params.tip_mass).map(Some)
 }

@@ -15,6 +15,7 @@
 pub mod chain_link;
 pub mod flexible_joint;
 pub mod flexible_link;
+pub mod flexible_link_second_order;
 pub mod friction;
 pub mod limits;
 pub mod motor;

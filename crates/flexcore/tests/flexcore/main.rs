@@ -23,5 +23,6 @@ mod flexible_joint;
 mod flexible_link;
 mod lanes;
 mod planar_chain;
+mod second_order;
 mod simulator;
 mod two_link;

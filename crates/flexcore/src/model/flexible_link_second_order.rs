@@ -1,0 +1,304 @@
+//! The second-order (foreshortening) terms of the single flexible link (`second_order = true`).
+//!
+//! # What is added
+//!
+//! The model of [`super::flexible_link`] puts the point `x` of the link at
+//! `r(x) = x e1 + w(x) e2` in the frame turning with the hub, and with centrifugal stiffening
+//! keeps the one second-order term `thetadot^2 int rho x u_f` of the kinetic energy. An
+//! inextensible beam also shortens along `e1` as it bends: to second order in the slope
+//! (`w'^2 << 1`) the point of arc length `x` is at
+//!
+//! ```text
+//! r(x) = (x + u(x)) e1 + w(x) e2,   u(x) = -1/2 int_0^x w'(s)^2 ds = -1/2 delta^T G(x) delta,
+//! G(x) = int_0^x phi'(s) phi'(s)^T ds   ((n, n), 1/m; G(L) = slope_gram),
+//! ```
+//!
+//! and the tip payload `m_p` at `r(L)`. This option keeps **the whole kinetic energy of these
+//! positions**, `T = 1/2 int rho |rdot|^2 + 1/2 m_p |rdot(L)|^2 + 1/2 J_h thetadot^2
+//! + 1/2 J_p (thetadot + wdot'(L))^2`. With `a = x + u`, `b = w`,
+//! `rdot = (adot - b thetadot) e1 + (bdot + a thetadot) e2`, so
+//!
+//! ```text
+//! |rdot|^2 = (x thetadot + wdot)^2 + w^2 thetadot^2          (the linear model)
+//!          + 2 x u thetadot^2                                  (centrifugal stiffening)
+//!          + udot^2 - 2 udot w thetadot + 2 u wdot thetadot + u^2 thetadot^2   (added here)
+//! ```
+//!
+//! with `udot = -g . deltadot`, `g(x) = G(x) delta`. The added part is quadratic in the
+//! velocities, `1/2 qdot^T dM(q) qdot`, per unit mass:
+//!
+//! ```text
+//! dM_thth = u^2,   dM_th,k = b g_k + u phi_k,   dM_kl = g_k g_l.
+//! ```
+//!
+//! Its Lagrange equations are those of a point with Jacobian `J_th = (-b, a)`,
+//! `J_k = (-g_k, phi_k)` (rotating components) and velocity-product acceleration
+//! `c = (-deltadot^T G deltadot - 2 bdot thetadot - a thetadot^2, 2 adot thetadot - b thetadot^2)`,
+//! `h = J^T c`, minus the parts the linear model and the stiffening already hold:
+//!
+//! ```text
+//! dh_th = b (deltadot^T G deltadot) + 2 u adot thetadot
+//! dh_k  = g_k (deltadot^T G deltadot + 2 bdot thetadot + u thetadot^2) + 2 phi_k adot thetadot
+//! ```
+//!
+//! and gravity acts on the shortened positions: `dV = -u (g . e1)` per unit mass, so
+//! `dh_th -= u (g . e2)` and `dh_k += g_k (g . e1)` (a hanging link is stiffened by its weight,
+//! a standing one softened).
+//!
+//! # Order and validity
+//!
+//! With the deflection `delta ~ eps` and the rates `thetadot ~ eps` (a torque `tau` gives both
+//! in proportion at small amplitude), the linear model is exact to `O(eps^2)` in the
+//! Lagrangian; stiffening and the terms here are all `O(eps^4)`, so leaving them out makes the
+//! motion wrong by a relative `O(eps^2)`: the gap that grows with the square of the amplitude.
+//! Kept here: every `O(eps^4)` term of the kinetic energy and gravity's. Not kept: the
+//! nonlinear curvature `1/2 int EI w''^2 w'^2` of the strain energy (also `O(eps^4)`), the
+//! fourth-order shortening `-1/8 int w'^4`, and the payload's rotary inertia turning with
+//! `asin w'(L)` instead of `w'(L)` (`J_p` enters as in the linear model). The option is for
+//! tip slopes up to about 0.5 rad (tip deflections up to about 40 % of the length); beyond
+//! that the dropped curvature and fourth-order terms reach the size of the kept ones.
+//!
+//! # Numerics
+//!
+//! The integrals over the beam are evaluated at every call by composite Gauss-Legendre
+//! quadrature (`n + 4` panels of 8 points) on values stored once: the mass of each node, the
+//! shapes `phi(x_q)` (Hermite interpolation of the modal node tables, as
+//! [`ModalData::mode_at`]) and `G(x_q)`, integrated exactly over that interpolation. The tip
+//! payload is one more node with `phi(L) = tip_deflection`, `G(L) = slope_gram`. The cost per
+//! evaluation is about `3 n^2` multiply-adds per node. The density must be uniform (it is read
+//! as `mass / length`), as for every beam built from `length`, `linear_density`,
+//! `flexural_rigidity`.
+
+// Index loops over small matrices mirror the formulas above; iterator chains would hide them.
+#![allow(clippy::needless_range_loop)]
+
+use crate::beam::quadrature::{gauss_legendre, Quadrature};
+use crate::beam::{ModalData, MAX_MODES};
+use crate::error::ParamError;
+use crate::scalar::Real;
+use nalgebra::DMatrix;
+
+/// The foreshortening terms' precomputed data (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SecondOrder {
+    n: usize,
+    /// `(k,)` mass of each node (kg): quadrature weight times density, the payload last.
+    mass: Vec<f64>,
+    /// `(k, n)` row-major `phi_i(x_q)`.
+    phi: Vec<f64>,
+    /// `(k, n, n)` row-major `G_ij(x_q)` (1/m).
+    gram: Vec<f64>,
+    /// `(n, n)` row-major `G(L)` for the tip's shortening.
+    tip_gram: Vec<f64>,
+}
+
+/// `int_a^b phi_i' phi_j'` over one interval where the Hermite slopes are quadratic: the
+/// three-point Gauss rule is exact for the degree-4 product.
+fn slope_gram_on(modal: &ModalData, a: f64, b: f64, out: &mut [f64]) {
+    let n = modal.n_modes();
+    let (z, w) = gauss_legendre(3);
+    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+    let mut s = vec![0.0; n];
+    for (zi, wi) in z.iter().zip(&w) {
+        let x = mid + half * zi;
+        for (i, si) in s.iter_mut().enumerate() {
+            *si = modal.mode_at(i, x).1;
+        }
+        for i in 0..n {
+            for j in 0..n {
+                out[i * n + j] += half * wi * s[i] * s[j];
+            }
+        }
+    }
+}
+
+impl SecondOrder {
+    /// Precomputes the node data of a link with this modal data and tip mass `tip_mass` (kg).
+    /// Errors (field `second_order`): more than [`MAX_MODES`] modes, or a density that is not
+    /// uniform (`first_moment != mass L / 2` or `inertia != mass L^2 / 3`, relative `1e-6`).
+    pub fn new(modal: &ModalData, tip_mass: f64) -> Result<Self, ParamError> {
+        let n = modal.n_modes();
+        if n > MAX_MODES {
+            return Err(ParamError::new(
+                "second_order",
+                format!("true with {n} modes"),
+                format!("at most {MAX_MODES} modes"),
+            ));
+        }
+        let (l, m) = (modal.length(), modal.mass());
+        let uniform = (modal.first_moment() - m * l / 2.0).abs() <= 1e-6 * m * l
+            && (modal.inertia() - m * l * l / 3.0).abs() <= 1e-6 * m * l * l;
+        if !uniform {
+            return Err(ParamError::new(
+                "second_order",
+                "true with a non-uniform density",
+                "a uniform beam (the terms integrate mass / length along the link)",
+            ));
+        }
+        let rho = m / l;
+        let nodes = &modal.parts().nodes;
+        // G at every table node, exactly for the interpolated shapes.
+        let mut g_nodes = vec![vec![0.0; n * n]; nodes.len()];
+        for j in 1..nodes.len() {
+            let mut acc = g_nodes[j - 1].clone();
+            slope_gram_on(modal, nodes[j - 1], nodes[j], &mut acc);
+            g_nodes[j] = acc;
+        }
+        let quad = Quadrature::composite(0.0, l, n + 4, 8);
+        let k = quad.nodes.len() + 1;
+        let (mut mass, mut phi, mut gram) = (
+            Vec::with_capacity(k),
+            Vec::with_capacity(k * n),
+            Vec::with_capacity(k * n * n),
+        );
+        for (&x, &w) in quad.nodes.iter().zip(&quad.weights) {
+            mass.push(rho * w);
+            phi.extend((0..n).map(|i| modal.mode_at(i, x).0));
+            let j = nodes.partition_point(|&v| v <= x).clamp(1, nodes.len()) - 1;
+            let mut g = g_nodes[j].clone();
+            slope_gram_on(modal, nodes[j], x, &mut g);
+            gram.extend(g);
+        }
+        let sg = modal.slope_gram();
+        let tip_gram: Vec<f64> = (0..n * n).map(|ij| sg[(ij / n, ij % n)]).collect();
+        mass.push(tip_mass);
+        phi.extend_from_slice(modal.tip_deflection());
+        gram.extend_from_slice(&tip_gram);
+        Ok(Self {
+            n,
+            mass,
+            phi,
+            gram,
+            tip_gram,
+        })
+    }
+
+    /// The shortening of the tip along the undeformed link, `u(L) = -1/2 delta^T G(L) delta`
+    /// (m), `delta` `(n,)`.
+    pub fn tip_shortening<T: Real>(&self, delta: &[T]) -> T {
+        let n = self.n;
+        let mut s = T::zero();
+        for i in 0..n {
+            for j in 0..n {
+                s += delta[i] * T::c(self.tip_gram[i * n + j]) * delta[j];
+            }
+        }
+        T::c(-0.5) * s
+    }
+
+    /// Visits every node with `(mass, phi, G)`.
+    fn nodes(&self) -> impl Iterator<Item = (f64, &[f64], &[f64])> {
+        let n = self.n;
+        self.mass
+            .iter()
+            .zip(self.phi.chunks_exact(n.max(1)))
+            .zip(self.gram.chunks_exact((n * n).max(1)))
+            .map(|((&m, p), g)| (m, p, g))
+    }
+
+    /// Adds `dM(q)` to the `(n + 1, n + 1)` mass matrix `out`; `q` is `(n + 1,)`.
+    pub fn add_mass<T: Real>(&self, q: &[T], out: &mut DMatrix<T>) {
+        let n = self.n;
+        if n == 0 {
+            return;
+        }
+        let delta = &q[1..];
+        let mut g = [T::zero(); MAX_MODES];
+        for (m, phi, gram) in self.nodes() {
+            let (b, u) = self.node_position(delta, phi, gram, &mut g);
+            let m = T::c(m);
+            out[(0, 0)] += m * u * u;
+            for k in 0..n {
+                let c = m * (b * g[k] + u * T::c(phi[k]));
+                out[(0, k + 1)] += c;
+                out[(k + 1, 0)] += c;
+                for l in 0..n {
+                    out[(k + 1, l + 1)] += m * g[k] * g[l];
+                }
+            }
+        }
+    }
+
+    /// Adds `dh(q, qdot)` (inertial and gravity terms) to the `(n + 1,)` bias `out`;
+    /// `gravity` is `(g_x, g_y)` (m/s^2).
+    pub fn add_bias<T: Real>(&self, q: &[T], qd: &[T], gravity: [f64; 2], out: &mut [T]) {
+        let n = self.n;
+        if n == 0 {
+            return;
+        }
+        let (th, delta) = (q[0], &q[1..]);
+        let (thd, deltad) = (qd[0], &qd[1..]);
+        let (s, c) = (th.sin(), th.cos());
+        let (gx, gy) = (T::c(gravity[0]), T::c(gravity[1]));
+        let (g_e1, g_e2) = (gx * s - gy * c, gx * c + gy * s);
+        let two = T::c(2.0);
+        let mut g = [T::zero(); MAX_MODES];
+        for (m, phi, gram) in self.nodes() {
+            let (b, u) = self.node_position(delta, phi, gram, &mut g);
+            let (mut bd, mut ad, mut sgs) = (T::zero(), T::zero(), T::zero());
+            for i in 0..n {
+                bd += T::c(phi[i]) * deltad[i];
+                ad -= g[i] * deltad[i];
+                let mut gd = T::zero();
+                for j in 0..n {
+                    gd += T::c(gram[i * n + j]) * deltad[j];
+                }
+                sgs += deltad[i] * gd;
+            }
+            let m = T::c(m);
+            out[0] += m * (b * sgs + two * u * ad * thd - u * g_e2);
+            let axial = sgs + two * bd * thd + u * thd * thd + g_e1;
+            for k in 0..n {
+                out[k + 1] += m * (g[k] * axial + two * T::c(phi[k]) * ad * thd);
+            }
+        }
+    }
+
+    /// The added `(kinetic, potential)` energy (J) at `(q, qdot)` under `gravity` (m/s^2).
+    pub fn energy<T: Real>(&self, q: &[T], qd: &[T], gravity: [f64; 2]) -> (T, T) {
+        let n = self.n;
+        if n == 0 {
+            return (T::zero(), T::zero());
+        }
+        let (th, delta) = (q[0], &q[1..]);
+        let (thd, deltad) = (qd[0], &qd[1..]);
+        let g_e1 = T::c(gravity[0]) * th.sin() - T::c(gravity[1]) * th.cos();
+        let (mut kinetic, mut potential) = (T::zero(), T::zero());
+        let mut g = [T::zero(); MAX_MODES];
+        for (m, phi, gram) in self.nodes() {
+            let (b, u) = self.node_position(delta, phi, gram, &mut g);
+            let (mut bd, mut ad) = (T::zero(), T::zero());
+            for i in 0..n {
+                bd += T::c(phi[i]) * deltad[i];
+                ad -= g[i] * deltad[i];
+            }
+            let ut = u * thd;
+            let m = T::c(m);
+            kinetic += T::c(0.5) * m * (ut * ut + T::c(2.0) * thd * (u * bd - b * ad) + ad * ad);
+            potential -= m * u * g_e1;
+        }
+        (kinetic, potential)
+    }
+
+    /// At one node: `g = G delta` into `g[..n]`, returns `(w, u)`.
+    fn node_position<T: Real>(
+        &self,
+        delta: &[T],
+        phi: &[f64],
+        gram: &[f64],
+        g: &mut [T; MAX_MODES],
+    ) -> (T, T) {
+        let n = self.n;
+        let (mut b, mut dgd) = (T::zero(), T::zero());
+        for i in 0..n {
+            b += T::c(phi[i]) * delta[i];
+            let mut gi = T::zero();
+            for j in 0..n {
+                gi += T::c(gram[i * n + j]) * delta[j];
+            }
+            g[i] = gi;
+            dgd += delta[i] * gi;
+        }
+        (b, T::c(-0.5) * dgd)
+    }
+}
