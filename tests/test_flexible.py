@@ -96,7 +96,9 @@ def test_one_link_chain_equals_the_closed_form_link() -> None:
     g = 9.81
     link = fa.FlexibleLink(length=L, linear_density=RHO, flexural_rigidity=EI, hub_inertia=J_HUB,
                            tip_mass=M_TIP, tip_inertia=0.002, modes=3, damping_ratio=0.01,
-                           gravity=g, hub_friction=0.05)  # fmt: skip
+                           gravity=g, hub_friction=0.05,
+                           # The chain's flexible links have no centrifugal stiffening.
+                           centrifugal_stiffening=False)  # fmt: skip
     chain = fa.PlanarChain(
         [fa.Link.flexible(L, RHO, EI, modes=3, boundary="clamped_mass", damping_ratio=0.01,
                           joint_inertia=J_HUB, tip_mass=M_TIP, tip_inertia=0.002,
@@ -178,7 +180,9 @@ STIFF = dict(length=1.0, linear_density=1.0, flexural_rigidity=50.0, hub_inertia
 
 @pytest.mark.parametrize("input_kind", ["smooth", "step"])
 def test_rk4_diverges_and_rosenbrock_is_stable_and_accurate_at_2ms(input_kind: str) -> None:
-    link = fa.FlexibleLink(**STIFF)
+    # The linear model: with centrifugal stiffening the diverging RK4 run makes the mass
+    # matrix indefinite before the state overflows, and is reported as `model_error` instead.
+    link = fa.FlexibleLink(**STIFF, centrifugal_stiffening=False)
     w = link.natural_frequencies()
     dt, steps = 2e-3, 1000
     assert w.max() * dt > 2.83  # beyond RK4's imaginary-axis limit 2 sqrt(2)

@@ -210,14 +210,17 @@ def test_finite_element_link_matches_the_uniform_link() -> None:
     # the two models (measured: clamped 2e-9, 1.3e-7, 1.0e-6; hub-pinned 5e-10,
     # 6.4e-8, 6.8e-7).
     parts = fe_modal_parts(1.0, lambda x: 1.0, lambda x: 10.0, 3)
-    fe = fa.FlexibleLink.from_modal(parts, hub_inertia=0.1, tip_mass=0.1)
-    uni = fa.FlexibleLink(**(BASE | dict(boundary="clamped_free")))
+    # Without stiffening: the round trip below is checked at deflections (up to 0.3 m of
+    # modal coordinate) where the stiffened linear model's mass matrix is indefinite.
+    linear = dict(centrifugal_stiffening=False)
+    fe = fa.FlexibleLink.from_modal(parts, hub_inertia=0.1, tip_mass=0.1, **linear)
+    uni = fa.FlexibleLink(**(BASE | dict(boundary="clamped_free") | linear))
     clamped = fe.modal_frequencies()[0] / uni.modal_frequencies()[0] - 1
     pinned = fe.natural_frequencies() / uni.natural_frequencies() - 1
     print("FE vs exact modes: clamped", clamped, "hub-pinned", pinned)
     assert np.abs(clamped).max() < 1e-5 and np.abs(pinned).max() < 1e-5
     # The uniform builder's own arrays round-trip bit for bit.
-    same = fa.FlexibleLink.from_modal(uni.modal_parts(0), hub_inertia=0.1, tip_mass=0.1)
+    same = fa.FlexibleLink.from_modal(uni.modal_parts(0), hub_inertia=0.1, tip_mass=0.1, **linear)
     x = np.linspace(0.1, 0.5, uni.nx)
     assert np.array_equal(same.forward_dynamics(x, [0.3]), uni.forward_dynamics(x, [0.3]))
 
@@ -256,15 +259,19 @@ link_params = st.fixed_dictionaries(
 @given(p=link_params, seed=st.integers(0, 2**32 - 1))
 def test_mass_matrix_is_spd(p, seed) -> None:
     # For deflections within the small-deflection range (|w| <= 5 % of L per mode) the mass
-    # matrix of the single link and of a two-link chain is symmetric positive definite.
+    # matrix of the single link and of a two-link chain is symmetric positive definite: for
+    # the linear link (without centrifugal stiffening, which is not a sum of squares: with no
+    # hub inertia it makes the matrix indefinite at these deflections) and for the link with
+    # the second-order terms (the whole kinetic energy of the shortened beam).
     rng = np.random.default_rng(seed)
-    link = fa.FlexibleLink(**p)
+    link = fa.FlexibleLink(**p, centrifugal_stiffening=False)
+    full = fa.FlexibleLink(**p, second_order=True)
     first = fa.Link.flexible(
         p["length"], p["linear_density"], p["flexural_rigidity"], modes=p["modes"],
         tip_mass=p["tip_mass"], joint_inertia=p["hub_inertia"],
     )  # fmt: skip
     chain = fa.PlanarChain([first, fa.Link.flexible(1.0, 1.0, 10.0, modes=2, tip_mass=0.1)])
-    for model, nj, scale in ((link, 1, p["length"]), (chain, 2, p["length"])):
+    for model, nj, scale in ((link, 1, p["length"]), (full, 1, p["length"]), (chain, 2, p["length"])):
         q = np.concatenate([rng.uniform(-np.pi, np.pi, nj),
                             rng.uniform(-0.05, 0.05, model.nq - nj) * scale])  # fmt: skip
         m = model.mass_matrix(q)
