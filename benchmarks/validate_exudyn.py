@@ -88,7 +88,9 @@ def exudyn_reference(
     ]  # fmt: skip
     # The cable's first node is clamped to the hub: position and slope direction.
     m_root = mbs.AddMarker(ei.MarkerBodyRigid(bodyNumber=cables[0], localPosition=[0, 0, 0]))
-    mbs.AddObject(ei.ObjectJointGeneric(markerNumbers=[m_hub, m_root], constrainedAxes=[1, 1, 0, 0, 0, 1]))
+    mbs.AddObject(
+        ei.ObjectJointGeneric(markerNumbers=[m_hub, m_root], constrainedAxes=[1, 1, 0, 0, 0, 1])
+    )
     n_mass = mbs.AddNode(ei.NodePoint2D(referenceCoordinates=[L, 0]))
     mbs.AddObject(ei.ObjectMassPoint2D(mass=MP, nodeNumber=n_mass))
     mbs.AddObject(ei.ObjectJointRevolute2D(markerNumbers=[
@@ -99,11 +101,13 @@ def exudyn_reference(
         markerNumber=m_hub,
         loadVectorUserFunction=lambda mbs, t, load: [0.0, 0.0, torque_at(t, amplitude)],
     ))  # fmt: skip
-    coordinates = exu.OutputVariableType.Coordinates
-    s_hub = mbs.AddSensor(ei.SensorNode(nodeNumber=n_hub, outputVariableType=coordinates, storeInternal=True))
-    s_tip = mbs.AddSensor(ei.SensorNode(
-        nodeNumber=nodes[-1], outputVariableType=exu.OutputVariableType.Position, storeInternal=True,
-    ))  # fmt: skip
+    out = exu.OutputVariableType
+    s_hub = mbs.AddSensor(
+        ei.SensorNode(nodeNumber=n_hub, outputVariableType=out.Coordinates, storeInternal=True)
+    )
+    s_tip = mbs.AddSensor(
+        ei.SensorNode(nodeNumber=nodes[-1], outputVariableType=out.Position, storeInternal=True)
+    )
     mbs.Assemble()
     settings = exu.SimulationSettings()
     settings.timeIntegration.numberOfSteps = round(T_END / dt)

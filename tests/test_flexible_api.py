@@ -271,7 +271,8 @@ def test_mass_matrix_is_spd(p, seed) -> None:
         tip_mass=p["tip_mass"], joint_inertia=p["hub_inertia"],
     )  # fmt: skip
     chain = fa.PlanarChain([first, fa.Link.flexible(1.0, 1.0, 10.0, modes=2, tip_mass=0.1)])
-    for model, nj, scale in ((link, 1, p["length"]), (full, 1, p["length"]), (chain, 2, p["length"])):
+    for model, nj in ((link, 1), (full, 1), (chain, 2)):
+        scale = p["length"]
         q = np.concatenate([rng.uniform(-np.pi, np.pi, nj),
                             rng.uniform(-0.05, 0.05, model.nq - nj) * scale])  # fmt: skip
         m = model.mass_matrix(q)

@@ -179,8 +179,15 @@ def example_models() -> list[fa.Model]:
         link,
         # Without hub inertia the stiffened linear model's mass matrix is indefinite at the
         # test's random deflections (docs/large_deflection.md): the linear model here.
-        fa.FlexibleLink(1.0, 1.0, 10.0, gravity=9.81, boundary="clamped_free", modes=2,
-                        centrifugal_stiffening=False),
+        fa.FlexibleLink(
+            1.0,
+            1.0,
+            10.0,
+            gravity=9.81,
+            boundary="clamped_free",
+            modes=2,
+            centrifugal_stiffening=False,
+        ),
         fa.FlexibleLink(1.0, 1.0, 10.0, hub_inertia=0.1, tip_mass=0.1, second_order=True),
         fa.FlexibleLink.from_modal(link.modal_parts(), hub_inertia=0.2, damping_ratio=0.05),
         fa.PlanarChain(

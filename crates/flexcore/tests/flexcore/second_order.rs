@@ -307,7 +307,10 @@ fn second_order_jacobian_matches_finite_differences() {
         let scale = fd.amax();
         let err_a = (a - fd.columns(0, 8)).amax();
         let err_b = (b - fd.columns(8, 1)).amax();
-        assert!(err_a < 1e-6 * scale && err_b < 1e-6 * scale, "{err_a} {err_b}");
+        assert!(
+            err_a < 1e-6 * scale && err_b < 1e-6 * scale,
+            "{err_a} {err_b}"
+        );
     }
 }
 
