@@ -114,6 +114,9 @@ def exudyn_reference(
     settings.timeIntegration.endTime = T_END
     settings.timeIntegration.generalizedAlpha.spectralRadius = 1.0
     settings.timeIntegration.verboseMode = 0
+    # Newton's default absolute tolerance (1e-10) is below the rounding of the stiff axial
+    # forces (EA = 1e6 N): on the slow manoeuvre the step adaptation then stalls.
+    settings.timeIntegration.newton.absoluteTolerance = 1e-6
     settings.solution.file.write = False
     settings.solution.sensors.writePeriod = RECORD
     exu.SolveDynamic(mbs, settings)

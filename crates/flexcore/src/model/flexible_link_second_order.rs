@@ -90,6 +90,12 @@ pub struct SecondOrder {
     gram: Vec<f64>,
     /// `(n, n)` row-major `G(L)` for the tip's shortening.
     tip_gram: Vec<f64>,
+    /// `(k - 1,)` quadrature weight times `EI` of each beam node (N m^3).
+    bending: Vec<f64>,
+    /// `(k - 1, n)` row-major `phi_i'(x_q)` (1/m).
+    slope: Vec<f64>,
+    /// `(k - 1, n)` row-major `phi_i''(x_q)` (1/m^2).
+    curvature: Vec<f64>,
 }
 
 /// `int_a^b phi_i' phi_j'` over one interval where the Hermite slopes are quadratic: the
@@ -151,14 +157,35 @@ impl SecondOrder {
             Vec::with_capacity(k * n),
             Vec::with_capacity(k * n * n),
         );
+        let (mut slope, mut curvature) = (Vec::with_capacity(k * n), Vec::with_capacity(k * n));
+        // The interpolated slopes are quadratic on each table interval, so a central
+        // difference inside it is their exact derivative.
+        let e = 1e-7 * l;
         for (&x, &w) in quad.nodes.iter().zip(&quad.weights) {
             mass.push(rho * w);
             phi.extend((0..n).map(|i| modal.mode_at(i, x).0));
+            slope.extend((0..n).map(|i| modal.mode_at(i, x).1));
+            curvature.extend(
+                (0..n).map(|i| (modal.mode_at(i, x + e).1 - modal.mode_at(i, x - e).1) / (2.0 * e)),
+            );
             let j = nodes.partition_point(|&v| v <= x).clamp(1, nodes.len()) - 1;
             let mut g = g_nodes[j].clone();
             slope_gram_on(modal, nodes[j], x, &mut g);
             gram.extend(g);
         }
+        // Uniform EI from the modal stiffness and the curvatures' own quadrature.
+        let k_trace: f64 = (0..n).map(|i| modal.modal_stiffness()[(i, i)]).sum();
+        let c_trace: f64 = curvature
+            .chunks_exact(n.max(1))
+            .zip(&quad.weights)
+            .map(|(c, w)| w * c.iter().map(|v| v * v).sum::<f64>())
+            .sum();
+        let ei = if c_trace > 0.0 {
+            k_trace / c_trace
+        } else {
+            0.0
+        };
+        let bending = quad.weights.iter().map(|w| w * ei).collect();
         let sg = modal.slope_gram();
         let tip_gram: Vec<f64> = (0..n * n).map(|ij| sg[(ij / n, ij % n)]).collect();
         mass.push(tip_mass);
@@ -170,6 +197,9 @@ impl SecondOrder {
             phi,
             gram,
             tip_gram,
+            bending,
+            slope,
+            curvature,
         })
     }
 
@@ -252,6 +282,18 @@ impl SecondOrder {
                 out[k + 1] += m * (g[k] * axial + two * T::c(phi[k]) * ad * thd);
             }
         }
+        // Nonlinear curvature: d/d delta_k of 1/2 int EI w''^2 w'^2.
+        for (ei, (s, c)) in self.bending.iter().zip(
+            self.slope
+                .chunks_exact(n)
+                .zip(self.curvature.chunks_exact(n)),
+        ) {
+            let (ws, wc) = slope_and_curvature(delta, s, c);
+            let ei = T::c(*ei);
+            for k in 0..n {
+                out[k + 1] += ei * (wc * ws * ws * T::c(c[k]) + wc * wc * ws * T::c(s[k]));
+            }
+        }
     }
 
     /// The added `(kinetic, potential)` energy (J) at `(q, qdot)` under `gravity` (m/s^2).
@@ -277,6 +319,14 @@ impl SecondOrder {
             kinetic += T::c(0.5) * m * (ut * ut + T::c(2.0) * thd * (u * bd - b * ad) + ad * ad);
             potential -= m * u * g_e1;
         }
+        for (ei, (s, c)) in self.bending.iter().zip(
+            self.slope
+                .chunks_exact(n)
+                .zip(self.curvature.chunks_exact(n)),
+        ) {
+            let (ws, wc) = slope_and_curvature(delta, s, c);
+            potential += T::c(0.5 * ei) * wc * wc * ws * ws;
+        }
         (kinetic, potential)
     }
 
@@ -301,4 +351,14 @@ impl SecondOrder {
         }
         (b, T::c(-0.5) * dgd)
     }
+}
+
+/// `(w', w'')` at one node from the mode slopes `s` and curvatures `c` there.
+fn slope_and_curvature<T: Real>(delta: &[T], s: &[f64], c: &[f64]) -> (T, T) {
+    let (mut ws, mut wc) = (T::zero(), T::zero());
+    for i in 0..delta.len() {
+        ws += T::c(s[i]) * delta[i];
+        wc += T::c(c[i]) * delta[i];
+    }
+    (ws, wc)
 }

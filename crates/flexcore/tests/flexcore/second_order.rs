@@ -62,8 +62,9 @@ fn random_state(rng: &mut SplitMix, n: usize) -> (Vec<f64>, Vec<f64>) {
     (q, qd)
 }
 
-/// The exact kinetic and potential energy of the link whose point of arc length `x` is at
-/// `(x + u(x)) e1 + w(x) e2`, `u = -1/2 int_0^x w'^2`, computed independently of the model:
+/// The kinetic and potential energy of the link whose point of arc length `x` is at
+/// `(x + u(x)) e1 + w(x) e2`, `u = -1/2 int_0^x w'^2`, with the strain energy of the curvature
+/// to second order, computed independently of the model:
 /// exact mode shapes (`UniformBeam::modes`), `u` and `udot` by nested Gauss quadrature at every
 /// point, `|rdot|^2` in full (no expansion).
 fn reference_energy(n: usize, gravity: [f64; 2], q: &[f64], qd: &[f64]) -> (f64, f64) {
@@ -122,6 +123,8 @@ fn reference_energy(n: usize, gravity: [f64; 2], q: &[f64], qd: &[f64]) -> (f64,
     let (t, v) = point(L);
     kinetic += MP * t + 0.5 * JH * thd * thd + 0.5 * JP * (thd + eval(L)[3]).powi(2);
     potential += MP * v;
+    // Strain energy with the curvature of the inextensible beam to second order,
+    // `kappa^2 = w''^2 / (1 - w'^2) ~ w''^2 (1 + w'^2)`.
     let mut elastic = 0.0;
     for (&x, &w) in quad.nodes.iter().zip(&quad.weights) {
         let curvature: f64 = modes
@@ -129,15 +132,17 @@ fn reference_energy(n: usize, gravity: [f64; 2], q: &[f64], qd: &[f64]) -> (f64,
             .enumerate()
             .map(|(i, m)| m.eval(x)[2] * delta[i])
             .sum();
-        elastic += 0.5 * EI * w * curvature * curvature;
+        let slope = eval(x)[1];
+        elastic += 0.5 * EI * w * curvature * curvature * (1.0 + slope * slope);
     }
     (kinetic, potential + elastic)
 }
 
-/// The model's energy is the exact energy of the shortened positions (kinetic and gravity's
-/// potential), computed independently by quadrature of `|rdot|^2`. Tolerance `2e-6` relative:
-/// the Hermite interpolation of the shapes between table nodes (about `1e-6` in slopes for
-/// three modes) inside the model's node data; the terms compared are up to 10 % of the total.
+/// The model's energy is that of the shortened positions (kinetic and gravity's potential,
+/// by quadrature of `|rdot|^2`) and of the second-order curvature, computed independently from
+/// the exact mode shapes. Tolerance `1e-5` relative: the Hermite interpolation of the shapes
+/// between table nodes inside the model's node data (about `1e-6` in slopes and `1e-4` in
+/// curvatures for three modes); the second-order terms are up to 10 % of the total.
 #[test]
 fn energy_is_that_of_the_shortened_beam() {
     let mut rng = SplitMix::new(19);
@@ -151,12 +156,12 @@ fn energy_is_that_of_the_shortened_beam() {
             let (tk, vk) = reference_energy(n, g, &q, &qd);
             let scale = tk.abs() + vk.abs();
             assert!(
-                (e.kinetic - tk).abs() < 2e-6 * scale,
+                (e.kinetic - tk).abs() < 1e-5 * scale,
                 "n = {n}: kinetic {} against {tk}",
                 e.kinetic
             );
             assert!(
-                (e.potential - vk).abs() < 2e-6 * scale,
+                (e.potential - vk).abs() < 1e-5 * scale,
                 "n = {n}: potential {} against {vk}",
                 e.potential
             );
