@@ -30,6 +30,7 @@ nav:
       - tip_tracking.md
       - distributed.md
       - real_arms.md
+      - large_deflection.md
   - Gallery: gallery/
   - API reference: reference/
   - Design notes: design.md

@@ -45,18 +45,25 @@
 //! `dh_th -= u (g . e2)` and `dh_k += g_k (g . e1)` (a hanging link is stiffened by its weight,
 //! a standing one softened).
 //!
+//! The strain energy keeps the curvature of the inextensible beam to the same order: with
+//! `w' = sin psi` the curvature is `psi' = w'' / cos psi`, so
+//! `1/2 int EI psi'^2 = 1/2 int EI w''^2 + 1/2 int EI w''^2 w'^2 + O(eps^6)`, and
+//! `dh_k += int EI (w'' w'^2 phi_k'' + w''^2 w' phi_k')`. Without this hardening term the
+//! kinetic terms alone soften the beam and make a fast slew's error larger, not smaller.
+//!
 //! # Order and validity
 //!
 //! With the deflection `delta ~ eps` and the rates `thetadot ~ eps` (a torque `tau` gives both
 //! in proportion at small amplitude), the linear model is exact to `O(eps^2)` in the
 //! Lagrangian; stiffening and the terms here are all `O(eps^4)`, so leaving them out makes the
 //! motion wrong by a relative `O(eps^2)`: the gap that grows with the square of the amplitude.
-//! Kept here: every `O(eps^4)` term of the kinetic energy and gravity's. Not kept: the
-//! nonlinear curvature `1/2 int EI w''^2 w'^2` of the strain energy (also `O(eps^4)`), the
-//! fourth-order shortening `-1/8 int w'^4`, and the payload's rotary inertia turning with
+//! Kept here: every `O(eps^4)` term of the kinetic and of the strain energy, and gravity's
+//! work on the second-order shortening. Not kept: the fourth-order shortening
+//! `-1/8 int w'^4` (`O(eps^6)` in `T`; under gravity it is `O(eps^4)` in `V`, so with gravity
+//! the option is complete to `O(eps^2)` relative only in the horizontal plane), and the payload's rotary inertia turning with
 //! `asin w'(L)` instead of `w'(L)` (`J_p` enters as in the linear model). The option is for
 //! tip slopes up to about 0.5 rad (tip deflections up to about 40 % of the length); beyond
-//! that the dropped curvature and fourth-order terms reach the size of the kept ones.
+//! that the dropped `O(eps^6)` terms reach a few per cent of the kept ones.
 //!
 //! # Numerics
 //!
@@ -64,10 +71,12 @@
 //! quadrature (`n + 4` panels of 8 points) on values stored once: the mass of each node, the
 //! shapes `phi(x_q)` (Hermite interpolation of the modal node tables, as
 //! [`ModalData::mode_at`]) and `G(x_q)`, integrated exactly over that interpolation. The tip
-//! payload is one more node with `phi(L) = tip_deflection`, `G(L) = slope_gram`. The cost per
-//! evaluation is about `3 n^2` multiply-adds per node. The density must be uniform (it is read
-//! as `mass / length`), as for every beam built from `length`, `linear_density`,
-//! `flexural_rigidity`.
+//! payload is one more node with `phi(L) = tip_deflection`, `G(L) = slope_gram`. The
+//! curvatures `phi''(x_q)` are those of the interpolation too (exact derivatives of its
+//! quadratic slopes) and `EI` is read from `modal_stiffness` over their quadrature. The cost
+//! per evaluation is about `3 n^2` multiply-adds per node. The beam must be uniform (density
+//! `mass / length`, one `EI`), as every beam built from `length`, `linear_density`,
+//! `flexural_rigidity` is.
 
 // Index loops over small matrices mirror the formulas above; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
