@@ -7,7 +7,7 @@ EA = 1e6 N so that the cable is inextensible to 1e-5) clamped to a rigid hub on 
 joint (`ObjectRigidBody2D`, `ObjectJointRevolute2D`, clamp `ObjectJointGeneric` on the
 cable's first node), the payload a point mass pinned to the cable's last node, integrated by
 the generalized-alpha method without numerical damping (spectral radius 1, the trapezoidal
-rule), step 0.5 ms. flexarm: 3 clamped-mass modes, RK4 at 0.5 ms.
+rule), step 1 ms. flexarm: 3 clamped-mass modes, RK4 at 1 ms.
 
 The manoeuvre, for `T = 0.5` and `5` N m: hub torque `+T` for `0 <= t < 0.5` s, `-T` for
 `0.5 <= t < 1` s, then 0 (free motion) until `t = 2` s, from rest. (EXUDYN's trapezoidal rule
@@ -26,7 +26,12 @@ centrifugal stiffening off, on (the default), and with the second-order option, 
 largest hub-angle difference. Needs `pip install exudyn` (not a dependency of flexarm; about
 40 MB). One reference run takes about 10 s on an idle core.
 
-Usage: python benchmarks/validate_exudyn.py [--elements 32] [--dt 5e-4] [--modes 3]
+Measured (EXUDYN 1.13.6, 3 modes, 1 ms), error max over time (m):
+
+    +-0.5 N m (peak 0.0446 m): off 1.1e-3, on 3.4e-4, second order 4.8e-5
+    +-5 N m   (peak 0.415 m):  off 0.85,   on 0.22,   second order 0.032
+
+Usage: python benchmarks/validate_exudyn.py [--elements 32] [--dt 1e-3] [--modes 3]
 """
 
 from __future__ import annotations
@@ -150,7 +155,7 @@ def flexarm_run(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--elements", type=int, default=32, help="ANCF elements (32)")
-    parser.add_argument("--dt", type=float, default=5e-4, help="both step sizes, s (5e-4)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="both step sizes, s (1e-3)")
     parser.add_argument("--modes", type=int, default=3, help="flexarm's assumed modes (3)")
     args = parser.parse_args()
     variants = {

@@ -48,7 +48,7 @@
 //! physically right for a rotating link: without it the `-thetadot^2 Phi delta` term softens the
 //! beam and, for `thetadot^2` above the first `K/Phi` ratio, predicts a spurious divergence
 //! (Kane, Ryan and Banerjee 1987); against a geometrically exact beam (an ANCF cable,
-//! `benchmarks/validate_exudyn.py`) it divides the error of a slow slew by about four. Turn it
+//! `benchmarks/validate_exudyn.py`) it divides the tip-deflection error of a slow slew by about three and of a fast one by four. Turn it
 //! off only to compare with models that omit it: the classical one-link models (Cannon-Schmitz,
 //! De Luca-Siciliano) and the general [`planar_chain`](super::planar_chain), which must reproduce
 //! this model with the flag off. Linearizations at rest (`thetadot = 0`) do not depend on it.
