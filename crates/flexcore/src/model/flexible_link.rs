@@ -48,12 +48,14 @@
 //! physically right for a rotating link: without it the `-thetadot^2 Phi delta` term softens the
 //! beam and, for `thetadot^2` above the first `K/Phi` ratio, predicts a spurious divergence
 //! (Kane, Ryan and Banerjee 1987); against a geometrically exact beam (an ANCF cable,
-//! `benchmarks/validate_exudyn.py`) it divides the tip-deflection error of a slow slew by about three and of a fast one by four. Turn it
-//! off only to compare with models that omit it: the classical one-link models (Cannon-Schmitz,
-//! De Luca-Siciliano) and the general [`planar_chain`](super::planar_chain), which must reproduce
-//! this model with the flag off. Linearizations at rest (`thetadot = 0`) do not depend on it.
-//! It is the only second-order term kept by default; the others (the foreshortening's own
-//! kinetic energy, gravity acting on the shortened link) come with `second_order`
+//! `benchmarks/validate_exudyn.py`) it divides the tip-deflection error of a slow slew by
+//! about three and of a fast one by four. Turn it off only to compare with models that omit
+//! it: the classical one-link models (Cannon-Schmitz, De Luca-Siciliano) and the general
+//! [`planar_chain`](super::planar_chain) (its flexible links have no stiffening yet), which
+//! must reproduce this model with the flag off. Linearizations at rest (`thetadot = 0`) do not
+//! depend on it. It is the only second-order term kept by default; the others (the
+//! foreshortening's own kinetic energy, gravity acting on the shortened link, the nonlinear
+//! curvature) come with `second_order`
 //! ([`flexible_link_second_order`](super::flexible_link_second_order), `docs/large_deflection.md`).
 //!
 //! # Linearized frequencies and the hub-pinned characteristic equation
