@@ -238,7 +238,11 @@ def test_wrong_types_name_the_argument(build, exc, match) -> None:
 
 
 def divergence_case(kind: str):
-    link = fa.FlexibleLink(1.0, 1.0, 10.0, hub_inertia=0.1, tip_mass=0.1, modes=3)
+    # The linear link: with centrifugal stiffening the diverging runs make the mass matrix
+    # indefinite before the state overflows, and stop as `model_error` instead.
+    link = fa.FlexibleLink(
+        1.0, 1.0, 10.0, hub_inertia=0.1, tip_mass=0.1, modes=3, centrifugal_stiffening=False
+    )
     n, steps, dt = 100, 400, 1e-3
     rng = np.random.default_rng(6)
     x0 = rng.uniform(-0.1, 0.1, (n, link.nx))
