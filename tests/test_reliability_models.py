@@ -355,12 +355,17 @@ def chain_links(draw) -> list[fa.Link]:
 @PROPERTY
 @given(flexible_link_params(), st.lists(st.floats(-3, 3), min_size=5, max_size=5))
 def test_flexible_link_mass_matrix_is_spd(params, q) -> None:
-    link = fa.FlexibleLink(**params)
+    # The linear link and the second-order link (the stiffened linear model is not a sum of
+    # squares: with a small hub inertia it is indefinite at these deflections).
+    link = fa.FlexibleLink(**params, centrifugal_stiffening=False)
     # Deflections up to 5 % of the length per mode (the small-deflection range of the model).
     q = np.array([q[0], *(0.05 / 3 * params["length"] * np.array(q[1:]))])[: link.nq]
     q = np.pad(q, (0, link.nq - len(q)))
     m = link.mass_matrix(q)
     assert np.array_equal(m, m.T)
+    assert np.linalg.eigvalsh(m).min() > 0
+    m = fa.FlexibleLink(**params, second_order=True).mass_matrix(q)
+    assert np.allclose(m, m.T, rtol=0, atol=1e-14 * np.abs(m).max())
     assert np.linalg.eigvalsh(m).min() > 0
 
 
@@ -391,7 +396,9 @@ def energy_drift(model: fa.Model, x0: np.ndarray, seconds: float) -> tuple[float
 @PROPERTY
 @given(flexible_link_params(), st.floats(0.0, 9.81), st.lists(st.floats(-1, 1), min_size=3))
 def test_flexible_link_conserves_energy(params, g, r) -> None:
-    link = fa.FlexibleLink(**params, gravity=g)
+    # The linear link (see the SPD test above; the second-order link's energy is tested in
+    # crates/flexcore/tests/flexcore/second_order.rs).
+    link = fa.FlexibleLink(**params, gravity=g, centrifugal_stiffening=False)
     x0 = np.zeros(link.nx)
     x0[0], x0[link.nq] = r[0], 2.0 * r[1]  # hub angle and rate
     x0[1] = 0.01 * params["length"] * r[2]  # first-mode deflection
