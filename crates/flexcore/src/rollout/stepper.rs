@@ -240,9 +240,12 @@ mod tests {
             beam.modal_data(n, BoundaryCondition::ClampedFree, 0.01)
                 .unwrap()
         };
+        // The linear link: the test state's deflections (up to 0.9 m) make the stiffened
+        // linear model's mass matrix indefinite.
         let params = FlexibleLinkParams {
             hub_inertia: 0.1,
             tip_mass: 0.1,
+            centrifugal_stiffening: false,
             ..Default::default()
         };
         let link = FlexibleLink::new(modal(3), params).unwrap();
