@@ -64,6 +64,18 @@ fn hot_paths_do_not_allocate() {
         FlexibleLinkParams {
             hub_inertia: 0.1,
             tip_mass: 0.1,
+            // The linear link: the test state is beyond the stiffened model's definite range.
+            centrifugal_stiffening: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let second_order = FlexibleLink::new(
+        md.clone(),
+        FlexibleLinkParams {
+            hub_inertia: 0.1,
+            tip_mass: 0.1,
+            second_order: true,
             ..Default::default()
         },
     )
@@ -90,6 +102,14 @@ fn hot_paths_do_not_allocate() {
     )
     .unwrap();
     assert_eq!(count_hot_path::<_, f64>(&link, &state(link.nq())), 0);
+    assert_eq!(
+        count_hot_path::<_, f64>(&second_order, &state(second_order.nq())),
+        0
+    );
+    assert_eq!(
+        count_hot_path::<_, Dual64>(&second_order, &state(second_order.nq())),
+        0
+    );
     assert_eq!(count_hot_path::<_, f64>(&chain, &state(chain.nq())), 0);
     assert_eq!(count_hot_path::<_, f64>(&arm, &state(arm.nq())), 0);
     assert_eq!(count_hot_path::<_, Dual64>(&link, &state(link.nq())), 0);
