@@ -32,7 +32,9 @@ def _open_loop_tip_error(model, t, u, x0) -> float:
 
 
 def test_newton_from_the_linear_inverse_converges_and_tracks_the_nonlinear_tip() -> None:
-    model = link(1, 0.01)
+    # The linear link (as before stiffening became the default): the test measures how far
+    # its nonlinear terms move the inverse.
+    model = link(1, 0.01).replace(centrifugal_stiffening=False)
     nl = inv.nonlinear_stable_inversion(model, "tip_angle", MOVE, dt=2e-3, accuracy=1e-6,
                                         tol=1e-6)  # fmt: skip
     assert nl.converged and nl.iterations <= 10  # measured 5 iterations, 658 nodes
