@@ -17,6 +17,7 @@ pub mod chain_link;
 pub mod flexible_joint;
 pub mod flexible_link;
 pub mod flexible_link_fast;
+pub mod flexible_link_second_order;
 pub mod friction;
 pub mod limits;
 pub mod motor;

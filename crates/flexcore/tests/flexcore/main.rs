@@ -25,5 +25,6 @@ mod flexible_link_fast;
 mod lanes;
 mod lanes_flexible;
 mod planar_chain;
+mod second_order;
 mod simulator;
 mod two_link;
