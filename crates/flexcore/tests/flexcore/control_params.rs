@@ -411,7 +411,7 @@ fn registry() {
     assert!(field(build(&acrobot(), &nan).map(|_| ())).starts_with("kp"));
     let short = vec![("reference".to_string(), Value::Reference(sp(1)))];
     assert_eq!(field(Params::new(kind("joint_pd").unwrap(), short)), "kp");
-    assert_eq!(field(kind("pid")), "kind");
+    assert_eq!(field(kind("no_pid")), "kind");
     let seed = Params::new(kind("seed_backstepping").unwrap(), vec![]).unwrap();
     assert_eq!(seed.real("k3").unwrap(), 10.0);
     let bad = vec![("k4".to_string(), Value::Real(-1.0))];
