@@ -275,7 +275,8 @@ def _tuples(params: dict[str, Any]) -> dict[str, Any]:
 
 def _listed(value: Any) -> Any:
     """A tuple or array as a list of Python scalars, a numpy scalar as a Python one (what the
-    native builder reads); anything else as it is, for Rust to refuse by name if it is of the wrong type."""
+    native builder reads); anything else as it is, for Rust to refuse by name if it is of
+    the wrong type."""
     if isinstance(value, tuple | list | np.ndarray):
         return [v.item() if isinstance(v, np.generic) else v for v in value]
     if isinstance(value, np.generic):
