@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.dataset as pads
 import pyarrow.parquet as pq
-from cli_specs import SMALL
+from helpers import SMALL
 
 from flexarm._io import load_npz
 

@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from cli_specs import SMALL
-from conftest import run_cli
+from helpers import SMALL, run_cli
 
 import flexarm as fa
 from flexarm.cli import spec as sp
