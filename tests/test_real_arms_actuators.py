@@ -11,7 +11,7 @@ import pytest
 
 import flexarm as fa
 from flexarm import controllers as C
-from flexarm.errors import ParameterError
+from flexarm.errors import ParameterError, ParameterTypeError
 
 GEARED = dict(gear=(3.0, 2.0), rotor_inertia=(0.01, 0.02))
 # n K_t / R = 5 * 0.2 / 1 = 1 N m/V (joint 1), 2 * 0.1 / 0.5 = 0.4 N m/V (joint 2); back-EMF
@@ -222,7 +222,10 @@ def test_actuation_parameters_are_checked() -> None:
         fa.Acrobot.spong1995(input_delay=-1)
     with pytest.raises(ParameterError, match="input_delay"):
         fa.Acrobot.spong1995(input_delay=10**7)
-    with pytest.raises(ParameterError, match="input_delay = 1.5 is invalid: expected an integer"):
+    # A float where an integer is expected is a type error (as `modes=2.5`).
+    with pytest.raises(
+        ParameterTypeError, match="input_delay must be an integer >= 0, got float 1.5"
+    ):
         fa.Acrobot.spong1995(input_delay=1.5)
 
 

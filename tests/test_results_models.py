@@ -50,8 +50,9 @@ def test_load_rebuilds_the_python_model_of_every_kind(kind, tmp_path):
     back = fa.load(res.save(tmp_path / f"{kind}.npz"))
     assert type(back.model) is type(model)
     assert back.model.parameters() == model.parameters()
-    # The same model: dynamics and names bit for bit at a random state and input.
-    x, u = rng.normal(size=model.nx), rng.normal(size=model.nu)
+    # The same model: dynamics and names bit for bit at a random state and input (small
+    # enough that the stiffened flexible link's mass matrix is positive definite there).
+    x, u = 0.01 * rng.normal(size=model.nx), rng.normal(size=model.nu)
     assert np.array_equal(back.model.forward_dynamics(x, u), model.forward_dynamics(x, u))
     assert back.model.state_names() == model.state_names()
     assert np.array_equal(back.x, res.x)

@@ -12,7 +12,11 @@ from flexarm.rollout import INTEGRATORS
 
 
 def _flexible_link() -> fa.FlexibleLink:
-    return fa.FlexibleLink(1.0, 1.0, 10.0, hub_inertia=0.1, tip_mass=0.1, damping_ratio=0.02)
+    # Without centrifugal stiffening: the tests start from random modal coordinates up to 0.3,
+    # beyond the range where the stiffened model's mass matrix stays positive definite
+    # (docs/large_deflection.md); the equality of the simulator and the rollout is the same.
+    return fa.FlexibleLink(1.0, 1.0, 10.0, hub_inertia=0.1, tip_mass=0.1, damping_ratio=0.02,
+                           centrifugal_stiffening=False)  # fmt: skip
 
 
 def _models() -> list[fa.Model]:
