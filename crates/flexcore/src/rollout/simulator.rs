@@ -89,7 +89,7 @@ pub struct Simulator<M: Mechanism> {
     /// `(N,)` stand-in output rows when there are no outputs.
     spare: Vec<f64>,
     /// Whether [`step`](Self::step) runs the SIMD lanes: every model a closed-form two-link
-    /// arm (`Mechanism::as_two_link`) with one actuation pattern, RK4.
+    /// arm (`Mechanism::as_two_link`) with one actuation pattern, RK4, at least 4 rollouts.
     lane_path: bool,
 }
 
@@ -151,7 +151,11 @@ impl<M: Mechanism> Simulator<M> {
         let pattern = models[0]
             .as_two_link()
             .map(|a| a.constants().input_of_joint);
+        // Fewer rollouts than the narrowest lane group (4) step faster one at a time: a group
+        // would compute its padding lanes too (measured: N = 1 took 3.5 us per step in lanes
+        // against 2.2 us in the scalar stepper).
         let lane_path = cfg.integrator == IntegratorKind::Rk4
+            && n >= 4
             && pattern.is_some()
             && models
                 .iter()
