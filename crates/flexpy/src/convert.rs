@@ -10,6 +10,13 @@ use pyo3::types::PyBool;
 /// naming `name`, `None`, complex numbers (numpy would silently keep the real part) and
 /// arrays of other objects (numpy would turn `None` into NaN).
 pub fn real_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    // The common case, a float64 C-contiguous aligned array, is used as it is: the numpy
+    // calls below cost about a microsecond per argument, a large share of a single query.
+    if let Ok(a) = obj.cast::<numpy::PyArrayDyn<f64>>() {
+        if a.is_c_contiguous() && (a.data() as usize) % std::mem::align_of::<f64>() == 0 {
+            return Ok(obj.clone());
+        }
+    }
     let py = obj.py();
     let np = py.import("numpy")?;
     if obj.is_none() {
