@@ -13,8 +13,8 @@ The engine (Rust) owns the model workspaces, integrators and buffers, made once 
 argument is checked once, here, and a step checks only the shape of `u`. A float64
 C-contiguous `u (N, nu)` is read in place; anything numpy converts works at the cost of one
 conversion. Small batches step on the calling thread; from about 16k state updates per step
-(4096 for two-link arms under RK4)
-the interpreter is released and the rollouts run on all cores (the same bits either way).
+(4096 for two-link arms under RK4) the interpreter is released and the rollouts run on all
+cores (the same bits either way).
 
 `T` steps with inputs `u_k` give the states `fa.rollout` gives for the same inputs (an
 open-loop controller, `control_every` the same) bit for bit, for every integrator and for
