@@ -275,7 +275,7 @@ pub fn run_batch_recording<M: Mechanism>(
         let arms: Vec<&TwoLinkArm> = models.iter().filter_map(|m| m.as_two_link()).collect();
         if arms.len() == models.len() && lanes::applies(&arms, feedback, cfg) {
             let groups = n.div_ceil(lanes::width());
-            let mut run = |n_threads: usize| {
+            return on_threads(threads, |n_threads| {
                 lanes::run(
                     &arms,
                     feedback,
@@ -287,18 +287,13 @@ pub fn run_batch_recording<M: Mechanism>(
                     cancel,
                     progress,
                 )
-            };
-            match threads {
-                None => run(rayon::current_num_threads()),
-                Some(t) => thread_pool(t)?.install(|| run(t)),
-            }
-            return Ok(());
+            });
         }
         let links: Vec<&FlexibleLink> =
             models.iter().filter_map(|m| m.as_flexible_link()).collect();
         if links.len() == models.len() && lanes_flexible::applies(&links, feedback, cfg) {
             let groups = n.div_ceil(4);
-            let mut run = |n_threads: usize| {
+            return on_threads(threads, |n_threads| {
                 lanes_flexible::run(
                     &links,
                     feedback,
@@ -310,12 +305,7 @@ pub fn run_batch_recording<M: Mechanism>(
                     cancel,
                     progress,
                 )
-            };
-            match threads {
-                None => run(rayon::current_num_threads()),
-                Some(t) => thread_pool(t)?.install(|| run(t)),
-            }
-            return Ok(());
+            });
         }
     }
     let work = |slots: &mut Vec<RolloutSlot<'_>>, n_threads: usize| {
@@ -374,6 +364,16 @@ pub fn run_batch_recording<M: Mechanism>(
     match threads {
         None => work(&mut slots, rayon::current_num_threads()),
         Some(t) => thread_pool(t)?.install(|| work(&mut slots, t)),
+    }
+    Ok(())
+}
+
+/// Runs `work(n_threads)` on the current rayon pool (`threads = None`) or on the cached pool of
+/// `t` threads: the lane paths' shared way to pick their threads.
+fn on_threads(threads: Option<usize>, work: impl FnOnce(usize) + Send) -> Result<(), ParamError> {
+    match threads {
+        None => work(rayon::current_num_threads()),
+        Some(t) => thread_pool(t)?.install(|| work(t)),
     }
     Ok(())
 }
