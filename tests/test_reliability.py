@@ -20,6 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import flexarm as fa
+from flexarm.rollout import INTEGRATORS
 
 PROPERTY = settings(
     max_examples=60,
@@ -136,9 +137,7 @@ def test_fuzz_two_link_constructor(kwargs) -> None:
     steps=st.one_of(st.integers(-3, 40), wild_values),
     record_every=st.one_of(st.integers(-2, 5), wild_values),
     control_every=st.one_of(st.integers(-2, 5), wild_values),
-    integrator=st.one_of(
-        st.sampled_from(list(fa.rollout.__globals__["INTEGRATORS"])), st.text(max_size=6)
-    ),
+    integrator=st.one_of(st.sampled_from(list(INTEGRATORS)), st.text(max_size=6)),
     x0=st.one_of(
         st.lists(wild_floats, min_size=0, max_size=6), st.just([[0.1, 0.0, 0.0, 0.0]] * 3)
     ),

@@ -6,8 +6,10 @@ and `flexarm --version`."""
 
 from __future__ import annotations
 
+import inspect
 import io
 import json
+import pickle
 import subprocess
 import sys
 import zipfile
@@ -122,12 +124,21 @@ def test_public_dir_and_rollout_names():
     assert "rollout" in names and "load" in names and "run_spec" in names
     assert not [n for n in names if n.startswith("_") and n != "__version__"]
     assert "np" not in names and "importlib" not in names
-    # `fa.rollout` stays the function; the module's names import from it.
-    assert callable(fa.rollout) and not isinstance(fa.rollout, type(sys))
+    # `flexarm.rollout` is the module (as `import flexarm.rollout` gives it), callable as the
+    # function it holds, with the function's signature; the module's names import from it.
+    import flexarm.rollout as rollout_module
     from flexarm.rollout import INTEGRATORS, STATUS_NAMES
 
+    assert rollout_module is fa.rollout is sys.modules["flexarm.rollout"]
+    assert isinstance(fa.rollout, type(sys)) and callable(fa.rollout)
     assert "rk4" in INTEGRATORS and STATUS_NAMES[0] == "ok"
-    assert sys.modules["flexarm.rollout"].rollout is fa.rollout
+    assert inspect.signature(fa.rollout) == inspect.signature(rollout_module.rollout)
+    assert pickle.loads(pickle.dumps(fa.rollout)) is fa.rollout
+    acro = fa.Acrobot.seed()
+    x0 = acro.upright() + np.array([0.05, -0.02, 0.0, 0.1])
+    via_module = fa.rollout(acro, fa.controllers.ZeroInput(), x0, dt=0.01, steps=20)
+    via_function = rollout_module.rollout(acro, fa.controllers.ZeroInput(), x0, dt=0.01, steps=20)
+    assert np.array_equal(via_module.x, via_function.x)
 
 
 def test_version_flag():

@@ -10,17 +10,16 @@ res.save("run.npz"); res = fa.load("run.npz")     # results files (flexarm.resul
 run = fa.run_spec("examples/acrobot_balance.toml")  # a TOML spec: run.result, run.metrics
 ```
 
-`dir(flexarm)` lists the public API (`__all__`). `fa.rollout` is the function; its module
-keeps its name, so `from flexarm.rollout import STATUS_NAMES, INTEGRATORS` works, while the
-attribute `flexarm.rollout` (and so `import flexarm.rollout as m`) is the function: Python
-resolves a package attribute before the submodule, and the function is the name the API
-documents. The module object is `sys.modules["flexarm.rollout"]`.
+`dir(flexarm)` lists the public API (`__all__`). `flexarm.rollout` is the module (so
+`import flexarm.rollout` gives it, and `from flexarm.rollout import STATUS_NAMES, INTEGRATORS`
+works), and it is callable: `fa.rollout(...)` calls the function `flexarm.rollout.rollout`,
+with its signature and docstring (`help(fa.rollout)`). Type checkers see the function.
 """
 
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from . import controllers, references
 from ._flexpy import __version__ as __version__
@@ -50,8 +49,14 @@ from .models import (
     modal_parts,
 )
 from .results import ResultsFileError, SpecRun, load, run_spec
-from .rollout import STATUS_NAMES, RolloutResult, rollout
+from .rollout import STATUS_NAMES, RolloutResult
 from .simulator import Simulator
+
+if TYPE_CHECKING:
+    from .rollout import rollout
+else:
+    # The callable module itself (see the module docstring): `import flexarm.rollout` gives it.
+    from . import rollout
 
 __all__ = [
     "STATUS_NAMES",

@@ -39,8 +39,12 @@ running rollout (a few milliseconds) and raises `KeyboardInterrupt`.
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import os
+import sys
 import time
+import types
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -246,5 +250,24 @@ def rollout(
         wall_time=wall,
     )
 
+
+class _RolloutModule(types.ModuleType):
+    """This module, callable: `flexarm.rollout` is the module (so that `import flexarm.rollout`
+    and `import flexarm.rollout as m` give it, as for any submodule), and `fa.rollout(...)`,
+    the API's documented entry point, calls the function `flexarm.rollout.rollout`. Type
+    checkers see the function (the package binds it under `TYPE_CHECKING`)."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> RolloutResult:
+        return rollout(*args, **kwargs)
+
+    def __reduce__(self) -> tuple[Any, tuple[str]]:
+        # A module pickles by name; the receiving process imports it (and so gets this class).
+        return importlib.import_module, (self.__name__,)
+
+
+_RolloutModule.__call__.__doc__ = rollout.__doc__
+sys.modules[__name__].__class__ = _RolloutModule
+# `inspect.signature(fa.rollout)` and `help()` show the function's signature.
+__signature__ = inspect.signature(rollout)
 
 __all__ = ["INTEGRATORS", "STATUS_NAMES", "RolloutResult", "available_memory", "rollout"]
