@@ -6,6 +6,7 @@ that dies from a signal, exceeds its timeout or prints a traceback fails the tes
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
@@ -14,7 +15,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 CHILD = r"""
@@ -48,27 +49,73 @@ class Case:
     names: tuple[str, ...] = ()
 
 
-def _limit_memory(max_bytes: int | None):
+def _limit_memory(max_bytes: int | None, cgroup: str | None = None):
     def apply() -> None:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         if max_bytes is not None:
             resource.setrlimit(resource.RLIMIT_AS, (max_bytes, max_bytes))
+        if cgroup is not None:
+            with open(os.path.join(cgroup, "cgroup.procs"), "w") as procs:
+                procs.write(str(os.getpid()))
 
     return apply
 
 
+@contextlib.contextmanager
+def memory_cgroup(limit: int) -> Iterator[str | None]:
+    """A new memory cgroup below this process's own, limited to `limit` bytes (cgroup v1's
+    memory controller or v2), removed afterwards; `None` where the machine does not let this
+    process create one (no cgroup file system, not writable, v2 without the memory
+    controller delegated)."""
+    path = None
+    try:
+        with open("/proc/self/cgroup") as own_cgroups:
+            lines = own_cgroups.read().splitlines()
+        for line in lines:
+            _, controllers, own = line.split(":", 2)
+            if "memory" in controllers.split(","):
+                root, limit_file = "/sys/fs/cgroup/memory", "memory.limit_in_bytes"
+            elif controllers == "" and os.path.exists("/sys/fs/cgroup/cgroup.controllers"):
+                root, limit_file = "/sys/fs/cgroup", "memory.max"
+            else:
+                continue
+            candidate = f"{root}{own.rstrip('/')}/flexarm-test-{os.getpid()}"
+            os.mkdir(candidate)
+            path = candidate
+            with open(os.path.join(path, limit_file), "w") as f:
+                f.write(str(limit))
+            break
+    except OSError:
+        path = _remove_cgroup(path)
+    try:
+        yield path
+    finally:
+        _remove_cgroup(path)
+
+
+def _remove_cgroup(path: str | None) -> None:
+    if path is not None:
+        with contextlib.suppress(OSError):
+            os.rmdir(path)
+
+
 def run_cases(
-    cases: Iterable[Case], *, timeout: float = 120, max_bytes: int | None = None
+    cases: Iterable[Case],
+    *,
+    timeout: float = 120,
+    max_bytes: int | None = None,
+    cgroup: str | None = None,
 ) -> dict[str, dict]:
-    """Runs `cases` in one child (address space limited to `max_bytes`); returns the
-    outcomes by name. Fails (AssertionError) on a signal, a non-zero exit or a timeout."""
+    """Runs `cases` in one child (address space limited to `max_bytes`, placed in the
+    `cgroup` folder if given); returns the outcomes by name. Fails (AssertionError) on a
+    signal, a non-zero exit or a timeout."""
     cases = list(cases)
     payload = json.dumps([(c.name, textwrap.dedent(c.code)) for c in cases])
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONWARNINGS="ignore")
     with tempfile.TemporaryDirectory() as cwd:  # whatever a case writes by default
         proc = subprocess.run(
             [sys.executable, "-c", CHILD], input=payload, capture_output=True, text=True,
-            timeout=timeout, preexec_fn=_limit_memory(max_bytes), env=env, cwd=cwd,
+            timeout=timeout, preexec_fn=_limit_memory(max_bytes, cgroup), env=env, cwd=cwd,
         )  # fmt: skip
     assert proc.returncode == 0, f"child ended with {proc.returncode}: {proc.stderr[-2000:]}"
     outcomes = {o["name"]: o for o in map(json.loads, proc.stdout.splitlines())}

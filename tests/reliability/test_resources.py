@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 
 import pytest
-from reliability_harness import Case, assert_all_survive, run_cases
+from reliability_harness import Case, assert_all_survive, memory_cgroup, run_cases
 
 pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="rlimits and /proc are Linux")
 
@@ -61,6 +61,20 @@ MEMORY = [
 
 def test_memory_limit_is_a_memory_error_not_an_abort() -> None:
     assert_all_survive(MEMORY, run_cases(MEMORY, max_bytes=3 * 2**30, timeout=300))
+
+
+# Under a cgroup limit an allocation is not refused: the kernel charges pages when they are
+# touched and the OOM killer ends the process (SIGKILL). Only the up-front check, which reads
+# the cgroup's headroom, can turn too large a batch into a MemoryError, so the cases here are
+# the ones that go through it (the fallible-allocation cases need an address-space limit).
+CGROUP = [c for c in MEMORY if not c.name.startswith("allocation")]
+
+
+def test_cgroup_memory_limit_is_a_memory_error_not_an_abort() -> None:
+    with memory_cgroup(3 * 2**30) as cgroup:
+        if cgroup is None:
+            pytest.skip("this machine does not let the test create a memory cgroup")
+        assert_all_survive(CGROUP, run_cases(CGROUP, cgroup=cgroup, timeout=300))
 
 
 INTERRUPT = """
