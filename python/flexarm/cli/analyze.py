@@ -295,11 +295,6 @@ def _results_input(path: Path) -> tuple[fa.Model, np.ndarray, list[str], Any, di
 
     arrays, meta = read_results(path)
     model = python_model(meta)
-    if model is None:
-        raise UsageError(
-            f"{path}: metadata.model.kind: analyze cannot rebuild a "
-            f"{meta['model']['kind']} model from a saved result yet (use its spec)"
-        )
     x_eq = np.asarray(arrays["target"] if "target" in arrays else arrays["x_final"][0])
     analysis_spec = (meta.get("spec") or {}).get("analysis") or {}
     outputs = list(analysis_spec.get("outputs") or ["joint:0"])
