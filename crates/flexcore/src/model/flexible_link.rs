@@ -97,7 +97,7 @@ use crate::beam::from_params::{beam_params, modal_data_from_params};
 use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, ModelError, ParamError};
 use crate::model::flexible_link_fast::{FastLink, LinkTerms};
-use crate::model::flexible_link_second_order::SecondOrder;
+use crate::model::flexible_link_second_order::{shortening_along, SecondOrder};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
@@ -296,14 +296,25 @@ impl FlexibleLink {
 
     /// `k` points `(x, y)` (m) of the deformed link in the base frame, equally spaced in the
     /// undeformed coordinate from the hub (`k >= 2`) to the tip; `q` is `(nq,)`. For plots.
+    /// With `second_order` every point also moves along the link by the model's shortening
+    /// `u(x)`, so the drawn tip is the `tip_position` output and the centreline keeps its
+    /// length to second order.
     pub fn deformed_shape(&self, q: &[f64], k: usize) -> Vec<[f64; 2]> {
         let (th, delta) = (q[0], &q[1..]);
         let (s, c) = th.sin_cos();
         let l = self.modal.length();
-        (0..k.max(2))
-            .map(|j| {
-                let x = l * j as f64 / (k.max(2) - 1) as f64;
+        let k = k.max(2);
+        let along: Vec<f64> = (0..k).map(|j| l * j as f64 / (k - 1) as f64).collect();
+        let shortening = match &self.second_order {
+            Some(_) => shortening_along(&self.modal, delta, &along),
+            None => vec![0.0; k],
+        };
+        along
+            .iter()
+            .zip(&shortening)
+            .map(|(&x, &u)| {
                 let w = self.modal.deflection_at(x, delta);
+                let x = x + u;
                 [x * s + w * c, -x * c + w * s]
             })
             .collect()

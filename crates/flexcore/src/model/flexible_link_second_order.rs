@@ -371,3 +371,42 @@ fn slope_and_curvature<T: Real>(delta: &[T], s: &[f64], c: &[f64]) -> (T, T) {
     }
     (ws, wc)
 }
+
+/// The shortening `u(x) = -1/2 int_0^x w'(s)^2 ds` (m) of the link's centreline along the
+/// undeformed coordinate, at each of the increasing points `xs` (m, in `[0, L]`), for modal
+/// coordinates `delta` `(n,)`: the axial displacement the second-order model gives every point
+/// (`u(L)` is [`SecondOrder::tip_shortening`]). Exact for the interpolated mode shapes: the
+/// integral is split at the shape table's nodes, where `w'^2` is a quartic per interval, and
+/// each piece takes the three-point Gauss rule. For drawing (`FlexibleLink::deformed_shape`).
+pub fn shortening_along(modal: &ModalData, delta: &[f64], xs: &[f64]) -> Vec<f64> {
+    let nodes = &modal.parts().nodes;
+    let (z, w) = gauss_legendre(3);
+    let slope_squared_on = |a: f64, b: f64| -> f64 {
+        let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+        z.iter()
+            .zip(&w)
+            .map(|(zi, wi)| {
+                let x = mid + half * zi;
+                let slope: f64 = (0..delta.len())
+                    .map(|i| modal.mode_at(i, x).1 * delta[i])
+                    .sum();
+                half * wi * slope * slope
+            })
+            .sum()
+    };
+    let (mut integral, mut from) = (0.0, 0.0);
+    xs.iter()
+        .map(|&to| {
+            let mut a = from;
+            for &node in nodes.iter().filter(|&&v| v > from && v < to) {
+                integral += slope_squared_on(a, node);
+                a = node;
+            }
+            if to > a {
+                integral += slope_squared_on(a, to);
+            }
+            from = to.max(from);
+            -0.5 * integral
+        })
+        .collect()
+}

@@ -348,6 +348,75 @@ fn second_order_tip_position_is_shortened() {
     assert_eq!(ya, yb);
 }
 
+/// Length of a polyline (m).
+fn polyline_length(points: &[[f64; 2]]) -> f64 {
+    points
+        .windows(2)
+        .map(|p| (p[1][0] - p[0][0]).hypot(p[1][1] - p[0][1]))
+        .sum()
+}
+
+/// The drawn shape of the second-order link: its last point is the `tip_position` output (the
+/// shortened tip), and its centreline keeps the link's length. The beam is inextensible; with
+/// the shortening `u' = -w'^2/2` the arc length of `(x + u(x), w(x))` is
+/// `int sqrt((1 + u')^2 + w'^2) = L + 1/8 int w'^4 + O(w'^8)`, without it
+/// `L + 1/2 int w'^2 - 1/8 int w'^4 + O(w'^6)`: an independent check of `u(x)` along the
+/// whole link (not only at the tip). At this state (tip deflection 0.31 m, |w'| up to 0.6)
+/// the shortened drawing's excess length is 1.471 mm against 1/8 int w'^4 = 1.473 mm (0.1 %;
+/// bound 1 %), and 49.11 mm without it against the expansion's 49.03 mm (the next term,
+/// 1/16 int w'^6, is 0.06 of 1/8 int w'^4; bound 0.1). 4001 points: chord error
+/// `O(h^2 w''^2) ~ 1e-8 m`.
+#[test]
+fn second_order_deformed_shape_keeps_the_length() {
+    let (a, b) = (
+        link(3, true, [0.0, 0.0], 0.0, 0.0),
+        link(3, false, [0.0, 0.0], 0.0, 0.0),
+    );
+    let q = [0.4, 0.2, -0.03, 0.01];
+    let (drawn, plain) = (a.deformed_shape(&q, 4001), b.deformed_shape(&q, 4001));
+    let mut tip = [0.0; 2];
+    a.output(
+        &mut a.make_data::<f64>(),
+        OutputKind::TipPosition,
+        &q,
+        &mut tip,
+    );
+    // The output's u(L) uses the modal data's G(L) (the continuum shapes' quadrature), the
+    // drawing the interpolated shapes' exact integral: they agree to ~1e-10 of u (measured
+    // 5e-12 m here), far below what a plot shows.
+    let last = drawn[drawn.len() - 1];
+    assert!(
+        (last[0] - tip[0]).abs() < 1e-10 && (last[1] - tip[1]).abs() < 1e-10,
+        "{last:?} vs {tip:?}"
+    );
+    // int w'^2 and int w'^4 by composite Gauss (5 points on 200 intervals).
+    let modal = a.modal();
+    let quad = Quadrature::composite(0.0, L, 5, 200);
+    let (mut w2, mut w4) = (0.0, 0.0);
+    for (&x, &wq) in quad.nodes.iter().zip(&quad.weights) {
+        let slope: f64 = (0..3).map(|i| modal.mode_at(i, x).1 * q[i + 1]).sum();
+        w2 += wq * slope * slope;
+        w4 += wq * slope.powi(4);
+    }
+    let (with_shortening, without) = (polyline_length(&drawn) - L, polyline_length(&plain) - L);
+    let predicted_with = w4 / 8.0;
+    let predicted_without = w2 / 2.0 - w4 / 8.0;
+    assert!(
+        (with_shortening / predicted_with - 1.0).abs() < 0.01,
+        "{with_shortening} vs {predicted_with}"
+    );
+    assert!(
+        (without - predicted_without).abs() < 0.1 * predicted_with,
+        "{without} vs {predicted_without}"
+    );
+    assert!(with_shortening < 0.05 * without);
+    // Every point but the hub moves along the link, towards the hub.
+    let e1 = [q[0].sin(), -q[0].cos()];
+    for (p, r) in drawn.iter().zip(&plain).skip(1) {
+        assert!((p[0] - r[0]) * e1[0] + (p[1] - r[1]) * e1[1] < 0.0);
+    }
+}
+
 /// Bad combinations are refused with the field named: `second_order` without centrifugal
 /// stiffening, and explicit modal data of a non-uniform beam.
 #[test]
