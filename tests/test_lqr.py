@@ -78,3 +78,28 @@ def test_lqr_accepts_semidefinite_q() -> None:
     """`Q = diag(1, 1, 0, 0)` is positive semidefinite: accepted (the pair is detectable)."""
     k = fa.lqr(ACRO, TOP, np.diag([1.0, 1.0, 0.0, 0.0]), 1.0)
     assert np.isfinite(k).all()
+
+
+def test_lqr_takes_a_state_space_as_python_control_does() -> None:
+    """`fa.lqr(sys, Q, R)` on a python-control `StateSpace` is python-control's call with
+    flexarm's checks: the gain of the model's own linearization bit for bit (the same
+    `(A, B)`), positional or keyword weights, `full=True` as `control.lqr` returns it."""
+    a, b = ACRO.linearization(TOP)
+    sys = control.ss(a, b, np.eye(4), np.zeros((4, 1)))
+    q, r = np.diag([1.0, 2.0, 3.0, 4.0]), np.array([[0.5]])
+    k_model = fa.lqr(ACRO, TOP, q, r)
+    assert np.array_equal(fa.lqr(sys, q, r), k_model)
+    assert np.array_equal(fa.lqr(sys, Q=q, R=r), k_model)
+    k, s, e = fa.lqr(sys, q, r, full=True)
+    k_ref, s_ref, e_ref = control.lqr(sys, q, r)
+    assert np.array_equal(k, k_ref) and np.array_equal(s, s_ref)
+    assert np.array_equal(e, np.asarray(e_ref).reshape(-1))
+    assert np.array_equal(fa.lqr(sys), control.lqr(sys, np.eye(4), np.eye(1))[0])
+    with pytest.raises(ParameterError, match=r"Q is invalid: .*semidefinite"):
+        fa.lqr(sys, np.diag([1.0, -1.0, 1.0, 1.0]), r)
+    with pytest.raises(ParameterError, match=r"sys is invalid: .*continuous-time.*dt = 0.01"):
+        fa.lqr(control.ss(a, b, np.eye(4), np.zeros((4, 1)), dt=0.01), q, r)
+    with pytest.raises(TypeError, match="u_eq"):
+        fa.lqr(sys, q, r, u_eq=[0.0])
+    with pytest.raises(TypeError, match="x_eq"):
+        fa.lqr(ACRO)

@@ -78,16 +78,16 @@ def check_stabilizable(a: np.ndarray, b: np.ndarray) -> None:
             )
 
 
-def _weights(model: Model, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarray]:
-    q = np.eye(model.nx) if Q is None else as_float_array(Q, "Q")
-    r = np.eye(model.nu) if R is None else as_float_array(R, "R")
+def _weights(nx: int, nu: int, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarray]:
+    q = np.eye(nx) if Q is None else as_float_array(Q, "Q")
+    r = np.eye(nu) if R is None else as_float_array(R, "R")
     if q.ndim == 1:
         q = np.diag(q)
     r = np.atleast_2d(r)
-    if q.shape != (model.nx, model.nx):
-        raise ValueError(f"Q must have shape ({model.nx}, {model.nx}), got {q.shape}")
-    if r.shape != (model.nu, model.nu):
-        raise ValueError(f"R must have shape ({model.nu}, {model.nu}), got {r.shape}")
+    if q.shape != (nx, nx):
+        raise ValueError(f"Q must have shape ({nx}, {nx}), got {q.shape}")
+    if r.shape != (nu, nu):
+        raise ValueError(f"R must have shape ({nu}, {nu}), got {r.shape}")
     require_finite(q, "Q")
     require_finite(r, "R")
     return q, r
@@ -110,10 +110,27 @@ def lqr_design(
     )
 
 
+def _state_space_matrices(sys: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """`(A, B)` of a python-control `StateSpace` (continuous time), `None` for anything else.
+    python-control is not imported for a flexarm model (it takes about a second)."""
+    if not hasattr(sys, "A") or not hasattr(sys, "B") or isinstance(sys, Model):
+        return None
+    import control  # deferred: python-control takes about a second to import
+
+    if not isinstance(sys, control.StateSpace):
+        return None
+    if sys.isdtime(strict=True):
+        raise ParameterError(
+            f"sys is invalid: expected a continuous-time StateSpace, got dt = {sys.dt} "
+            "(for a sampled system use control.dlqr)"
+        )
+    return np.asarray(sys.A, dtype=np.float64), np.asarray(sys.B, dtype=np.float64)
+
+
 @overload
 def lqr(
-    model: Model,
-    x_eq: Any,
+    model: Model | Any,
+    x_eq: Any = ...,
     Q: Any = ...,
     R: Any = ...,
     u_eq: Any = ...,
@@ -122,8 +139,8 @@ def lqr(
 ) -> np.ndarray: ...
 @overload
 def lqr(
-    model: Model,
-    x_eq: Any,
+    model: Model | Any,
+    x_eq: Any = ...,
     Q: Any = ...,
     R: Any = ...,
     u_eq: Any = ...,
@@ -131,8 +148,8 @@ def lqr(
     full: Literal[True],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 def lqr(
-    model: Model,
-    x_eq: Any,
+    model: Model | Any,
+    x_eq: Any = None,
     Q: Any = None,
     R: Any = None,
     u_eq: Any = None,
@@ -143,6 +160,10 @@ def lqr(
     `(x_eq, u_eq)` (`control.lqr`). `Q` defaults to the identity `(nx, nx)` (a vector is its
     diagonal), `R` to `(nu, nu)`.
 
+    `model` may also be a continuous-time python-control `StateSpace`, called as python-control
+    calls it: `fa.lqr(sys, Q, R)` (or `Q=`, `R=`), the gain of `u = -K x` for its `(A, B)`;
+    there is no equilibrium then (`u_eq` is refused), and the checks below apply the same.
+
     `full=True` returns `(K, S, E)` as `control.lqr` does: the gain, the Riccati solution
     `S (nx, nx)` (the cost-to-go is `x~' S x~`) and the closed-loop eigenvalues `E (nx,)`
     (complex). The default stays `K` alone so that `K = fa.lqr(...)` keeps working.
@@ -151,9 +172,22 @@ def lqr(
     symmetric positive semidefinite, `R` not symmetric positive definite or the
     linearization not stabilisable (see the module docstring for the tolerances).
     """
-    x_eq = model.check_state(x_eq, "x_eq")
-    a, b = model.linearization(x_eq, u_eq)
-    q, r = _weights(model, Q, R)
+    matrices = _state_space_matrices(model)
+    if matrices is not None:
+        a, b = matrices
+        if u_eq is not None:
+            raise TypeError("u_eq is not used with a StateSpace (its model is u = -K x)")
+        if x_eq is not None:  # python-control's positional order: lqr(sys, Q, R)
+            if R is not None:
+                raise TypeError("lqr(sys, Q, R) takes at most Q and R after a StateSpace")
+            Q, R = x_eq, Q
+        q, r = _weights(a.shape[0], b.shape[1], Q, R)
+    else:
+        if x_eq is None:
+            raise TypeError("lqr() needs the equilibrium x_eq for a flexarm model")
+        x_eq = model.check_state(x_eq, "x_eq")
+        a, b = model.linearization(x_eq, u_eq)
+        q, r = _weights(model.nx, model.nu, Q, R)
     k, s, e = lqr_design(a, b, q, r)
     return (k, s, e) if full else k
 
