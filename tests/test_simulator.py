@@ -226,10 +226,23 @@ def test_batched_queries_equal_single_calls(index: int) -> None:
         assert np.array_equal(joint0[i], model.output(x[i], "joint:0"))
         ai, bi_ = model.linearization(x[i], u[i])
         assert np.array_equal(a[i], ai) and np.array_equal(b[i], bi_)
+    # The single-state queries take the same rows and give the batch's arrays (issue 18).
+    assert np.array_equal(model.forward_dynamics(x, u), fd)
+    assert np.array_equal(model.forward_dynamics(x.tolist(), u.tolist()), fd)
+    assert np.array_equal(model.mass_matrix(q), mm)
+    assert np.array_equal(model.bias(q, qd), bi)
+    assert np.array_equal(model.input_matrix(q), bm)
+    assert np.array_equal(model.energy(x), en)
+    assert np.array_equal(model.output(x, "tip_position"), tip)
+    assert np.array_equal(model.output(x, "joint:0"), joint0)
+    a2, b2 = model.linearization(x, u)
+    assert np.array_equal(a2, a) and np.array_equal(b2, b)
     with pytest.raises(ValueError, match=r"x\[1, 0\] = nan is not finite"):
         bad = x.copy()
         bad[1, 0] = np.nan
         model.forward_dynamics_batch(bad, u)
+    with pytest.raises(ValueError, match=r"x\[1, 0\] = nan is not finite"):
+        model.forward_dynamics(bad, u)
     with pytest.raises(ValueError, match=r"u must have shape \(5, "):
         model.forward_dynamics_batch(x, u[:2])
 

@@ -99,25 +99,38 @@ class Model:
             raise ValueError(f"u must have shape ({self.nu},), got {arr.shape}")
         return arr
 
+    # Every query takes one state or a batch of rows: `(N, nx)` (or `(N, nq)`) in, `(N, ...)`
+    # out, each row the same bits as the single call (the `*_batch` methods).
     def mass_matrix(self, q: Any) -> np.ndarray:
-        """`M(q)`, shape `(nq, nq)`, symmetric positive definite."""
+        """`M(q)`, shape `(nq, nq)`, symmetric positive definite; `q (N, nq)` gives
+        `(N, nq, nq)`."""
+        if _is_rows(q):
+            return self.mass_matrix_batch(q)
         return self._native.mass_matrix(self._q(q))
 
     def bias(self, q: Any, qd: Any) -> np.ndarray:
-        """`h(q, qdot)`, shape `(nq,)`: Coriolis, centrifugal, gravity, stiffness, damping."""
+        """`h(q, qdot)`, shape `(nq,)`: Coriolis, centrifugal, gravity, stiffness, damping;
+        `q, qd (N, nq)` give `(N, nq)`."""
+        if _is_rows(q):
+            return self.bias_batch(q, qd)
         return self._native.bias(self._q(q), self._q(qd, "qd"))
 
     def input_matrix(self, q: Any) -> np.ndarray:
-        """`B(q)`, shape `(nq, nu)`."""
+        """`B(q)`, shape `(nq, nu)`; `q (N, nq)` gives `(N, nq, nu)`."""
+        if _is_rows(q):
+            return self.input_matrix_batch(q)
         return self._native.input_matrix(self._q(q))
 
     def forward_dynamics(self, x: Any, u: Any = None) -> np.ndarray:
         """`xdot = f(x, u)`, shape `(nx,)`; `u` defaults to zero. `x` and `u` must be finite
         (`ValueError` naming the entry; a NaN would otherwise surface as a failed Cholesky
-        solve, i.e. as a misleading `NumericalError` about the mass matrix)."""
+        solve, i.e. as a misleading `NumericalError` about the mass matrix). `x (N, nx)` and
+        `u (N, nu)` give `(N, nx)`."""
         if _is_f64_vector(x, self.nx) and _is_f64_vector(u, self.nu):
             # Already what the engine reads in place (it checks finiteness): no conversion.
             return self._native.forward_dynamics(x, u)
+        if _is_rows(x):
+            return self.forward_dynamics_batch(x, u)
         u = np.zeros(self.nu) if u is None else u
         return self._native.forward_dynamics(self._finite_x(x), self._finite_u(u))
 
@@ -131,8 +144,11 @@ class Model:
         require_finite(arr, "u")
         return arr
 
-    def energy(self, x: Any) -> tuple[float, float]:
-        """`(kinetic, potential)` energy in J; potential includes gravity and elastic energy."""
+    def energy(self, x: Any) -> Any:
+        """`(kinetic, potential)` energy in J; potential includes gravity and elastic energy.
+        `x (N, nx)` gives an array `(N, 2)`."""
+        if _is_rows(x):
+            return self.energy_batch(x)
         return self._native.energy(self._x(x))
 
     def dissipated_power(self, x: Any) -> float:
@@ -140,7 +156,10 @@ class Model:
         return self._native.dissipated_power(self._x(x))
 
     def output(self, x: Any, name: str) -> np.ndarray:
-        """Output `name` at state `x` (see the module docstring for names)."""
+        """Output `name` at state `x` (see the module docstring for names); `x (N, nx)` gives
+        `(N, ny)`."""
+        if _is_rows(x):
+            return self.output_batch(x, name)
         base, index = split_output(name)
         y = self._native.output(self._x(x), base)
         if index is None:
@@ -160,9 +179,12 @@ class Model:
         return c[index : index + 1]
 
     def linearization(self, x: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
-        """Exact `(A (nx, nx), B (nx, nu))` of `xdot = f(x, u)` (forward-mode dual numbers)."""
+        """Exact `(A (nx, nx), B (nx, nu))` of `xdot = f(x, u)` (forward-mode dual numbers);
+        `x (N, nx)`, `u (N, nu)` give `(A (N, nx, nx), B (N, nx, nu))`."""
         if _is_f64_vector(x, self.nx) and _is_f64_vector(u, self.nu):
             return self._native.linearization(x, u)
+        if _is_rows(x):
+            return self.linearization_batch(x, u)
         u = np.zeros(self.nu) if u is None else u
         return self._native.linearization(self._finite_x(x), self._finite_u(u))
 
@@ -242,6 +264,18 @@ class Model:
 
 
 _FLOAT64 = np.dtype(np.float64)
+
+
+def _is_rows(v: Any) -> bool:
+    """Whether a query's argument is a batch of rows (2-D). A ragged or non-numeric value is
+    not: the single call's checks then name what is wrong with it."""
+    ndim = getattr(v, "ndim", None)
+    if ndim is None and isinstance(v, (list, tuple)):
+        try:
+            ndim = np.ndim(v)
+        except ValueError:
+            return False
+    return ndim == 2
 
 
 def _is_f64_vector(v: Any, n: int) -> bool:
