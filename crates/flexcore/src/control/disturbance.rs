@@ -70,6 +70,7 @@ pub struct Disturbed {
     inner: Arc<dyn Controller>,
     items: Vec<Disturbance>,
     seed: u64,
+    rollout_offset: u64,
 }
 
 impl Disturbed {
@@ -131,7 +132,18 @@ impl Disturbed {
                 }
             }
         }
-        Ok(Self { inner, items, seed })
+        Ok(Self {
+            inner,
+            items,
+            seed,
+            rollout_offset: 0,
+        })
+    }
+
+    /// The same disturbances, the noise of rollout `r` being that of rollout `r + offset`.
+    pub fn with_rollout_offset(mut self, offset: u64) -> Self {
+        self.rollout_offset = offset;
+        self
     }
 }
 
@@ -192,7 +204,7 @@ impl DisturbedInstance<'_> {
 
 impl ControllerInstance for DisturbedInstance<'_> {
     fn reset(&mut self, rollout: usize, x0: &[f64]) {
-        self.rollout = rollout as u64;
+        self.rollout = (rollout as u64).wrapping_add(self.owner.rollout_offset);
         self.noise.fill(0.0);
         self.started = false;
         self.inner.reset(rollout, x0);
@@ -283,6 +295,13 @@ pub const DISTURBED: KindSpec = KindSpec {
             "noise seed (with the rollout index)",
         )
         .default(ParamDefault::Count(0)),
+        ParamSpec::new(
+            "rollout_offset",
+            ParamType::Count,
+            "",
+            "added to the rollout index of the noise (a part of a split batch)",
+        )
+        .default(ParamDefault::Count(0)),
     ],
 };
 
@@ -365,11 +384,10 @@ pub fn build_disturbed(p: &Params) -> Result<Built, ParamError> {
             signal,
         });
     }
-    Ok(Built::new(Disturbed::new(
-        p.controller("inner")?,
-        items,
-        p.count("seed")?,
-    )?))
+    Ok(Built::new(
+        Disturbed::new(p.controller("inner")?, items, p.count("seed")?)?
+            .with_rollout_offset(p.count("rollout_offset")?),
+    ))
 }
 
 #[cfg(test)]
@@ -426,5 +444,35 @@ mod tests {
         }];
         let e = Disturbed::new(inner, items, 0).err().unwrap();
         assert!(e.to_string().contains("disturbance 0 index"), "{e}");
+    }
+
+    #[test]
+    fn an_offset_rollout_draws_the_noise_of_the_shifted_index() {
+        let inner: Arc<dyn Controller> = Arc::new(ZeroInput::new(2, 1));
+        let items = vec![Disturbance {
+            channel: Channel::Input,
+            index: 0,
+            signal: Signal::Noise {
+                std: 1.0,
+                bandwidth: 10.0,
+            },
+        }];
+        let plain = Disturbed::new(inner.clone(), items.clone(), 7).unwrap();
+        let shifted = Disturbed::new(inner, items, 7)
+            .unwrap()
+            .with_rollout_offset(3);
+        let run = |c: &Disturbed, rollout: usize| {
+            let mut inst = c.instance();
+            inst.reset(rollout, &[0.0, 0.0]);
+            let mut u = [0.0];
+            (0..5)
+                .map(|k| {
+                    inst.control(k, k as f64 * 0.01, &[0.0, 0.0], &mut u);
+                    u[0]
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(run(&shifted, 1), run(&plain, 4));
+        assert_ne!(run(&shifted, 1), run(&plain, 1));
     }
 }

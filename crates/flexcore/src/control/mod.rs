@@ -51,6 +51,7 @@ pub mod pid;
 pub mod population;
 pub mod reference;
 pub mod registry;
+pub mod sensor_actuator;
 pub mod shaping;
 pub mod swing_up;
 pub mod tracking;
@@ -69,6 +70,7 @@ pub use pd::JointPd;
 pub use pfl::{CollocatedPfl, NonCollocatedPfl, SingularPolicy};
 pub use pid::Pid;
 pub use reference::Reference;
+pub use sensor_actuator::SensorActuator;
 pub use shaping::Shaper;
 pub use swing_up::EnergySwingUp;
 pub use tracking::TrajectoryTracking;
@@ -117,6 +119,7 @@ registry! {
         tracking::TRAJECTORY_TRACKING => tracking::build_trajectory_tracking,
         integral::LQI => integral::build_lqi,
         disturbance::DISTURBED => disturbance::build_disturbed,
+        sensor_actuator::SENSOR_ACTUATOR => sensor_actuator::build_sensor_actuator,
         pid::PID => pid::build_pid,
     ],
     model: [
