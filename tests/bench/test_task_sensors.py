@@ -1,7 +1,9 @@
 """Sensor noise in benchmark tasks (issue 15): `flexible_rest_to_rest_noisy` is the exact
 task with band-limited measurement noise on the hub angle and rate through the native
 `Disturbed` wrapper; the exact task is unchanged, the noise is seeded (bit-identical again and
-for any thread count) and reaches the torque as the gains say."""
+for any thread count) and reaches the torque as the gains say. The version 2 tasks add
+quantized sensors and a one-period input delay (the native `SensorActuator` wrapper) to the
+same plants."""
 
 from __future__ import annotations
 
@@ -46,3 +48,26 @@ def test_noise_reaches_the_torque_through_the_gains_and_is_seeded() -> None:
     again = noisy.run(law, "eval", threads=2).result
     np.testing.assert_array_equal(again.u, first.u)
     np.testing.assert_array_equal(again.x, first.x)
+
+
+def test_version_2_tasks_quantize_and_delay_on_the_same_plants() -> None:
+    step = 2 * np.pi / 4096
+    for v1_name, v2_name, joints, law in (
+        ("flexible_rest_to_rest_noisy", "flexible_rest_to_rest@v2", 1, "pd"),
+        ("acrobot_balance", "acrobot_balance@v2", 2, "lqr"),
+    ):
+        v1, v2 = _short(v1_name), _short(v2_name)
+        assert v2.version == 2 and v2.label.endswith("@v2") and "late" in v2.doc
+        nq = v2.nominal.nq
+        expected = tuple((i, step) for i in range(joints))
+        assert v2.quantization == expected + tuple((nq + i, 0.01) for i in range(joints))
+        assert v2.input_delay == 1 and v2.sensor_noise == v1.sensor_noise
+        np.testing.assert_array_equal(v2.plants("eval").x0, v1.plants("eval").x0)
+        family = bench.family(v2, law)
+        start = family.build(family.start)
+        late, prompt = v2.run(start, "eval", threads=1), v1.run(start, "eval", threads=1)
+        assert late.result.ok.all() and np.isfinite(late.cost).all()
+        # The first control period (the first record's) passes without input.
+        assert np.all(late.result.u[:, 0] == 0.0) and np.all(prompt.result.u[:, 0] != 0.0)
+        again = v2.run(start, "eval", threads=2)
+        np.testing.assert_array_equal(again.result.x, late.result.x)

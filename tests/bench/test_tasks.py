@@ -19,7 +19,7 @@ def test_every_task_runs_every_family_start(name) -> None:
     task = bench.task(name)
     assert task.version >= 1 and task.doc and "Sensors" in task.doc
     short = task.replace(n_train=2, n_eval=2, steps=min(task.steps, 200))
-    families = [bench.family(short, f) for f in bench.FAMILIES[name]]
+    families = [bench.family(short, f) for f in bench.FAMILIES[task.name]]
     ev = short.run([f.build(f.start) for f in families], "eval", threads=1)
     n = len(families) * 2
     assert ev.cost.shape == (n,) and np.isfinite(ev.cost).all()

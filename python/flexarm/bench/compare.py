@@ -15,6 +15,10 @@ Files written to `out`:
 * `metrics.png`: the metric distributions of the tuned controllers side by side;
 * `trajectories.png`: each tuned controller (seed of the median cost) on the same evaluation
   plant (the first one).
+
+With `client=` (a `distributed.Client`) every tuning generation is evaluated on the Dask
+cluster in parts (`flexarm.tune.cluster`) and every evaluation run is one task there; the
+tables equal the local run's bit for bit.
 """
 
 from __future__ import annotations
@@ -119,26 +123,39 @@ def compare(
     threads: int | None = None,
     progress: bool = True,
     plots: bool = True,
+    client: Any = None,
+    chunk: int | None = None,
+    retries: int = 2,
 ) -> dict[str, Any]:
     """Runs the comparison (see the module docstring); returns `{"table", "summary",
     "results"}` (`results[(controller, seed)]` the `TuneResult`s) and writes the files to
-    `out` when given. Every family gets the same `budget` (rollouts) per seed."""
+    `out` when given. Every family gets the same `budget` (rollouts) per seed. `client`,
+    `chunk` (members per task), `retries`: run on a Dask cluster (`threads` per task)."""
     if not controllers:
         raise ParameterError("controllers is empty: expected at least one family name")
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ParameterError("seeds is empty: expected at least one tuning seed")
     families = {name: family(task, name) for name in controllers}
+
+    def evaluate(ctrl: Any) -> Evaluation:
+        if client is None:
+            return task.run(ctrl, "eval", threads=threads)
+        from ..tune.cluster import evaluate as on_cluster
+
+        return on_cluster(client, task, ctrl, "eval", threads)
+
     tables, results, evals = [], {}, {}
     for name, fam in families.items():
-        ev = task.run(fam.build(fam.start), "eval", threads=threads)
+        ev = evaluate(fam.build(fam.start))
         tables.append(_rows(task, name, "untuned", "none", 0, -1, ev))
         for seed in seeds:
             res: TuneResult = tune(
-                fam, task, budget, method=method, seed=seed, threads=threads, progress=progress
-            )
+                fam, task, budget, method=method, seed=seed, threads=threads, progress=progress,
+                client=client, chunk=chunk, retries=retries,
+            )  # fmt: skip
             results[(name, seed)] = res
-            ev = task.run(fam.build(res.best), "eval", threads=threads)
+            ev = evaluate(fam.build(res.best))
             evals[(name, seed)] = ev
             tables.append(_rows(task, name, "tuned", method, budget, seed, ev))
     table = _concat(tables)

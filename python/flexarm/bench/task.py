@@ -13,8 +13,12 @@ input), exactly unless the task has `sensor_noise`: then every controller runs i
 native `Disturbed` wrapper with band-limited Gaussian measurement noise on the listed state
 components, seeded by the task's `seed` and the rollout index: every controller evaluated
 on its own sees the same noise on the same plant (in a tuning generation, member `j` gets the
-realizations of rollouts `j n .. (j + 1) n - 1`). Quantization and input delay
-are not modelled: the engine has neither in the closed loop of these laws.
+realizations of rollouts `j n .. (j + 1) n - 1`, also when the generation is split over a
+cluster: a part starting at member `a` runs with the noise's rollout offset `a n`).
+`quantization` (a step per state component, e.g. an encoder's count) and `input_delay`
+(whole control periods) put the controller behind the native `SensorActuator` wrapper: it
+measures `round(x_i / q_i) * q_i` of the (noisy) state and its input reaches the plant
+`input_delay` periods later (zero before), for every model.
 """
 
 from __future__ import annotations
@@ -26,7 +30,14 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import Controller, Disturbed, Noise, Population, Saturated
+from ..controllers import (
+    Controller,
+    Disturbed,
+    Noise,
+    Population,
+    Saturated,
+    SensorActuator,
+)
 from ..models import Model
 from ..rollout import RolloutResult, rollout
 
@@ -68,7 +79,9 @@ class Task:
     control_every`), `u_max` (N m, per input), `outputs`: recorded model outputs.
     `sensor_noise`: `(state index, std, bandwidth)` rows, measurement noise of standard
     deviation `std` (the component's unit) and corner frequency `bandwidth` (rad/s) added to
-    what the controller measures."""
+    what the controller measures. `quantization`: `(state index, step)` rows, the measured
+    component rounded to a multiple of `step` (its unit) after the noise; `input_delay`:
+    control periods between computing an input and applying it."""
 
     name: str
     version: int
@@ -91,6 +104,8 @@ class Task:
     n_eval: int = 64
     seed: int = 0
     sensor_noise: tuple[tuple[int, float, float], ...] = ()
+    quantization: tuple[tuple[int, float], ...] = ()
+    input_delay: int = 0
 
     @property
     def label(self) -> str:
@@ -107,13 +122,17 @@ class Task:
             raise ValueError(f"split = {split!r} is invalid: expected one of {SPLITS}")
         return _plants(self, split)
 
-    def _sensed(self, controller: Controller) -> Controller:
-        """`controller` reading the state through the task's sensors."""
+    def _sensed(self, controller: Controller, rollout_offset: int = 0) -> Controller:
+        """`controller` reading the state through the task's sensors and acting through its
+        actuator; the noise of rollout `r` is that of rollout `r + rollout_offset`."""
+        if self.quantization or self.input_delay:
+            steps = {int(i): float(q) for i, q in self.quantization}
+            controller = SensorActuator(controller, steps, input_delay=self.input_delay)
         if not self.sensor_noise:
             return controller
         noise = [Noise(std, bandwidth, index=int(i), channel="measurement")
                  for i, std, bandwidth in self.sensor_noise]  # fmt: skip
-        return Disturbed(controller, noise, seed=self.seed)
+        return Disturbed(controller, noise, seed=self.seed, rollout_offset=rollout_offset)
 
     def cost(self, metrics: Mapping[str, np.ndarray], ok: np.ndarray) -> np.ndarray:
         """`(n,)` objective per rollout: `sum_k weights[k] * metrics[k]`, or `failure_penalty`
@@ -130,17 +149,22 @@ class Task:
         split: str,
         *,
         threads: int | None = None,
+        first_member: int = 0,
     ) -> Evaluation:
         """Runs one controller, or a population (each member on every plant of `split`, member
         `j` on rollouts `j * n .. (j + 1) * n - 1`), in one batch rollout call. Controllers
-        are built for the nominal model and limited to `|u| <= u_max`."""
+        are built for the nominal model and limited to `|u| <= u_max`. `first_member`: the
+        members are those of a larger population from member `first_member` on (a part of a
+        generation run elsewhere): the sensor noise is the one they get in the whole."""
         plants = self.plants(split)
         members = [controllers] if isinstance(controllers, Controller) else list(controllers)
         if not members:
             raise ValueError("controllers is empty: expected at least one controller")
         n = len(plants)
+        offset = first_member * n
         # The actuator's limit belongs to the task: every controller runs saturated.
-        limited = [Saturated(self._sensed(m), [self.u_max] * self.nominal.nu) for m in members]
+        limited = [Saturated(self._sensed(m, offset), [self.u_max] * self.nominal.nu)
+                   for m in members]  # fmt: skip
         ctrl = Population(limited, n, design_model=self.nominal)
         models = list(plants.models) * len(members)
         x0 = np.tile(plants.x0, (len(members), 1))

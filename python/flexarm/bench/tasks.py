@@ -1,10 +1,12 @@
-"""The benchmark tasks (`TASKS`, name -> `Task`; `task(name)`), version 1 each.
+"""The benchmark tasks (`TASKS`, name -> `Task`; `task(name)`): version 1 of each under its
+plain name, later versions as `name@vN`.
 
 Every task states its plant distribution, actuator, sensors, horizon, metrics and objective
 in its `doc`. Sensors: the exact state at each control sample, except
 `flexible_rest_to_rest_noisy` (encoder and tachometer noise on the hub through the native
-`Disturbed` wrapper; quantization and input delay are not modelled: the engine has neither in
-the closed loop of these laws).
+`Disturbed` wrapper) and the version 2 tasks `flexible_rest_to_rest@v2` (that noise,
+quantized, and a one-period input delay) and `acrobot_balance@v2` (quantized joint sensors and
+a one-period input delay), through the native `SensorActuator` wrapper.
 Disturbance pulses are applied as the velocity jump they cause at `t = 0` (an impulse `J`
 on the joints gives `qdot(0+) = M(q)^-1 J`): the engine has no external-force input.
 """
@@ -154,6 +156,41 @@ def flexible_rest_to_rest_noisy() -> Task:
     )
 
 
+# Version 2 sensors and actuator (issue 15): an incremental encoder of 4096 counts per turn
+# on each joint angle (step 2 pi / 4096 = 1.53 mrad), rates quantized to 0.01 rad/s (a 12-bit
+# converter over +-20 rad/s), and a computation delay of one control period (10 ms).
+_ENCODER_STEP = 2.0 * math.pi / 4096.0  # rad
+_RATE_STEP = 0.01  # rad/s
+_DELAY_PERIODS = 1
+_SAMPLED_SENSORS = (
+    f"joint angles quantized to 2 pi/4096 rad (an encoder of 4096 counts per turn), "
+    f"joint rates to {_RATE_STEP} rad/s, the input applied one control period late (u = 0 "
+    "over the first period; the native `SensorActuator` wrapper)"
+)
+
+
+def _joint_quantization(nominal: object, joints: int) -> tuple[tuple[int, float], ...]:
+    nq = nominal.nq  # type: ignore[attr-defined]
+    angles = tuple((i, _ENCODER_STEP) for i in range(joints))
+    return angles + tuple((nq + i, _RATE_STEP) for i in range(joints))
+
+
+def flexible_rest_to_rest_v2() -> Task:
+    """Version 2 of `flexible_rest_to_rest`: the noisy hub sensors of
+    `flexible_rest_to_rest_noisy`, quantized, and a one-period input delay."""
+    noisy = flexible_rest_to_rest_noisy()
+    return noisy.replace(
+        name="flexible_rest_to_rest",
+        version=2,
+        doc=noisy.doc.replace(
+            "seeded by rollout).",
+            f"seeded by rollout), then {_SAMPLED_SENSORS.replace('joint', 'hub')}.",
+        ),
+        quantization=_joint_quantization(noisy.nominal, 1),
+        input_delay=_DELAY_PERIODS,
+    )
+
+
 # --- flexible link, tip trajectory tracking ---------------------------------------------
 
 _TRACK = (0.0, 0.8, 1.5)  # from, to (rad), duration (s)
@@ -299,6 +336,17 @@ def acrobot_balance() -> Task:
     return _balance_task("acrobot_balance", Acrobot.spong1995, Acrobot.spong1995(), "Acrobot")
 
 
+def acrobot_balance_v2() -> Task:
+    """Version 2 of `acrobot_balance`: quantized joint sensors and a one-period input delay."""
+    base = acrobot_balance()
+    return base.replace(
+        version=2,
+        doc=base.doc.replace("Sensors: exact state.", f"Sensors: {_SAMPLED_SENSORS}."),
+        quantization=_joint_quantization(base.nominal, 2),
+        input_delay=_DELAY_PERIODS,
+    )
+
+
 def pendubot_balance() -> Task:
     def make(**changes: float) -> Pendubot:
         return Pendubot.spong1995(**changes)
@@ -373,16 +421,20 @@ def flexible_chain_point_to_point() -> Task:
 TASKS: dict[str, Callable[[], Task]] = {
     "flexible_rest_to_rest": flexible_rest_to_rest,
     "flexible_rest_to_rest_noisy": flexible_rest_to_rest_noisy,
+    "flexible_rest_to_rest@v2": flexible_rest_to_rest_v2,
     "flexible_tip_tracking": flexible_tip_tracking,
     "acrobot_swing_up": acrobot_swing_up,
     "acrobot_balance": acrobot_balance,
+    "acrobot_balance@v2": acrobot_balance_v2,
     "pendubot_balance": pendubot_balance,
     "flexible_chain_point_to_point": flexible_chain_point_to_point,
 }
 
 
 def task(name: str) -> Task:
-    """The task called `name` (`ValueError` listing the names if unknown)."""
+    """The task called `name` (`ValueError` listing the names if unknown): the plain name is
+    version 1, `name@v2` a later version (same plants and metrics, other sensors or
+    actuator)."""
     if name not in TASKS:
         raise ValueError(f"task = {name!r} is unknown: expected one of {sorted(TASKS)}")
     return TASKS[name]()

@@ -6,13 +6,19 @@
   every family with the same budget (rollouts per seed) on the task's training set, evaluates
   the untuned start and the tuned controllers on the evaluation set, and writes
   `rollouts.parquet`, `summary.parquet`, `summary.md`, `tuning.json`, `metrics.png`,
-  `trajectories.png` (see `flexarm.bench.compare`).
+  `trajectories.png` (see `flexarm.bench.compare`). `--scheduler tcp://host:8786` (or a
+  scheduler file `.json`) or `--dask-local N` evaluates every generation on a Dask cluster in
+  parts of `--chunk` members, with the same files bit for bit.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+from collections.abc import Iterator
+from typing import Any
 
+from . import execution
 from .errors import UsageError
 
 # `--quick`: the same command at a size that runs in seconds (README commands are tested so).
@@ -42,6 +48,27 @@ def register(sub: argparse._SubParsersAction) -> None:
                    f"small size: budget {QUICK['budget']}, the first seed, {QUICK['n_train']} "
                    f"training and {QUICK['n_eval']} evaluation plants (results not "
                    "meaningful)")  # fmt: skip
+    execution.add_arguments(r)
+    r.add_argument(
+        "--chunk",
+        type=int,
+        default=None,
+        metavar="K",
+        help="on Dask: candidates per task (default: a generation spread over the worker threads)",
+    )
+    r.add_argument(
+        "--retries",
+        type=int,
+        default=2,
+        help="on Dask: re-runs of a task that raised (a task whose worker died is always re-run)",
+    )
+    r.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="on Dask: an unreachable scheduler fails after S seconds",
+    )
     r.add_argument("--no-plot", action="store_true", help="skip the PNGs")
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(run=run_bench)
@@ -80,20 +107,20 @@ def run_bench(args: argparse.Namespace) -> int:
         )
     task = task.replace(**changes)
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    try:
-        out = compare.compare(
-            task,
-            names,
-            budget=budget,
-            seeds=seeds,
-            method=args.method,
-            out=args.out,
-            threads=args.threads,
-            progress=not args.quiet,
-            plots=not args.no_plot,
-        )
-    except ValueError as exc:
-        raise UsageError(str(exc)) from exc
+    for key in ("chunk", "retries"):
+        value = getattr(args, key)
+        if value is not None and value < (1 if key == "chunk" else 0):
+            raise UsageError(f"--{key} = {value} is invalid: expected an integer >= "
+                             f"{1 if key == 'chunk' else 0}")  # fmt: skip
+    with _cluster(args) as (client, threads):
+        try:
+            out = compare.compare(
+                task, names, budget=budget, seeds=seeds, method=args.method, out=args.out,
+                threads=threads, progress=not args.quiet, plots=not args.no_plot,
+                client=client, chunk=args.chunk, retries=args.retries,
+            )  # fmt: skip
+        except ValueError as exc:
+            raise UsageError(str(exc)) from exc
     metric_names = [
         k[len("median_") :]
         for k in out["summary"][0]
@@ -105,3 +132,36 @@ def run_bench(args: argparse.Namespace) -> int:
         + ("" if args.no_plot else ", metrics.png, trajectories.png")
     )
     return 0
+
+
+@contextlib.contextmanager
+def _cluster(args: argparse.Namespace) -> Iterator[tuple[Any, int | None]]:
+    """`(client, engine threads per task)`: `(None, --threads)` locally; a Dask client (and
+    the LocalCluster it started) for `--scheduler` / `--dask-local`, closed on exit. A missing
+    `distributed` package or an unreachable scheduler is a `UsageError` before any rollout."""
+    scheduler, local_workers = args.scheduler, args.dask_local
+    if scheduler is None and local_workers is None:
+        yield None, args.threads
+        return
+    where = "--scheduler" if scheduler is not None else "--dask-local"
+    if local_workers is not None and local_workers < 1:
+        raise UsageError(f"--dask-local = {local_workers}: expected an integer >= 1")
+    if not args.connect_timeout > 0:
+        raise UsageError(f"--connect-timeout = {args.connect_timeout}: expected seconds > 0")
+    from flexarm import distributed as fd
+
+    try:
+        fd.require_distributed()
+    except ImportError as exc:
+        raise UsageError(f"{where}: {exc}") from exc
+    with contextlib.ExitStack() as stack:
+        try:
+            client = stack.enter_context(fd.connect(
+                scheduler, local_workers=local_workers, timeout=args.connect_timeout
+            ))  # fmt: skip
+        except (ConnectionError, RuntimeError, OSError) as exc:
+            raise UsageError(f"{where}: {exc}") from exc
+        threads = args.threads
+        if threads is None and local_workers is not None:
+            threads = fd.cpu_share(local_workers)
+        yield client, threads

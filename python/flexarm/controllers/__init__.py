@@ -32,7 +32,8 @@ bounds. One module per family, as in `flexcore::control`: `basic`, `pd`, `comput
 * Tip tracking (issue 16): `TrajectoryTracking` (feedforward plus feedback along a stable
   inverse from `flexarm.inversion`), `OutputLinearization` (`y'' = v` on `y = C q`), `LQI`
   (integral action with anti-windup), `PID` (per input, derivative filter, anti-windup),
-  `Disturbed(inner, [Step, Pulse, Noise], seed)`.
+  `Disturbed(inner, [Step, Pulse, Noise], seed)`; `SensorActuator(inner, quantization,
+  input_delay)` (a quantized measurement, an input applied whole control periods late).
 * Input shaping: `Shaper`, `ZVShaper(omega_n, zeta)`, `ZVDShaper(omega_n, zeta)`; shape a
   reference with `reference.shaped(shaper)`.
 """
@@ -56,6 +57,7 @@ from .pd import JointPD, JointPDStrainFeedback
 from .pfl import CollocatedPFL, NonCollocatedPFL
 from .pid import PID
 from .population import Population
+from .sensor_actuator import SensorActuator
 from .shaping import ZVDShaper, ZVShaper
 from .swing_up import EnergySwingUp, swing_up_and_balance
 from .tracking import TrajectoryTracking
@@ -85,6 +87,7 @@ __all__ = [
     "Pulse",
     "Reference",
     "Saturated",
+    "SensorActuator",
     "SeedBackstepping",
     "Shaper",
     "StateFeedback",

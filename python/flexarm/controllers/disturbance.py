@@ -70,12 +70,18 @@ class Disturbed(NativeController):
     """`inner` with `disturbances` (`Step`, `Pulse`, `Noise`) added to its output torque
     (channel `"input"`) or to the state it measures (channel `"measurement"`); the recorded
     input `u` includes the input disturbances. `seed` (with each rollout's index) fixes the
-    noise, identical for any thread count."""
+    noise, identical for any thread count; `rollout_offset` is added to the rollout index
+    (the part of a split batch that starts at rollout `r` draws the whole batch's noise with
+    `rollout_offset=r`)."""
 
     kind = "disturbed"
 
     def __init__(
-        self, inner: Controller, disturbances: Sequence[Step | Pulse | Noise], seed: int = 0
+        self,
+        inner: Controller,
+        disturbances: Sequence[Step | Pulse | Noise],
+        seed: int = 0,
+        rollout_offset: int = 0,
     ) -> None:
         if not isinstance(inner, Controller):
             raise ParameterTypeError(
@@ -89,7 +95,8 @@ class Disturbed(NativeController):
                     f"disturbances must be Step, Pulse or Noise, got {type(d).__name__}"
                 )
         self.seed = seed
-        self._check(seed=seed)
+        self.rollout_offset = rollout_offset
+        self._check(seed=seed, rollout_offset=rollout_offset)
 
     def check_period(self, period: float) -> None:
         self.inner.check_period(period)
@@ -101,7 +108,10 @@ class Disturbed(NativeController):
             if rows:
                 tables[name] = np.asarray(rows, dtype=float).reshape(-1, width)
         msg = "Disturbed needs a native inner controller (not a Callback)"
-        return {"inner": native_inner(self.inner, model, msg), "seed": self.seed, **tables}
+        # Descriptions pickled before `rollout_offset` existed have none: 0.
+        offset = getattr(self, "rollout_offset", 0)
+        return {"inner": native_inner(self.inner, model, msg), "seed": self.seed,
+                "rollout_offset": offset, **tables}  # fmt: skip
 
 
 __all__ = ["Disturbed", "Noise", "Pulse", "Step"]

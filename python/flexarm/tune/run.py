@@ -21,6 +21,11 @@ training set): the same seed gives the same result bit for bit, for any thread c
 and checkpoint replays the optimiser, takes the stored costs instead of re-running them (after
 checking that the candidates are bit-identical) and continues: a stopped run resumes where it
 stopped, with the same final result as an uninterrupted one.
+
+`client=` (a `distributed.Client`) evaluates each generation on a Dask cluster in parts of
+`chunk` consecutive members (`flexarm.tune.cluster`), with the same costs bit for bit and so
+the same run; a part whose worker died is run again by the scheduler, one that raised up to
+`retries` times. A checkpoint written locally resumes on the cluster and back.
 """
 
 from __future__ import annotations
@@ -81,9 +86,11 @@ class _Evaluator:
         threads: int | None,
         checkpoint: Path | None,
         bar: Any,
+        cluster: dict[str, Any] | None = None,
     ) -> None:
         self.family, self.task, self.header = family, task, header
         self.threads, self.checkpoint, self.bar = threads, checkpoint, bar
+        self.cluster = cluster
         self.unit_start = family.to_unit(family.start)
         self.params: list[np.ndarray] = []
         self.costs: list[np.ndarray] = []
@@ -118,15 +125,24 @@ class _Evaluator:
                     "candidates (another seed or version?)"
                 )
             costs = stored_c
+            self.bar.update(params.shape[0] * self.task.n_train)
+        elif self.cluster is not None:
+            from .cluster import generation_costs
+
+            members = [self.family.build(p) for p in params]
+            costs = generation_costs(
+                **self.cluster, task=self.task, members=members, threads=self.threads,
+                done=lambda k: self.bar.update(k * self.task.n_train),
+            )  # fmt: skip
         else:
             members = [self.family.build(p) for p in params]
             ev = self.task.run(members, "train", threads=self.threads)
             costs = ev.cost.reshape(len(members), -1).mean(axis=1)
+            self.bar.update(params.shape[0] * self.task.n_train)
         self.params.append(params)
         self.costs.append(costs)
         if g >= len(self.stored) and self.checkpoint is not None:
             self._save()
-        self.bar.update(params.shape[0] * self.task.n_train)
         return costs
 
     def _save(self) -> None:
@@ -153,11 +169,17 @@ def tune(
     threads: int | None = None,
     progress: bool = True,
     checkpoint: str | Path | None = None,
+    client: Any = None,
+    chunk: int | None = None,
+    retries: int = 2,
 ) -> TuneResult:
     """Tunes `family` on `task`'s training set within `budget` rollouts (see the module
     docstring). `population`: candidates per generation (default 8, 10 for `"de"`, reduced to
-    fit the budget). `ParameterError` for a budget below one generation of the method's
-    smallest population, an unknown method or bad sizes."""
+    fit the budget). `client`: a `distributed.Client` to evaluate the generations on, in
+    parts of `chunk` members (default: the generation spread over the cluster's threads);
+    `threads` is then the engine's threads per part on the worker. `ParameterError` for a
+    budget below one generation of the method's smallest population, an unknown method or
+    bad sizes."""
     if not isinstance(family, Family):
         raise ParameterTypeError(
             f"family must be a flexarm.tune.Family, got {type(family).__name__}"
@@ -179,6 +201,11 @@ def tune(
     if not (math.isfinite(sigma0) and sigma0 > 0):
         raise ParameterError(f"sigma0 = {sigma0} is invalid: expected a finite number > 0")
     generations = budget // (population * n_train)
+    cluster = None
+    if client is not None:
+        if chunk is not None:
+            chunk = _int(chunk, "chunk", 1)
+        cluster = {"client": client, "chunk": chunk, "retries": _int(retries, "retries", 0)}
     header = {
         "family": family.name,
         "task": task.label,
@@ -201,7 +228,7 @@ def tune(
         disable=not progress,
         leave=False,
     ) as bar:
-        ev = _Evaluator(family, task, header, threads, path, bar)
+        ev = _Evaluator(family, task, header, threads, path, bar, cluster)
         _OPTIMISERS[method](ev, family, generations, population, seed, sigma0)
     params = np.concatenate(ev.params)
     costs = np.concatenate(ev.costs)
