@@ -60,7 +60,7 @@ NATIVE = [
     C.ZeroInput, C.OpenLoop, C.StateFeedback, C.JointPD, C.ComputedTorque, C.CollocatedPFL,
     C.NonCollocatedPFL, C.EnergySwingUp, C.Saturated, C.Switching, C.SeedBackstepping,
     C.FlexibleJointBackstepping, C.LuenbergerObserver, C.MLP, C.Fuzzy, C.Population,
-    C.TrajectoryTracking, C.LQI, C.Disturbed, C.OutputLinearization, C.PID,
+    C.TrajectoryTracking, C.LQI, C.Disturbed, C.OutputLinearization, C.PID, C.SensorActuator,
 ]  # fmt: skip
 
 
