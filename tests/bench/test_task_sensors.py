@@ -57,7 +57,8 @@ def test_version_2_tasks_quantize_and_delay_on_the_same_plants() -> None:
         ("acrobot_balance", "acrobot_balance@v2", 2, "lqr"),
     ):
         v1, v2 = _short(v1_name), _short(v2_name)
-        assert v2.version == 2 and v2.label.endswith("@v2") and "late" in v2.doc
+        assert v2.version == 2 and v2.label == v2_name and "late" in v2.doc
+        assert bench.task(v1.label).label == v1.label  # the printed label names version 1
         nq = v2.nominal.nq
         expected = tuple((i, step) for i in range(joints))
         assert v2.quantization == expected + tuple((nq + i, 0.01) for i in range(joints))

@@ -435,9 +435,10 @@ def task(name: str) -> Task:
     """The task called `name` (`ValueError` listing the names if unknown): the plain name is
     version 1, `name@v2` a later version (same plants and metrics, other sensors or
     actuator)."""
-    if name not in TASKS:
+    plain = name.removesuffix("@v1")  # the label `flexarm bench list` prints for version 1
+    if plain not in TASKS:
         raise ValueError(f"task = {name!r} is unknown: expected one of {sorted(TASKS)}")
-    return TASKS[name]()
+    return TASKS[plain]()
 
 
 __all__ = ["TASKS", "task", "tip_reference"]

@@ -77,9 +77,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_list(args: argparse.Namespace) -> int:
     from ..bench import FAMILIES, TASKS
 
-    for name, make in TASKS.items():
+    for make in TASKS.values():
         task = make()
-        print(f"{task.label}  [{', '.join(FAMILIES.get(name, {}))}]")
+        print(f"{task.label}  [{', '.join(FAMILIES.get(task.name, {}))}]")
         print(f"    {task.doc}\n")
     return 0
 
@@ -87,10 +87,14 @@ def run_list(args: argparse.Namespace) -> int:
 def run_bench(args: argparse.Namespace) -> int:
     from ..bench import TASKS, compare
     from ..bench.compare import format_summary
+    from ..bench.tasks import task as named_task
 
-    if args.task not in TASKS:
-        raise UsageError(f"task {args.task!r} is unknown: expected one of {sorted(TASKS)}")
-    task = TASKS[args.task]()
+    try:
+        task = named_task(args.task)
+    except ValueError:
+        raise UsageError(
+            f"task {args.task!r} is unknown: expected one of {sorted(TASKS)}"
+        ) from None
     changes = {}
     for key, value in (("n_train", args.n_train), ("n_eval", args.n_eval)):
         if value is not None:
