@@ -99,3 +99,22 @@ def test_recoverable_swing_up_balances_drake_1024(preset: str) -> None:
     print(f"{preset}: {ok.sum()} / 1024 balanced")
     assert ok.mean() >= 0.995
     assert ok.sum() > 1008
+
+
+def test_dm_control_gains_balance_dm_control_1024() -> None:
+    """dm_control's acrobot (gear 2, b = 0.05) with its documented swing-up keywords
+    (`DM_CONTROL_GAINS`) on the same 1024 starts as above, RK4 at 2 ms for 20 s. Measured 1019
+    / 1024 (99.5 %, the issue's target, required here) and 1021 / 1024 on an independent set
+    (seed 7); the defaults balance none."""
+    from flexarm.controllers.swing_up import DM_CONTROL_GAINS
+
+    arm = fa.Acrobot.dm_control()
+    ctrl = C.swing_up_and_balance(arm, **DM_CONTROL_GAINS)
+    x0 = np.random.default_rng(1995).uniform(-0.05, 0.05, (1024, 4))
+    res = fa.rollout(arm, ctrl, x0, dt=0.002, steps=10_000, record_every=50)
+    ok = _balanced(res)
+    print(f"dm_control: {ok.sum()} / 1024 balanced")
+    assert ok.mean() >= 0.995
+    assert np.nanmax(np.abs(res.u)) <= 20.0
+    assert not _balanced(fa.rollout(arm, C.swing_up_and_balance(arm), x0[:8], dt=0.002,
+                                    steps=10_000, record_every=50)).any()  # fmt: skip

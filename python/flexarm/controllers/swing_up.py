@@ -27,6 +27,25 @@ LEAVE_LEVEL = 2000.0
 """`swing_up_and_balance`'s default `leave_level`: the LQR hands back to the swing-up when
 `x~' P x~` exceeds it (a bit over 3 times the default catch level)."""
 
+DM_CONTROL_GAINS: dict[str, Any] = {
+    "k1": 12.0,
+    "k2": 6.2,
+    "k3": 4.0,
+    "Q": (10.0, 10.0, 100.0, 10.0),
+    "R": 2.2,
+    "level": 290.0,
+    "leave_level": 30000.0,
+}
+"""`swing_up_and_balance` keywords for dm_control's acrobot (`fa.Acrobot.dm_control()`, gear
+2, `b = 0.05`) with `u_max = 20` (motor units: 40 N m at the elbow): a softer elbow loop (`k1`
+1/s^2, `k2` 1/s), pumping `k3` 1/(J s), LQR weights `Q` (shoulder rate 100) and `R`, catch at
+`x~' P x~ <= 290`, leave above 30000. With the defaults no start is balanced (the stiff elbow
+loop never brings the arm into the catch region); these balance 1019 / 1024 perturbed hanging
+starts by 20 s (99.5 %, `tests/test_switching.py`) and 1021 / 1024 of an independent set.
+Found by a search over the batch engine; changing any one of `k1, k2, k3, R, level` by 5 %
+keeps 91 to 100 % of 128 starts, but a stiffer elbow loop (`k1` above about 13) falls to a
+few per cent (docs/real_arms.md)."""
+
 
 class EnergySwingUp(NativeController):
     """Energy swing-up of the Acrobot (R. Tedrake, *Underactuated Robotics* ch. 3, after Spong
@@ -88,7 +107,7 @@ def swing_up_and_balance(
     `leave_level=None` latches. From rest near hanging down (1024 starts within 0.05 of rest)
     this balances within 20 s 1024 / 1024 on Spong's Acrobot and 1021 / 1024 on Drake's
     (`tests/test_switching.py`; with the former catch level 1000: 1015, 1008 latched); the
-    default gains do not catch dm_control's.
+    defaults do not catch dm_control's acrobot: use `**DM_CONTROL_GAINS` there.
 
     Returns the `Switching` controller, with the LQR gain `K` and `P` as attributes `.K`, `.P`.
     """
@@ -133,4 +152,4 @@ def swing_up_and_balance(
     return ctrl
 
 
-__all__ = ["EnergySwingUp", "swing_up_and_balance"]
+__all__ = ["DM_CONTROL_GAINS", "EnergySwingUp", "swing_up_and_balance"]
