@@ -99,10 +99,34 @@ def test_a_disturbed_spec_equals_the_library(cli, tmp_path):
 
     message = _error('kind = "disturbed"\ninner = { kind = "pidd" }\n')
     assert "controller.inner.kind" in message, message
-    message = _error('kind = "disturbed"\ninner = { kind = "zero" }\nsteps = [[2, 0, 0.5, 0.2]]\n')
+    # Channel 2 is the generalized force (test_disturb_coordinates.py); 3 is none.
+    message = _error('kind = "disturbed"\ninner = { kind = "zero" }\nsteps = [[3, 0, 0.5, 0.2]]\n')
     assert "controller.steps[0]" in message, message
     message = _error('kind = "disturbed"\ninner = { kind = "zero" }\nsteps = [[0, 3, 0.5, 0.2]]\n')
     assert "disturbance 0 index = 3 is invalid" in message, message
+    # The classic link has nq = 4 coordinates: coordinate 4 is out of range.
+    message = _error('kind = "disturbed"\ninner = { kind = "zero" }\nsteps = [[2, 4, 0.5, 0.2]]\n')
+    assert "disturbance 0 index = 4 is invalid" in message, message
+
+
+def test_a_generalized_force_spec_equals_the_library(cli, tmp_path):
+    """Channel 2 in the spec: a modal-force pulse and modal noise on the classic link under a
+    PID hub law, the same arrays as the library's `Disturbed` with channel "coordinate"."""
+    proc, out = _run(cli, tmp_path, 'kind = "disturbed"\ninner = { kind = "pid", kp = 4.0, '
+                     'ki = 1.0, kd = 1.2 }\npulses = [[2, 1, 0.2, 0.1, 0.5]]\n'
+                     'noise = [[2, 2, 0.05, 50.0]]\nseed = 5\n')  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    arrays, _ = load_npz(out)
+    C = fa.controllers
+    model = fa.FlexibleLink.classic()
+    items = [C.Pulse(0.2, 0.1, 0.5, 1, "coordinate"), C.Noise(0.05, 50.0, 2, "coordinate")]
+    lib = C.Disturbed(C.PID.on_joints(model, 0.5, kp=4.0, ki=1.0, kd=1.2), items, seed=5)
+    res = fa.rollout(model, lib, np.zeros(8), dt=0.001, steps=1000, record_every=10)
+    assert arrays["x"].tobytes() == res.x.tobytes() and arrays["u"].tobytes() == res.u.tobytes()
+    # The force moved the modes (not a silently dropped disturbance).
+    calm = fa.rollout(model, C.PID.on_joints(model, 0.5, kp=4.0, ki=1.0, kd=1.2), np.zeros(8),
+                      dt=0.001, steps=1000, record_every=10)  # fmt: skip
+    assert np.max(np.abs(res.x[0, :, 1] - calm.x[0, :, 1])) > 1e-4
 
 
 TRACK = """kind = "trajectory_tracking"

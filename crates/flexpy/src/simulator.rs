@@ -237,6 +237,13 @@ impl Simulator {
                         c.inner.nu()
                     )));
                 }
+                if c.inner.has_generalized_force() {
+                    return Err(value_error(format!(
+                        "controller {} has generalized-force disturbances (channel 2): \
+                         the Simulator does not apply them; use fa.rollout",
+                        c.name
+                    )));
+                }
                 c.inner.check_batch(n, 1).map_err(param_err)?;
                 Some(Law::new(c.inner.clone(), n))
             }

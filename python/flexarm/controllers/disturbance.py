@@ -1,6 +1,8 @@
 """Disturbances for rollouts (`flexcore::control::disturbance`): `Disturbed(inner,
 [Step(...), Pulse(...), Noise(...)], seed)` adds torque steps, pulses and band-limited noise
-to the inputs of any native controller, or to the state it measures."""
+to the inputs of any native controller, to the state it measures, or as a generalized force
+on any coordinate of `q` (a joint angle or a flexible link's modal coordinate), which the
+rollout engine adds to the dynamics: `M qdd + h = B u + e_k d(t)`."""
 
 from __future__ import annotations
 
@@ -14,19 +16,23 @@ from ..errors import ParameterError, ParameterTypeError
 from ..models import Model
 from ._base import Controller, NativeController, native_inner
 
-_CHANNELS = {"input": 0, "measurement": 1}
+_CHANNELS = {"input": 0, "measurement": 1, "coordinate": 2}
 
 
 def _channel(channel: str) -> int:
     if channel not in _CHANNELS:
-        raise ParameterError(f"channel = {channel!r} is invalid: expected 'input' or 'measurement'")
+        raise ParameterError(
+            f"channel = {channel!r} is invalid: expected 'input', 'measurement' or 'coordinate'"
+        )
     return _CHANNELS[channel]
 
 
 @dataclass(frozen=True)
 class Step:
-    """`amplitude` from rollout time `t_on` (s) on, at input `index` (N m) or, with
-    `channel="measurement"`, on state component `index` as the controller measures it."""
+    """`amplitude` from rollout time `t_on` (s) on, at input `index` (N m); with
+    `channel="measurement"`, on state component `index` as the controller measures it; with
+    `channel="coordinate"`, a generalized force on coordinate `index` of `q` (N m on a joint
+    angle; on a modal coordinate `delta_k` the force whose power is `amplitude * delta_k'`)."""
 
     t_on: float
     amplitude: float
@@ -39,7 +45,7 @@ class Step:
 
 @dataclass(frozen=True)
 class Pulse:
-    """`amplitude` on `[t_on, t_on + duration)` (s), at input or state `index`."""
+    """`amplitude` on `[t_on, t_on + duration)` (s), at input, state or coordinate `index`."""
 
     t_on: float
     duration: float
@@ -68,8 +74,11 @@ class Noise:
 
 class Disturbed(NativeController):
     """`inner` with `disturbances` (`Step`, `Pulse`, `Noise`) added to its output torque
-    (channel `"input"`) or to the state it measures (channel `"measurement"`); the recorded
-    input `u` includes the input disturbances. `seed` (with each rollout's index) fixes the
+    (channel `"input"`), to the state it measures (channel `"measurement"`) or to the
+    dynamics as a generalized force on a coordinate (channel `"coordinate"`, held over each
+    control period like the input; `fa.rollout` applies it, `fa.Simulator` refuses it, and
+    it must be the outermost controller). The recorded input `u` includes the input
+    disturbances, not the generalized forces. `seed` (with each rollout's index) fixes the
     noise, identical for any thread count."""
 
     kind = "disturbed"

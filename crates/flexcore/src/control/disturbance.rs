@@ -1,9 +1,13 @@
 //! Disturbances for rollouts, as a combinator around any controller: input disturbances are
 //! added to the inner controller's output (a torque at a chosen input), measurement
-//! disturbances to the state the inner controller sees (a chosen state component).
+//! disturbances to the state the inner controller sees (a chosen state component), and
+//! generalized-force disturbances to the dynamics themselves, `M qdd + h = B u + e_k d(t)` on
+//! any coordinate `k` (a joint or a modal coordinate of a flexible link): the batch engine
+//! adds them (`Controller::has_generalized_force`), so no model needs an input for them.
 //!
 //! Each disturbance is a row of one of three tables, its first two columns the channel
-//! (`0`: input, `1`: measurement) and the index (an input `< nu` or a state component `< nx`):
+//! (`0`: input, `1`: measurement, `2`: generalized force) and the index (an input `< nu`, a
+//! state component `< nx` or a coordinate `< nq = nx / 2`):
 //!
 //! * `steps` `(k, 4)`: `[channel, index, t_on, amplitude]`, `amplitude` from `t_on` on.
 //! * `pulses` `(k, 5)`: `[channel, index, t_on, duration, amplitude]`, `amplitude` on
@@ -17,7 +21,9 @@
 //!   its own reproducible realization, identical for any thread count.
 //!
 //! Amplitudes are in the units of the channel: N m for an input, the state's unit for a
-//! measurement. Times are rollout times (s).
+//! measurement, the coordinate's generalized force for a coordinate (N m for a joint angle;
+//! for a modal coordinate the force whose work is `d * delta_k`). A generalized force is held
+//! over the control period like the input. Times are rollout times (s).
 
 // Index loops read as the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
@@ -36,6 +42,8 @@ pub enum Channel {
     Input,
     /// Added to state component `index` as the inner controller measures it.
     Measurement,
+    /// A generalized force on coordinate `index` of `q`, added to the dynamics.
+    Coordinate,
 }
 
 /// One disturbance signal.
@@ -84,6 +92,7 @@ impl Disturbed {
             let (limit, what) = match d.channel {
                 Channel::Input => (nu, "an input index < nu"),
                 Channel::Measurement => (nx, "a state index < nx"),
+                Channel::Coordinate => (nx / 2, "a coordinate index < nq"),
             };
             if d.index >= limit {
                 return Err(ParamError::new(
@@ -133,12 +142,18 @@ impl Disturbed {
         }
         Ok(Self { inner, items, seed })
     }
+
+    fn has_channel(&self, channel: Channel) -> bool {
+        self.items.iter().any(|d| d.channel == channel)
+    }
 }
 
 struct DisturbedInstance<'a> {
     owner: &'a Disturbed,
     inner: Box<dyn ControllerInstance + 'a>,
     measured: Vec<f64>,
+    /// `(nq,)` generalized force of the current control period.
+    force: Vec<f64>,
     /// Current value of each noise item (0 for the others).
     noise: Vec<f64>,
     rollout: u64,
@@ -207,15 +222,21 @@ impl ControllerInstance for DisturbedInstance<'_> {
             }
         }
         self.inner.control(k, t, &self.measured, u);
+        self.force.fill(0.0);
         for row in 0..self.owner.items.len() {
             let d = self.owner.items[row];
-            if d.channel == Channel::Input {
-                u[d.index] += self.value(row, t);
+            match d.channel {
+                Channel::Input => u[d.index] += self.value(row, t),
+                Channel::Coordinate => self.force[d.index] += self.value(row, t),
+                Channel::Measurement => {}
             }
         }
     }
     fn fault(&self) -> Option<ControlFault> {
         self.inner.fault()
+    }
+    fn generalized_force(&self, f: &mut [f64]) {
+        f.copy_from_slice(&self.force);
     }
 }
 
@@ -231,6 +252,7 @@ impl Controller for Disturbed {
             owner: self,
             inner: self.inner.instance(),
             measured: vec![0.0; self.inner.nx()],
+            force: vec![0.0; self.inner.nx() / 2],
             noise: vec![0.0; self.items.len()],
             rollout: 0,
             t_prev: 0.0,
@@ -240,13 +262,17 @@ impl Controller for Disturbed {
     fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
         self.inner.check_batch(n, steps)
     }
+    fn has_generalized_force(&self) -> bool {
+        self.has_channel(Channel::Coordinate)
+    }
 }
 
 /// Registry description of [`Disturbed`].
 pub const DISTURBED: KindSpec = KindSpec {
     name: "disturbed",
     doc: "inner with disturbances: steps, pulses and band-limited noise added to its input \
-          (channel 0) or to the state it measures (channel 1), seeded per rollout.",
+          (channel 0), to the state it measures (channel 1) or as a generalized force on a \
+          coordinate of q, joint or modal (channel 2), seeded per rollout.",
     needs_model: false,
     params: &[
         ParamSpec::new(
@@ -306,11 +332,12 @@ fn head(name: &str, i: usize, row: &[f64]) -> Result<(Channel, usize), ParamErro
     let channel = match row[0] {
         0.0 => Channel::Input,
         1.0 => Channel::Measurement,
+        2.0 => Channel::Coordinate,
         c => {
             return Err(ParamError::new(
                 format!("{name}[{i}, 0]"),
                 c,
-                "a channel: 0 (input) or 1 (measurement)",
+                "a channel: 0 (input), 1 (measurement) or 2 (generalized force)",
             ))
         }
     };
@@ -411,6 +438,60 @@ mod tests {
         assert_eq!(at(1, 0.6), -1.0);
         assert_eq!(at(2, 0.75), 0.0);
         assert_eq!(at(3, 1.0), 2.0);
+    }
+
+    #[test]
+    fn a_coordinate_force_is_held_apart_from_the_input() {
+        // nx = 4: two coordinates. A step on coordinate 1 and a pulse on coordinate 0 go to
+        // the generalized force, not to u.
+        let inner: Arc<dyn Controller> = Arc::new(ZeroInput::new(4, 1));
+        let items = vec![
+            Disturbance {
+                channel: Channel::Coordinate,
+                index: 1,
+                signal: Signal::Step {
+                    t_on: 0.5,
+                    amplitude: 3.0,
+                },
+            },
+            Disturbance {
+                channel: Channel::Coordinate,
+                index: 0,
+                signal: Signal::Pulse {
+                    t_on: 0.0,
+                    duration: 0.75,
+                    amplitude: -1.0,
+                },
+            },
+        ];
+        let c = Disturbed::new(inner, items, 0).unwrap();
+        assert!(c.has_generalized_force());
+        let mut inst = c.instance();
+        inst.reset(0, &[0.0; 4]);
+        let (mut u, mut f) = ([0.0], [0.0; 2]);
+        for (k, t, want) in [
+            (0, 0.0, [-1.0, 0.0]),
+            (1, 0.5, [-1.0, 3.0]),
+            (2, 1.0, [0.0, 3.0]),
+        ] {
+            inst.control(k, t, &[0.0; 4], &mut u);
+            inst.generalized_force(&mut f);
+            assert_eq!((u, f), ([0.0], want), "t = {t}");
+        }
+        let input_only = Disturbed::new(Arc::new(ZeroInput::new(4, 1)), vec![], 0).unwrap();
+        assert!(!input_only.has_generalized_force());
+        let beyond = Disturbance {
+            channel: Channel::Coordinate,
+            index: 2,
+            signal: Signal::Step {
+                t_on: 0.0,
+                amplitude: 1.0,
+            },
+        };
+        let e = Disturbed::new(Arc::new(ZeroInput::new(4, 1)), vec![beyond], 0)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("< nq = 2"), "{e}");
     }
 
     #[test]

@@ -179,6 +179,12 @@ pub trait Controller: Send + Sync {
     fn as_state_feedback(&self) -> Option<&StateFeedback> {
         None
     }
+    /// Whether its instances also give a generalized force on the coordinates
+    /// ([`ControllerInstance::generalized_force`]), which the batch engine then adds to the
+    /// dynamics (`M qdd + h = B u + f`); only a disturbance wrapper does.
+    fn has_generalized_force(&self) -> bool {
+        false
+    }
 }
 
 /// The per-rollout state of a controller.
@@ -191,6 +197,10 @@ pub trait ControllerInstance: Send {
     fn fault(&self) -> Option<ControlFault> {
         None
     }
+    /// The generalized force `f` `(nq,)` held over the control period of the last
+    /// [`control`](Self::control) call; only called when the controller
+    /// [`has_generalized_force`](Controller::has_generalized_force).
+    fn generalized_force(&self, _f: &mut [f64]) {}
 }
 
 /// Clamps each `u[i]` into `[lower[i], upper[i]]` (N m).

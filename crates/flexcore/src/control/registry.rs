@@ -386,13 +386,18 @@ impl Params {
     }
     pub fn controller(&self, name: &str) -> Result<Arc<dyn Controller>, ParamError> {
         match self.get(name) {
-            Some(Value::Controller(x)) => Ok(x.clone()),
+            Some(Value::Controller(x)) => outermost_force(name, x).map(|_| x.clone()),
             _ => Err(self.missing(name)),
         }
     }
     pub fn controllers(&self, name: &str) -> Result<Vec<Arc<dyn Controller>>, ParamError> {
         match self.get(name) {
-            Some(Value::Controllers(x)) => Ok(x.clone()),
+            Some(Value::Controllers(x)) => {
+                for c in x {
+                    outermost_force(name, c)?;
+                }
+                Ok(x.clone())
+            }
             _ => Err(self.missing(name)),
         }
     }
@@ -402,6 +407,19 @@ impl Params {
             _ => Err(self.missing(name)),
         }
     }
+}
+
+/// Only the batch engine applies a generalized-force disturbance, and only the outermost
+/// controller's: a combinator would drop an inner one's silently, so it is refused.
+fn outermost_force(name: &str, c: &Arc<dyn Controller>) -> Result<(), ParamError> {
+    if c.has_generalized_force() {
+        return Err(ParamError::new(
+            name,
+            "a controller with generalized-force disturbances (channel 2)",
+            "a controller without them: disturb the coordinates in the outermost controller",
+        ));
+    }
+    Ok(())
 }
 
 /// `(2, 3)`, `(2,)`, `()`: numpy's spelling of a shape.

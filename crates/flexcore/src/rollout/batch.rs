@@ -66,6 +66,9 @@ pub fn run_one<M: Mechanism>(
             break;
         }
         stepper.actuate(u);
+        if let Some(f) = stepper.generalized_force() {
+            controller.generalized_force(f);
+        }
         let to = (step + cfg.control_every).min(cfg.steps);
         if let Err(s) =
             stepper.run_steps_cancellable(cfg, x, u, step, to, slot.x, slot.u, scratch, cancel)
@@ -315,7 +318,10 @@ pub fn run_batch_recording<M: Mechanism>(
             .with_min_len(min_chunk(n, n_threads))
             .for_each_init(
                 || {
-                    let stepper = Stepper::new(&models[0], cfg.integrator);
+                    let mut stepper = Stepper::new(&models[0], cfg.integrator);
+                    if controller.has_generalized_force() {
+                        stepper.enable_generalized_force();
+                    }
                     (
                         stepper,
                         controller.instance(),

@@ -430,6 +430,7 @@ fn step_lane<M: Mechanism>(
                 data: &mut lane.data,
                 u: &lane.u,
                 jacobian: lane.jacobian.as_mut(),
+                force: None,
             };
             if let Err(s) = advance_interval(
                 rhs,

@@ -6,7 +6,9 @@ use super::{RolloutConfig, RolloutStatus, StatusCode};
 use crate::error::ModelError;
 use crate::integrate::{Integrator, IntegratorKind, OdeRhs, StepError};
 use crate::linearize::DynamicsJacobian;
+use crate::model::spd::solve_spd_in_place;
 use crate::model::Mechanism;
+use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A cancel flag that is never set, for [`Stepper::run_steps`].
@@ -22,6 +24,48 @@ pub struct Stepper<'m, M: Mechanism> {
     jacobian: Option<DynamicsJacobian<M>>,
     /// The model's input saturation and delay line (inert without them).
     actuator: Actuator,
+    /// The generalized-force disturbance, when the controller gives one.
+    force: Option<GeneralizedForce>,
+}
+
+/// A generalized force `f` `(nq,)` on the coordinates, held over a control period, and the
+/// buffers that add `M(q)^-1 f` to the model's accelerations (allocated once).
+pub(super) struct GeneralizedForce {
+    pub(super) f: Vec<f64>,
+    mass: DMatrix<f64>,
+    solved: Vec<f64>,
+}
+
+impl GeneralizedForce {
+    pub(super) fn new(nq: usize) -> Self {
+        Self {
+            f: vec![0.0; nq],
+            mass: DMatrix::zeros(nq, nq),
+            solved: vec![0.0; nq],
+        }
+    }
+
+    /// `qdd += M(q)^-1 f`, the acceleration `M qdd + h = B u + f` adds to the model's own.
+    /// A zero force (no disturbance this period) leaves `qdd` as it is, bit for bit.
+    #[inline]
+    fn add_to<M: Mechanism>(
+        &mut self,
+        model: &M,
+        data: &mut M::Data<f64>,
+        q: &[f64],
+        qdd: &mut [f64],
+    ) -> Result<(), ModelError> {
+        if self.f.iter().all(|&v| v == 0.0) {
+            return Ok(());
+        }
+        model.mass_matrix(data, q, &mut self.mass);
+        self.solved.copy_from_slice(&self.f);
+        solve_spd_in_place(&mut self.mass, &mut self.solved)?;
+        for (a, s) in qdd.iter_mut().zip(&self.solved) {
+            *a += s;
+        }
+        Ok(())
+    }
 }
 
 /// The ODE right-hand side of a model under a held input, with its Jacobian when a dual-number
@@ -31,16 +75,28 @@ pub(super) struct ModelRhs<'a, M: Mechanism> {
     pub(super) data: &'a mut M::Data<f64>,
     pub(super) u: &'a [f64],
     pub(super) jacobian: Option<&'a mut DynamicsJacobian<M>>,
+    /// A generalized force added to the dynamics (`None`: the model's own).
+    pub(super) force: Option<&'a mut GeneralizedForce>,
 }
 
 impl<M: Mechanism> OdeRhs for ModelRhs<'_, M> {
     #[inline(always)]
     fn eval(&mut self, x: &[f64], xdot: &mut [f64]) -> Result<(), ModelError> {
-        self.model.state_derivative(self.data, x, self.u, xdot)
+        self.model.state_derivative(self.data, x, self.u, xdot)?;
+        if let Some(force) = self.force.as_deref_mut() {
+            let nq = force.f.len();
+            force.add_to(self.model, self.data, &x[..nq], &mut xdot[nq..])?;
+        }
+        Ok(())
     }
 
     /// The exact Jacobian of [`DynamicsJacobian`], for the implicit integrators.
+    /// With a generalized force (`M(q)^-1 f` depends on `q`) the integrator differentiates
+    /// numerically instead.
     fn jacobian(&mut self, x: &[f64], f: &[f64], jac: &mut [f64]) -> Result<bool, ModelError> {
+        if self.force.is_some() {
+            return Ok(false);
+        }
         let Some(w) = self.jacobian.as_deref_mut() else {
             return Ok(false);
         };
@@ -62,7 +118,20 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
             integrator,
             jacobian,
             actuator: Actuator::new(model),
+            force: None,
         }
+    }
+
+    /// Makes the generalized-force buffer (`(nq,)`, zero): from now on
+    /// [`generalized_force`](Self::generalized_force) is the force added to the dynamics.
+    pub fn enable_generalized_force(&mut self) {
+        self.force = Some(GeneralizedForce::new(self.model.nq()));
+    }
+
+    /// The generalized force held over the coming steps, to be written once per control
+    /// period, or `None` if not enabled.
+    pub fn generalized_force(&mut self) -> Option<&mut [f64]> {
+        self.force.as_mut().map(|f| f.f.as_mut_slice())
     }
 
     /// Rebinds to another model of the same type and sizes (per-rollout parameter sets).
@@ -142,6 +211,7 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
                 data: &mut self.data,
                 u,
                 jacobian: self.jacobian.as_mut(),
+                force: self.force.as_mut(),
             };
             advance_interval(rhs, &mut self.integrator, cfg, x, step, scratch)?;
         }
@@ -229,6 +299,7 @@ mod tests {
             data: &mut stepper.data,
             u,
             jacobian: stepper.jacobian.as_mut(),
+            force: None,
         };
         let mut f = vec![0.0; nx];
         rhs.eval(&x, &mut f).unwrap();

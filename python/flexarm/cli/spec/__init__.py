@@ -79,7 +79,7 @@ wrap_angles = true                   # default true
 # kind = "disturbed": inner = {kind = ..., its keys} (any other kind) with steps = [[channel,
 #   index, t_on, amplitude], ...], pulses = [[channel, index, t_on, duration, amplitude]],
 #   noise = [[channel, index, std, bandwidth]] (channel 0: input torque, N m; 1: measured
-#   state component), seed = 0.
+#   state component; 2: generalized force on coordinate index of q, joint or modal), seed = 0.
 # kind = "trajectory_tracking" (one input): trajectory = {output = "tip_angle", y0 = 0, y1,
 #   duration, smoothness = 3, accuracy = 1e-6, dt = 1e-3}: the stable inverse of that
 #   rest-to-rest move (flexarm.inversion), plus lqr = {Q, R} around x_d(t), time_varying =

@@ -128,7 +128,7 @@ def _inner_controller(**kw: Any) -> Field:
     return Field(check, expected, **kw)
 
 
-_CHANNELS = {0: "input", 1: "measurement"}
+_CHANNELS = {0: "input", 1: "measurement", 2: "coordinate"}
 
 
 def _rows(cfg: dict[str, Any], name: str, width: int, key: str) -> list[list[float]]:
@@ -140,8 +140,8 @@ def _rows(cfg: dict[str, Any], name: str, width: int, key: str) -> list[list[flo
         if len(row) != width or row[0] not in _CHANNELS or float(row[1]) != int(row[1]):
             raise SpecError(
                 f"{join(key, name)}[{i}]",
-                f"expected [channel (0 input, 1 measurement), index, ...] with {width} "
-                f"numbers, got {row}",
+                f"expected [channel (0 input, 1 measurement, 2 coordinate), index, ...] "
+                f"with {width} numbers, got {row}",
             )
     return rows
 
@@ -312,7 +312,8 @@ TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
             ),  # fmt: skip
             "steps": matrix(
                 doc="rows [channel, index, t_on (s), amplitude]; channel 0: "
-                "input (N m), 1: measured state component"
+                "input (N m), 1: measured state component, 2: generalized force on "
+                "coordinate index of q (joint or modal)"
             ),  # fmt: skip
             "pulses": matrix(doc="rows [channel, index, t_on (s), duration (s), amplitude]"),
             "noise": matrix(
@@ -322,8 +323,8 @@ TRACKING_CONTROLLERS: dict[str, ControllerEntry] = {
             "seed": integer(ge=0, default=0, doc="noise seed (with each rollout's index)"),
         },
         build=_build_disturbed,
-        doc="another kind (inner) with torque or measurement steps, pulses and noise "
-        "(fa.controllers.Disturbed)",
+        doc="another kind (inner) with torque, measurement or generalized-force steps, "
+        "pulses and noise (fa.controllers.Disturbed)",
     ),
     "trajectory_tracking": ControllerEntry(
         fields={
