@@ -18,9 +18,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from scipy import integrate, linalg, optimize
+from scipy import integrate, interpolate, linalg, optimize
 
 from ..controllers.io_linearization import output_map
 from ..errors import NumericalError, ParameterError
@@ -37,8 +38,12 @@ class NonlinearInversion:
     `t` `(T,)` (s), `x` `(T, nx)` desired states (absolute, not deviations), `u` `(T, nu)`
     feedforward (N m), `y` `(T, ny)` desired outputs. Convergence: `converged`, `iterations`
     (Newton iterations of the collocation solver), `residual` (largest relative collocation
-    residual), `nodes` (mesh size), `message`; `linear` the linear stable inverse it started
-    from and `correction` `max |u - u_linear|` (N m), the size of the nonlinear effect.
+    residual), `nodes` (mesh size), `message`; `initial_residual` the same measure for the
+    first iterate, the linear inverse, in the nonlinear equations (`grid_residual`), so the
+    Newton iteration's progress reads `initial_residual -> residual`; `linear` the linear
+    stable inverse it started from (for several inputs the collocation solution of the
+    linearized model, a `NonlinearInversion` itself, whose `linear` is `None`) and `correction` `max |u - u_linear|`
+    (N m), the size of the nonlinear effect.
     """
 
     t: np.ndarray
@@ -50,8 +55,9 @@ class NonlinearInversion:
     residual: float
     nodes: int
     message: str
-    linear: LinearInversion
+    linear: LinearInversion | NonlinearInversion | None
     correction: float
+    initial_residual: float
 
 
 class _Driven:
@@ -85,40 +91,53 @@ class _Driven:
     def _state(self, eta, etad, Y) -> np.ndarray:
         return np.concatenate([self.Cp @ Y[0] + self.N @ eta, self.Cp @ Y[1] + self.N @ etad])
 
+    def _affine(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`qdd = a + b u` at `x`: `a` `(nq,)` and `b` `(nq, nu)` from `nu + 1`
+        forward-dynamics calls (the accelerations are affine in `u`)."""
+        nq, nu = self.nq, self.m
+        fd = self.model.forward_dynamics
+        a = np.asarray(fd(x, np.zeros(nu)))[nq:]
+        b = np.empty((nq, nu))
+        for i in range(nu):
+            b[:, i] = np.asarray(fd(x, np.eye(nu)[i]))[nq:] - a
+        return a, b
+
+    def _input(self, a: np.ndarray, b: np.ndarray, ydd: np.ndarray) -> np.ndarray:
+        """`u` `(nu,)` with `C (a + b u) = y_d''`."""
+        if self.m == 1:
+            return np.array([(ydd[0] - self.C[0] @ a) / (self.C[0] @ b[:, 0])])
+        return np.linalg.solve(self.C @ b, ydd - self.C @ a)
+
     def rhs(self, t: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """`[eta', eta'']` at the nodes: one input, `qdd = a + b u` from two forward-dynamics
+        """`[eta', eta'']` at the nodes: `qdd = a + b u` from `nu + 1` forward-dynamics
         calls and `u` from `C qdd = y_d''`."""
-        k, nq = self.k, self.nq
+        k = self.k
         out = np.empty_like(z)
         out[:k] = z[k:]
         Y = self.y(t)
-        fd = self.model.forward_dynamics
         for j in range(t.size):
             x = self._state(z[:k, j], z[k:, j], Y[:, :, j])
-            a = np.asarray(fd(x, np.zeros(1)))[nq:]
-            b = np.asarray(fd(x, np.ones(1)))[nq:] - a
-            u = (Y[2, 0, j] - self.C[0] @ a) / (self.C[0] @ b)
-            out[k:, j] = self.N.T @ (a + b * u)
+            a, b = self._affine(x)
+            u = self._input(a, b, Y[2, :, j])
+            out[k:, j] = self.N.T @ (a + b @ u)
         return out
 
     def rhs_jacobian(self, t: np.ndarray, z: np.ndarray) -> np.ndarray:
         """`(2k, 2k, nodes)` exact Jacobian of `rhs` from the model's linearization: with
-        `u*(x)` keeping `C qdd = y_d''`, `d qdd / dx = (I - B C / (C B)) A_q`."""
+        `u*(x)` keeping `C qdd = y_d''`, `d qdd / dx = (I - B (C B)^-1 C) A_q`."""
         k, nq = self.k, self.nq
         Y = self.y(t)
         out = np.zeros((2 * k, 2 * k, t.size))
         out[:k, k:, :] = np.eye(k)[:, :, None]
-        fd = self.model.forward_dynamics
         Nb = linalg.block_diag(self.N, self.N)
         for j in range(t.size):
             x = self._state(z[:k, j], z[k:, j], Y[:, :, j])
-            a = np.asarray(fd(x, np.zeros(1)))[nq:]
-            b0 = np.asarray(fd(x, np.ones(1)))[nq:] - a
-            u = (Y[2, 0, j] - self.C[0] @ a) / (self.C[0] @ b0)
-            A, B = self.model.linearization(x, np.array([u]))
+            a, b = self._affine(x)
+            u = self._input(a, b, Y[2, :, j])
+            A, B = self.model.linearization(x, u)
             Aq = np.asarray(A)[nq:]
-            Bq = np.asarray(B)[nq:, 0]
-            P = np.eye(nq) - np.outer(Bq, self.C[0]) / (self.C[0] @ Bq)
+            Bq = np.asarray(B)[nq:].reshape(nq, self.m)
+            P = np.eye(nq) - Bq @ np.linalg.solve(self.C @ Bq, self.C)
             out[k:, :, j] = self.N.T @ P @ Aq @ Nb
         return out
 
@@ -209,25 +228,44 @@ def nonlinear_stable_inversion(
             f"output has {C.shape[0]} components and {len(trajs)} trajectories were given: "
             f"expected one per input (nu = {model.nu})"
         )
-    # The linear stable inverse of the whole output (each component separately when MIMO).
+    if model.nu > 1:
+        from .multi_input import multi_input_inversion  # it builds on this module's solver
+
+        return multi_input_inversion(model, C, trajs, dt=dt, t_pre=t_pre, t_post=t_post,
+                                     accuracy=accuracy, tol=tol, max_nodes=max_nodes,
+                                     mesh_every=mesh_every)  # fmt: skip
     A, B, _ = linear_system(model, output if isinstance(output, str) else "joint")
     Cx = np.hstack([C, np.zeros_like(C)])
-    if B.shape[1] > 1:
-        raise ParameterError(
-            f"nonlinear_stable_inversion handles one input (the model has nu = {B.shape[1]})"
-        )
     lin = stable_inversion(A, B, Cx, trajs[0], dt=dt, t_pre=t_pre, t_post=t_post,
                            accuracy=accuracy)  # fmt: skip
     drv = _Driven(model, C, trajs)
-    k, nq = drv.k, drv.nq
+    nq = drv.nq
     t = lin.t
-    q_lin, qd_lin = lin.x[:, :nq], lin.x[:, nq:]
     Y = drv.y(t)
-    eta0 = (q_lin - (drv.Cp @ Y[0]).T) @ drv.N
-    etad0 = (qd_lin - (drv.Cp @ Y[1]).T) @ drv.N
+    eta0 = (lin.x[:, :nq] - (drv.Cp @ Y[0]).T) @ drv.N
+    etad0 = (lin.x[:, nq:] - (drv.Cp @ Y[1]).T) @ drv.N
+    guess = np.vstack([eta0.T, etad0.T])
+    res = solve_driven(drv, t, guess, tol=tol, max_nodes=max_nodes, mesh_every=mesh_every)
+    x, u = trajectory_of(drv, t, res.sol(t))
+    return NonlinearInversion(
+        t=t, x=x, u=u, y=Y[0].T, converged=True, iterations=int(res.niter),
+        residual=float(np.max(res.rms_residuals)), nodes=int(res.x.size),
+        message=str(res.message), linear=lin,
+        correction=float(np.max(np.abs(u[:, 0] - lin.u))),
+        initial_residual=grid_residual(drv, t, guess),
+    )  # fmt: skip
+
+
+def solve_driven(drv: _Driven, t: np.ndarray, guess: np.ndarray, *, tol: float,
+                 max_nodes: int, mesh_every: int) -> Any:  # fmt: skip
+    """Newton's method (collocation, `solve_bvp`) on the zero dynamics of `drv` over the grid
+    `t` from `guess` `(2k, T)`, with the linearized boundary conditions at the rest points of
+    `y_d(t[0])` and `y_d(t[-1])`. Raises `ParameterError` for non-hyperbolic zero dynamics,
+    `NumericalError` when Newton's method fails."""
+    k = drv.k
     t_a, t_b = float(t[0]), float(t[-1])
-    rest_a = drv.rest(t_a, eta0[0])
-    rest_b = drv.rest(t_b, eta0[-1])
+    rest_a = drv.rest(t_a, guess[:k, 0])
+    rest_b = drv.rest(t_b, guess[:k, -1])
     z_a = np.concatenate([rest_a, np.zeros(k)])
     z_b = np.concatenate([rest_b, np.zeros(k)])
     J_a, J_b = drv.jacobian(t_a, rest_a), drv.jacobian(t_b, rest_b)
@@ -249,32 +287,50 @@ def nonlinear_stable_inversion(
         return dza, dzb
 
     idx = np.unique(np.r_[np.arange(0, t.size, max(1, mesh_every)), t.size - 1])
-    guess = np.vstack([eta0.T, etad0.T])
-    res = integrate.solve_bvp(
-        drv.rhs,
-        bc,
-        t[idx],
-        guess[:, idx],
-        fun_jac=drv.rhs_jacobian,
-        bc_jac=bc_jac,
-        tol=tol,
-        max_nodes=max_nodes,
-        bc_tol=1e-10,
-    )
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            res = integrate.solve_bvp(
+                drv.rhs,
+                bc,
+                t[idx],
+                guess[:, idx],
+                fun_jac=drv.rhs_jacobian,
+                bc_jac=bc_jac,
+                tol=tol,
+                max_nodes=max_nodes,
+                bc_tol=1e-10,
+            )
+    except np.linalg.LinAlgError as exc:
+        # A diverging iterate reaches states where C M^-1 B is singular (or overflows).
+        raise NumericalError(
+            "nonlinear stable inversion did not converge: the Newton iterate diverged "
+            f"from the linear inverse ({exc}); try a slower or smaller move"
+        ) from exc
     if not res.success:
         raise NumericalError(
             f"nonlinear stable inversion did not converge: {res.message} "
             f"({res.niter} iterations, {res.x.size} nodes)"
         )
-    Z = res.sol(t)
+    return res
+
+
+def trajectory_of(drv: _Driven, t: np.ndarray, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`x` `(T, nx)` and `u` `(T, nu)` of the zero-dynamics solution `Z` `(2k, T)`."""
+    k, nq = drv.k, drv.nq
+    Y = drv.y(t)
     x = np.empty((t.size, 2 * nq))
-    u = np.empty((t.size, model.nu))
+    u = np.empty((t.size, drv.m))
     for j in range(t.size):
         q, qd, _, uj = drv.solve(t[j], Z[:k, j], Z[k:, j], Y[:, :, j])
         x[j, :nq], x[j, nq:], u[j] = q, qd, uj
-    return NonlinearInversion(
-        t=t, x=x, u=u, y=Y[0].T, converged=True, iterations=int(res.niter),
-        residual=float(np.max(res.rms_residuals)), nodes=int(res.x.size),
-        message=str(res.message), linear=lin,
-        correction=float(np.max(np.abs(u[:, 0] - lin.u))),
-    )  # fmt: skip
+    return x, u
+
+
+def grid_residual(drv: _Driven, t: np.ndarray, Z: np.ndarray) -> float:
+    """How far the grid values `Z` `(2k, T)` are from solving `drv`'s zero dynamics: the
+    largest `|z' - f(t, z)| / (1 + |f(t, z)|)` at the interval midpoints, `z` the cubic
+    spline through `Z` (the measure `solve_bvp` uses for its collocation residual)."""
+    spline = interpolate.make_interp_spline(t, Z, k=3, axis=1)
+    tm = 0.5 * (t[1:] + t[:-1])
+    f = drv.rhs(tm, spline(tm))
+    return float(np.max(np.abs(spline(tm, 1) - f) / (1.0 + np.abs(f))))
