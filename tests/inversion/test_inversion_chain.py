@@ -33,8 +33,9 @@ def _chain_and_output():
     # y1: link 1's chord angle theta1 + w1(L1)/L1; y2: link 2's chord angle in the base frame,
     # theta1 + w1'(L1) + theta2 + w2(L2)/L2 (De Luca-Siciliano: link 2 is clamped to link 1's
     # deformed tip).
-    Cy = np.array([[1.0, 0.0, info[0]["tip_deflection"][0] / 1.0, 0.0],
-                   [1.0, 1.0, info[0]["tip_slope"][0], info[1]["tip_deflection"][0] / 0.8]])  # fmt: skip
+    w1, s1 = info[0]["tip_deflection"][0], info[0]["tip_slope"][0]
+    w2 = info[1]["tip_deflection"][0]
+    Cy = np.array([[1.0, 0.0, w1 / 1.0, 0.0], [1.0, 1.0, s1, w2 / 0.8]])
     return chain, Cy
 
 

@@ -54,9 +54,10 @@ def _window(drv: _Driven, t0: float, accuracy: float) -> tuple[float, float, np.
     lam = np.linalg.eigvals(drv.jacobian(t0, drv.rest(t0, np.zeros(k))))
     re = lam.real
     if np.any(np.abs(re) <= 1e-9 * np.maximum(1.0, np.abs(lam))):
+        on_axis = lam[np.argmin(np.abs(re))]
         raise ParameterError(
-            f"the zero dynamics have eigenvalues on the imaginary axis ({lam[np.argmin(abs(re))]:.6g}"
-            " rad/s): no bounded stable inverse (add damping or choose another output)"
+            f"the zero dynamics have an eigenvalue on the imaginary axis ({on_axis:.6g} rad/s): "
+            "no bounded stable inverse (add damping or choose another output)"
         )
     depth = np.log(1.0 / accuracy)
     t_pre = depth / np.min(re[re > 0]) if np.any(re > 0) else 0.0

@@ -42,8 +42,8 @@ class NonlinearInversion:
     first iterate, the linear inverse, in the nonlinear equations (`grid_residual`), so the
     Newton iteration's progress reads `initial_residual -> residual`; `linear` the linear
     stable inverse it started from (for several inputs the collocation solution of the
-    linearized model, a `NonlinearInversion` itself, whose `linear` is `None`) and `correction` `max |u - u_linear|`
-    (N m), the size of the nonlinear effect.
+    linearized model, a `NonlinearInversion` itself, whose `linear` is `None`) and
+    `correction` `max |u - u_linear|` (N m), the size of the nonlinear effect.
     """
 
     t: np.ndarray
