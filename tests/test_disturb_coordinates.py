@@ -55,7 +55,7 @@ def test_a_constant_modal_force_settles_at_the_static_deflection() -> None:
     assert res.status[0] == "ok"
     delta = res.x[0, -1, 1 : model.nq]
     predicted = np.linalg.solve(_stiffness(model), f)
-    # Measured relative difference 3e-15 (rounding of the solve and the energy).
+    # Measured relative difference 4e-15 (rounding of the solve and the energy).
     assert np.max(np.abs(delta - predicted)) <= 1e-10 * np.max(np.abs(predicted))
     assert np.max(np.abs(res.x[0, -1, model.nq :])) < 1e-12
     # The static deflection is of the size f / K (not a vanishing effect).

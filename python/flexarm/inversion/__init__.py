@@ -13,7 +13,8 @@ motion (Bayo 1987; Devasia, Chen and Paden 1996; Kwon and Book 1994):
   output)` linearizes a model.
 * `nonlinear_stable_inversion(model, output, trajectory, ...)`: the nonlinear inverse, a
   Newton (collocation) solution of the driven zero dynamics with stable/unstable boundary
-  conditions, started from the linear one; convergence reported.
+  conditions, started from the linear one; convergence reported. One input (the flexible
+  link) or several (the two-link flexible chain, one output per input).
 * `time_varying_lqr(model, x_d, u_ff, dt, Q, R)`: the finite-horizon discrete Riccati
   recursion along the linearization at `x_d(t)`, the `(n, nu, nx)` gains of
   `TrajectoryTracking`.

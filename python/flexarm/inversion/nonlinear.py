@@ -203,8 +203,10 @@ def nonlinear_stable_inversion(
     max_nodes: int = 20000,
     mesh_every: int = 4,
 ) -> NonlinearInversion:
-    """The nonlinear stable inverse of a SISO output `y = C q` for `y_d = trajectory` on
-    `[start - t_pre, end + t_post]`.
+    """The nonlinear stable inverse of an output `y = C q` (one component per input) for
+    `y_d = trajectory` on `[start - t_pre, end + t_post]`. With several inputs (the two-link
+    flexible chain) the first iterate is the linear inverse by the same collocation on the
+    linearization at rest, and the window comes from its zeros (`multi_input`).
 
     **Parameters**
 

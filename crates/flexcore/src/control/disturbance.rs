@@ -154,6 +154,8 @@ struct DisturbedInstance<'a> {
     measured: Vec<f64>,
     /// `(nq,)` generalized force of the current control period.
     force: Vec<f64>,
+    /// Whether any disturbance is a generalized force.
+    forced: bool,
     /// Current value of each noise item (0 for the others).
     noise: Vec<f64>,
     rollout: u64,
@@ -235,8 +237,8 @@ impl ControllerInstance for DisturbedInstance<'_> {
     fn fault(&self) -> Option<ControlFault> {
         self.inner.fault()
     }
-    fn generalized_force(&self, f: &mut [f64]) {
-        f.copy_from_slice(&self.force);
+    fn generalized_force(&self) -> Option<&[f64]> {
+        self.forced.then_some(&self.force[..])
     }
 }
 
@@ -253,6 +255,7 @@ impl Controller for Disturbed {
             inner: self.inner.instance(),
             measured: vec![0.0; self.inner.nx()],
             force: vec![0.0; self.inner.nx() / 2],
+            forced: self.has_generalized_force(),
             noise: vec![0.0; self.items.len()],
             rollout: 0,
             t_prev: 0.0,
@@ -468,18 +471,19 @@ mod tests {
         assert!(c.has_generalized_force());
         let mut inst = c.instance();
         inst.reset(0, &[0.0; 4]);
-        let (mut u, mut f) = ([0.0], [0.0; 2]);
+        let mut u = [0.0];
         for (k, t, want) in [
             (0, 0.0, [-1.0, 0.0]),
             (1, 0.5, [-1.0, 3.0]),
             (2, 1.0, [0.0, 3.0]),
         ] {
             inst.control(k, t, &[0.0; 4], &mut u);
-            inst.generalized_force(&mut f);
-            assert_eq!((u, f), ([0.0], want), "t = {t}");
+            assert_eq!(u, [0.0], "t = {t}");
+            assert_eq!(inst.generalized_force(), Some(&want[..]), "t = {t}");
         }
         let input_only = Disturbed::new(Arc::new(ZeroInput::new(4, 1)), vec![], 0).unwrap();
         assert!(!input_only.has_generalized_force());
+        assert_eq!(input_only.instance().generalized_force(), None);
         let beyond = Disturbance {
             channel: Channel::Coordinate,
             index: 2,

@@ -198,9 +198,11 @@ pub trait ControllerInstance: Send {
         None
     }
     /// The generalized force `f` `(nq,)` held over the control period of the last
-    /// [`control`](Self::control) call; only called when the controller
-    /// [`has_generalized_force`](Controller::has_generalized_force).
-    fn generalized_force(&self, _f: &mut [f64]) {}
+    /// [`control`](Self::control) call, if the controller
+    /// [`has_generalized_force`](Controller::has_generalized_force); `None` otherwise.
+    fn generalized_force(&self) -> Option<&[f64]> {
+        None
+    }
 }
 
 /// Clamps each `u[i]` into `[lower[i], upper[i]]` (N m).

@@ -66,8 +66,8 @@ pub fn run_one<M: Mechanism>(
             break;
         }
         stepper.actuate(u);
-        if let Some(f) = stepper.generalized_force() {
-            controller.generalized_force(f);
+        if let Some(f) = controller.generalized_force() {
+            stepper.set_generalized_force(f);
         }
         let to = (step + cfg.control_every).min(cfg.steps);
         if let Err(s) =
@@ -318,10 +318,7 @@ pub fn run_batch_recording<M: Mechanism>(
             .with_min_len(min_chunk(n, n_threads))
             .for_each_init(
                 || {
-                    let mut stepper = Stepper::new(&models[0], cfg.integrator);
-                    if controller.has_generalized_force() {
-                        stepper.enable_generalized_force();
-                    }
+                    let stepper = Stepper::new(&models[0], cfg.integrator);
                     (
                         stepper,
                         controller.instance(),

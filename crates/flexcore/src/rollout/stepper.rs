@@ -24,8 +24,10 @@ pub struct Stepper<'m, M: Mechanism> {
     jacobian: Option<DynamicsJacobian<M>>,
     /// The model's input saturation and delay line (inert without them).
     actuator: Actuator,
-    /// The generalized-force disturbance, when the controller gives one.
-    force: Option<GeneralizedForce>,
+    /// The generalized-force disturbance (buffers made once; used only while `forced`).
+    force: GeneralizedForce,
+    /// Whether the controller gave a generalized force this rollout.
+    forced: bool,
 }
 
 /// A generalized force `f` `(nq,)` on the coordinates, held over a control period, and the
@@ -118,20 +120,18 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
             integrator,
             jacobian,
             actuator: Actuator::new(model),
-            force: None,
+            force: GeneralizedForce::new(nq),
+            forced: false,
         }
     }
 
-    /// Makes the generalized-force buffer (`(nq,)`, zero): from now on
-    /// [`generalized_force`](Self::generalized_force) is the force added to the dynamics.
-    pub fn enable_generalized_force(&mut self) {
-        self.force = Some(GeneralizedForce::new(self.model.nq()));
-    }
-
-    /// The generalized force held over the coming steps, to be written once per control
-    /// period, or `None` if not enabled.
-    pub fn generalized_force(&mut self) -> Option<&mut [f64]> {
-        self.force.as_mut().map(|f| f.f.as_mut_slice())
+    /// Sets the generalized force `f` `(nq,)` added to the dynamics over the coming steps
+    /// (`M qdd + h = B u + f`), once per control period, until [`reset`](Self::reset). A
+    /// rollout that never sets one runs the model's own dynamics, bit for bit.
+    #[inline]
+    pub fn set_generalized_force(&mut self, f: &[f64]) {
+        self.force.f.copy_from_slice(f);
+        self.forced = true;
     }
 
     /// Rebinds to another model of the same type and sizes (per-rollout parameter sets).
@@ -148,6 +148,7 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
     pub fn reset(&mut self) {
         self.integrator.reset();
         self.actuator.reset();
+        self.forced = false;
     }
 
     /// Turns the controller's command `u` into the input the actuators apply (the model's
@@ -211,7 +212,11 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
                 data: &mut self.data,
                 u,
                 jacobian: self.jacobian.as_mut(),
-                force: self.force.as_mut(),
+                force: if self.forced {
+                    Some(&mut self.force)
+                } else {
+                    None
+                },
             };
             advance_interval(rhs, &mut self.integrator, cfg, x, step, scratch)?;
         }

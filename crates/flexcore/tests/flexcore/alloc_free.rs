@@ -126,11 +126,13 @@ fn hot_paths_do_not_allocate() {
 /// flexible chain, the flexible link and the flexible-joint arm.
 #[test]
 fn rollouts_do_not_allocate() {
+    use flexcore::control::disturbance::{Channel, Disturbance, Disturbed, Signal};
     use flexcore::control::{Controller, StateFeedback, ZeroInput};
     use flexcore::integrate::{DopriOptions, IntegratorKind};
     use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
     use flexcore::rollout::{run_one, RolloutConfig, RolloutSlot, RolloutStatus, Stepper};
     use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
 
     fn check<M: Mechanism>(model: &M) {
         let ctrl = ZeroInput::new(model.nx(), model.nu());
@@ -206,13 +208,27 @@ fn rollouts_do_not_allocate() {
         )
         .unwrap(),
     );
-    check(
-        &PlanarChain::new(
-            vec![Link::flexible(md.clone()), Link::flexible(md).passive()],
-            [0.0, -9.81],
-        )
-        .unwrap(),
-    );
+    let chain = PlanarChain::new(
+        vec![Link::flexible(md.clone()), Link::flexible(md).passive()],
+        [0.0, -9.81],
+    )
+    .unwrap();
+    check(&chain);
+    // A generalized-force disturbance on a modal coordinate (the engine's extra solve).
+    let forced = Disturbed::new(
+        Arc::new(ZeroInput::new(chain.nx(), chain.nu())),
+        vec![Disturbance {
+            channel: Channel::Coordinate,
+            index: 3,
+            signal: Signal::Step {
+                t_on: 0.0,
+                amplitude: 0.5,
+            },
+        }],
+        0,
+    )
+    .unwrap();
+    check_with(&chain, &forced, &state(chain.nq()));
     check(
         &FlexibleJointArm::new(
             PlanarChain::new(vec![Link::rigid(1.0, 1.0, 0.5, 0.1)], [0.0, -9.81]).unwrap(),
