@@ -182,6 +182,12 @@ pub trait Controller: Send + Sync {
     fn as_state_feedback(&self) -> Option<&StateFeedback> {
         None
     }
+    /// Whether its instances also give a generalized force on the coordinates
+    /// ([`ControllerInstance::generalized_force`]), which the batch engine then adds to the
+    /// dynamics (`M qdd + h = B u + f`); only a disturbance wrapper does.
+    fn has_generalized_force(&self) -> bool {
+        false
+    }
 }
 
 /// The per-rollout state of a controller.
@@ -192,6 +198,12 @@ pub trait ControllerInstance: Send {
     fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]);
     /// The first fault of the current rollout, if any (see [`ControlFault`]).
     fn fault(&self) -> Option<ControlFault> {
+        None
+    }
+    /// The generalized force `f` `(nq,)` held over the control period of the last
+    /// [`control`](Self::control) call, if the controller
+    /// [`has_generalized_force`](Controller::has_generalized_force); `None` otherwise.
+    fn generalized_force(&self) -> Option<&[f64]> {
         None
     }
 }

@@ -66,6 +66,9 @@ pub fn run_one<M: Mechanism>(
             break;
         }
         stepper.actuate(u);
+        if let Some(f) = controller.generalized_force() {
+            stepper.set_generalized_force(f);
+        }
         let to = (step + cfg.control_every).min(cfg.steps);
         if let Err(s) =
             stepper.run_steps_cancellable(cfg, x, u, step, to, slot.x, slot.u, scratch, cancel)

@@ -6,7 +6,9 @@ use super::{RolloutConfig, RolloutStatus, StatusCode};
 use crate::error::ModelError;
 use crate::integrate::{Integrator, IntegratorKind, OdeRhs, StepError};
 use crate::linearize::DynamicsJacobian;
+use crate::model::spd::solve_spd_in_place;
 use crate::model::Mechanism;
+use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A cancel flag that is never set, for [`Stepper::run_steps`].
@@ -22,6 +24,50 @@ pub struct Stepper<'m, M: Mechanism> {
     jacobian: Option<DynamicsJacobian<M>>,
     /// The model's input saturation and delay line (inert without them).
     actuator: Actuator,
+    /// The generalized-force disturbance (buffers made once; used only while `forced`).
+    force: GeneralizedForce,
+    /// Whether the controller gave a generalized force this rollout.
+    forced: bool,
+}
+
+/// A generalized force `f` `(nq,)` on the coordinates, held over a control period, and the
+/// buffers that add `M(q)^-1 f` to the model's accelerations (allocated once).
+pub(super) struct GeneralizedForce {
+    pub(super) f: Vec<f64>,
+    mass: DMatrix<f64>,
+    solved: Vec<f64>,
+}
+
+impl GeneralizedForce {
+    pub(super) fn new(nq: usize) -> Self {
+        Self {
+            f: vec![0.0; nq],
+            mass: DMatrix::zeros(nq, nq),
+            solved: vec![0.0; nq],
+        }
+    }
+
+    /// `qdd += M(q)^-1 f`, the acceleration `M qdd + h = B u + f` adds to the model's own.
+    /// A zero force (no disturbance this period) leaves `qdd` as it is, bit for bit.
+    #[inline]
+    fn add_to<M: Mechanism>(
+        &mut self,
+        model: &M,
+        data: &mut M::Data<f64>,
+        q: &[f64],
+        qdd: &mut [f64],
+    ) -> Result<(), ModelError> {
+        if self.f.iter().all(|&v| v == 0.0) {
+            return Ok(());
+        }
+        model.mass_matrix(data, q, &mut self.mass);
+        self.solved.copy_from_slice(&self.f);
+        solve_spd_in_place(&mut self.mass, &mut self.solved)?;
+        for (a, s) in qdd.iter_mut().zip(&self.solved) {
+            *a += s;
+        }
+        Ok(())
+    }
 }
 
 /// The ODE right-hand side of a model under a held input, with its Jacobian when a dual-number
@@ -31,16 +77,28 @@ pub(super) struct ModelRhs<'a, M: Mechanism> {
     pub(super) data: &'a mut M::Data<f64>,
     pub(super) u: &'a [f64],
     pub(super) jacobian: Option<&'a mut DynamicsJacobian<M>>,
+    /// A generalized force added to the dynamics (`None`: the model's own).
+    pub(super) force: Option<&'a mut GeneralizedForce>,
 }
 
 impl<M: Mechanism> OdeRhs for ModelRhs<'_, M> {
     #[inline(always)]
     fn eval(&mut self, x: &[f64], xdot: &mut [f64]) -> Result<(), ModelError> {
-        self.model.state_derivative(self.data, x, self.u, xdot)
+        self.model.state_derivative(self.data, x, self.u, xdot)?;
+        if let Some(force) = self.force.as_deref_mut() {
+            let nq = force.f.len();
+            force.add_to(self.model, self.data, &x[..nq], &mut xdot[nq..])?;
+        }
+        Ok(())
     }
 
     /// The exact Jacobian of [`DynamicsJacobian`], for the implicit integrators.
+    /// With a generalized force (`M(q)^-1 f` depends on `q`) the integrator differentiates
+    /// numerically instead.
     fn jacobian(&mut self, x: &[f64], f: &[f64], jac: &mut [f64]) -> Result<bool, ModelError> {
+        if self.force.is_some() {
+            return Ok(false);
+        }
         let Some(w) = self.jacobian.as_deref_mut() else {
             return Ok(false);
         };
@@ -62,7 +120,18 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
             integrator,
             jacobian,
             actuator: Actuator::new(model),
+            force: GeneralizedForce::new(nq),
+            forced: false,
         }
+    }
+
+    /// Sets the generalized force `f` `(nq,)` added to the dynamics over the coming steps
+    /// (`M qdd + h = B u + f`), once per control period, until [`reset`](Self::reset). A
+    /// rollout that never sets one runs the model's own dynamics, bit for bit.
+    #[inline]
+    pub fn set_generalized_force(&mut self, f: &[f64]) {
+        self.force.f.copy_from_slice(f);
+        self.forced = true;
     }
 
     /// Rebinds to another model of the same type and sizes (per-rollout parameter sets).
@@ -79,6 +148,7 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
     pub fn reset(&mut self) {
         self.integrator.reset();
         self.actuator.reset();
+        self.forced = false;
     }
 
     /// Turns the controller's command `u` into the input the actuators apply (the model's
@@ -142,6 +212,11 @@ impl<'m, M: Mechanism> Stepper<'m, M> {
                 data: &mut self.data,
                 u,
                 jacobian: self.jacobian.as_mut(),
+                force: if self.forced {
+                    Some(&mut self.force)
+                } else {
+                    None
+                },
             };
             advance_interval(rhs, &mut self.integrator, cfg, x, step, scratch)?;
         }
@@ -229,6 +304,7 @@ mod tests {
             data: &mut stepper.data,
             u,
             jacobian: stepper.jacobian.as_mut(),
+            force: None,
         };
         let mut f = vec![0.0; nx];
         rhs.eval(&x, &mut f).unwrap();
