@@ -199,10 +199,13 @@ impl Mechanism for FlexibleJointArm {
         qdd: &mut [T],
     ) -> Result<(), ModelError> {
         let n = self.joints.len();
-        self.chain
-            .mass_matrix(&mut data.chain, &q[..n], &mut data.mass);
-        self.chain
-            .bias(&mut data.chain, &q[..n], &qd[..n], &mut data.bias);
+        self.chain.mass_and_bias(
+            &mut data.chain,
+            &q[..n],
+            &qd[..n],
+            &mut data.mass,
+            &mut data.bias,
+        );
         for i in 0..n {
             let tau = self.coupling(i, q, qd);
             qdd[i] = -data.bias[i] - tau;

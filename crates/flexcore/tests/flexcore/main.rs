@@ -25,6 +25,7 @@ mod flexible_link_fast;
 mod lanes;
 mod lanes_flexible;
 mod planar_chain;
+mod planar_chain_fast;
 mod second_order;
 mod simulator;
 mod two_link;
