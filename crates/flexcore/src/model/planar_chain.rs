@@ -57,8 +57,20 @@
 //! `K delta`, the modal damping `D deltadot` ([`ModalData::modal_damping`](crate::beam::ModalData::modal_damping)
 //! with the link's own payload) and the joint friction `b thetadot`.
 //!
-//! Centrifugal stiffening is not modelled in the chain (see
-//! [`flexible_link`](super::flexible_link) for why it is off by default there).
+//! # Centrifugal stiffening (option, default off)
+//!
+//! As in [`flexible_link`](super::flexible_link), the leading effect of the axial
+//! foreshortening of a spinning beam adds `-1/2 phidot_i^2 delta_i^T P_i delta_i` to `T`, with
+//! `P_i = K_c + (m_p L + m_b L + S_b) G` (`K_c` = `centrifugal_stiffness`, `G` = `slope_gram`,
+//! `m_p` the link's payload, `m_b`, `S_b` the mass and first moment about the tip of the links
+//! beyond, straight): the axial pull of everything outboard turning at the rate of the link's
+//! base frame. Since `phi_i` is linear in `q` this only replaces `M_b` by `M_b - P_i` in the
+//! `phidot^2` terms above (`delta^T M_b delta` in `M`, `N` and `Q`), not in `J_d^T M_b J_d`; the
+//! energy `T + V` with that `T` is conserved exactly. For one link it is the single link's
+//! stiffening. It is off by default: in a chain the links beyond turn at their own rates (the
+//! pull above is their straight, locked share), their inertial and gravity loads along the link
+//! are left out, and no chain has been compared with a geometrically exact reference; with it
+//! `M` can lose definiteness at large modal amplitudes, as for the single link.
 
 // Index loops over small matrices mirror the formulas above; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
@@ -69,12 +81,12 @@ mod fast;
 mod reference;
 
 use super::chain_link::{DistalLoad, Link, LinkBody, LINK};
-use fast::{ChainKernel, KernelWork};
 use crate::error::{require_finite, ModelError, ParamError};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type};
+use fast::{ChainKernel, KernelWork};
 use nalgebra::DMatrix;
 
 /// Per-link constants, computed once.
@@ -89,6 +101,9 @@ struct Body {
     a: Vec<f64>,
     c: Vec<f64>,
     mb: DMatrix<f64>,
+    /// `M_b - P`: the modal mass in the `phidot^2` terms, `P` the geometric stiffening per unit
+    /// `phidot^2` (zero unless centrifugal stiffening is on).
+    mb_spin: DMatrix<f64>,
     k: DMatrix<f64>,
     damping: Vec<f64>,
     tip: Vec<f64>,
@@ -113,6 +128,7 @@ pub struct PlanarChain {
     inputs: Vec<usize>,
     /// The constants of the hot path.
     kernel: ChainKernel,
+    centrifugal_stiffening: bool,
 }
 
 /// Workspace of a [`PlanarChain`] (no allocation after [`Mechanism::make_data`]).
@@ -127,12 +143,35 @@ impl PlanarChain {
     /// Builds the chain. `gravity` is the gravity vector (m/s^2), e.g. `[0.0, -9.81]`; all link
     /// parameters are checked (errors name `links[i].field`).
     pub fn new(links: Vec<Link>, gravity: [f64; 2]) -> Result<Self, ParamError> {
+        Self::build(links, gravity, false)
+    }
+
+    /// As [`PlanarChain::new`], with centrifugal stiffening of the flexible links (see the
+    /// module docs): link `i`'s modes are stiffened by its own centrifugal load and the pull
+    /// of its payload and of the links beyond it, straight, turning at `phidot_i`.
+    pub fn with_centrifugal_stiffening(
+        links: Vec<Link>,
+        gravity: [f64; 2],
+    ) -> Result<Self, ParamError> {
+        Self::build(links, gravity, true)
+    }
+
+    fn build(
+        links: Vec<Link>,
+        gravity: [f64; 2],
+        centrifugal_stiffening: bool,
+    ) -> Result<Self, ParamError> {
         if links.is_empty() {
             return Err(ParamError::new("links", "[]", "at least one link"));
         }
         require_finite("gravity[0]", gravity[0])?;
         require_finite("gravity[1]", gravity[1])?;
         let n_links = links.len();
+        // The load beyond each link's tip (its payload excluded), the arm straight.
+        let mut beyond = vec![DistalLoad::NONE; n_links];
+        for i in (0..n_links.saturating_sub(1)).rev() {
+            beyond[i] = DistalLoad::at_base_of(&links[i + 1], beyond[i + 1]);
+        }
         let mut offset = n_links;
         let mut bodies = Vec::with_capacity(n_links);
         for (i, link) in links.iter().enumerate() {
@@ -154,6 +193,7 @@ impl PlanarChain {
                     a: vec![],
                     c: vec![],
                     mb: DMatrix::zeros(0, 0),
+                    mb_spin: DMatrix::zeros(0, 0),
                     k: DMatrix::zeros(0, 0),
                     damping: vec![],
                     tip: vec![],
@@ -173,6 +213,12 @@ impl PlanarChain {
                     a: m.modal_integral().to_vec(),
                     c: m.modal_first_moment().to_vec(),
                     mb: m.modal_mass().clone(),
+                    mb_spin: if centrifugal_stiffening {
+                        let pull = (mp + beyond[i].mass) * m.length() + beyond[i].first_moment;
+                        m.modal_mass() - m.centrifugal_stiffness() - m.slope_gram() * pull
+                    } else {
+                        m.modal_mass().clone()
+                    },
                     k: m.modal_stiffness().clone(),
                     damping: m.modal_damping(mp, jp),
                     tip: m.tip_deflection().to_vec(),
@@ -210,6 +256,7 @@ impl PlanarChain {
             jphi,
             inputs,
             kernel,
+            centrifugal_stiffening,
         };
         require_spd_at_rest(
             &chain,
@@ -233,6 +280,11 @@ impl PlanarChain {
     /// Gravity vector (m/s^2).
     pub fn gravity(&self) -> [f64; 2] {
         self.gravity
+    }
+
+    /// Whether the flexible links have centrifugal stiffening.
+    pub fn centrifugal_stiffening(&self) -> bool {
+        self.centrifugal_stiffening
     }
 
     /// Index in `q` of link `i`'s first modal coordinate.
@@ -505,6 +557,16 @@ pub static PLANAR_CHAIN: Schema = Schema {
             default: DefaultRule::Required,
         },
         CHAIN_GRAVITY,
+        Param {
+            name: "centrifugal_stiffening",
+            unit: "",
+            doc: "stiffen each flexible link by the centrifugal pull of its own mass, its payload \
+                  and the links beyond it, straight, turning with the link's base (off: not \
+                  validated for chains; the single flexible_link has it on)",
+            ty: Type::Bool,
+            bound: Bound::None,
+            default: DefaultRule::Value(Fixed::Bool(false)),
+        },
     ],
     presets: &[],
     input_names: &["joint {joint} torque"],
@@ -529,6 +591,10 @@ pub(crate) fn links_from_params(p: &Params) -> Result<Vec<Link>, ParamError> {
 impl PlanarChain {
     /// Builds the chain from a map resolved by [`PLANAR_CHAIN`].
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
-        Self::new(links_from_params(p)?, p.vector2("gravity")?)
+        Self::build(
+            links_from_params(p)?,
+            p.vector2("gravity")?,
+            p.boolean("centrifugal_stiffening")?,
+        )
     }
 }

@@ -51,8 +51,8 @@ struct KernelLink {
     a: Vec<f64>,
     tip: Vec<f64>,
     damping: Vec<f64>,
-    /// `(n, n)` row-major modal mass and stiffness.
-    mb: Vec<f64>,
+    /// `(n, n)` row-major `M_b - P` (the modal mass of the `phidot^2` terms) and stiffness.
+    mb_spin: Vec<f64>,
     k: Vec<f64>,
 }
 
@@ -73,7 +73,7 @@ pub(super) struct ChainKernel {
 }
 
 /// Scratch of the fast assembly: `(nq,)` rows of the current joint's Jacobian `J_p,i` (x and
-/// y), `g . J_p,i`, and `(max modes,)` `M_b delta`.
+/// y), `g . J_p,i`, and `(max modes,)` `(M_b - P) delta`.
 #[derive(Debug, Clone)]
 pub(super) struct KernelWork<T> {
     jx: Vec<T>,
@@ -118,7 +118,8 @@ impl ChainKernel {
             // (I + J_joint) J_phi^T J_phi; the payload's rotary inertia turns with
             // J_psi = J_phi,i + slope^T on the own modes.
             let rot = b.inertia + b.joint_inertia;
-            let mut psi: Vec<(usize, f64)> = active.clone().map(|p| (cols[p], phi_grad[p])).collect();
+            let mut psi: Vec<(usize, f64)> =
+                active.clone().map(|p| (cols[p], phi_grad[p])).collect();
             for k in 0..b.n {
                 psi.push((b.offset + k, b.slope[k]));
             }
@@ -153,7 +154,7 @@ impl ChainKernel {
                 a: b.a.clone(),
                 tip: b.tip.clone(),
                 damping: b.damping.clone(),
-                mb: row_major(&b.mb),
+                mb_spin: row_major(&b.mb_spin),
                 k: row_major(&b.k),
             });
         }
@@ -231,7 +232,7 @@ impl ChainKernel {
             for k in 0..n {
                 a_delta += T::c(b.a[k]) * delta[k];
                 w_tip += T::c(b.tip[k]) * delta[k];
-                let row = &b.mb[k * n..(k + 1) * n];
+                let row = &b.mb_spin[k * n..(k + 1) * n];
                 let mut v = T::zero();
                 for l in 0..n {
                     v += T::c(row[l]) * delta[l];
@@ -283,9 +284,11 @@ impl ChainKernel {
                 let sm = T::c(b.first_moment);
                 let mj = T::c(b.mass_at_joint);
                 let force = [
-                    mj * acc[0] - ph2 * (sm * e1[0] + a_delta * e2[0])
+                    mj * acc[0]
+                        - ph2 * (sm * e1[0] + a_delta * e2[0])
                         - two * phid * a_deltad * e1[0],
-                    mj * acc[1] - ph2 * (sm * e1[1] + a_delta * e2[1])
+                    mj * acc[1]
+                        - ph2 * (sm * e1[1] + a_delta * e2[1])
                         - two * phid * a_deltad * e1[1],
                 ];
                 let e1a = e1[0] * acc[0] + e1[1] * acc[1];
@@ -300,9 +303,8 @@ impl ChainKernel {
                     for l in 0..n {
                         kd += T::c(row[l]) * delta[l];
                     }
-                    h[off + k] += T::c(b.a[k]) * e2a - ph2 * mbd[k]
-                        + kd
-                        + T::c(b.damping[k]) * deltad[k];
+                    h[off + k] +=
+                        T::c(b.a[k]) * e2a - ph2 * mbd[k] + kd + T::c(b.damping[k]) * deltad[k];
                 }
                 h[i] += T::c(b.friction) * qd[i];
                 // Acceleration of the next joint.

@@ -108,7 +108,7 @@ impl PlanarChain {
                 w_tip += T::c(b.tip[k]) * delta[k];
                 let mut v = T::zero();
                 for l in 0..n {
-                    v += T::c(b.mb[(k, l)]) * delta[l];
+                    v += T::c(b.mb_spin[(k, l)]) * delta[l];
                 }
                 work.mbd[k] = v;
                 d_mb_d += delta[k] * v;
@@ -252,5 +252,4 @@ impl PlanarChain {
             m.fill_lower_triangle_with_upper_triangle();
         }
     }
-
 }

@@ -26,6 +26,7 @@ mod lanes;
 mod lanes_flexible;
 mod planar_chain;
 mod planar_chain_fast;
+mod planar_chain_stiffening;
 mod second_order;
 mod simulator;
 mod two_link;

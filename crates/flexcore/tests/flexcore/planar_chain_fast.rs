@@ -140,7 +140,11 @@ fn fast_assembly_equals_the_reference() {
             chain.bias_reference(&q, &qd, &mut h_ref);
             let (mut m_one, mut h_one) = (DMatrix::zeros(nq, nq), vec![0.0; nq]);
             chain.mass_and_bias(&mut data, &q, &qd, &mut m_one, &mut h_one);
-            assert_eq!((&m_one, &h_one), (&m_fast, &h_fast), "{name}: one pass differs");
+            assert_eq!(
+                (&m_one, &h_one),
+                (&m_fast, &h_fast),
+                "{name}: one pass differs"
+            );
             let u: Vec<f64> = (0..chain.nu()).map(|_| rng.uniform(-5.0, 5.0)).collect();
             let (mut a_fast, mut a_ref) = (vec![0.0; nq], vec![0.0; nq]);
             chain
@@ -155,7 +159,11 @@ fn fast_assembly_equals_the_reference() {
                 rel_diff(&a_fast, &a_ref),
             ];
             worst = e.iter().fold(worst, |w, &v| w.max(v));
-            assert!(e.iter().all(|&v| v < TOL), "{name}: M, h, qdd differ by {e:?}");
+            // The solve multiplies the rounding of M and h by cond(M) (up to ~1e3 here).
+            assert!(
+                e[0] < TOL && e[1] < TOL && e[2] < 10.0 * TOL,
+                "{name}: M, h, qdd differ by {e:?}"
+            );
         }
         eprintln!("{name}: fast vs reference, largest relative difference {worst:.1e}");
     }
@@ -187,8 +195,11 @@ fn fast_assembly_derivatives_equal_the_reference() {
             chain
                 .forward_dynamics_reference(&q, &qd, &u, &mut reference)
                 .unwrap();
-            let (df, dr): (Vec<f64>, Vec<f64>) =
-                fast.iter().zip(&reference).map(|(a, b)| (a.eps, b.eps)).unzip();
+            let (df, dr): (Vec<f64>, Vec<f64>) = fast
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a.eps, b.eps))
+                .unzip();
             let e = rel_diff(&df, &dr);
             assert!(e < 1e-11, "{name}: d qdd / d x[{k}] differs by {e:e}");
         }
