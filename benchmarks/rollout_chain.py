@@ -4,12 +4,12 @@ never asserted), side by side in one run.
 Models: the two-link flexible chain of `benchmarks/rollout_flexible.py` (L = 1 and 0.8 m,
 rho = 1 and 0.8 kg/m, EI = 10 and 6 N m^2, 2 clamped-mass modes per link, 1 % modal damping,
 shoulder inertia 0.1 kg m^2, payload 0.1 kg, in the horizontal plane: under gravity this weak
-PD lets the arm flail chaotically, and final states could not be compared) and a two-link flexible-joint arm (rigid
-links 1 kg x 0.8 m and 0.6 kg x 0.6 m, motors 0.3 and 0.1 kg m^2 through springs of 80 and
-40 N m/rad, gravity). Batch N = 256 from random joint angles, RK4 at dt = 0.5 ms (the chain's
-linearization at rest allows 7 ms, but in motion its second link's modes blow up RK4 at 2 ms),
-0.5 s simulated, a joint PD towards 0.5 rad (`u = -K (x - x_ref)`), final states only
-(`record_every=0`, so memory traffic does not enter).
+PD lets the arm flail chaotically, and final states could not be compared) and a two-link
+flexible-joint arm (rigid links 1 kg x 0.8 m and 0.6 kg x 0.6 m, motors 0.3 and 0.1 kg m^2
+through springs of 80 and 40 N m/rad, gravity). Batch N = 256 from random joint angles, RK4
+at dt = 0.5 ms (the chain's linearization at rest allows 7 ms, but in motion its second link's
+modes blow up RK4 at 2 ms), 0.5 s simulated, a joint PD towards 0.5 rad
+(`u = -K (x - x_ref)`), final states only (`record_every=0`, so memory traffic does not enter).
 
 Side by side: flexarm on 1 and 2 threads, and a numpy RK4 vectorised over the batch that
 assembles `M` and `h` from the same modal data (`Model.modal_parts`) by the Kane-form
@@ -224,8 +224,16 @@ def joint_arm_deriv(ref: NumpyChain):
 # ---------------------------------------------------------------------------------------------
 
 
-def flexarm_final(model: fa.Model, gain: np.ndarray, x_ref: np.ndarray, x0: np.ndarray,
-                  dt: float, steps: int, threads: int, repeat: int) -> tuple[float, np.ndarray]:  # fmt: skip
+def flexarm_final(
+    model: fa.Model,
+    gain: np.ndarray,
+    x_ref: np.ndarray,
+    x0: np.ndarray,
+    dt: float,
+    steps: int,
+    threads: int,
+    repeat: int,
+) -> tuple[float, np.ndarray]:
     ctrl = fa.controllers.StateFeedback(gain, x_ref=x_ref)
     best, res = np.inf, None
     for _ in range(repeat):

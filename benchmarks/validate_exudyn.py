@@ -156,7 +156,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--elements", type=int, default=32, help="ANCF elements (32)")
     parser.add_argument("--dt", type=float, default=1e-3, help="both step sizes, s (1e-3)")
-    parser.add_argument("--modes", type=int, default=3, help="flexarm's assumed modes (3)")
+    parser.add_argument("--modes", type=int, nargs="+", default=[3],
+                        help="flexarm's assumed modes, one or more counts (3)")  # fmt: skip
     args = parser.parse_args()
     variants = {
         "stiffening off": (False, False),
@@ -171,14 +172,15 @@ def main() -> None:
         wall = time.perf_counter() - start
         print(f"\n+-{amplitude} N m: reference peak |w| = {np.abs(w_ref).max():.4f} m "
               f"({wall:.1f} s wall)")  # fmt: skip
-        for name, (stiffening, second_order) in variants.items():
-            t, theta, w = flexarm_run(amplitude, args.modes, args.dt, stiffening, second_order)
-            if len(t) != len(t_ref) or np.abs(t - t_ref).max() > 1e-9:
-                raise RuntimeError("the two runs are not sampled at the same times")
-            err = np.abs(w - w_ref).max()
-            hub = np.abs(theta - phi).max()
-            print(f"  {name:15s} tip-deflection error {err:.3e} m (peak |w| "
-                  f"{np.abs(w).max():.4f} m), hub angle {hub:.2e} rad")  # fmt: skip
+        for modes in args.modes:
+            for name, (stiffening, second_order) in variants.items():
+                t, theta, w = flexarm_run(amplitude, modes, args.dt, stiffening, second_order)
+                if len(t) != len(t_ref) or np.abs(t - t_ref).max() > 1e-9:
+                    raise RuntimeError("the two runs are not sampled at the same times")
+                err = np.abs(w - w_ref).max()
+                hub = np.abs(theta - phi).max()
+                print(f"  {modes} modes, {name:15s} tip-deflection error {err:.3e} m (peak |w| "
+                      f"{np.abs(w).max():.4f} m), hub angle {hub:.2e} rad")  # fmt: skip
 
 
 if __name__ == "__main__":

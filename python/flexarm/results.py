@@ -314,7 +314,11 @@ def model_from_parameters(kind: str, params: dict[str, Any]):  # type: ignore[no
         return [m.Link(**{k: v for k, v in p.items() if k in fields}) for p in params["links"]]
 
     if kind == "planar_chain":
-        return m.PlanarChain(links(), gravity=params["gravity"])
+        return m.PlanarChain(
+            links(),
+            gravity=params["gravity"],
+            centrifugal_stiffening=params.get("centrifugal_stiffening", False),
+        )
     if kind == "flexible_joint_arm":
         joints = [m.ElasticJoint(**j) for j in params["joints"]]
         return m.FlexibleJointArm(links(), joints, gravity=params["gravity"])

@@ -156,7 +156,10 @@ class PlanarChain(LinkedModel):
     """A planar chain of rigid and flexible links (assumed modes, De Luca-Siciliano kinematics:
     each link clamped to the deformed tip of the previous one), any pattern of actuated and
     passive joints. `gravity` is a vector (m/s^2), default `(0, -9.81)`; `actuated` (one bool
-    per link) overrides the links' own flags.
+    per link) overrides the links' own flags. `centrifugal_stiffening` (off by default) stiffens
+    each flexible link by the centrifugal pull of its own mass, its payload and the links beyond
+    it, straight, turning with the link's base (for one link: the single `FlexibleLink`'s
+    stiffening; not validated for longer chains).
 
     `q = [joint angles (one per link), modal coordinates link by link]`; one input per actuated
     joint, in joint order.
@@ -167,19 +170,30 @@ class PlanarChain(LinkedModel):
         links: Sequence[Link] | Link,
         gravity: Sequence[float] = (0.0, -9.81),
         actuated: Sequence[bool] | None = None,
+        centrifugal_stiffening: bool = False,
     ) -> None:
         self.links = _links(links, actuated)
+        self.centrifugal_stiffening = bool(centrifugal_stiffening)
         self._native = _flexpy.build_model(
             "planar_chain",
-            {"links": [link.spec() for link in self.links], "gravity": _listed(gravity)},
+            {
+                "links": [link.spec() for link in self.links],
+                "gravity": _listed(gravity),
+                "centrifugal_stiffening": self.centrifugal_stiffening,
+            },
         )
         self.gravity = _resolved_gravity(self._native)
         resolved = self._native.parameters()["links"]
         self.links = tuple(link._resolved(r) for link, r in zip(self.links, resolved, strict=True))
 
     def replace(self, **changes: Any) -> PlanarChain:
-        """A copy with `links`, `gravity` or `actuated` changed."""
-        args: dict[str, Any] = {"links": self.links, "gravity": self.gravity, "actuated": None}
+        """A copy with `links`, `gravity`, `actuated` or `centrifugal_stiffening` changed."""
+        args: dict[str, Any] = {
+            "links": self.links,
+            "gravity": self.gravity,
+            "actuated": None,
+            "centrifugal_stiffening": self.centrifugal_stiffening,
+        }
         unknown = set(changes) - set(args)
         if unknown:
             raise TypeError(f"unknown PlanarChain parameters {sorted(unknown)}")

@@ -191,7 +191,7 @@ impl ChainKernel {
         q: &[T],
         qd: Option<&[T]>,
         mut mass: Option<&mut [T]>,
-        mut bias: Option<&mut [T]>,
+        bias: Option<&mut [T]>,
     ) {
         let nq = self.nq;
         let two = T::c(2.0);
@@ -200,14 +200,14 @@ impl ChainKernel {
                 *o = T::c(v);
             }
         }
-        let rates = match (qd, bias.as_deref_mut()) {
+        // The bias needs the rates; a call without them assembles the mass matrix only.
+        let mut rates = match (qd, bias) {
             (Some(qd), Some(h)) => {
                 h.fill(T::zero());
                 Some((qd, h))
             }
             _ => None,
         };
-        let mut rates = rates;
         let KernelWork { jx, jy, gj, mbd } = work;
         jx.fill(T::zero());
         jy.fill(T::zero());
