@@ -31,7 +31,12 @@ Measured (EXUDYN 1.13.6, 3 modes, 1 ms), error max over time (m):
     +-0.5 N m (peak 0.0446 m): off 1.1e-3, on 3.4e-4, second order 4.8e-5
     +-5 N m   (peak 0.415 m):  off 0.85,   on 0.22,   second order 0.032
 
-Usage: python benchmarks/validate_exudyn.py [--elements 32] [--dt 1e-3] [--modes 3]
+Second order with 5 and 8 modes: 4.3e-5 and 4.2e-5 (+-0.5), 0.0316 and 0.0317 (+-5); 3 modes
+against 64 elements with both steps 0.5 ms: 1.7e-5 and 0.0318. The fast slew's error is the
+model's (the terms beyond second order), not the modes', the reference's or the sampling's
+(docs/large_deflection.md).
+
+Usage: python benchmarks/validate_exudyn.py [--elements 32] [--dt 1e-3] [--modes 3 [5 8]]
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ def one_link(**options: object) -> fa.PlanarChain:
 def test_one_link_chain_with_stiffening_equals_the_single_link() -> None:
     single = fa.FlexibleLink(
         length=1.0, linear_density=1.0, flexural_rigidity=10.0, hub_inertia=0.1, tip_mass=0.1,
-        modes=3,
+        modes=3, boundary="clamped_free", gravity=(0.0, -9.81),
     )  # fmt: skip
     chain = one_link(centrifugal_stiffening=True)
     plain = one_link()
