@@ -24,7 +24,6 @@ use super::chain_link::Link;
 use super::chain_link::LINK;
 use super::planar_chain::{links_from_params, PlanarChain, PlanarChainData, CHAIN_GRAVITY};
 use crate::error::{require_non_negative, require_positive, ModelError, ParamError};
-use crate::model::spd::solve_spd_in_place;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type};
@@ -212,7 +211,7 @@ impl Mechanism for FlexibleJointArm {
             let j = &self.joints[i];
             qdd[n + i] = (u[i] + tau - T::c(j.motor_friction) * qd[n + i]) / T::c(j.motor_inertia);
         }
-        solve_spd_in_place(&mut data.mass, &mut qdd[..n])
+        PlanarChain::solve_mass(&mut data.mass, &mut qdd[..n])
     }
 
     fn energy<T: Real>(&self, data: &mut FlexibleJointData<T>, q: &[T], qd: &[T]) -> Energy<T> {

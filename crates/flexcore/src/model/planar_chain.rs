@@ -82,7 +82,7 @@ mod reference;
 
 use super::chain_link::{DistalLoad, Link, LinkBody, LINK};
 use crate::error::{require_finite, ModelError, ParamError};
-use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
+use crate::model::spd::require_spd_at_rest;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type};
@@ -316,6 +316,14 @@ impl PlanarChain {
         );
     }
 
+    /// Solves `mass x = rhs` in place, `mass` `(nq, nq)` of a chain (overwritten), `rhs`
+    /// `(nq,)`: the results and errors of
+    /// [`solve_spd_in_place`](crate::model::spd::solve_spd_in_place), bit for bit, on the flat
+    /// storage (the flexible-joint arm's link block uses it too).
+    pub fn solve_mass<T: Real>(mass: &mut DMatrix<T>, rhs: &mut [T]) -> Result<(), ModelError> {
+        fast::solve_spd_flat(mass.as_mut_slice(), rhs)
+    }
+
     /// Absolute angle `phi_i` of link `i`'s base frame (rad).
     fn link_angle<T: Real>(&self, q: &[T], i: usize) -> T {
         let mut phi = T::zero();
@@ -442,7 +450,7 @@ impl Mechanism for PlanarChain {
         for (col, &joint) in self.inputs.iter().enumerate() {
             qdd[joint] += u[col];
         }
-        solve_spd_in_place(mass, qdd)
+        fast::solve_spd_flat(mass.as_mut_slice(), qdd)
     }
 
     fn energy<T: Real>(&self, data: &mut PlanarChainData<T>, q: &[T], qd: &[T]) -> Energy<T> {

@@ -18,7 +18,9 @@
 //!   `m_p J_p^T J_p` and `m_p J_p^T A` are folded into link `i`'s `m J_p^T J_p` and `m J_p^T A`
 //!   (`m_eff = m_i + m_p,i-1`); only the last payload has a pass of its own.
 //! * Flat arrays (`M` written through its column-major slice, the Jacobian as two `(nq,)`
-//!   rows updated in place link by link), one `sin` and one `cos` per link, no allocation.
+//!   rows updated in place link by link), one `sin` and one `cos` per link, no allocation; the
+//!   Cholesky solve on the same flat slice ([`solve_spd_flat`]: the operations of
+//!   `solve_spd_in_place`, bit for bit).
 //!
 //! The result equals the reference assembly
 //! ([`PlanarChain::mass_matrix_reference`](super::PlanarChain::mass_matrix_reference) and
@@ -29,6 +31,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::Body;
+use crate::error::ModelError;
 use crate::scalar::Real;
 
 /// The constants of one link of the fast assembly.
@@ -355,4 +358,88 @@ impl ChainKernel {
             }
         }
     }
+}
+
+/// Solves `mass x = rhs` in place, `mass` `(n, n)` column-major (overwritten by its Cholesky
+/// factor), `rhs` `(n,)` (overwritten by `x`): [`solve_spd_in_place`] on a flat slice, the same
+/// operations in the same order (so the same bits, the same errors), without the generic
+/// matrix indexing that made the solve a quarter of the chain's step.
+///
+/// [`solve_spd_in_place`]: crate::model::spd::solve_spd_in_place
+pub(super) fn solve_spd_flat<T: Real>(mass: &mut [T], rhs: &mut [T]) -> Result<(), ModelError> {
+    let n = rhs.len();
+    debug_assert_eq!(mass.len(), n * n);
+    if !(mass.iter().all(|v| v.is_finite()) && rhs.iter().all(|v| v.is_finite())) {
+        return Err(ModelError::NonFinite);
+    }
+    // Left-looking Cholesky, column j from the columns before it (`linalg::cholesky_in_place`).
+    for j in 0..n {
+        let (done, rest) = mass.split_at_mut(j * n);
+        let col = &mut rest[..n];
+        for k in 0..j {
+            let prev = &done[k * n..(k + 1) * n];
+            let factor = -prev[j];
+            for i in j..n {
+                col[i] = factor * prev[i] * T::one() + T::one() * col[i];
+            }
+        }
+        let diag = col[j];
+        let root = if diag.is_zero() {
+            None
+        } else {
+            diag.try_sqrt()
+        };
+        match root {
+            Some(d) if d.is_finite() => {
+                col[j] = d;
+                for v in &mut col[j + 1..] {
+                    *v /= d;
+                }
+            }
+            _ => return Err(ModelError::MassMatrixNotPositiveDefinite),
+        }
+    }
+    // L y = b, an axpy per column; L^T x = y, a dot product per row (`linalg::cholesky_solve`).
+    for i in 0..n {
+        let col = &mass[i * n..(i + 1) * n];
+        let coeff = rhs[i] / col[i];
+        rhs[i] = coeff;
+        for r in i + 1..n {
+            rhs[r] = -coeff * col[r] * T::one() + T::one() * rhs[r];
+        }
+    }
+    for i in (0..n).rev() {
+        let col = &mass[i * n..(i + 1) * n];
+        let dot = unrolled_dot(&col[i + 1..], &rhs[i + 1..]);
+        rhs[i] = (rhs[i] - dot) / col[i];
+    }
+    if rhs.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(ModelError::NonFinite)
+    }
+}
+
+/// `sum_k l[k] b[k]` summed as `linalg::cholesky_solve` sums it: eight interleaved partial sums
+/// over blocks of eight, combined pairwise, then the tail in order.
+#[inline(always)]
+fn unrolled_dot<T: Real>(l: &[T], b: &[T]) -> T {
+    let len = l.len();
+    let mut acc = [T::zero(); 8];
+    let mut k = 0;
+    while len - k >= 8 {
+        for (m, a) in acc.iter_mut().enumerate() {
+            *a += l[k + m] * b[k + m];
+        }
+        k += 8;
+    }
+    let mut res = T::zero();
+    res += acc[0] + acc[4];
+    res += acc[1] + acc[5];
+    res += acc[2] + acc[6];
+    res += acc[3] + acc[7];
+    for k in k..len {
+        res += l[k] * b[k];
+    }
+    res
 }

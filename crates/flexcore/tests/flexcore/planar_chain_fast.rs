@@ -12,6 +12,7 @@ use flexcore::beam::{BoundaryCondition, ModalData, UniformBeam};
 use flexcore::model::chain_link::Link;
 use flexcore::model::flexible_joint::{ElasticJoint, FlexibleJointArm};
 use flexcore::model::planar_chain::PlanarChain;
+use flexcore::model::spd::solve_spd_in_place;
 use flexcore::Mechanism;
 use nalgebra::DMatrix;
 use num_dual::Dual64;
@@ -253,5 +254,43 @@ fn flexible_joint_arm_equals_its_two_pass_form() {
         let want = m.lu().solve(&rhs).unwrap();
         let e = rel_diff(&qdd, want.as_slice());
         assert!(e < 1e-12, "flexible-joint qdd differs by {e:e}");
+    }
+}
+
+/// The chain's flat Cholesky solve gives `solve_spd_in_place`'s bits and errors: on the mass
+/// matrices of every test chain, on random SPD matrices of 1..12 rows (past the 8-term blocks
+/// of the dot product), and on indefinite and non-finite ones.
+#[test]
+fn flat_solve_is_solve_spd_in_place_bit_for_bit() {
+    let mut rng = SplitMix::new(53);
+    let mut cases: Vec<DMatrix<f64>> = Vec::new();
+    for (_, chain) in chains() {
+        let (q, _) = state(&mut rng, &chain);
+        let mut m = DMatrix::zeros(chain.nq(), chain.nq());
+        chain.mass_matrix(&mut chain.make_data(), &q, &mut m);
+        cases.push(m);
+    }
+    for n in 1..=12 {
+        let a = DMatrix::from_fn(n, n, |_, _| rng.uniform(-1.0, 1.0));
+        cases.push(&a * a.transpose() + DMatrix::identity(n, n) * 0.1);
+    }
+    cases.push(DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]));
+    cases.push(DMatrix::from_row_slice(
+        2,
+        2,
+        &[f64::INFINITY, 1.0, 1.0, 3.0],
+    ));
+    for m in cases {
+        let n = m.nrows();
+        let b: Vec<f64> = (0..n).map(|_| rng.uniform(-2.0, 2.0)).collect();
+        let (mut m1, mut b1) = (m.clone(), b.clone());
+        let (mut m2, mut b2) = (m.clone(), b.clone());
+        let r1 = PlanarChain::solve_mass(&mut m1, &mut b1);
+        let r2 = solve_spd_in_place(&mut m2, &mut b2);
+        assert_eq!(r1, r2, "{m}");
+        if r1.is_ok() {
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&b1), bits(&b2), "{m}");
+        }
     }
 }
