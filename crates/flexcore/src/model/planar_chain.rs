@@ -57,6 +57,15 @@
 //! `K delta`, the modal damping `D deltadot` ([`ModalData::modal_damping`](crate::beam::ModalData::modal_damping)
 //! with the link's own payload) and the joint friction `b thetadot`.
 //!
+//! # Implementation
+//!
+//! The simulation path is `fast` (`planar_chain_fast.rs`): the constant blocks of `M` computed
+//! once, the loops over each link's nonzero Jacobian columns only, payloads folded into the next
+//! body, flat storage and a flat Cholesky solve. The term-by-term assembly above is kept as
+//! [`PlanarChain::mass_matrix_reference`], [`PlanarChain::bias_reference`] and
+//! [`PlanarChain::forward_dynamics_reference`], the second implementation the fast one is
+//! tested against (equal to rounding).
+//!
 //! # Centrifugal stiffening (option, default off)
 //!
 //! As in [`flexible_link`](super::flexible_link), the leading effect of the axial
