@@ -31,7 +31,12 @@ Measured (EXUDYN 1.13.6, 3 modes, 1 ms), error max over time (m):
     +-0.5 N m (peak 0.0446 m): off 1.1e-3, on 3.4e-4, second order 4.8e-5
     +-5 N m   (peak 0.415 m):  off 0.85,   on 0.22,   second order 0.032
 
-Usage: python benchmarks/validate_exudyn.py [--elements 32] [--dt 1e-3] [--modes 3]
+Second order with 5 and 8 modes: 4.3e-5 and 4.2e-5 (+-0.5), 0.0316 and 0.0317 (+-5); 3 modes
+against 64 elements with both steps 0.5 ms: 1.7e-5 and 0.0318. The fast slew's error is the
+model's (the terms beyond second order), not the modes', the reference's or the sampling's
+(docs/large_deflection.md).
+
+Usage: python benchmarks/validate_exudyn.py [--elements 32] [--dt 1e-3] [--modes 3 [5 8]]
 """
 
 from __future__ import annotations
@@ -156,7 +161,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--elements", type=int, default=32, help="ANCF elements (32)")
     parser.add_argument("--dt", type=float, default=1e-3, help="both step sizes, s (1e-3)")
-    parser.add_argument("--modes", type=int, default=3, help="flexarm's assumed modes (3)")
+    parser.add_argument("--modes", type=int, nargs="+", default=[3],
+                        help="flexarm's assumed modes, one or more counts (3)")  # fmt: skip
     args = parser.parse_args()
     variants = {
         "stiffening off": (False, False),
@@ -171,14 +177,15 @@ def main() -> None:
         wall = time.perf_counter() - start
         print(f"\n+-{amplitude} N m: reference peak |w| = {np.abs(w_ref).max():.4f} m "
               f"({wall:.1f} s wall)")  # fmt: skip
-        for name, (stiffening, second_order) in variants.items():
-            t, theta, w = flexarm_run(amplitude, args.modes, args.dt, stiffening, second_order)
-            if len(t) != len(t_ref) or np.abs(t - t_ref).max() > 1e-9:
-                raise RuntimeError("the two runs are not sampled at the same times")
-            err = np.abs(w - w_ref).max()
-            hub = np.abs(theta - phi).max()
-            print(f"  {name:15s} tip-deflection error {err:.3e} m (peak |w| "
-                  f"{np.abs(w).max():.4f} m), hub angle {hub:.2e} rad")  # fmt: skip
+        for modes in args.modes:
+            for name, (stiffening, second_order) in variants.items():
+                t, theta, w = flexarm_run(amplitude, modes, args.dt, stiffening, second_order)
+                if len(t) != len(t_ref) or np.abs(t - t_ref).max() > 1e-9:
+                    raise RuntimeError("the two runs are not sampled at the same times")
+                err = np.abs(w - w_ref).max()
+                hub = np.abs(theta - phi).max()
+                print(f"  {modes} modes, {name:15s} tip-deflection error {err:.3e} m (peak |w| "
+                      f"{np.abs(w).max():.4f} m), hub angle {hub:.2e} rad")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -57,18 +57,45 @@
 //! `K delta`, the modal damping `D deltadot` ([`ModalData::modal_damping`](crate::beam::ModalData::modal_damping)
 //! with the link's own payload) and the joint friction `b thetadot`.
 //!
-//! Centrifugal stiffening is not modelled in the chain (see
-//! [`flexible_link`](super::flexible_link) for why it is off by default there).
+//! # Implementation
+//!
+//! The simulation path is `fast` (`planar_chain_fast.rs`): the constant blocks of `M` computed
+//! once, the loops over each link's nonzero Jacobian columns only, payloads folded into the next
+//! body, flat storage and a flat Cholesky solve. The term-by-term assembly above is kept as
+//! [`PlanarChain::mass_matrix_reference`], [`PlanarChain::bias_reference`] and
+//! [`PlanarChain::forward_dynamics_reference`], the second implementation the fast one is
+//! tested against (equal to rounding).
+//!
+//! # Centrifugal stiffening (option, default off)
+//!
+//! As in [`flexible_link`](super::flexible_link), the leading effect of the axial
+//! foreshortening of a spinning beam adds `-1/2 phidot_i^2 delta_i^T P_i delta_i` to `T`, with
+//! `P_i = K_c + (m_p L + m_b L + S_b) G` (`K_c` = `centrifugal_stiffness`, `G` = `slope_gram`,
+//! `m_p` the link's payload, `m_b`, `S_b` the mass and first moment about the tip of the links
+//! beyond, straight): the axial pull of everything outboard turning at the rate of the link's
+//! base frame. Since `phi_i` is linear in `q` this only replaces `M_b` by `M_b - P_i` in the
+//! `phidot^2` terms above (`delta^T M_b delta` in `M`, `N` and `Q`), not in `J_d^T M_b J_d`; the
+//! energy `T + V` with that `T` is conserved exactly. For one link it is the single link's
+//! stiffening. It is off by default: in a chain the links beyond turn at their own rates (the
+//! pull above is their straight, locked share), their inertial and gravity loads along the link
+//! are left out, and no chain has been compared with a geometrically exact reference; with it
+//! `M` can lose definiteness at large modal amplitudes, as for the single link.
 
 // Index loops over small matrices mirror the formulas above; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
+#[path = "planar_chain_fast.rs"]
+mod fast;
+#[path = "planar_chain_reference.rs"]
+mod reference;
+
 use super::chain_link::{DistalLoad, Link, LinkBody, LINK};
 use crate::error::{require_finite, ModelError, ParamError};
-use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
+use crate::model::spd::require_spd_at_rest;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type};
+use fast::{ChainKernel, KernelWork};
 use nalgebra::DMatrix;
 
 /// Per-link constants, computed once.
@@ -83,6 +110,9 @@ struct Body {
     a: Vec<f64>,
     c: Vec<f64>,
     mb: DMatrix<f64>,
+    /// `M_b - P`: the modal mass in the `phidot^2` terms, `P` the geometric stiffening per unit
+    /// `phidot^2` (zero unless centrifugal stiffening is on).
+    mb_spin: DMatrix<f64>,
     k: DMatrix<f64>,
     damping: Vec<f64>,
     tip: Vec<f64>,
@@ -105,36 +135,52 @@ pub struct PlanarChain {
     jphi: DMatrix<f64>,
     /// Joint index of each input.
     inputs: Vec<usize>,
+    /// The constants of the hot path.
+    kernel: ChainKernel,
+    centrifugal_stiffening: bool,
 }
 
 /// Workspace of a [`PlanarChain`] (no allocation after [`Mechanism::make_data`]).
 #[derive(Debug, Clone)]
 pub struct PlanarChainData<T> {
-    work: Work<T>,
+    work: KernelWork<T>,
     mass: DMatrix<T>,
     rhs: Vec<T>,
-}
-
-#[derive(Debug, Clone)]
-struct Work<T> {
-    /// `(2 (n + 1), nq)`: rows `2i, 2i+1` are `J_p,i`, the last pair the chain tip.
-    jac: DMatrix<T>,
-    /// `(nq,)` scratch row (`J_psi`).
-    row: Vec<T>,
-    /// `(max modes,)` scratch `M_b delta`.
-    mbd: Vec<T>,
 }
 
 impl PlanarChain {
     /// Builds the chain. `gravity` is the gravity vector (m/s^2), e.g. `[0.0, -9.81]`; all link
     /// parameters are checked (errors name `links[i].field`).
     pub fn new(links: Vec<Link>, gravity: [f64; 2]) -> Result<Self, ParamError> {
+        Self::build(links, gravity, false)
+    }
+
+    /// As [`PlanarChain::new`], with centrifugal stiffening of the flexible links (see the
+    /// module docs): link `i`'s modes are stiffened by its own centrifugal load and the pull
+    /// of its payload and of the links beyond it, straight, turning at `phidot_i`.
+    pub fn with_centrifugal_stiffening(
+        links: Vec<Link>,
+        gravity: [f64; 2],
+    ) -> Result<Self, ParamError> {
+        Self::build(links, gravity, true)
+    }
+
+    fn build(
+        links: Vec<Link>,
+        gravity: [f64; 2],
+        centrifugal_stiffening: bool,
+    ) -> Result<Self, ParamError> {
         if links.is_empty() {
             return Err(ParamError::new("links", "[]", "at least one link"));
         }
         require_finite("gravity[0]", gravity[0])?;
         require_finite("gravity[1]", gravity[1])?;
         let n_links = links.len();
+        // The load beyond each link's tip (its payload excluded), the arm straight.
+        let mut beyond = vec![DistalLoad::NONE; n_links];
+        for i in (0..n_links.saturating_sub(1)).rev() {
+            beyond[i] = DistalLoad::at_base_of(&links[i + 1], beyond[i + 1]);
+        }
         let mut offset = n_links;
         let mut bodies = Vec::with_capacity(n_links);
         for (i, link) in links.iter().enumerate() {
@@ -156,6 +202,7 @@ impl PlanarChain {
                     a: vec![],
                     c: vec![],
                     mb: DMatrix::zeros(0, 0),
+                    mb_spin: DMatrix::zeros(0, 0),
                     k: DMatrix::zeros(0, 0),
                     damping: vec![],
                     tip: vec![],
@@ -175,6 +222,12 @@ impl PlanarChain {
                     a: m.modal_integral().to_vec(),
                     c: m.modal_first_moment().to_vec(),
                     mb: m.modal_mass().clone(),
+                    mb_spin: if centrifugal_stiffening {
+                        let pull = (mp + beyond[i].mass) * m.length() + beyond[i].first_moment;
+                        m.modal_mass() - m.centrifugal_stiffness() - m.slope_gram() * pull
+                    } else {
+                        m.modal_mass().clone()
+                    },
                     k: m.modal_stiffness().clone(),
                     damping: m.modal_damping(mp, jp),
                     tip: m.tip_deflection().to_vec(),
@@ -203,6 +256,7 @@ impl PlanarChain {
             jphi[(i, i)] = 1.0;
         }
         let inputs = (0..n_links).filter(|&i| links[i].actuated).collect();
+        let kernel = ChainKernel::new(&bodies, &jphi, gravity, nq);
         let chain = Self {
             links,
             bodies,
@@ -210,6 +264,8 @@ impl PlanarChain {
             nq,
             jphi,
             inputs,
+            kernel,
+            centrifugal_stiffening,
         };
         require_spd_at_rest(
             &chain,
@@ -235,6 +291,11 @@ impl PlanarChain {
         self.gravity
     }
 
+    /// Whether the flexible links have centrifugal stiffening.
+    pub fn centrifugal_stiffening(&self) -> bool {
+        self.centrifugal_stiffening
+    }
+
     /// Index in `q` of link `i`'s first modal coordinate.
     pub fn modal_offset(&self, i: usize) -> usize {
         self.bodies[i].offset
@@ -243,6 +304,33 @@ impl PlanarChain {
     /// Joint index of each input (actuated joints in order).
     pub fn actuated_joints(&self) -> &[usize] {
         &self.inputs
+    }
+
+    /// The mass matrix `(nq, nq)` and the bias `h(q, qdot)` `(nq,)` in one pass (the two
+    /// [`Mechanism`] calls share the kinematics).
+    pub fn mass_and_bias<T: Real>(
+        &self,
+        data: &mut PlanarChainData<T>,
+        q: &[T],
+        qd: &[T],
+        mass: &mut DMatrix<T>,
+        bias: &mut [T],
+    ) {
+        self.kernel.assemble(
+            &mut data.work,
+            q,
+            Some(qd),
+            Some(mass.as_mut_slice()),
+            Some(bias),
+        );
+    }
+
+    /// Solves `mass x = rhs` in place, `mass` `(nq, nq)` of a chain (overwritten), `rhs`
+    /// `(nq,)`: the results and errors of
+    /// [`solve_spd_in_place`](crate::model::spd::solve_spd_in_place), bit for bit, on the flat
+    /// storage (the flexible-joint arm's link block uses it too).
+    pub fn solve_mass<T: Real>(mass: &mut DMatrix<T>, rhs: &mut [T]) -> Result<(), ModelError> {
+        fast::solve_spd_flat(mass.as_mut_slice(), rhs)
     }
 
     /// Absolute angle `phi_i` of link `i`'s base frame (rad).
@@ -264,192 +352,6 @@ impl PlanarChain {
             w += T::c(b.tip[k]) * q[b.offset + k];
         }
         w
-    }
-
-    /// The common pass: mass matrix (if `mass` is given) and bias (if `qd` and `bias` are given).
-    fn assemble<T: Real>(
-        &self,
-        work: &mut Work<T>,
-        q: &[T],
-        qd: Option<&[T]>,
-        mut mass: Option<&mut DMatrix<T>>,
-        mut bias: Option<&mut [T]>,
-    ) {
-        let nq = self.nq;
-        let two = T::c(2.0);
-        if let Some(m) = mass.as_deref_mut() {
-            m.fill(T::zero());
-        }
-        if let Some(h) = bias.as_deref_mut() {
-            for v in h.iter_mut() {
-                *v = T::zero();
-            }
-        }
-        let jac = &mut work.jac;
-        for col in 0..nq {
-            jac[(0, col)] = T::zero();
-            jac[(1, col)] = T::zero();
-        }
-        // Velocity-product acceleration minus gravity of the current joint.
-        let mut acc = [T::c(-self.gravity[0]), T::c(-self.gravity[1])];
-        for (i, b) in self.bodies.iter().enumerate() {
-            let phi = self.link_angle(q, i);
-            let (s, c) = (phi.sin(), phi.cos());
-            let e1 = [s, -c];
-            let e2 = [c, s];
-            let (off, n) = (b.offset, b.n);
-            let delta = &q[off..off + n];
-            let mut a_delta = T::zero();
-            let mut w_tip = T::zero();
-            let mut d_mb_d = T::zero();
-            for k in 0..n {
-                a_delta += T::c(b.a[k]) * delta[k];
-                w_tip += T::c(b.tip[k]) * delta[k];
-                let mut v = T::zero();
-                for l in 0..n {
-                    v += T::c(b.mb[(k, l)]) * delta[l];
-                }
-                work.mbd[k] = v;
-                d_mb_d += delta[k] * v;
-            }
-            let (r0, r1) = (2 * i, 2 * i + 1);
-            if let Some(m) = mass.as_deref_mut() {
-                let mass_i = T::c(b.mass);
-                let g = [
-                    -a_delta * e1[0] + T::c(b.first_moment) * e2[0],
-                    -a_delta * e1[1] + T::c(b.first_moment) * e2[1],
-                ];
-                let iphi = T::c(b.inertia + b.joint_inertia) + d_mb_d;
-                for r in 0..nq {
-                    let (jx, jy, fr) = (jac[(r0, r)], jac[(r1, r)], T::c(self.jphi[(i, r)]));
-                    let gj = g[0] * jx + g[1] * jy;
-                    for col in r..nq {
-                        let (kx, ky, fc) =
-                            (jac[(r0, col)], jac[(r1, col)], T::c(self.jphi[(i, col)]));
-                        m[(r, col)] += mass_i * (jx * kx + jy * ky)
-                            + gj * fc
-                            + fr * (g[0] * kx + g[1] * ky)
-                            + iphi * fr * fc;
-                    }
-                }
-                for k in 0..n {
-                    let col = off + k;
-                    for r in 0..nq {
-                        let v = T::c(b.a[k]) * (e2[0] * jac[(r0, r)] + e2[1] * jac[(r1, r)])
-                            + T::c(b.c[k]) * T::c(self.jphi[(i, r)]);
-                        // Add v to (r, col) and (col, r), stored in the upper triangle.
-                        if r < col {
-                            m[(r, col)] += v;
-                        } else if r > col {
-                            m[(col, r)] += v;
-                        } else {
-                            m[(r, col)] += two * v;
-                        }
-                    }
-                    for l in k..n {
-                        m[(col, off + l)] += T::c(b.mb[(k, l)]);
-                    }
-                }
-            }
-            let mut phid = T::zero();
-            if let (Some(qd), Some(h)) = (qd, bias.as_deref_mut()) {
-                for col in 0..nq {
-                    let g = self.jphi[(i, col)];
-                    if g != 0.0 {
-                        phid += T::c(g) * qd[col];
-                    }
-                }
-                let deltad = &qd[off..off + n];
-                let mut a_deltad = T::zero();
-                let mut d_mb_dd = T::zero();
-                for k in 0..n {
-                    a_deltad += T::c(b.a[k]) * deltad[k];
-                    d_mb_dd += work.mbd[k] * deltad[k];
-                }
-                let ph2 = phid * phid;
-                let sm = T::c(b.first_moment);
-                let force = [
-                    T::c(b.mass) * acc[0]
-                        - ph2 * (sm * e1[0] + a_delta * e2[0])
-                        - two * phid * a_deltad * e1[0],
-                    T::c(b.mass) * acc[1]
-                        - ph2 * (sm * e1[1] + a_delta * e2[1])
-                        - two * phid * a_deltad * e1[1],
-                ];
-                let e1a = e1[0] * acc[0] + e1[1] * acc[1];
-                let e2a = e2[0] * acc[0] + e2[1] * acc[1];
-                let torque = -a_delta * e1a + sm * e2a + two * phid * d_mb_dd;
-                for r in 0..nq {
-                    h[r] += jac[(r0, r)] * force[0]
-                        + jac[(r1, r)] * force[1]
-                        + T::c(self.jphi[(i, r)]) * torque;
-                }
-                for k in 0..n {
-                    let mut kd = T::zero();
-                    for l in 0..n {
-                        kd += T::c(b.k[(k, l)]) * delta[l];
-                    }
-                    h[off + k] += T::c(b.a[k]) * e2a - ph2 * work.mbd[k]
-                        + kd
-                        + T::c(b.damping[k]) * deltad[k];
-                }
-                h[i] += T::c(b.friction) * qd[i];
-                // Acceleration of the next joint.
-                let mut wd_tip = T::zero();
-                for k in 0..n {
-                    wd_tip += T::c(b.tip[k]) * deltad[k];
-                }
-                let l = T::c(b.length);
-                for d in 0..2 {
-                    acc[d] =
-                        acc[d] - ph2 * (l * e1[d] + w_tip * e2[d]) - two * phid * wd_tip * e1[d];
-                }
-            }
-            // Jacobian of the next joint: J_p,i+1 = J_p,i + (-w e1 + L e2) J_phi,i + e2 tip^T J_d.
-            let l = T::c(b.length);
-            let lever = [-w_tip * e1[0] + l * e2[0], -w_tip * e1[1] + l * e2[1]];
-            for col in 0..nq {
-                let f = T::c(self.jphi[(i, col)]);
-                let (x, y) = (jac[(r0, col)] + lever[0] * f, jac[(r1, col)] + lever[1] * f);
-                jac[(r0 + 2, col)] = x;
-                jac[(r1 + 2, col)] = y;
-            }
-            for k in 0..n {
-                jac[(r0 + 2, off + k)] += e2[0] * T::c(b.tip[k]);
-                jac[(r1 + 2, off + k)] += e2[1] * T::c(b.tip[k]);
-            }
-            // Tip payload.
-            if b.tip_mass != 0.0 || b.tip_inertia != 0.0 {
-                let mp = T::c(b.tip_mass);
-                if let Some(m) = mass.as_deref_mut() {
-                    for col in 0..nq {
-                        work.row[col] = T::c(self.jphi[(i, col)]);
-                    }
-                    for k in 0..n {
-                        work.row[off + k] += T::c(b.slope[k]);
-                    }
-                    let jp = T::c(b.tip_inertia);
-                    for r in 0..nq {
-                        for col in r..nq {
-                            m[(r, col)] += mp
-                                * (jac[(r0 + 2, r)] * jac[(r0 + 2, col)]
-                                    + jac[(r1 + 2, r)] * jac[(r1 + 2, col)])
-                                + jp * work.row[r] * work.row[col];
-                        }
-                    }
-                }
-                if let Some(h) = bias.as_deref_mut() {
-                    if qd.is_some() {
-                        for r in 0..nq {
-                            h[r] += mp * (jac[(r0 + 2, r)] * acc[0] + jac[(r1 + 2, r)] * acc[1]);
-                        }
-                    }
-                }
-            }
-        }
-        if let Some(m) = mass {
-            m.fill_lower_triangle_with_upper_triangle();
-        }
     }
 
     /// Walks the chain: calls `visit(i, p_i, phi_i)` for every link and returns the chain tip
@@ -506,24 +408,21 @@ impl Mechanism for PlanarChain {
     }
 
     fn make_data<T: Real>(&self) -> PlanarChainData<T> {
-        let max_modes = self.bodies.iter().map(|b| b.n).max().unwrap_or(0);
         PlanarChainData {
-            work: Work {
-                jac: DMatrix::zeros(2 * (self.bodies.len() + 1), self.nq),
-                row: vec![T::zero(); self.nq],
-                mbd: vec![T::zero(); max_modes],
-            },
+            work: self.kernel.make_work(),
             mass: DMatrix::zeros(self.nq, self.nq),
             rhs: vec![T::zero(); self.nq],
         }
     }
 
     fn mass_matrix<T: Real>(&self, data: &mut PlanarChainData<T>, q: &[T], out: &mut DMatrix<T>) {
-        self.assemble(&mut data.work, q, None, Some(out), None);
+        self.kernel
+            .assemble(&mut data.work, q, None, Some(out.as_mut_slice()), None);
     }
 
     fn bias<T: Real>(&self, data: &mut PlanarChainData<T>, q: &[T], qd: &[T], out: &mut [T]) {
-        self.assemble(&mut data.work, q, Some(qd), None, Some(out));
+        self.kernel
+            .assemble(&mut data.work, q, Some(qd), None, Some(out));
     }
 
     fn input_matrix<T: Real>(
@@ -547,19 +446,26 @@ impl Mechanism for PlanarChain {
         qdd: &mut [T],
     ) -> Result<(), ModelError> {
         let PlanarChainData { work, mass, rhs } = data;
-        self.assemble(work, q, Some(qd), Some(mass), Some(rhs));
+        self.kernel.assemble(
+            work,
+            q,
+            Some(qd),
+            Some(mass.as_mut_slice()),
+            Some(rhs.as_mut_slice()),
+        );
         for (o, h) in qdd.iter_mut().zip(rhs.iter()) {
             *o = -*h;
         }
         for (col, &joint) in self.inputs.iter().enumerate() {
             qdd[joint] += u[col];
         }
-        solve_spd_in_place(mass, qdd)
+        fast::solve_spd_flat(mass.as_mut_slice(), qdd)
     }
 
     fn energy<T: Real>(&self, data: &mut PlanarChainData<T>, q: &[T], qd: &[T]) -> Energy<T> {
         let PlanarChainData { work, mass, .. } = data;
-        self.assemble(work, q, None, Some(mass), None);
+        self.kernel
+            .assemble(work, q, None, Some(mass.as_mut_slice()), None);
         let half = T::c(0.5);
         let mut kinetic = T::zero();
         for r in 0..self.nq {
@@ -668,6 +574,16 @@ pub static PLANAR_CHAIN: Schema = Schema {
             default: DefaultRule::Required,
         },
         CHAIN_GRAVITY,
+        Param {
+            name: "centrifugal_stiffening",
+            unit: "",
+            doc: "stiffen each flexible link by the centrifugal pull of its own mass, its payload \
+                  and the links beyond it, straight, turning with the link's base (off: not \
+                  validated for chains; the single flexible_link has it on)",
+            ty: Type::Bool,
+            bound: Bound::None,
+            default: DefaultRule::Value(Fixed::Bool(false)),
+        },
     ],
     presets: &[],
     input_names: &["joint {joint} torque"],
@@ -692,6 +608,10 @@ pub(crate) fn links_from_params(p: &Params) -> Result<Vec<Link>, ParamError> {
 impl PlanarChain {
     /// Builds the chain from a map resolved by [`PLANAR_CHAIN`].
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
-        Self::new(links_from_params(p)?, p.vector2("gravity")?)
+        Self::build(
+            links_from_params(p)?,
+            p.vector2("gravity")?,
+            p.boolean("centrifugal_stiffening")?,
+        )
     }
 }
