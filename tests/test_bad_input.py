@@ -78,15 +78,19 @@ def test_wrong_parameter_types() -> None:
 
 def test_controller_and_model_sizes_must_match(setup) -> None:
     model, _ = setup
-    with pytest.raises(ValueError, match=r"K has shape \(1, 3\); the model needs \(1, 4\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"state_feedback\.K = shape \(1, 3\) is invalid: expected the model's \(nu, nx\) = "
+        r"\(1, 4\)",
+    ):
         fa.rollout(
             model, fa.controllers.StateFeedback(np.ones((1, 3))), model.upright(), dt=0.01, steps=5
         )
-    with pytest.raises(ValueError, match=r"u has 2 inputs per step; the model has nu = 1"):
+    with pytest.raises(ValueError, match=r"open_loop\.u = shape \(1, 5, 2\) is invalid"):
         fa.rollout(
             model, fa.controllers.OpenLoop(np.zeros((5, 2))), model.upright(), dt=0.01, steps=5
         )
-    with pytest.raises(ValueError, match=r"K\[0, 1\] = nan is not finite"):
+    with pytest.raises(ValueError, match=r"K\[0, 1\] = NaN is invalid: expected a finite number"):
         fa.controllers.StateFeedback(np.array([[1.0, np.nan, 0, 0]]))
     with pytest.raises(
         ValueError, match=r"u_min\[0\], u_max\[0\] = 3, 1 is invalid: expected u_min <= u_max"

@@ -61,6 +61,7 @@ NATIVE = [
     C.NonCollocatedPFL, C.EnergySwingUp, C.Saturated, C.Switching, C.SeedBackstepping,
     C.FlexibleJointBackstepping, C.LuenbergerObserver, C.MLP, C.Fuzzy, C.Population,
     C.TrajectoryTracking, C.LQI, C.Disturbed, C.OutputLinearization, C.PID,
+    C.JointPDStrainFeedback,
 ]  # fmt: skip
 
 

@@ -53,11 +53,14 @@ def roll(model, ctrl, steps=5, **kw):
 A4, B4, C4 = np.eye(4), np.ones((4, 1)), np.eye(1, 4)
 MISMATCHES = [
     ("OpenLoop", LINK, lambda: C.OpenLoop(np.zeros((5, 2))),
-     r"u has 2 inputs per step; the model has nu = 1"),
+     r"open_loop\.u = shape \(1, 5, 2\) is invalid: expected the model's \(N, T, nu\) = "
+     r"\(N, T, 1\)"),
     ("StateFeedback", LINK, lambda: C.StateFeedback(np.ones((1, 4))),
-     r"K has shape \(1, 4\); the model needs \(1, 8\)"),
+     r"state_feedback\.K = shape \(1, 4\) is invalid: expected the model's \(nu, nx\) = "
+     r"\(1, 8\)"),
     ("StateFeedback.x_ref", LINK, lambda: C.StateFeedback(np.ones((1, 8)), x_ref=np.zeros(4)),
-     r"x_ref = length 4 is invalid: expected shape \(nx,\) \(8 values\)"),
+     r"state_feedback\.x_ref = shape \(4,\) is invalid: expected the model's \(nx,\) = "
+     r"\(8,\)"),
     ("Callback", LINK, lambda: C.Callback(lambda t, x: np.zeros((1, 2))),
      r"returned shape \[1, 2\]; expected \(1, 1\)"),
     ("JointPD", LINK, lambda: C.JointPD([0.0, 0.0], 1.0, 1.0),
@@ -65,7 +68,8 @@ MISMATCHES = [
     ("JointPD.kp", LINK, lambda: C.JointPD(0.0, [1.0, 2.0], 1.0),
      r"kp = shape \(2,\) is invalid: expected a number or shape \(1,\)"),
     ("JointPDStrainFeedback", ACRO, lambda: C.JointPDStrainFeedback(1.0, 1.0, 1.0),
-     r"needs a single actuated flexible link .* n_joints = 2, nu = 1, nq = 2"),
+     r"model = n_joints = 2, nu = 1, nq = 2 is invalid: expected a single actuated flexible "
+     r"link"),
     ("ComputedTorque", LINK, lambda: C.ComputedTorque([0.0, 0.0], 1.0, 1.0),
      r"reference = length 2 is invalid: expected one joint per model joint \(1 values\)"),
     ("ComputedTorque.underactuated", ACRO, lambda: C.ComputedTorque([0.0, 0.0], 1.0, 1.0),
@@ -84,9 +88,10 @@ MISMATCHES = [
     ("swing_up_and_balance", LINK, lambda: C.swing_up_and_balance(LINK),
      r"swing_up_and_balance needs a two-coordinate arm .* nq = 4, nu = 1"),
     ("Saturated.inner", LINK, lambda: C.Saturated(C.StateFeedback(np.ones((1, 4))), 1.0),
-     r"K has shape \(1, 4\); the model needs \(1, 8\)"),
+     r"state_feedback\.K = shape \(1, 4\) is invalid: expected the model's \(nu, nx\) = "
+     r"\(1, 8\)"),
     ("Saturated.u_max", LINK, lambda: C.Saturated(C.ZeroInput(), [1.0, 2.0]),
-     r"u_max must be a number or have shape \(1,\), got \(2,\)"),
+     r"u_max = shape \(2,\) is invalid: expected a number or shape \(1,\)"),
     ("Switching.ball", LINK, lambda: C.Switching(C.ZeroInput(), C.ZeroInput(),
                                                   C.ball(np.zeros(4), 1.0)),
      r"center must have shape \(8,\), got \(4,\)"),
@@ -103,15 +108,18 @@ MISMATCHES = [
      r"needs a single flexible joint .* the model is a two_link"),
     ("LuenbergerObserver.C_meas", LINK,
      lambda: C.LuenbergerObserver(A4, B4, C4, np.ones(4), np.ones((1, 4)), period=1e-3),
-     r"C_meas must have shape \(1, 8\) \(outputs x plant states\), got \(1, 4\)"),
+     r"luenberger_observer\.C_meas = shape \(1, 4\) is invalid: expected the model's "
+     r"\(ny, nx\) = \(ny, 8\)"),
     ("LuenbergerObserver.B", LINK,
      lambda: C.LuenbergerObserver(A4, np.ones((4, 2)), C4, np.ones(4), np.ones((2, 4)),
                                   period=1e-3, C_meas=np.eye(1, 8)),
-     r"B has 2 inputs; the model has nu = 1"),
+     r"luenberger_observer\.B = shape \(4, 2\) is invalid: expected the model's \(n, nu\) = "
+     r"\(n, 1\)"),
     ("LuenbergerObserver.x_op", LINK,
      lambda: C.LuenbergerObserver(A4, B4, C4, np.ones(4), np.ones((1, 4)), period=1e-3,
                                   C_meas=np.eye(1, 8), x_op=np.zeros(4)),
-     r"x_op must have shape \(8,\), got \(4,\)"),
+     r"luenberger_observer\.x_op = shape \(4,\) is invalid: expected the model's \(nx,\) = "
+     r"\(8,\)"),
     # Found by this file: an observer discretized over 5 ms ran silently at a 1 ms control
     # period (integrating the wrong interval); the period is now checked against the rollout.
     ("LuenbergerObserver.period", LINK,
@@ -120,15 +128,16 @@ MISMATCHES = [
      r"period = 0.005 is invalid: .* control_every \* dt = 0.001"),
     ("TrajectoryTracking", LINK,
      lambda: C.TrajectoryTracking(0.0, 1e-3, np.zeros((3, 4)), np.zeros(3), np.ones((1, 4))),
-     r"x_d has 4 columns; the model has nx = 8"),
+     r"trajectory_tracking\.x_d = shape \(3, 4\) is invalid: expected the model's "
+     r"\(n_samples, nx\) = \(n_samples, 8\)"),
     ("LQI", LINK, lambda: C.LQI(np.ones((1, 4)), np.ones((1, 1)), np.ones((1, 8)), [0.0]),
-     r"K has shape \(1, 4\); the model needs \(1, 8\)"),
+     r"lqi\.K = shape \(1, 4\) is invalid: expected the model's \(nu, nx\) = \(1, 8\)"),
     ("OutputLinearization", LINK, lambda: C.OutputLinearization(np.ones((1, 3)), 0.0, 1.0, 1.0),
      r"C has 3 columns: expected nq = 4"),
     ("Disturbed", LINK, lambda: C.Disturbed(C.ZeroInput(), [C.Step(0.0, 1.0, index=1)]),
      r"disturbance 0 index = 1 is invalid: expected an input index < nu = 1"),
     ("PID", LINK, lambda: C.PID(np.ones((1, 4)), 0.0, kp=1.0),
-     r"C has shape \(1, 4\); the model needs \(1, 8\)"),
+     r"pid\.C = shape \(1, 4\) is invalid: expected the model's \(nu, nx\) = \(1, 8\)"),
 ]  # fmt: skip
 
 
@@ -243,7 +252,7 @@ def test_fuzz_regressions() -> None:
         C.swing_up_and_balance(ACRO, Q=[math.inf, 1.0, 1.0, 1.0])
     with pytest.raises(ValueError, match=r"R must be a number or have shape \(1, 1\)"):
         C.swing_up_and_balance(ACRO, R=np.eye(2))
-    with pytest.raises(ValueError, match="the gains .* are too large"):
+    with pytest.raises(ValueError, match=r"kp, kd, ks, ksd = 1.0, 1.0, 1.5e308, 0.0 is invalid"):
         roll(LINK, C.JointPDStrainFeedback(0.5, 1.0, 1.0, ks=1.5e308))
     with pytest.raises(ValueError, match="kp = inf is invalid: expected a finite number"):
         C.JointPDStrainFeedback(0.5, math.inf, 1.0)

@@ -173,6 +173,9 @@ class Controller:
     def name(self) -> str: ...
     @property
     def has_lyapunov(self) -> bool: ...
+    @property
+    def gain(self) -> _F64 | None:
+        """`K (nu, nx)` of a plain state feedback, else `None`."""
     def control(self, t: float, x: npt.ArrayLike) -> _F64:
         """`u (nu,)` or `(N, nu)` from a fresh instance at `x (nx,)` or `(N, nx)`."""
     def lyapunov(self, x: npt.ArrayLike) -> Any:

@@ -72,20 +72,6 @@ def vector(value: object, name: str, length: int) -> np.ndarray:
     return arr
 
 
-def broadcast_bounds(value: object, name: str, length: int, default: float) -> list[float]:
-    """A scalar or per-input bound as a list of floats (NaN rejected)."""
-    if value is None:
-        return [default] * length
-    arr = as_float_array(value, name)
-    if np.ndim(value) == 0:
-        arr = np.full(length, float(arr[0]))
-    if arr.shape != (length,):
-        raise ValueError(f"{name} must be a number or have shape ({length},), got {arr.shape}")
-    if np.isnan(arr).any():
-        raise ValueError(f"{name} contains NaN")
-    return [float(v) for v in arr]
-
-
 def is_sequence_of(value: object, kind: type) -> bool:
     return (
         isinstance(value, Sequence) and len(value) > 0 and all(isinstance(v, kind) for v in value)

@@ -85,7 +85,8 @@ CASES = [
      "key 'controller.ksp': unknown key (did you mean 'ks'?)"),
     ("strain_needs_one_link", CHAIN.replace('kind = "joint_pd"\nnatural_frequency = 5.0',
                                             'kind = "joint_pd_strain"\nkp = 5.0\nkd = 1.0'),
-     "key 'controller': JointPDStrainFeedback needs a single actuated flexible link"),
+     "key 'controller': model = n_joints = 2, nu = 2, nq = 4 is invalid: expected a single "
+     "actuated flexible link"),
     ("computed_torque_underactuated", edit(SMALL, 'kind = "state_feedback"\nlqr = { Q = [1.0, '
                                            '1.0, 1.0, 1.0], R = [1.0] }\nequilibrium = "upright"',
                                            'kind = "computed_torque"\nkp = 1.0\nkd = 1.0'),

@@ -9,7 +9,7 @@ use crate::convert::flat_f64;
 use crate::errors::guard;
 use crate::errors::{type_error, value_error};
 use flexcore::control;
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use std::sync::Arc;
 
@@ -51,6 +51,22 @@ impl Controller {
     #[getter]
     fn has_lyapunov(&self) -> bool {
         self.lyapunov.is_some()
+    }
+    /// The gain `K (nu, nx)` of a plain state feedback (`u = u_ff - K (x - x_ref)`, limited),
+    /// e.g. the one a `joint_pd_strain_feedback` designs; `None` for any other law.
+    #[getter]
+    fn gain<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        let Some(sf) = self.inner.as_state_feedback() else {
+            return Ok(None);
+        };
+        let rows: Vec<Vec<f64>> = sf
+            .gain()
+            .chunks(control::Controller::nx(sf).max(1))
+            .map(<[f64]>::to_vec)
+            .collect();
+        Ok(Some(PyArray2::from_vec2(py, &rows).map_err(|e| {
+            crate::errors::internal_error(format!("gain: {e}"))
+        })?))
     }
 
     /// One evaluation of a fresh instance: for each row `i` of `x` `(nx,)` or `(N, nx)`, an

@@ -17,7 +17,7 @@ use flexcore::control::registry::{
 };
 use flexcore::control::{self};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type()
@@ -28,6 +28,17 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 
 fn wrong_type(p: &ParamSpec, what: &str, obj: &Bound<'_, PyAny>) -> PyErr {
     type_error(format!("{} must be {what}, got {}", p.name, type_name(obj)))
+}
+
+/// Whether `obj` is a single number: a Python `int` or `float`, or a 0-d numpy value.
+fn is_number(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
+    if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
+        return Ok(true);
+    }
+    match obj.getattr("ndim") {
+        Ok(ndim) => Ok(ndim.extract::<usize>().is_ok_and(|n| n == 0)),
+        Err(_) => Ok(false),
+    }
 }
 
 /// `obj` as the value `p` declares.
@@ -74,8 +85,14 @@ fn convert(p: &ParamSpec, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
             if obj.is_instance_of::<PyString>() {
                 return Err(wrong_type(p, "an array of numbers", obj));
             }
-            let (d, s) =
+            let (d, mut s) =
                 flat_f64(obj, p.name).map_err(|_| wrong_type(p, "an array of numbers", obj))?;
+            // numpy gives a number the shape (1,); a broadcast parameter keeps it a number
+            // (shape ()), which `Params::per_input` spreads over the inputs.
+            let broadcast = matches!(p.ty, ParamType::PerInput | ParamType::Gain);
+            if broadcast && is_number(obj)? {
+                s.clear();
+            }
             Value::Array(d, s)
         }
         ParamType::Flags => Value::Flags(
@@ -170,13 +187,14 @@ pub fn build_controller(
     let spec = control::kind(kind).map_err(param_err)?;
     let p = self::params(spec, params)?;
     guard(|| {
-        let built = if spec.needs_model {
-            let model =
-                model.ok_or_else(|| type_error(format!("controller kind {kind} needs a model")))?;
-            dispatch!(&*model.inner, m => control::build(m, &p)).map_err(param_err)?
-        } else {
-            control::build_free(&p).map_err(param_err)?
-        };
+        let built = match model {
+            Some(model) => dispatch!(&*model.inner, m => control::build_for(m, &p)),
+            None if spec.needs_model => {
+                return Err(type_error(format!("controller kind {kind} needs a model")))
+            }
+            None => control::build_free(&p),
+        }
+        .map_err(param_err)?;
         let mut c = Controller::from_arc(built.controller, spec.name);
         c.lyapunov = built.lyapunov;
         c.errors = built.errors;

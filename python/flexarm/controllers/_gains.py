@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import broadcast_bounds
 from ..models import Model
 from ..references import as_reference
 from ._base import NativeController
@@ -56,14 +55,6 @@ def broadcast(value: Any, n: int) -> Any:
     return value
 
 
-def input_limits(u_max: Any, u_min: Any, nu: int) -> tuple[list[float], list[float]]:
-    """`(u_min, u_max)` (N m), `nu` floats each, from a number or `(nu,)` each: `u_max`
-    defaults to no limit and `u_min` to `-u_max`."""
-    hi = broadcast_bounds(u_max, "u_max", nu, np.inf)
-    lo = [-v for v in hi] if u_min is None else broadcast_bounds(u_min, "u_min", nu, -np.inf)
-    return lo, hi
-
-
 def real(value: Any, name: str) -> float:
     """`value` as a float; `TypeError` naming `name` if it is not a number."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
@@ -84,7 +75,6 @@ __all__ = [
     "Tracking",
     "actuated_joints",
     "broadcast",
-    "input_limits",
     "joint_inertia",
     "pd_gains",
     "real",

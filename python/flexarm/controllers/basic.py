@@ -14,10 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_float_array, require_finite
+from .._validation import as_float_array
 from ..models import Model
 from ._base import Controller, NativeController
-from ._gains import input_limits
 
 
 def wrap_flags(model: Model, wrap_angles: bool) -> list[bool]:
@@ -47,16 +46,12 @@ class OpenLoop(NativeController):
             arr = arr[None, :, None]
         elif arr.ndim == 2:
             arr = arr[None]
-        if arr.ndim != 3 or arr.shape[0] == 0 or arr.shape[1] == 0:
-            raise ValueError(f"u must have shape (N, T, nu), (T, nu) or (T,), got {np.shape(u)}")
-        require_finite(arr, "u")
         self.u = np.ascontiguousarray(arr)
+        # Rust checks the shape (N, T, nu), N, T >= 1, and the values (finite) now, nu when
+        # the controller meets the model.
+        self._check(u=self.u)
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        if self.u.shape[2] != model.nu:
-            raise ValueError(
-                f"u has {self.u.shape[2]} inputs per step; the model has nu = {model.nu}"
-            )
         return {"nx": model.nx, "u": self.u}
 
 
@@ -81,17 +76,17 @@ class StateFeedback(NativeController):
         wrap_angles: bool = False,
     ) -> None:
         k = as_float_array(K, "K")
-        if k.ndim == 1:
-            k = k[None, :]
-        if k.ndim != 2:
-            raise ValueError(f"K must have shape (nu, nx), got {k.shape}")
-        require_finite(k, "K")
-        self.K = k
-        self.x_ref = None if x_ref is None else as_float_array(x_ref, "x_ref", ndim=1)
+        self.K = k[None, :] if k.ndim == 1 else k
+        self.x_ref = None if x_ref is None else as_float_array(x_ref, "x_ref")
         self.u_ff = None if u_ff is None else as_float_array(u_ff, "u_ff").reshape(-1)
         self.u_max = u_max
         self.u_min = u_min
         self.wrap_angles = bool(wrap_angles)
+        # Rust checks the ranks and values now, the sizes against the model when it meets one
+        # (`state_feedback.K = shape (1, 4) is invalid: expected the model's (nu, nx) = (1, 8)`).
+        given = {"K": self.K, "x_ref": self.x_ref, "u_ff": self.u_ff, "u_max": u_max,
+                 "u_min": u_min}  # fmt: skip
+        self._check(**{k: v for k, v in given.items() if v is not None})
 
     @classmethod
     def lqr(
@@ -110,22 +105,13 @@ class StateFeedback(NativeController):
         return cls(lqr(model, x_eq, Q, R), x_ref=x_eq, **kwargs)
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        nu, nx = self.K.shape
-        if (nu, nx) != (model.nu, model.nx):
-            raise ValueError(
-                f"K has shape {self.K.shape}; the model needs ({model.nu}, {model.nx})"
-            )
-        # Rust checks the sizes and values of x_ref, u_ff and the limits (`x_ref = length 4
-        # is invalid: expected shape (nx,) (8 values)`, `u_min[0], u_max[0] = 3, 1 is
-        # invalid: expected u_min <= u_max`); the size of K against the model is checked here
-        # because the law is built without the model.
-        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
+        nu, nx = model.nu, model.nx
         return {
             "K": self.K,
             "x_ref": np.zeros(nx) if self.x_ref is None else self.x_ref,
             "u_ff": np.zeros(nu) if self.u_ff is None else self.u_ff,
-            "u_min": u_min,
-            "u_max": u_max,
+            "u_min": self.u_min,
+            "u_max": self.u_max,
             "wrap": wrap_flags(model, self.wrap_angles),
         }
 

@@ -11,7 +11,7 @@ from .. import _flexpy
 from .._validation import as_float_array
 from ..models import Model
 from ._base import Controller, NativeController, native_inner
-from ._gains import input_limits, real
+from ._gains import real
 from .basic import wrap_flags
 
 
@@ -39,10 +39,9 @@ class Saturated(NativeController):
         return cls(inner, u_max if isinstance(u_max, list) else [float(u_max)] * nu)
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        nu = model.nu
-        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         msg = "Saturated needs a native inner controller (not a Callback)"
-        return {"inner": native_inner(self.inner, model, msg), "u_min": u_min, "u_max": u_max}
+        inner = native_inner(self.inner, model, msg)
+        return {"inner": inner, "u_min": self.u_min, "u_max": self.u_max}
 
 
 class SwitchCondition:

@@ -7,10 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_float_array, require_finite
+from .._validation import as_float_array
 from ..models import Model
 from ._base import NativeController
-from ._gains import input_limits
 
 
 class LQI(NativeController):
@@ -45,12 +44,12 @@ class LQI(NativeController):
         self.reference = as_float_array(reference, "reference").reshape(-1)
         self.x_ref = None if x_ref is None else as_float_array(x_ref, "x_ref").reshape(-1)
         self.u_ff = None if u_ff is None else as_float_array(u_ff, "u_ff").reshape(-1)
-        for name in ("K", "Ki", "C", "reference"):
-            require_finite(getattr(self, name), name)
         self.u_max = u_max
         self.u_min = u_min
         self.anti_windup = anti_windup
-        self._check(anti_windup=anti_windup)
+        # Rust checks the values now, the sizes against the model when it meets one.
+        self._check(K=self.K, Ki=self.Ki, C=self.C, reference=self.reference, x_ref=self.x_ref,
+                    u_ff=self.u_ff, u_max=u_max, u_min=u_min, anti_windup=anti_windup)  # fmt: skip
 
     @classmethod
     def design(
@@ -88,13 +87,9 @@ class LQI(NativeController):
         return cls(Ka[:, :nx], Ka[:, nx:], C, reference, x_ref=x_eq, **kwargs)
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        nu, nx = model.nu, model.nx
-        if self.K.shape != (nu, nx):
-            raise ValueError(f"K has shape {self.K.shape}; the model needs ({nu}, {nx})")
-        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         return {
             "K": self.K, "Ki": self.Ki, "C": self.C, "reference": self.reference,
-            "x_ref": self.x_ref, "u_ff": self.u_ff, "u_max": u_max, "u_min": u_min,
+            "x_ref": self.x_ref, "u_ff": self.u_ff, "u_max": self.u_max, "u_min": self.u_min,
             "anti_windup": self.anti_windup,
         }  # fmt: skip
 

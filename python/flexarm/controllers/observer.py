@@ -7,10 +7,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._validation import as_float_array, positive_float, require_finite
+from .._validation import as_float_array, require_finite
 from ..models import Model
 from ._base import NativeController
-from ._gains import input_limits
 from .basic import wrap_flags
 
 if TYPE_CHECKING:
@@ -95,33 +94,26 @@ class LuenbergerObserver(NativeController):
         seed: int = 0,
         wrap_angles: bool = False,
     ) -> None:
-        self.A = _matrix(A, "A")
-        n = self.A.shape[0]
-        if self.A.shape != (n, n):
-            raise ValueError(f"A must be square, got shape {self.A.shape}")
-        self.B = _matrix(B, "B")
-        if self.B.shape[0] != n:
-            raise ValueError(f"B must have {n} rows (A is {n} x {n}), got shape {self.B.shape}")
-        nu = self.B.shape[1]
-        self.C = _matrix(C, "C")
-        ny = self.C.shape[0]
-        if self.C.shape != (ny, n):
-            raise ValueError(f"C must have {n} columns, got shape {self.C.shape}")
+        # Shapes only are normalised here (a vector `L` is a column); Rust checks the ranks,
+        # the sizes against each other and the values when the observer is built, the plant's
+        # sizes when it meets the model, and the types, seed and period now.
+        self.A = np.atleast_2d(as_float_array(A, "A"))
+        self.B = np.atleast_2d(as_float_array(B, "B"))
+        self.C = np.atleast_2d(as_float_array(C, "C"))
         l_arr = as_float_array(L, "L")
-        self.L = _matrix(l_arr.reshape(-1, 1) if l_arr.ndim == 1 else l_arr, "L")
-        if self.L.shape != (n, ny):
-            raise ValueError(f"L must have shape ({n}, {ny}), got {self.L.shape}")
-        self.K = _matrix(K, "K", (nu, n))
-        self.C_meas = None if C_meas is None else _matrix(C_meas, "C_meas")
+        self.L = l_arr.reshape(-1, 1) if l_arr.ndim == 1 else l_arr
+        self.K = np.atleast_2d(as_float_array(K, "K"))
+        self.C_meas = None if C_meas is None else np.atleast_2d(as_float_array(C_meas, "C_meas"))
+        n, nu, ny = self.A.shape[0], self.B.shape[-1], self.C.shape[0]
         self.x_op = None if x_op is None else as_float_array(x_op, "x_op").reshape(-1)
         self.u_op = np.zeros(nu) if u_op is None else as_float_array(u_op, "u_op").reshape(-1)
         self.xhat0 = np.zeros(n) if xhat0 is None else as_float_array(xhat0, "xhat0").reshape(-1)
         self.u_max, self.u_min = u_max, u_min
         self.noise_std = as_float_array(noise_std, "noise_std").reshape(-1) * np.ones(ny)
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed = {seed!r} is invalid: expected an integer >= 0")
+        self._check(A=self.A, B=self.B, C=self.C, L=self.L, K=self.K, seed=seed, period=period,
+                    u_max=u_max, u_min=u_min)  # fmt: skip
         self.seed = int(seed)
-        self.period = positive_float(period, "period")
+        self.period = float(period)
         self.wrap_angles = bool(wrap_angles)
 
     @property
@@ -179,18 +171,7 @@ class LuenbergerObserver(NativeController):
             )
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        nx, nu, ny = model.nx, model.nu, self.C.shape[0]
-        if self.B.shape[1] != nu:
-            raise ValueError(f"B has {self.B.shape[1]} inputs; the model has nu = {nu}")
-        c_meas = self.C if self.C_meas is None else self.C_meas
-        if c_meas.shape != (ny, nx):
-            raise ValueError(
-                f"C_meas must have shape ({ny}, {nx}) (outputs x plant states), got {c_meas.shape}"
-            )
-        x_op = np.zeros(nx) if self.x_op is None else self.x_op
-        if x_op.shape != (nx,):
-            raise ValueError(f"x_op must have shape ({nx},), got {x_op.shape}")
-        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
+        nx, nu = model.nx, model.nu
         return {
             "nx": nx,
             "nu": nu,
@@ -198,14 +179,14 @@ class LuenbergerObserver(NativeController):
             "B": self.B,
             "C": self.C,
             "L": self.L,
-            "C_meas": c_meas,
+            "C_meas": self.C if self.C_meas is None else self.C_meas,
             "K": self.K,
-            "x_op": x_op,
+            "x_op": np.zeros(nx) if self.x_op is None else self.x_op,
             "u_op": self.u_op,
             "wrap": wrap_flags(model, self.wrap_angles),
             "xhat0": self.xhat0,
-            "u_min": u_min,
-            "u_max": u_max,
+            "u_min": self.u_min,
+            "u_max": self.u_max,
             "noise_std": self.noise_std,
             "seed": self.seed,
             "period": self.period,

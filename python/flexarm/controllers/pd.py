@@ -1,19 +1,16 @@
 """Joint PD laws (`flexcore::control::pd`): `JointPD` (collocated, optional gravity
 compensation) and `JointPDStrainFeedback` (a flexible link's joint PD plus tip-deflection
-feedback, run as a native `StateFeedback`)."""
+feedback, designed in Rust and run as a native state feedback)."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
-from .. import _flexpy
 from ..models import Model
-from ._base import Controller
-from ._gains import Tracking, actuated_joints, broadcast, joint_inertia, pd_gains, real
-from .basic import StateFeedback
+from ._base import NativeController
+from ._gains import Tracking, actuated_joints, broadcast, joint_inertia, pd_gains
 
 
 class JointPD(Tracking):
@@ -64,18 +61,21 @@ class JointPD(Tracking):
         }
 
 
-class JointPDStrainFeedback(Controller):
+class JointPDStrainFeedback(NativeController):
     """Joint PD with tip-deflection ("strain") feedback for a flexible link, to a set point:
 
     `u = kp (theta_r - theta) - kd theta' - ks d - ksd d'`, where `d = w(L) / L`, the tip
     deflection angle of the (first) flexible link (rad): the `tip_angle` output minus the
     joint angle. `d` is linear in the modal coordinates, so this is exactly the linear state
-    feedback `u = -K (x - x_r)` with `K` read off the model's output Jacobians; it runs as a
-    native `StateFeedback`. Gains: `kp` (N m/rad), `kd` (N m s/rad), `ks` (N m/rad), `ksd`
-    (N m s/rad); `u_max` (N m) optional. A strain gauge at the root measures the curvature
-    there, which for one dominant mode is proportional to `d`; on a hub-driven link a positive
-    `ksd` damps the first mode.
+    feedback `u = -K (x - x_r)` with `K` read off the model's output Jacobians (designed in
+    Rust, `flexcore::control::pd::strain_feedback_gain`); it runs as a native state feedback.
+    Gains: `kp` (N m/rad), `kd` (N m s/rad), `ks` (N m/rad), `ksd` (N m s/rad), finite
+    numbers; `setpoint` (rad); `u_max` (N m, a number or `(1,)`) optional. A strain gauge at
+    the root measures the curvature there, which for one dominant mode is proportional to `d`;
+    on a hub-driven link a positive `ksd` damps the first mode.
     """
+
+    kind = "joint_pd_strain_feedback"
 
     def __init__(
         self,
@@ -86,45 +86,17 @@ class JointPDStrainFeedback(Controller):
         ksd: float = 0.0,
         u_max: Any = None,
     ) -> None:
-        self.setpoint = real(setpoint, "setpoint")
-        self.gains = {
-            "kp": real(kp, "kp"),
-            "kd": real(kd, "kd"),
-            "ks": real(ks, "ks"),
-            "ksd": real(ksd, "ksd"),
-        }
-        for name, value in [("setpoint", self.setpoint), *self.gains.items()]:
-            if not math.isfinite(value):
-                raise ValueError(f"{name} = {value} is invalid: expected a finite number")
+        self.setpoint = setpoint
+        self.gains = {"kp": kp, "kd": kd, "ks": ks, "ksd": ksd}
         self.u_max = u_max
+        self._check(setpoint=setpoint, **self.gains)
+
+    def native_params(self, model: Model) -> dict[str, Any]:
+        return {"setpoint": self.setpoint, **self.gains, "u_max": self.u_max}
 
     def gain(self, model: Model) -> np.ndarray:
         """`K (1, nx)` on `model`."""
-        if model.nu != 1 or model.n_joints != 1 or model.nq < 2:
-            raise ValueError(
-                "JointPDStrainFeedback needs a single actuated flexible link "
-                f"(n_joints = nu = 1, nq >= 2); the model has n_joints = {model.n_joints}, "
-                f"nu = {model.nu}, nq = {model.nq}"
-            )
-        nq, x0 = model.nq, np.zeros(model.nx)
-        d = model.output_jacobian(x0, "tip_angle:0")[0] - model.output_jacobian(x0, "joint:0")[0]
-        d_rate = np.zeros(model.nx)
-        d_rate[nq:] = d[:nq]
-        g = self.gains
-        with np.errstate(over="ignore", invalid="ignore"):
-            k = g["ks"] * d + g["ksd"] * d_rate
-            k[0] += g["kp"]
-            k[nq] += g["kd"]
-        if not np.isfinite(k).all():
-            raise ValueError(
-                f"the gains {g} are too large: the state-feedback gain K overflows on this model"
-            )
-        return k[None, :]
-
-    def build(self, model: Model) -> _flexpy.Controller:
-        x_ref = np.zeros(model.nx)
-        x_ref[0] = self.setpoint
-        return StateFeedback(self.gain(model), x_ref=x_ref, u_max=self.u_max).build(model)
+        return self.build(model).gain
 
 
 __all__ = ["JointPD", "JointPDStrainFeedback"]

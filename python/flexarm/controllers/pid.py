@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_float_array, broadcast_bounds, require_finite
+from .._validation import as_float_array
 from ..models import Model
 from ._base import NativeController
 
@@ -51,9 +51,10 @@ class PID(NativeController):
         self.u_max = u_max
         self.u_min = u_min
         self.anti_windup = anti_windup
-        for name in ("C", "reference"):
-            require_finite(getattr(self, name), name)
-        self._check(kp=kp, ki=ki, kd=kd, tf=tf, anti_windup=anti_windup)
+        # Rust checks the values now, the sizes against the model when it meets one.
+        self._check(C=self.C, reference=self.reference, kp=kp, ki=ki, kd=kd, tf=tf,
+                    C_rate=self.C_rate, u_ff=self.u_ff, u_max=u_max, u_min=u_min,
+                    anti_windup=anti_windup)  # fmt: skip
 
     @classmethod
     def on_joints(cls, model: Model, reference: Any, **kwargs: Any) -> PID:
@@ -69,19 +70,10 @@ class PID(NativeController):
         return cls(C, reference, C_rate=C_rate, **kwargs)
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        nu, nx = model.nu, model.nx
-        if self.C.shape != (nu, nx):
-            raise ValueError(f"C has shape {self.C.shape}; the model needs ({nu}, {nx})")
-        u_max = broadcast_bounds(self.u_max, "u_max", nu, np.inf)
-        u_min = (
-            [-v for v in u_max]
-            if self.u_min is None
-            else broadcast_bounds(self.u_min, "u_min", nu, -np.inf)
-        )
         return {
             "C": self.C, "reference": self.reference, "kp": self.kp, "ki": self.ki,
             "kd": self.kd, "tf": self.tf, "C_rate": self.C_rate, "u_ff": self.u_ff,
-            "u_max": u_max, "u_min": u_min, "anti_windup": self.anti_windup,
+            "u_max": self.u_max, "u_min": self.u_min, "anti_windup": self.anti_windup,
         }  # fmt: skip
 
 

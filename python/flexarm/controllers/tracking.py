@@ -7,10 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_float_array, require_finite
+from .._validation import as_float_array
 from ..models import Model
 from ._base import NativeController
-from ._gains import input_limits
 
 
 class TrajectoryTracking(NativeController):
@@ -37,25 +36,18 @@ class TrajectoryTracking(NativeController):
         u_max: Any = None,
         u_min: Any = None,
     ) -> None:
-        x_d = as_float_array(x_d, "x_d")
-        if x_d.ndim != 2:
-            raise ValueError(f"x_d must have shape (n_samples, nx), got {x_d.shape}")
         u_ff = as_float_array(u_ff, "u_ff")
-        if u_ff.ndim == 1:
-            u_ff = u_ff[:, None]
         k = as_float_array(K, "K")
-        if k.ndim == 1:
-            k = k[None, :]
-        for name, arr in (("x_d", x_d), ("u_ff", u_ff), ("K", k)):
-            require_finite(arr, name)
-        self.t_start = float(t_start)
-        self.dt = float(dt)
-        self.x_d = np.ascontiguousarray(x_d)
-        self.u_ff = np.ascontiguousarray(u_ff)
-        self.K = np.ascontiguousarray(k)
+        self.t_start = t_start
+        self.dt = dt
+        self.x_d = as_float_array(x_d, "x_d")
+        self.u_ff = u_ff[:, None] if u_ff.ndim == 1 else u_ff
+        self.K = k[None, :] if k.ndim == 1 else k
         self.u_max = u_max
         self.u_min = u_min
-        self._check(t_start=self.t_start, dt=self.dt)
+        # Rust checks the ranks and values now, the sizes against the model when it meets one.
+        self._check(t_start=t_start, dt=dt, x_d=self.x_d, u_ff=self.u_ff, K=self.K,
+                    u_max=u_max, u_min=u_min)  # fmt: skip
 
     @classmethod
     def from_inversion(
@@ -72,17 +64,9 @@ class TrajectoryTracking(NativeController):
                    x + x_eq[None, :], u + u_eq, K, **kwargs)  # fmt: skip
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        nx, nu = model.nx, model.nu
-        if self.x_d.shape[1] != nx:
-            raise ValueError(f"x_d has {self.x_d.shape[1]} columns; the model has nx = {nx}")
-        if self.u_ff.shape != (self.x_d.shape[0], nu):
-            raise ValueError(
-                f"u_ff has shape {self.u_ff.shape}; expected ({self.x_d.shape[0]}, {nu})"
-            )
-        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         return {
             "t_start": self.t_start, "dt": self.dt, "x_d": self.x_d, "u_ff": self.u_ff,
-            "K": self.K, "u_max": u_max, "u_min": u_min,
+            "K": self.K, "u_max": self.u_max, "u_min": self.u_min,
         }  # fmt: skip
 
 

@@ -196,6 +196,11 @@ impl StateFeedback {
         })
     }
 
+    /// The gain `K`, row-major `(nu, nx)`.
+    pub fn gain(&self) -> &[f64] {
+        &self.gain
+    }
+
     /// Evaluates the law (shared by instances and by controllers that embed it).
     #[inline]
     pub fn evaluate(&self, x: &[f64], u: &mut [f64]) {
@@ -240,7 +245,7 @@ impl Controller for StateFeedback {
     }
 }
 
-use super::registry::{Built, KindSpec, ParamSpec, ParamType, Params};
+use super::registry::{Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params};
 
 /// Registry description of [`ZeroInput`].
 pub const ZERO_INPUT: KindSpec = KindSpec {
@@ -273,7 +278,9 @@ pub const OPEN_LOOP: KindSpec = KindSpec {
             ParamType::Array,
             "N m",
             "inputs (1 or N, n_control_steps, nu)",
-        ),
+        )
+        .dims(&[Dim::Free("N"), Dim::Free("T"), Dim::Nu])
+        .bound(Bound::Finite),
     ],
 };
 
@@ -297,11 +304,29 @@ pub const STATE_FEEDBACK: KindSpec = KindSpec {
     doc: "u = clamp(u_ff - K (x - x_ref), u_min, u_max), angle errors wrapped where asked.",
     needs_model: false,
     params: &[
-        ParamSpec::new("K", ParamType::Matrix, "N m per state unit", "K (nu, nx)"),
-        ParamSpec::new("x_ref", ParamType::Vector, "state units", "(nx,)"),
-        ParamSpec::new("u_ff", ParamType::Vector, "N m", "feedforward (nu,)"),
-        ParamSpec::new("u_min", ParamType::PerInput, "N m", "lower limit (nu,)"),
-        ParamSpec::new("u_max", ParamType::PerInput, "N m", "upper limit (nu,)"),
+        ParamSpec::new("K", ParamType::Matrix, "N m per state unit", "K (nu, nx)")
+            .dims(&[Dim::Nu, Dim::Nx])
+            .bound(Bound::Finite),
+        ParamSpec::new("x_ref", ParamType::Vector, "state units", "(nx,)")
+            .dims(&[Dim::Nx])
+            .bound(Bound::Finite),
+        ParamSpec::new("u_ff", ParamType::Vector, "N m", "feedforward (nu,)")
+            .dims(&[Dim::Nu])
+            .bound(Bound::Finite),
+        ParamSpec::new(
+            "u_min",
+            ParamType::PerInput,
+            "N m",
+            "lower limit (nu,); -u_max where omitted",
+        )
+        .optional(),
+        ParamSpec::new(
+            "u_max",
+            ParamType::PerInput,
+            "N m",
+            "upper limit (nu,); +inf where omitted",
+        )
+        .optional(),
         ParamSpec::new(
             "wrap",
             ParamType::Flags,
@@ -321,14 +346,15 @@ pub fn build_state_feedback(p: &Params) -> Result<Built, ParamError> {
             "shape (nu, nx)",
         ));
     };
+    let (u_min, u_max) = p.input_limits(*nu)?;
     let c = StateFeedback::new(
         *nx,
         *nu,
         k.to_vec(),
         p.vector("x_ref")?,
         p.vector("u_ff")?,
-        p.per_input("u_min", *nu, f64::NEG_INFINITY)?,
-        p.per_input("u_max", *nu, f64::INFINITY)?,
+        u_min,
+        u_max,
         p.flags("wrap")?,
     )?;
     Ok(Built::new(c))

@@ -348,13 +348,7 @@ pub const SATURATED: KindSpec = KindSpec {
 /// Builds [`SATURATED`].
 pub fn build_saturated(p: &Params) -> Result<Built, ParamError> {
     let inner = p.controller("inner")?;
-    let nu = inner.nu();
-    let u_max = p.per_input("u_max", nu, f64::INFINITY)?;
-    let u_min = if p.has("u_min") {
-        p.per_input("u_min", nu, f64::NEG_INFINITY)?
-    } else {
-        u_max.iter().map(|v| -v).collect()
-    };
+    let (u_min, u_max) = p.input_limits(inner.nu())?;
     Ok(Built::new(Saturated::new(inner, u_min, u_max)?))
 }
 

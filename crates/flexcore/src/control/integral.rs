@@ -12,7 +12,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::linalg::{check_finite_all, check_len, check_limits};
-use super::registry::{shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use super::registry::{
+    shape_str, Bound, Built, Dim, KindSpec, ParamDefault, ParamSpec, ParamType, Params,
+};
 use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
 
@@ -200,33 +202,44 @@ pub const LQI: KindSpec = KindSpec {
             ParamType::Matrix,
             "N m per state unit",
             "state gain (nu, nx)",
-        ),
+        )
+        .dims(&[Dim::Nu, Dim::Nx])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "Ki",
             ParamType::Matrix,
             "N m per (output unit s)",
             "integral gain (nu, ny)",
-        ),
+        )
+        .dims(&[Dim::Nu, Dim::Free("ny")])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "C",
             ParamType::Matrix,
             "output units per state unit",
             "regulated output map (ny, nx)",
-        ),
+        )
+        .dims(&[Dim::Free("ny"), Dim::Nx])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "reference",
             ParamType::Vector,
             "output units",
             "set point of C x (ny,)",
-        ),
+        )
+        .dims(&[Dim::Free("ny")])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "x_ref",
             ParamType::Vector,
             "state units",
             "(nx,); 0 where omitted",
         )
+        .dims(&[Dim::Nx])
         .optional(),
-        ParamSpec::new("u_ff", ParamType::Vector, "N m", "(nu,); 0 where omitted").optional(),
+        ParamSpec::new("u_ff", ParamType::Vector, "N m", "(nu,); 0 where omitted")
+            .dims(&[Dim::Nu])
+            .optional(),
         ParamSpec::new(
             "u_max",
             ParamType::PerInput,
@@ -280,12 +293,7 @@ pub fn build_lqi(p: &Params) -> Result<Built, ParamError> {
             "shapes (nu, nx), (nu, ny), (ny, nx) with matching sizes",
         ));
     }
-    let u_max = p.per_input("u_max", nu, f64::INFINITY)?;
-    let u_min = if p.has("u_min") {
-        p.per_input("u_min", nu, f64::NEG_INFINITY)?
-    } else {
-        u_max.iter().map(|v| -v).collect()
-    };
+    let (u_min, u_max) = p.input_limits(nu)?;
     let anti_windup = match p.text("anti_windup")? {
         "none" => AntiWindup::None,
         _ => AntiWindup::Clamp,

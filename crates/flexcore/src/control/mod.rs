@@ -121,6 +121,7 @@ registry! {
     ],
     model: [
         pd::JOINT_PD => pd::build_joint_pd,
+        pd::JOINT_PD_STRAIN_FEEDBACK => pd::build_joint_pd_strain_feedback,
         computed_torque::COMPUTED_TORQUE => computed_torque::build_computed_torque,
         pfl::COLLOCATED_PFL => pfl::build_collocated_pfl,
         pfl::NON_COLLOCATED_PFL => pfl::build_non_collocated_pfl,
@@ -128,6 +129,24 @@ registry! {
         backstepping::SEED_BACKSTEPPING => backstepping::build_seed_backstepping,
         io_linearization::OUTPUT_LINEARIZATION => io_linearization::build_output_linearization,
     ],
+}
+
+/// Builds any kind for the model it will run on: the parameters' declared sizes
+/// ([`registry::Dim`]) are checked against `model` first, so a gain of the wrong shape is
+/// refused naming the kind, the parameter and both shapes.
+pub fn build_for<M: Mechanism + Clone + 'static>(
+    model: &M,
+    p: &Params,
+) -> Result<Built, ParamError> {
+    p.check_sizes(registry::Sizes {
+        nx: model.nx(),
+        nu: model.nu(),
+    })?;
+    if p.kind.needs_model {
+        build(model, p)
+    } else {
+        build_free(p)
+    }
 }
 
 /// The description of the kind called `name`.

@@ -289,7 +289,7 @@ impl Controller for LuenbergerObserver {
     }
 }
 
-use super::registry::{Bound, Built, KindSpec, ParamSpec, ParamType, Params};
+use super::registry::{Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params};
 
 /// Registry description of [`LuenbergerObserver`] (all matrices row-major).
 pub const LUENBERGER_OBSERVER: KindSpec = KindSpec {
@@ -300,34 +300,48 @@ pub const LUENBERGER_OBSERVER: KindSpec = KindSpec {
     params: &[
         ParamSpec::new("nx", ParamType::Count, "", "plant state size"),
         ParamSpec::new("nu", ParamType::Count, "", "plant input size"),
-        ParamSpec::new("A", ParamType::Matrix, "1/s", "observer model (n, n)"),
-        ParamSpec::new("B", ParamType::Matrix, "", "observer model (n, nu)"),
-        ParamSpec::new("C", ParamType::Matrix, "", "observer outputs (ny, n)"),
-        ParamSpec::new("L", ParamType::Matrix, "", "observer gain (n, ny)"),
+        ParamSpec::new("A", ParamType::Matrix, "1/s", "observer model (n, n)")
+            .dims(&[Dim::Free("n"), Dim::Free("n")])
+            .bound(Bound::Finite),
+        ParamSpec::new("B", ParamType::Matrix, "", "observer model (n, nu)")
+            .dims(&[Dim::Free("n"), Dim::Nu])
+            .bound(Bound::Finite),
+        ParamSpec::new("C", ParamType::Matrix, "", "observer outputs (ny, n)")
+            .dims(&[Dim::Free("ny"), Dim::Free("n")])
+            .bound(Bound::Finite),
+        ParamSpec::new("L", ParamType::Matrix, "", "observer gain (n, ny)")
+            .dims(&[Dim::Free("n"), Dim::Free("ny")])
+            .bound(Bound::Finite),
         ParamSpec::new(
             "C_meas",
             ParamType::Matrix,
             "",
             "measurements of the plant state (ny, nx)",
-        ),
+        )
+        .dims(&[Dim::Free("ny"), Dim::Nx])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "K",
             ParamType::Matrix,
             "",
             "state feedback on the estimate (nu, n)",
-        ),
+        )
+        .dims(&[Dim::Nu, Dim::Free("n")])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "x_op",
             ParamType::Vector,
             "state units",
             "plant operating point (nx,)",
-        ),
+        )
+        .dims(&[Dim::Nx]),
         ParamSpec::new(
             "u_op",
             ParamType::Vector,
             "N m",
             "input operating point (nu,)",
-        ),
+        )
+        .dims(&[Dim::Nu]),
         ParamSpec::new(
             "wrap",
             ParamType::Flags,
@@ -335,8 +349,20 @@ pub const LUENBERGER_OBSERVER: KindSpec = KindSpec {
             "(nx,): wrap that deviation into [-pi, pi)",
         ),
         ParamSpec::new("xhat0", ParamType::Vector, "", "initial estimate (n,)"),
-        ParamSpec::new("u_min", ParamType::PerInput, "N m", "lower limit (nu,)"),
-        ParamSpec::new("u_max", ParamType::PerInput, "N m", "upper limit (nu,)"),
+        ParamSpec::new(
+            "u_min",
+            ParamType::PerInput,
+            "N m",
+            "lower limit (nu,); -u_max where omitted",
+        )
+        .optional(),
+        ParamSpec::new(
+            "u_max",
+            ParamType::PerInput,
+            "N m",
+            "upper limit (nu,); +inf where omitted",
+        )
+        .optional(),
         ParamSpec::new(
             "noise_std",
             ParamType::Vector,
@@ -370,6 +396,7 @@ pub fn build_luenberger_observer(p: &Params) -> Result<Built, ParamError> {
         ));
     };
     let nu = p.count("nu")? as usize;
+    let (u_min, u_max) = p.input_limits(nu)?;
     let spec = ObserverSpec {
         nx: p.count("nx")? as usize,
         nu,
@@ -385,8 +412,8 @@ pub fn build_luenberger_observer(p: &Params) -> Result<Built, ParamError> {
         u_op: p.vector("u_op")?,
         wrap: p.flags("wrap")?,
         xhat0: p.vector("xhat0")?,
-        u_min: p.per_input("u_min", nu, f64::NEG_INFINITY)?,
-        u_max: p.per_input("u_max", nu, f64::INFINITY)?,
+        u_min,
+        u_max,
         noise_std: p.vector("noise_std")?,
         seed: p.count("seed")?,
         period: p.real("period")?,

@@ -1,4 +1,5 @@
-//! Collocated joint PD with optional gravity compensation.
+//! Collocated joint PD with optional gravity compensation, and the joint PD with tip-deflection
+//! feedback of a flexible link (a state feedback whose gain is designed here).
 
 use super::linalg::{actuated_coordinates, check_len, check_non_negative_all, ModelWork};
 use super::reference::Reference;
@@ -103,7 +104,10 @@ impl<M: Mechanism> Controller for JointPd<M> {
     }
 }
 
-use super::registry::{Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use super::registry::{Bound, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use super::StateFeedback;
+use crate::linearize::output_jacobian;
+use crate::model::OutputKind;
 
 /// Registry description of [`JointPd`].
 pub const JOINT_PD: KindSpec = KindSpec {
@@ -152,5 +156,124 @@ pub fn build_joint_pd<M: Mechanism + Clone + 'static>(
         p.per_input("kp", nu, 0.0)?,
         p.per_input("kd", nu, 0.0)?,
         p.flag("gravity_compensation")?,
+    )?))
+}
+
+/// Registry description of the joint PD with tip-deflection ("strain") feedback, built as the
+/// [`StateFeedback`](super::StateFeedback) it is exactly (see [`strain_feedback_gain`]).
+pub const JOINT_PD_STRAIN_FEEDBACK: KindSpec = KindSpec {
+    name: "joint_pd_strain_feedback",
+    doc: "Joint PD with tip-deflection feedback on a single actuated flexible link, to a set \
+          point: u = kp (theta_r - theta) - kd theta' - ks d - ksd d', d = w(L) / L the tip \
+          deflection angle; run as the state feedback it is.",
+    needs_model: true,
+    params: &[
+        ParamSpec::new(
+            "setpoint",
+            ParamType::Real,
+            "rad",
+            "joint angle set point theta_r",
+        )
+        .bound(Bound::Finite),
+        ParamSpec::new("kp", ParamType::Real, "N m/rad", "proportional gain").bound(Bound::Finite),
+        ParamSpec::new("kd", ParamType::Real, "N m s/rad", "derivative gain").bound(Bound::Finite),
+        ParamSpec::new("ks", ParamType::Real, "N m/rad", "tip-deflection gain")
+            .default(ParamDefault::Real(0.0))
+            .bound(Bound::Finite),
+        ParamSpec::new(
+            "ksd",
+            ParamType::Real,
+            "N m s/rad",
+            "tip-deflection rate gain",
+        )
+        .default(ParamDefault::Real(0.0))
+        .bound(Bound::Finite),
+        ParamSpec::new(
+            "u_max",
+            ParamType::PerInput,
+            "N m",
+            "upper limit; +inf where omitted",
+        )
+        .optional(),
+        ParamSpec::new(
+            "u_min",
+            ParamType::PerInput,
+            "N m",
+            "lower limit; -u_max where omitted",
+        )
+        .optional(),
+    ],
+};
+
+/// The gain `K (nx,)` of `u = -K (x - x_r)` equal to the strain-feedback PD on `model`:
+/// `K = ks d + ksd d_rate`, plus `kp` on the joint angle and `kd` on its rate, where
+/// `d (nx,)` is the row of `tip_angle` minus `joint` in the output Jacobians at rest (the tip
+/// deflection angle is linear in the modal coordinates) and `d_rate` the same row on the
+/// velocities. `model` must be a single actuated flexible link (`n_joints = nu = 1`,
+/// `nq >= 2`); gains that make `K` overflow are refused.
+pub fn strain_feedback_gain<M: Mechanism>(
+    model: &M,
+    [kp, kd, ks, ksd]: [f64; 4],
+) -> Result<Vec<f64>, ParamError> {
+    let (nq, nx) = (model.nq(), model.nx());
+    let unfit = || {
+        ParamError::new(
+            "model",
+            format!(
+                "n_joints = {}, nu = {}, nq = {nq}",
+                model.n_joints(),
+                model.nu()
+            ),
+            "a single actuated flexible link (n_joints = nu = 1, nq >= 2) for \
+             joint_pd_strain_feedback",
+        )
+    };
+    if model.nu() != 1 || model.n_joints() != 1 || nq < 2 {
+        return Err(unfit());
+    }
+    let rest = vec![0.0; nx];
+    let tip = output_jacobian(model, OutputKind::TIP_ANGLE, &rest).ok_or_else(unfit)?;
+    let joint = output_jacobian(model, OutputKind::Joint, &rest).ok_or_else(unfit)?;
+    let d: Vec<f64> = (0..nx).map(|j| tip[(0, j)] - joint[(0, j)]).collect();
+    // The same operations in the same order as the Python design it replaces (`ks d + ksd
+    // d_rate`, then `kp` and `kd` added), so the gain is bit-identical.
+    let mut k: Vec<f64> = (0..nx)
+        .map(|i| {
+            let d_rate = if i >= nq { d[i - nq] } else { 0.0 };
+            ks * d[i] + ksd * d_rate
+        })
+        .collect();
+    k[0] += kp;
+    k[nq] += kd;
+    if k.iter().any(|v| !v.is_finite()) {
+        return Err(ParamError::new(
+            "kp, kd, ks, ksd",
+            format!("{kp:?}, {kd:?}, {ks:?}, {ksd:?}"),
+            "gains for which the state-feedback gain K is finite on this model (it overflows)",
+        ));
+    }
+    Ok(k)
+}
+
+/// Builds [`JOINT_PD_STRAIN_FEEDBACK`] for `model`.
+pub fn build_joint_pd_strain_feedback<M: Mechanism>(
+    model: &M,
+    p: &Params,
+) -> Result<Built, ParamError> {
+    let gains = [p.real("kp")?, p.real("kd")?, p.real("ks")?, p.real("ksd")?];
+    let gain = strain_feedback_gain(model, gains)?;
+    let nx = model.nx();
+    let mut x_ref = vec![0.0; nx];
+    x_ref[0] = p.real("setpoint")?;
+    let (u_min, u_max) = p.input_limits(1)?;
+    Ok(Built::new(StateFeedback::new(
+        nx,
+        1,
+        gain,
+        x_ref,
+        vec![0.0],
+        u_min,
+        u_max,
+        vec![false; nx],
     )?))
 }

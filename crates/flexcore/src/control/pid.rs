@@ -20,7 +20,7 @@
 use super::integral::AntiWindup;
 use super::linalg::{check_finite_all, check_len, check_limits};
 use super::registry::{
-    shape_str, Bound, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params,
+    shape_str, Bound, Built, Dim, KindSpec, ParamDefault, ParamSpec, ParamType, Params,
 };
 use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
@@ -212,13 +212,17 @@ pub const PID: KindSpec = KindSpec {
             ParamType::Matrix,
             "output units per state unit",
             "measured outputs (nu, nx), one per input",
-        ),
+        )
+        .dims(&[Dim::Nu, Dim::Nx])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "reference",
             ParamType::PerInput,
             "output units",
             "set point of C x, (nu,)",
-        ),
+        )
+        .dims(&[Dim::Nu])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "kp",
             ParamType::PerInput,
@@ -258,8 +262,11 @@ pub const PID: KindSpec = KindSpec {
             "(nu, nx): the rates of C x read from the state; filtered differences of C x \
              where omitted",
         )
+        .dims(&[Dim::Nu, Dim::Nx])
         .optional(),
-        ParamSpec::new("u_ff", ParamType::Vector, "N m", "(nu,); 0 where omitted").optional(),
+        ParamSpec::new("u_ff", ParamType::Vector, "N m", "(nu,); 0 where omitted")
+            .dims(&[Dim::Nu])
+            .optional(),
         ParamSpec::new(
             "u_max",
             ParamType::PerInput,
@@ -308,12 +315,7 @@ pub fn build_pid(p: &Params) -> Result<Built, ParamError> {
     } else {
         None
     };
-    let u_max = p.per_input("u_max", nu, f64::INFINITY)?;
-    let u_min = if p.has("u_min") {
-        p.per_input("u_min", nu, f64::NEG_INFINITY)?
-    } else {
-        u_max.iter().map(|v| -v).collect()
-    };
+    let (u_min, u_max) = p.input_limits(nu)?;
     let anti_windup = match p.text("anti_windup")? {
         "none" => AntiWindup::None,
         _ => AntiWindup::Clamp,

@@ -119,6 +119,43 @@ impl Bound {
     }
 }
 
+/// The size an array parameter must have along one axis: a size of the model the controller
+/// meets, or a size of its own (named in messages, at least 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dim {
+    /// The model's state size.
+    Nx,
+    /// The model's input size.
+    Nu,
+    /// A size the parameters choose (`"n_samples"`, `"ny"`).
+    Free(&'static str),
+}
+
+impl Dim {
+    fn name(&self) -> &'static str {
+        match self {
+            Dim::Nx => "nx",
+            Dim::Nu => "nu",
+            Dim::Free(name) => name,
+        }
+    }
+    /// The size the model asks for (`None` for a free size).
+    fn of(&self, sizes: Sizes) -> Option<usize> {
+        match self {
+            Dim::Nx => Some(sizes.nx),
+            Dim::Nu => Some(sizes.nu),
+            Dim::Free(_) => None,
+        }
+    }
+}
+
+/// The sizes of the model a controller is built for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sizes {
+    pub nx: usize,
+    pub nu: usize,
+}
+
 /// One parameter of a controller kind.
 #[derive(Debug, Clone, Copy)]
 pub struct ParamSpec {
@@ -130,6 +167,10 @@ pub struct ParamSpec {
     pub default: ParamDefault,
     /// Checked on every entry by [`Params::new`] (`None`: not checked here).
     pub bound: Option<Bound>,
+    /// The shape of an array parameter, axis by axis (empty: not declared). Its rank and free
+    /// sizes are checked by [`Params::new`], its model sizes by [`Params::check_sizes`]. A
+    /// number given for a `PerInput` or `Gain` parameter is broadcast, not checked here.
+    pub dims: &'static [Dim],
 }
 
 impl ParamSpec {
@@ -147,6 +188,7 @@ impl ParamSpec {
             ty,
             default: ParamDefault::Required,
             bound: None,
+            dims: &[],
         }
     }
     pub const fn default(mut self, d: ParamDefault) -> Self {
@@ -159,6 +201,20 @@ impl ParamSpec {
     pub const fn bound(mut self, b: Bound) -> Self {
         self.bound = Some(b);
         self
+    }
+    pub const fn dims(mut self, d: &'static [Dim]) -> Self {
+        self.dims = d;
+        self
+    }
+}
+
+/// `(nu, nx)`: the names of declared axes.
+fn dims_str(dims: &[Dim]) -> String {
+    let names: Vec<&str> = dims.iter().map(Dim::name).collect();
+    if names.len() == 1 {
+        format!("({},)", names[0])
+    } else {
+        format!("({})", names.join(", "))
     }
 }
 
@@ -268,7 +324,7 @@ impl Params {
                 };
             }
             if let Some(v) = v {
-                check(p, v)?;
+                check(kind, p, v)?;
             }
         }
         Ok(Self { kind, values })
@@ -282,11 +338,59 @@ impl Params {
     ) -> Result<(), ParamError> {
         for (name, value) in given {
             match kind.param(name) {
-                Some(p) => check(p, value)?,
+                Some(p) => check(kind, p, value)?,
                 None => return Err(unknown(kind, name)),
             }
         }
         Ok(())
+    }
+
+    /// Checks every array parameter with declared [`Dim`]s against the model's `sizes`:
+    /// `state_feedback.K = shape (1, 4) is invalid: expected the model's (nu, nx) = (1, 8)`.
+    pub fn check_sizes(&self, sizes: Sizes) -> Result<(), ParamError> {
+        for (p, v) in self.kind.params.iter().zip(&self.values) {
+            let Some(Value::Array(_, shape)) = v else {
+                continue;
+            };
+            if p.dims.is_empty() || shape.is_empty() {
+                continue;
+            }
+            let fits = p
+                .dims
+                .iter()
+                .zip(shape)
+                .all(|(d, n)| d.of(sizes).is_none_or(|want| want == *n));
+            if !fits {
+                let wanted: Vec<String> = p
+                    .dims
+                    .iter()
+                    .map(|d| d.of(sizes).map_or(d.name().to_string(), |n| n.to_string()))
+                    .collect();
+                let wanted = if wanted.len() == 1 {
+                    format!("({},)", wanted[0])
+                } else {
+                    format!("({})", wanted.join(", "))
+                };
+                return Err(ParamError::new(
+                    format!("{}.{}", self.kind.name, p.name),
+                    format!("shape {}", shape_str(shape)),
+                    format!("the model's {} = {wanted}", dims_str(p.dims)),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The input limits `(u_min, u_max)` (N m, `(nu,)` each) from the optional parameters
+    /// `u_min` and `u_max`: `u_max` is `+inf` where omitted, `u_min` is `-u_max`.
+    pub fn input_limits(&self, nu: usize) -> Result<(Vec<f64>, Vec<f64>), ParamError> {
+        let u_max = self.per_input("u_max", nu, f64::INFINITY)?;
+        let u_min = if self.has("u_min") {
+            self.per_input("u_min", nu, f64::NEG_INFINITY)?
+        } else {
+            u_max.iter().map(|v| -v).collect()
+        };
+        Ok((u_min, u_max))
     }
 
     fn get(&self, name: &str) -> Option<&Value> {
@@ -420,7 +524,54 @@ pub fn shape_str(s: &[usize]) -> String {
     out
 }
 
-fn check(p: &ParamSpec, v: &Value) -> Result<(), ParamError> {
+/// `K[0, 1]`: the entry at flat index `i` of an array of shape `shape`, as numpy indexes it.
+fn entry_name(name: &str, i: usize, shape: &[usize]) -> String {
+    if shape.len() < 2 {
+        return format!("{name}[{i}]");
+    }
+    let mut index = vec![0; shape.len()];
+    let mut rest = i;
+    for (axis, n) in shape.iter().enumerate().rev() {
+        index[axis] = rest % n.max(&1);
+        rest /= n.max(&1);
+    }
+    let index: Vec<String> = index.iter().map(|k| k.to_string()).collect();
+    format!("{name}[{}]", index.join(", "))
+}
+
+/// The rank and free sizes of an array parameter with declared [`Dim`]s (a number for a
+/// broadcast parameter passes).
+fn check_rank(kind: &KindSpec, p: &ParamSpec, shape: &[usize]) -> Result<(), ParamError> {
+    let broadcast = matches!(p.ty, ParamType::PerInput | ParamType::Gain) && shape.is_empty();
+    if p.dims.is_empty() || broadcast {
+        return Ok(());
+    }
+    let free_empty = p
+        .dims
+        .iter()
+        .zip(shape)
+        .any(|(d, n)| matches!(d, Dim::Free(_)) && *n == 0);
+    if shape.len() != p.dims.len() || free_empty {
+        let free: Vec<String> = p
+            .dims
+            .iter()
+            .filter(|d| matches!(d, Dim::Free(_)))
+            .map(|d| format!("{} >= 1", d.name()))
+            .collect();
+        let mut expected = format!("shape {}", dims_str(p.dims));
+        if !free.is_empty() {
+            expected = format!("{expected} with {}", free.join(", "));
+        }
+        return Err(ParamError::new(
+            format!("{}.{}", kind.name, p.name),
+            format!("shape {}", shape_str(shape)),
+            expected,
+        ));
+    }
+    Ok(())
+}
+
+fn check(kind: &KindSpec, p: &ParamSpec, v: &Value) -> Result<(), ParamError> {
     let ok_type = matches!(
         (p.ty, v),
         (ParamType::Real, Value::Real(_))
@@ -455,12 +606,19 @@ fn check(p: &ParamSpec, v: &Value) -> Result<(), ParamError> {
             ));
         }
     }
+    if let Value::Array(_, shape) = v {
+        check_rank(kind, p, shape)?;
+    }
     if let Some(b) = p.bound {
         match v {
             Value::Real(x) if !b.holds(*x) => return Err(ParamError::new(p.name, x, b.expected())),
-            Value::Array(d, _) => {
+            Value::Array(d, shape) => {
                 if let Some((i, x)) = d.iter().enumerate().find(|(_, x)| !b.holds(**x)) {
-                    return Err(ParamError::new(format!("{}[{i}]", p.name), x, b.expected()));
+                    return Err(ParamError::new(
+                        entry_name(p.name, i, shape),
+                        x,
+                        b.expected(),
+                    ));
                 }
             }
             _ => {}

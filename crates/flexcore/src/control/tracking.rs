@@ -12,7 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::linalg::{check_finite_all, check_limits};
-use super::registry::{shape_str, Bound, Built, KindSpec, ParamSpec, ParamType, Params};
+use super::registry::{shape_str, Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params};
 use super::{saturate, Controller, ControllerInstance};
 use crate::error::{require_finite, ParamError};
 
@@ -187,19 +187,24 @@ pub const TRAJECTORY_TRACKING: KindSpec = KindSpec {
             ParamType::Matrix,
             "state units",
             "desired states (n_samples, nx)",
-        ),
+        )
+        .dims(&[Dim::Free("n_samples"), Dim::Nx])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "u_ff",
             ParamType::Matrix,
             "N m",
             "feedforward inputs (n_samples, nu)",
-        ),
+        )
+        .dims(&[Dim::Free("n_samples"), Dim::Nu])
+        .bound(Bound::Finite),
         ParamSpec::new(
             "K",
             ParamType::Array,
             "N m per state unit",
             "gain (nu, nx), or (n_samples, nu, nx) time-varying",
-        ),
+        )
+        .bound(Bound::Finite),
         ParamSpec::new(
             "u_max",
             ParamType::PerInput,
@@ -238,12 +243,7 @@ pub fn build_trajectory_tracking(p: &Params) -> Result<Built, ParamError> {
             format!("shape ({nu}, {nx}) or ({}, {nu}, {nx})", xs[0]),
         ));
     }
-    let u_max = p.per_input("u_max", nu, f64::INFINITY)?;
-    let u_min = if p.has("u_min") {
-        p.per_input("u_min", nu, f64::NEG_INFINITY)?
-    } else {
-        u_max.iter().map(|v| -v).collect()
-    };
+    let (u_min, u_max) = p.input_limits(nu)?;
     Ok(Built::new(TrajectoryTracking::new(
         nx,
         nu,
