@@ -90,7 +90,7 @@ def test_bad_pid_parameters_name_the_field():
         PID(C, 0.0, kp=-1.0)
     with pytest.raises(ValueError, match="anti_windup"):
         PID(C, 0.0, anti_windup="backcalc")
-    with pytest.raises(ValueError, match=r"C has shape \(1, 3\)"):
+    with pytest.raises(ValueError, match=r"pid\.C = shape \(1, 3\) is invalid"):
         PID(np.zeros((1, 3)), 0.0).build(LINK)
     with pytest.raises(ValueError, match="C_rate"):
         PID(C, 0.0, C_rate=np.zeros((2, 2))).build(LINK)

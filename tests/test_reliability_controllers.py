@@ -59,8 +59,8 @@ MISMATCHES = [
      r"state_feedback\.K = shape \(1, 4\) is invalid: expected the model's \(nu, nx\) = "
      r"\(1, 8\)"),
     ("StateFeedback.x_ref", LINK, lambda: C.StateFeedback(np.ones((1, 8)), x_ref=np.zeros(4)),
-     r"state_feedback\.x_ref = shape \(4,\) is invalid: expected the model's \(nx,\) = "
-     r"\(8,\)"),
+     r"state_feedback\.x_ref = shape \(4,\) is invalid: expected \(nx,\) with nx = 8, the "
+     r"size K gives"),
     ("Callback", LINK, lambda: C.Callback(lambda t, x: np.zeros((1, 2))),
      r"returned shape \[1, 2\]; expected \(1, 1\)"),
     ("JointPD", LINK, lambda: C.JointPD([0.0, 0.0], 1.0, 1.0),
@@ -131,7 +131,7 @@ MISMATCHES = [
      r"trajectory_tracking\.x_d = shape \(3, 4\) is invalid: expected the model's "
      r"\(n_samples, nx\) = \(n_samples, 8\)"),
     ("LQI", LINK, lambda: C.LQI(np.ones((1, 4)), np.ones((1, 1)), np.ones((1, 8)), [0.0]),
-     r"lqi\.K = shape \(1, 4\) is invalid: expected the model's \(nu, nx\) = \(1, 8\)"),
+     r"lqi\.C = shape \(1, 8\) is invalid: expected \(ny, nx\) with nx = 4, the size K gives"),
     ("OutputLinearization", LINK, lambda: C.OutputLinearization(np.ones((1, 3)), 0.0, 1.0, 1.0),
      r"C has 3 columns: expected nq = 4"),
     ("Disturbed", LINK, lambda: C.Disturbed(C.ZeroInput(), [C.Step(0.0, 1.0, index=1)]),

@@ -258,46 +258,88 @@ fn dims(n: usize, t: usize, w: usize) -> String {
     format!("({n}, {t}, {w})")
 }
 
-/// The zeroed state and input records `x (n, t, nx)`, `u (n, t, nu)` of a batch, after
-/// checking that all its records (`ny` outputs too) fit `memory_limit`: the one allocation
-/// path of the native and the callback rollouts.
-fn state_input_records(
-    (n, t): (usize, usize),
-    (nx, nu, ny): (usize, usize, usize),
+/// One batch as `rollout` read and checked it, for either path (a native controller stepped
+/// per rollout in parallel, or a Python callable stepped in lockstep): the models of one
+/// kind, `x0 (n, nx)`, the settings, the recorded outputs and the record sizes.
+struct Batch<'a, M> {
+    models: &'a [M],
+    x0: &'a [f64],
+    cfg: &'a RolloutConfig,
+    recorded: OutputSet,
+    /// Rollouts, states, inputs, records per rollout.
+    n: usize,
+    nx: usize,
+    nu: usize,
+    t: usize,
+    threads: Option<usize>,
+    progress: Option<&'a Py<PyAny>>,
     memory_limit: Option<usize>,
-) -> PyResult<(Vec<f64>, Vec<f64>)> {
-    check_memory(n, t, nx + nu + ny, memory_limit)?;
-    Ok((
-        zeroed(
-            n * t * nx,
-            &format!("the recorded states x {}", dims(n, t, nx)),
-        )?,
-        zeroed(
-            n * t * nu,
-            &format!("the recorded inputs u {}", dims(n, t, nu)),
-        )?,
-    ))
 }
 
-#[allow(clippy::too_many_arguments)]
+impl<'a, M: Mechanism> Batch<'a, M> {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        models: &'a [M],
+        x0: &'a [f64],
+        cfg: &'a RolloutConfig,
+        names: &[String],
+        nu: usize,
+        threads: Option<usize>,
+        progress: Option<&'a Py<PyAny>>,
+        memory_limit: Option<usize>,
+    ) -> PyResult<Self> {
+        let recorded = OutputSet::new(names, models).map_err(param_err)?;
+        let nx = models[0].nx();
+        Ok(Self {
+            models,
+            x0,
+            cfg,
+            recorded,
+            n: x0.len() / nx.max(1),
+            nx,
+            nu,
+            t: cfg.n_records(),
+            threads,
+            progress,
+            memory_limit,
+        })
+    }
+
+    /// The zeroed state and input records `x (n, t, nx)`, `u (n, t, nu)`, after checking that
+    /// all the records (`ny` outputs too) fit `memory_limit`: the one allocation path of both.
+    fn state_input_records(&self) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        let (n, t, nx, nu) = (self.n, self.t, self.nx, self.nu);
+        check_memory(n, t, nx + nu + self.recorded.ny(), self.memory_limit)?;
+        Ok((
+            zeroed(
+                n * t * nx,
+                &format!("the recorded states x {}", dims(n, t, nx)),
+            )?,
+            zeroed(
+                n * t * nu,
+                &format!("the recorded inputs u {}", dims(n, t, nu)),
+            )?,
+        ))
+    }
+}
+
 fn run_native<M: Mechanism>(
     py: Python<'_>,
-    models: &[M],
+    batch: &Batch<'_, M>,
     controller: &Controller,
-    x0: &[f64],
-    cfg: &RolloutConfig,
-    names: &[String],
-    threads: Option<usize>,
-    progress_cb: Option<&Py<PyAny>>,
-    memory_limit: Option<usize>,
-) -> PyResult<(Outputs, OutputSet)> {
-    let recorded = OutputSet::new(names, models).map_err(param_err)?;
-    let nx = models[0].nx();
-    let nu = controller.inner.nu();
+) -> PyResult<Outputs> {
+    let Batch {
+        models,
+        x0,
+        cfg,
+        ref recorded,
+        n,
+        nx,
+        t,
+        ..
+    } = *batch;
     let ny = recorded.ny();
-    let n = x0.len() / nx.max(1);
-    let t = cfg.n_records();
-    let (x, u) = state_input_records((n, t), (nx, nu, ny), memory_limit)?;
+    let (x, u) = batch.state_input_records()?;
     let mut out = Outputs {
         x,
         u,
@@ -312,7 +354,7 @@ fn run_native<M: Mechanism>(
     let progress = AtomicUsize::new(0);
     let ctrl = controller.inner.clone();
     let work_size = n.saturating_mul(cfg.steps).saturating_mul(nx);
-    let released = run_released(py, &cancel, &progress, n, work_size, progress_cb, || {
+    let released = run_released(py, &cancel, &progress, n, work_size, batch.progress, || {
         run_batch_recording(
             models,
             &*ctrl,
@@ -324,8 +366,8 @@ fn run_native<M: Mechanism>(
                 x_final: &mut out.x_final,
                 status: &mut out.status,
             },
-            (&recorded, &mut out.y),
-            threads,
+            (recorded, &mut out.y),
+            batch.threads,
             &cancel,
             &progress,
         )
@@ -338,7 +380,7 @@ fn run_native<M: Mechanism>(
         }
     };
     result.map_err(param_err)?;
-    Ok((out, recorded))
+    Ok(out)
 }
 
 /// Drops `buffers` on a short-lived thread, so that an interrupted batch raises at once
@@ -400,26 +442,24 @@ fn callback_inputs(
     )))
 }
 
-#[allow(clippy::too_many_arguments)]
 fn run_lockstep<M: Mechanism>(
     py: Python<'_>,
-    models: &[M],
+    batch: &Batch<'_, M>,
     callback: &Bound<'_, PyAny>,
-    nu: usize,
-    x0: &[f64],
-    cfg: &RolloutConfig,
-    names: &[String],
-    threads: Option<usize>,
-    progress_cb: Option<&Py<PyAny>>,
-    memory_limit: Option<usize>,
-) -> PyResult<(Outputs, OutputSet)> {
-    let recorded = OutputSet::new(names, models).map_err(param_err)?;
-    let nx = models[0].nx();
-    let (n0, t_rec) = (x0.len() / nx.max(1), cfg.n_records());
-    let records = state_input_records((n0, t_rec), (nx, nu, recorded.ny()), memory_limit)?;
+) -> PyResult<Outputs> {
+    let Batch {
+        models,
+        x0,
+        cfg,
+        ref recorded,
+        nx,
+        nu,
+        ..
+    } = *batch;
+    let records = batch.state_input_records()?;
     let mut lock = Lockstep::with_records(models, nu, x0, *cfg, records).map_err(param_err)?;
     let n = lock.n_rollouts();
-    let pool = match threads {
+    let pool = match batch.threads {
         Some(t) => Some(thread_pool(t).map_err(param_err)?),
         None => None,
     };
@@ -457,26 +497,23 @@ fn run_lockstep<M: Mechanism>(
             lock.cancel();
             return Err(e);
         }
-        if let Some(cb) = progress_cb {
+        if let Some(cb) = batch.progress {
             if k % 10 == 0 {
                 cb.call1(py, (k + 1, total))?;
             }
         }
     }
     let ((x, u, x_final, status), y) = py.detach(|| match &pool {
-        Some(p) => p.install(|| lock.finish_recording(&recorded)),
-        None => lock.finish_recording(&recorded),
+        Some(p) => p.install(|| lock.finish_recording(recorded)),
+        None => lock.finish_recording(recorded),
     });
-    Ok((
-        Outputs {
-            x,
-            u,
-            x_final,
-            status,
-            y,
-        },
-        recorded,
-    ))
+    Ok(Outputs {
+        x,
+        u,
+        x_final,
+        status,
+        y,
+    })
 }
 
 /// Parses and checks the rollout settings (the one place they are validated; Python's
@@ -698,21 +735,12 @@ pub fn rollout<'py>(
     macro_rules! run_typed {
         ($variant:ident) => {{
             let ms = typed_models!(models, $variant)?;
-            match &native {
-                Some(c) => run_native(py, &ms, c, &x0, &cfg, &outputs, threads, prog, memory_limit),
-                None => run_lockstep(
-                    py,
-                    &ms,
-                    controller,
-                    nu,
-                    &x0,
-                    &cfg,
-                    &outputs,
-                    threads,
-                    prog,
-                    memory_limit,
-                ),
-            }
+            let batch = Batch::new(&ms, &x0, &cfg, &outputs, nu, threads, prog, memory_limit)?;
+            let out = match &native {
+                Some(c) => run_native(py, &batch, c)?,
+                None => run_lockstep(py, &batch, controller)?,
+            };
+            Ok((out, batch.recorded))
         }};
     }
     let (out, recorded) = guard(|| match &*models[0] {

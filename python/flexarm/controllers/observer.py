@@ -110,8 +110,9 @@ class LuenbergerObserver(NativeController):
         self.xhat0 = np.zeros(n) if xhat0 is None else as_float_array(xhat0, "xhat0").reshape(-1)
         self.u_max, self.u_min = u_max, u_min
         self.noise_std = as_float_array(noise_std, "noise_std").reshape(-1) * np.ones(ny)
-        self._check(A=self.A, B=self.B, C=self.C, L=self.L, K=self.K, seed=seed, period=period,
-                    u_max=u_max, u_min=u_min)  # fmt: skip
+        self._check(A=self.A, B=self.B, C=self.C, L=self.L, K=self.K, u_op=self.u_op,
+                    xhat0=self.xhat0, seed=seed, period=period, u_max=u_max,
+                    u_min=u_min)  # fmt: skip
         self.seed = int(seed)
         self.period = float(period)
         self.wrap_angles = bool(wrap_angles)

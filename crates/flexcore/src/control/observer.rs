@@ -348,7 +348,8 @@ pub const LUENBERGER_OBSERVER: KindSpec = KindSpec {
             "",
             "(nx,): wrap that deviation into [-pi, pi)",
         ),
-        ParamSpec::new("xhat0", ParamType::Vector, "", "initial estimate (n,)"),
+        ParamSpec::new("xhat0", ParamType::Vector, "", "initial estimate (n,)")
+            .dims(&[Dim::Free("n")]),
         ParamSpec::new(
             "u_min",
             ParamType::PerInput,

@@ -327,6 +327,18 @@ impl Params {
                 check(kind, p, v)?;
             }
         }
+        let arrays: Vec<(&ParamSpec, &[usize])> = kind
+            .params
+            .iter()
+            .zip(&values)
+            .filter_map(|(p, v)| match v {
+                Some(Value::Array(_, shape)) => Some((p, shape.as_slice())),
+                _ => None,
+            })
+            .collect();
+        // The model's sizes are compared with the model (`check_sizes`), which names the
+        // parameter that does not fit it rather than the one that disagrees with it.
+        agree(kind, &arrays, |d| matches!(d, Dim::Free(_)))?;
         Ok(Self { kind, values })
     }
 
@@ -336,13 +348,18 @@ impl Params {
         kind: &'static KindSpec,
         given: &[(String, Value)],
     ) -> Result<(), ParamError> {
+        let mut arrays = Vec::with_capacity(given.len());
         for (name, value) in given {
             match kind.param(name) {
                 Some(p) => check(kind, p, value)?,
                 None => return Err(unknown(kind, name)),
             }
+            if let (Some(p), Value::Array(_, shape)) = (kind.param(name), value) {
+                arrays.push((p, shape.as_slice()));
+            }
         }
-        Ok(())
+        // Before the model is known its sizes must at least agree between the parameters.
+        agree(kind, &arrays, |_| true)
     }
 
     /// Checks every array parameter with declared [`Dim`]s against the model's `sizes`:
@@ -522,6 +539,42 @@ pub fn shape_str(s: &[usize]) -> String {
     }
     out.push(')');
     out
+}
+
+/// Checks that the sizes named alike (the `n` of `A (n, n)` and `B (n, nu)`) agree between the
+/// arrays `given`, for the dims `compared` selects: `luenberger_observer.L = shape (4, 4) is
+/// invalid: expected (n, ny) with ny = 2, the size C gives`.
+fn agree(
+    kind: &KindSpec,
+    given: &[(&ParamSpec, &[usize])],
+    compared: impl Fn(&Dim) -> bool,
+) -> Result<(), ParamError> {
+    let mut seen: Vec<(&'static str, usize, &'static str)> = Vec::new();
+    for (p, shape) in given {
+        if p.dims.len() != shape.len() {
+            continue; // a broadcast number, or a parameter without declared dims
+        }
+        for (d, &n) in p.dims.iter().zip(shape.iter()) {
+            if !compared(d) {
+                continue;
+            }
+            match seen.iter().find(|(name, ..)| *name == d.name()) {
+                Some(&(name, m, by)) if m != n => {
+                    return Err(ParamError::new(
+                        format!("{}.{}", kind.name, p.name),
+                        format!("shape {}", shape_str(shape)),
+                        format!(
+                            "{} with {name} = {m}, the size {by} gives",
+                            dims_str(p.dims)
+                        ),
+                    ))
+                }
+                Some(_) => {}
+                None => seen.push((d.name(), n, p.name)),
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `K[0, 1]`: the entry at flat index `i` of an array of shape `shape`, as numpy indexes it.
