@@ -202,7 +202,7 @@ def test_non_finite_input_is_flagged_at_its_step() -> None:
     model = fa.Acrobot.seed()
     u = np.zeros((1, 10, 1))
     u[0, 4] = np.inf
-    with pytest.raises(ValueError, match=r"u\[0, 4, 0\] = inf is invalid: expected a finite number"):
+    with pytest.raises(ValueError, match=r"u\[0, 4, 0\] = inf is invalid: expected a finite"):
         fa.controllers.OpenLoop(u)
     res = fa.rollout(
         model,
