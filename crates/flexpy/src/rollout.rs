@@ -447,17 +447,10 @@ fn run_lockstep<M: Mechanism>(
     batch: &Batch<'_, M>,
     callback: &Bound<'_, PyAny>,
 ) -> PyResult<Outputs> {
-    let Batch {
-        models,
-        x0,
-        cfg,
-        ref recorded,
-        nx,
-        nu,
-        ..
-    } = *batch;
+    let (cfg, nx, nu, recorded) = (batch.cfg, batch.nx, batch.nu, &batch.recorded);
     let records = batch.state_input_records()?;
-    let mut lock = Lockstep::with_records(models, nu, x0, *cfg, records).map_err(param_err)?;
+    let mut lock =
+        Lockstep::with_records(batch.models, nu, batch.x0, *cfg, records).map_err(param_err)?;
     let n = lock.n_rollouts();
     let pool = match batch.threads {
         Some(t) => Some(thread_pool(t).map_err(param_err)?),

@@ -74,16 +74,13 @@ class SwitchCondition:
         self.wrap_angles = bool(wrap_angles)
 
     def build(self, model: Model) -> _flexpy.SwitchCondition:
+        # Rust checks the sizes against the model (`wrap` has one flag per model state).
         nx = model.nx
-        if self.center.shape != (nx,):
-            raise ValueError(f"center must have shape ({nx},), got {self.center.shape}")
         wrap = wrap_flags(model, self.wrap_angles)
         if self.kind == "ball":
             scale = self.scale * np.ones(nx) if self.scale is not None else np.ones(nx)
             return _flexpy.SwitchCondition.ball(self.center, scale, wrap)
         assert self.P is not None
-        if self.P.shape != (nx, nx):
-            raise ValueError(f"P must have shape ({nx}, {nx}), got {self.P.shape}")
         return _flexpy.SwitchCondition.quadratic(self.center, self.P, wrap, self.level)
 
     def holds(self, model: Model, x: Any) -> Any:

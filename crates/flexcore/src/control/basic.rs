@@ -245,7 +245,7 @@ impl Controller for StateFeedback {
     }
 }
 
-use super::registry::{Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params};
+use super::registry::{Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params, U_MAX, U_MIN};
 
 /// Registry description of [`ZeroInput`].
 pub const ZERO_INPUT: KindSpec = KindSpec {
@@ -313,20 +313,8 @@ pub const STATE_FEEDBACK: KindSpec = KindSpec {
         ParamSpec::new("u_ff", ParamType::Vector, "N m", "feedforward (nu,)")
             .dims(&[Dim::Nu])
             .bound(Bound::Finite),
-        ParamSpec::new(
-            "u_min",
-            ParamType::PerInput,
-            "N m",
-            "lower limit (nu,); -u_max where omitted",
-        )
-        .optional(),
-        ParamSpec::new(
-            "u_max",
-            ParamType::PerInput,
-            "N m",
-            "upper limit (nu,); +inf where omitted",
-        )
-        .optional(),
+        U_MIN,
+        U_MAX,
         ParamSpec::new(
             "wrap",
             ParamType::Flags,

@@ -104,10 +104,11 @@ pub enum SwitchCondition {
 impl SwitchCondition {
     /// Checked [`SwitchCondition::Ball`].
     pub fn ball(center: Vec<f64>, scale: Vec<f64>, wrap: Vec<bool>) -> Result<Self, ParamError> {
-        let nx = center.len();
+        // `wrap` comes with the model (one flag per state), so it gives the model's nx.
+        let nx = wrap.len();
+        check_len("center", center.len(), nx, "the model's shape (nx,)")?;
         check_finite_all("center", &center)?;
         check_len("scale", scale.len(), nx, "shape (nx,)")?;
-        check_len("wrap", wrap.len(), nx, "shape (nx,)")?;
         if let Some(i) = scale.iter().position(|s| s.is_nan() || *s <= 0.0) {
             return Err(ParamError::new(
                 format!("scale[{i}]"),
@@ -129,10 +130,10 @@ impl SwitchCondition {
         wrap: Vec<bool>,
         level: f64,
     ) -> Result<Self, ParamError> {
-        let nx = center.len();
+        let nx = wrap.len();
+        check_len("center", center.len(), nx, "the model's shape (nx,)")?;
         check_finite_all("center", &center)?;
         let p = matrix("P", &p, nx, nx)?;
-        check_len("wrap", wrap.len(), nx, "shape (nx,)")?;
         require_non_negative("level", level)?;
         Ok(Self::Quadratic {
             center,
@@ -314,7 +315,7 @@ impl Controller for Switching {
     }
 }
 
-use super::registry::{Built, KindSpec, ParamSpec, ParamType, Params};
+use super::registry::{Built, KindSpec, ParamSpec, ParamType, Params, U_MAX, U_MIN};
 
 /// Registry description of [`Saturated`].
 pub const SATURATED: KindSpec = KindSpec {
@@ -328,20 +329,8 @@ pub const SATURATED: KindSpec = KindSpec {
             "",
             "the controller whose output is limited",
         ),
-        ParamSpec::new(
-            "u_max",
-            ParamType::PerInput,
-            "N m",
-            "upper limit; +inf where omitted",
-        )
-        .optional(),
-        ParamSpec::new(
-            "u_min",
-            ParamType::PerInput,
-            "N m",
-            "lower limit; -u_max where omitted",
-        )
-        .optional(),
+        U_MAX,
+        U_MIN,
     ],
 };
 

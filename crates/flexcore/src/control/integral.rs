@@ -13,7 +13,8 @@
 
 use super::linalg::{check_finite_all, check_len, check_limits};
 use super::registry::{
-    shape_str, Bound, Built, Dim, KindSpec, ParamDefault, ParamSpec, ParamType, Params,
+    shape_str, Bound, Built, Dim, KindSpec, ParamDefault, ParamSpec, ParamType, Params, U_MAX,
+    U_MIN,
 };
 use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
@@ -240,20 +241,8 @@ pub const LQI: KindSpec = KindSpec {
         ParamSpec::new("u_ff", ParamType::Vector, "N m", "(nu,); 0 where omitted")
             .dims(&[Dim::Nu])
             .optional(),
-        ParamSpec::new(
-            "u_max",
-            ParamType::PerInput,
-            "N m",
-            "upper limit; +inf where omitted",
-        )
-        .optional(),
-        ParamSpec::new(
-            "u_min",
-            ParamType::PerInput,
-            "N m",
-            "lower limit; -u_max where omitted",
-        )
-        .optional(),
+        U_MAX,
+        U_MIN,
         ParamSpec::new(
             "anti_windup",
             ParamType::Choice(&["clamp", "none"]),

@@ -289,7 +289,7 @@ impl Controller for LuenbergerObserver {
     }
 }
 
-use super::registry::{Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params};
+use super::registry::{Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params, U_MAX, U_MIN};
 
 /// Registry description of [`LuenbergerObserver`] (all matrices row-major).
 pub const LUENBERGER_OBSERVER: KindSpec = KindSpec {
@@ -350,20 +350,8 @@ pub const LUENBERGER_OBSERVER: KindSpec = KindSpec {
         ),
         ParamSpec::new("xhat0", ParamType::Vector, "", "initial estimate (n,)")
             .dims(&[Dim::Free("n")]),
-        ParamSpec::new(
-            "u_min",
-            ParamType::PerInput,
-            "N m",
-            "lower limit (nu,); -u_max where omitted",
-        )
-        .optional(),
-        ParamSpec::new(
-            "u_max",
-            ParamType::PerInput,
-            "N m",
-            "upper limit (nu,); +inf where omitted",
-        )
-        .optional(),
+        U_MIN,
+        U_MAX,
         ParamSpec::new(
             "noise_std",
             ParamType::Vector,

@@ -104,7 +104,9 @@ impl<M: Mechanism> Controller for JointPd<M> {
     }
 }
 
-use super::registry::{Bound, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use super::registry::{
+    Bound, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params, U_MAX, U_MIN,
+};
 use super::StateFeedback;
 use crate::linearize::output_jacobian;
 use crate::model::OutputKind;
@@ -188,20 +190,8 @@ pub const JOINT_PD_STRAIN_FEEDBACK: KindSpec = KindSpec {
         )
         .default(ParamDefault::Real(0.0))
         .bound(Bound::Finite),
-        ParamSpec::new(
-            "u_max",
-            ParamType::PerInput,
-            "N m",
-            "upper limit; +inf where omitted",
-        )
-        .optional(),
-        ParamSpec::new(
-            "u_min",
-            ParamType::PerInput,
-            "N m",
-            "lower limit; -u_max where omitted",
-        )
-        .optional(),
+        U_MAX,
+        U_MIN,
     ],
 };
 

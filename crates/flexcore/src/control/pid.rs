@@ -20,7 +20,8 @@
 use super::integral::AntiWindup;
 use super::linalg::{check_finite_all, check_len, check_limits};
 use super::registry::{
-    shape_str, Bound, Built, Dim, KindSpec, ParamDefault, ParamSpec, ParamType, Params,
+    shape_str, Bound, Built, Dim, KindSpec, ParamDefault, ParamSpec, ParamType, Params, U_MAX,
+    U_MIN,
 };
 use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
@@ -267,20 +268,8 @@ pub const PID: KindSpec = KindSpec {
         ParamSpec::new("u_ff", ParamType::Vector, "N m", "(nu,); 0 where omitted")
             .dims(&[Dim::Nu])
             .optional(),
-        ParamSpec::new(
-            "u_max",
-            ParamType::PerInput,
-            "N m",
-            "upper limit; +inf where omitted",
-        )
-        .optional(),
-        ParamSpec::new(
-            "u_min",
-            ParamType::PerInput,
-            "N m",
-            "lower limit; -u_max where omitted",
-        )
-        .optional(),
+        U_MAX,
+        U_MIN,
         ParamSpec::new(
             "anti_windup",
             ParamType::Choice(&["clamp", "none"]),

@@ -208,6 +208,25 @@ impl ParamSpec {
     }
 }
 
+/// The upper input limit of the laws that saturate their output (read with
+/// [`Params::input_limits`]).
+pub const U_MAX: ParamSpec = ParamSpec::new(
+    "u_max",
+    ParamType::PerInput,
+    "N m",
+    "upper limit, a number or (nu,); +inf where omitted",
+)
+.optional();
+
+/// The lower input limit, with [`U_MAX`].
+pub const U_MIN: ParamSpec = ParamSpec::new(
+    "u_min",
+    ParamType::PerInput,
+    "N m",
+    "lower limit, a number or (nu,); -u_max where omitted",
+)
+.optional();
+
 /// `(nu, nx)`: the names of declared axes.
 fn dims_str(dims: &[Dim]) -> String {
     let names: Vec<&str> = dims.iter().map(Dim::name).collect();

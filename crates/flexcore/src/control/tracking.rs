@@ -12,7 +12,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::linalg::{check_finite_all, check_limits};
-use super::registry::{shape_str, Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params};
+use super::registry::{
+    shape_str, Bound, Built, Dim, KindSpec, ParamSpec, ParamType, Params, U_MAX, U_MIN,
+};
 use super::{saturate, Controller, ControllerInstance};
 use crate::error::{require_finite, ParamError};
 
@@ -205,20 +207,8 @@ pub const TRAJECTORY_TRACKING: KindSpec = KindSpec {
             "gain (nu, nx), or (n_samples, nu, nx) time-varying",
         )
         .bound(Bound::Finite),
-        ParamSpec::new(
-            "u_max",
-            ParamType::PerInput,
-            "N m",
-            "upper limit; +inf where omitted",
-        )
-        .optional(),
-        ParamSpec::new(
-            "u_min",
-            ParamType::PerInput,
-            "N m",
-            "lower limit; -u_max where omitted",
-        )
-        .optional(),
+        U_MAX,
+        U_MIN,
     ],
 };
 

@@ -265,7 +265,8 @@ fn combinators() {
             vec![1.0; 2],
             vec![false]
         )),
-        "wrap"
+        // The flags come with the model (one per state): the center is the one that misfits.
+        "center"
     );
     assert_eq!(
         field(SwitchCondition::quadratic(
