@@ -216,7 +216,7 @@ def test_every_controller_kind_builds_for_a_model_of_the_right_size() -> None:
         (lambda: C.FlexibleJointBackstepping(1, 1, "stiff", 1), TypeError,
          "stiffness must be a number, got str"),
         (lambda: C.FlexibleJointBackstepping(1, 1, 1, 1, gains=[1, 2]), ValueError,
-         r"gains must have 4 entries"),
+         r"gains = 2 entries is invalid: expected 4 entries"),
         (lambda: C.LuenbergerObserver("A", B4, C4, np.ones(4), np.ones((1, 4)), period=1e-3),
          TypeError, "A must be an array of numbers"),
         (lambda: C.LuenbergerObserver(A4, B4, C4, np.ones(4), np.ones((1, 4)), period="1ms"),

@@ -90,9 +90,7 @@ class FlexibleJointBackstepping(NativeController):
         gains: Any = (2.0, 2.0, 2.0, 2.0),
         q1_ref: float = 0.0,
     ) -> None:
-        g = as_float_array(gains, "gains").reshape(-1)
-        if g.shape != (4,):
-            raise ValueError(f"gains must have 4 entries (c1, c2, c3, c4), got shape {g.shape}")
+        g = as_float_array(gains, "gains").reshape(-1)  # Rust checks: 4 entries, each > 0
         plant = {"link_inertia": link_inertia, "motor_inertia": motor_inertia,
                  "stiffness": stiffness, "mgl": mgl}  # fmt: skip
         self._check(**plant, q1_ref=q1_ref)
