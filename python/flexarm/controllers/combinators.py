@@ -11,7 +11,7 @@ from .. import _flexpy
 from .._validation import as_float_array
 from ..models import Model
 from ._base import Controller, NativeController, native_inner
-from ._gains import input_limits, real
+from ._gains import real
 from .basic import wrap_flags
 
 
@@ -39,10 +39,9 @@ class Saturated(NativeController):
         return cls(inner, u_max if isinstance(u_max, list) else [float(u_max)] * nu)
 
     def native_params(self, model: Model) -> dict[str, Any]:
-        nu = model.nu
-        u_min, u_max = input_limits(self.u_max, self.u_min, nu)
         msg = "Saturated needs a native inner controller (not a Callback)"
-        return {"inner": native_inner(self.inner, model, msg), "u_min": u_min, "u_max": u_max}
+        inner = native_inner(self.inner, model, msg)
+        return {"inner": inner, "u_min": self.u_min, "u_max": self.u_max}
 
 
 class SwitchCondition:
@@ -75,16 +74,13 @@ class SwitchCondition:
         self.wrap_angles = bool(wrap_angles)
 
     def build(self, model: Model) -> _flexpy.SwitchCondition:
+        # Rust checks the sizes against the model (`wrap` has one flag per model state).
         nx = model.nx
-        if self.center.shape != (nx,):
-            raise ValueError(f"center must have shape ({nx},), got {self.center.shape}")
         wrap = wrap_flags(model, self.wrap_angles)
         if self.kind == "ball":
             scale = self.scale * np.ones(nx) if self.scale is not None else np.ones(nx)
             return _flexpy.SwitchCondition.ball(self.center, scale, wrap)
         assert self.P is not None
-        if self.P.shape != (nx, nx):
-            raise ValueError(f"P must have shape ({nx}, {nx}), got {self.P.shape}")
         return _flexpy.SwitchCondition.quadratic(self.center, self.P, wrap, self.level)
 
     def holds(self, model: Model, x: Any) -> Any:
