@@ -161,3 +161,45 @@ def test_progress_is_reported(seed_acrobot, batch) -> None:
         seed_acrobot, ctrl, x0, dt=0.002, steps=100, progress=lambda d, t: seen.append((d, t))
     )
     assert seen and seen[-1] == (64, 64)
+
+
+def test_first_rollout_gives_chunks_the_one_batch_results() -> None:
+    """A batch run in chunks with `first_rollout` (as `map_rollouts` and the command line's
+    chunks do) equals the one batch bit for bit, also where the controller depends on the
+    rollout index: a seeded noise stream per rollout and a population's members. Without the
+    offset the second chunk would replay the first chunk's noise and members."""
+    acro = fa.Acrobot.seed()
+    top = acro.upright()
+    k = fa.lqr(acro, top)
+    x0 = top + np.random.default_rng(4).normal(0.0, 0.02, (10, 4))
+    members = [
+        fa.controllers.StateFeedback(k * gain, x_ref=top, wrap_angles=True) for gain in (1.0, 1.3)
+    ]
+    law = fa.controllers.Disturbed(
+        fa.controllers.Population(members, rollouts_per_member=5),
+        [fa.controllers.Noise(std=0.3, bandwidth=50.0), fa.controllers.Noise(
+            std=0.01, bandwidth=100.0, index=1, channel="measurement")],
+        seed=11,
+    )  # fmt: skip
+    kwargs = dict(dt=0.005, steps=200)
+    whole = fa.rollout(acro, law, x0, **kwargs)
+    parts = [fa.rollout(acro, law, x0[lo:hi], first_rollout=lo, study_rollouts=10, **kwargs)
+             for lo, hi in ((0, 3), (3, 7), (7, 10))]  # fmt: skip
+    for name in ("x", "u", "x_final"):
+        assert np.array_equal(
+            np.concatenate([getattr(p, name) for p in parts]), getattr(whole, name)
+        ), name
+    # The index matters: rows 3..7 as rollouts 0..3 see other noise and other members.
+    replayed = fa.rollout(acro, law, x0[3:7], study_rollouts=10, **kwargs)
+    assert not np.array_equal(replayed.u, whole.u[3:7])
+    with pytest.raises(ValueError, match=r"first_rollout = -1"):
+        fa.rollout(acro, law, x0[:2], first_rollout=-1, study_rollouts=10, **kwargs)
+    with pytest.raises(
+        ValueError, match=r"study_rollouts = 10 is invalid.*first_rollout \+ N = 11"
+    ):
+        fa.rollout(acro, law, x0[:3], first_rollout=8, study_rollouts=10, **kwargs)
+    with pytest.raises(ValueError, match=r"first_rollout = 3 is invalid.*study_rollouts"):
+        fa.rollout(acro, law, x0[:3], first_rollout=3, **kwargs)
+    # The population is still checked against the study's size.
+    with pytest.raises(ValueError, match=r"N = 12 is invalid: expected 10 rollouts"):
+        fa.rollout(acro, law, x0[:3], first_rollout=0, study_rollouts=12, **kwargs)

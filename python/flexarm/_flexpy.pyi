@@ -315,6 +315,8 @@ def rollout(
     progress: Callable[[int, int], Any] | None = None,
     outputs: Sequence[str] = ...,
     memory_limit: int | None = None,
+    first_rollout: int | None = None,
+    study_rollouts: int | None = None,
 ) -> dict[str, Any]:
     """Returns `x (N, T, nx)`, `u (N, T, nu)`, `x_final (N, nx)`, `status (N,) uint8`,
     `fail_step (N,) int64`, `y (N, T, ny)` (the recorded `outputs`) and `output_names`

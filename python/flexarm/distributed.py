@@ -226,10 +226,16 @@ def map_rollouts(
         if len(models) == 1:
             model, per_rollout = models[0], False
     bounds = split(n, chunk)
+    # Each chunk's rows keep their study-wide rollout indices (noise streams, population
+    # members), so the gathered result is the one-batch result whatever the split.
+    first = rollout_kwargs.pop("first_rollout", 0)
+    study = rollout_kwargs.pop("study_rollouts", None)
+    study = n if study is None and first == 0 else study
     tasks = (
-        (i, (models[lo:hi] if per_rollout else model, controller, x0[lo:hi], rollout_kwargs))
+        (i, (models[lo:hi] if per_rollout else model, controller, x0[lo:hi],
+             {**rollout_kwargs, "first_rollout": first + lo, "study_rollouts": study}))
         for i, (lo, hi) in enumerate(bounds)
-    )
+    )  # fmt: skip
     parts: dict[int, RolloutResult] = {}
     done = 0
     for i, part in map_chunks(client, _rollout_chunk, tasks, retries=retries,

@@ -179,6 +179,8 @@ def rollout(
     outputs: Sequence[str] = (),
     client: Any = None,
     chunk: int = 1024,
+    first_rollout: int = 0,
+    study_rollouts: int | None = None,
 ) -> RolloutResult:
     """Runs a batch of rollouts (see the module docstring). `dt` in s; `rtol`/`atol` are the
     tolerances of `integrator="dopri5"`; `threads=None` uses every core; `progress(done,
@@ -187,12 +189,17 @@ def rollout(
     stays stable for stiff flexible modes. `outputs`: names of the outputs recorded into `y`.
     With a Dask `client` the batch runs on its workers in tasks of `chunk` rollouts
     (`flexarm.distributed.map_rollouts`; `threads` is then per task), with a result equal to
-    the local call bit for bit."""
+    the local call bit for bit. `first_rollout`, `study_rollouts`: this batch is rows
+    `first_rollout ..` of a study of `study_rollouts` rollouts (a chunk): row `i` is rollout
+    `first_rollout + i` for the controllers (a `Disturbed` noise stream, a `Population`
+    member, an `OpenLoop` row), and controllers with per-rollout data are checked against
+    the study's size, so chunks run separately give the results of one batch."""
     if client is not None:
         return _on_dask(client, chunk, model, controller, x0, progress, dict(
             dt=dt, steps=steps, integrator=integrator, record_every=record_every,
             control_every=control_every, rtol=rtol, atol=atol, state_bound=state_bound,
-            threads=threads, outputs=outputs,
+            threads=threads, outputs=outputs, first_rollout=first_rollout,
+            study_rollouts=study_rollouts,
         ))  # fmt: skip
     natives = native_models(model)
     first = model if isinstance(model, Model) else model[0]
@@ -228,7 +235,8 @@ def rollout(
             dt=dt, steps=steps, control_every=control_every, record_every=record_every,
             integrator=integrator, rtol=rtol, atol=atol, state_bound=state_bound,
             threads=threads, progress=callback, outputs=outputs,
-            memory_limit=available_memory(),
+            memory_limit=available_memory(), first_rollout=first_rollout,
+            study_rollouts=study_rollouts,
         )  # fmt: skip
     finally:
         if bar is not None:

@@ -60,6 +60,26 @@ def test_rollout_with_a_client_dispatches_to_dask_bit_for_bit(client):
     assert len(seen) == 3 and seen[-1] == (9, 9)
 
 
+def test_chunks_keep_their_rollout_indices_on_dask(client):
+    """A controller that depends on the rollout index (seeded noise per rollout, a population
+    of two gains over 5 rollouts each) gives on the cluster, in chunks of 3, the one-process
+    batch bit for bit: each chunk runs its rows as the study's rollouts `lo ..`."""
+    acro = fa.Acrobot.seed()
+    up = acro.upright()
+    k = fa.lqr(acro, up)
+    members = [fa.controllers.StateFeedback(k * g, x_ref=up, wrap_angles=True) for g in (1, 1.3)]
+    law = fa.controllers.Disturbed(
+        fa.controllers.Population(members, rollouts_per_member=5),
+        [fa.controllers.Noise(std=0.3, bandwidth=50.0)],
+        seed=5,
+    )
+    x0 = up + np.random.default_rng(2).normal(0.0, 0.02, (10, 4))
+    kw = {"dt": 0.005, "steps": 200}
+    dask = fa.rollout(acro, law, x0, client=client, chunk=3, **kw)
+    local = fa.rollout(acro, law, x0, **kw)
+    assert dask.x.tobytes() == local.x.tobytes() and dask.u.tobytes() == local.u.tobytes()
+
+
 def test_a_failing_chunk_raises_its_error_here(client):
     acro = fa.Acrobot.seed()
     with pytest.raises(ValueError, match="dt"):

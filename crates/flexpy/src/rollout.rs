@@ -91,6 +91,8 @@ pub(crate) fn config(
         record_every,
         integrator: kind,
         state_bound,
+        first_rollout: 0,
+        study_rollouts: None,
     };
     cfg.validate().map_err(param_err)?;
     Ok(cfg)
@@ -644,7 +646,7 @@ pub fn rollout_settings(
 /// `fail_step (N,) int64` (-1 for ok), `y (N, T, ny)` (the recorded `outputs`) and
 /// `output_names` (`ny` labels).
 #[pyfunction]
-#[pyo3(signature = (models, controller, x0, *, dt, steps, control_every=1, record_every=1, integrator="rk4", rtol=1e-8, atol=1e-10, state_bound=1e6, threads=None, progress=None, outputs=Vec::new(), memory_limit=None))]
+#[pyo3(signature = (models, controller, x0, *, dt, steps, control_every=1, record_every=1, integrator="rk4", rtol=1e-8, atol=1e-10, state_bound=1e6, threads=None, progress=None, outputs=Vec::new(), memory_limit=None, first_rollout=None, study_rollouts=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn rollout<'py>(
     py: Python<'py>,
@@ -663,6 +665,8 @@ pub fn rollout<'py>(
     progress: Option<Py<PyAny>>,
     outputs: Vec<String>,
     memory_limit: Option<usize>,
+    first_rollout: Option<&Bound<'py, PyAny>>,
+    study_rollouts: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if models.is_empty() {
         return Err(value_error("models: at least one model is needed"));
@@ -682,6 +686,17 @@ pub fn rollout<'py>(
         atol,
         state_bound,
     )?;
+    let cfg = RolloutConfig {
+        first_rollout: match first_rollout {
+            Some(v) => count_arg(v, "first_rollout", 0)?,
+            None => 0,
+        },
+        study_rollouts: match study_rollouts {
+            Some(v) if !v.is_none() => Some(count_arg(v, "study_rollouts", 1)?),
+            _ => None,
+        },
+        ..cfg
+    };
     let models: Vec<Arc<AnyModel>> = models.iter().map(|m| m.inner.clone()).collect();
     let nx = 2 * models[0].nq();
     let (x0, shape) = flat_f64(x0, "x0")?;

@@ -206,7 +206,8 @@ def _run_chunk(r: Resolved, lo: int, hi: int, threads: int | None, cb: Any) -> d
     try:
         res = fa.rollout(
             r.models_for(lo, hi), r.controller, r.x0[lo:hi], threads=threads, progress=cb,
-            outputs=recorded_outputs(r), **r.rollout_kwargs,
+            outputs=recorded_outputs(r), first_rollout=lo, study_rollouts=r.n,
+            **r.rollout_kwargs,
         )  # fmt: skip
     except (ValueError, TypeError, MemoryError) as exc:
         raise UsageError(f"the rollout failed: {exc}") from exc

@@ -44,7 +44,7 @@ pub fn run_one<M: Mechanism>(
     let nx = x0.len();
     let nu = u.len();
     stepper.reset();
-    controller.reset(rollout, x0);
+    controller.reset(cfg.first_rollout + rollout, x0);
     x.copy_from_slice(x0);
     let mut status = RolloutStatus::OK;
     let mut step = 0;
@@ -272,7 +272,7 @@ pub fn run_batch_recording<M: Mechanism>(
             format!("nx = {nx} (the model's state size)"),
         ));
     }
-    controller.check_batch(n, cfg.n_control_steps())?;
+    controller.check_batch(cfg.study_size(n)?, cfg.n_control_steps())?;
     let mut slots = split_slots(out, y, nx, nu, ny, t);
     if let Some(feedback) = controller.as_state_feedback() {
         let arms: Vec<&TwoLinkArm> = models.iter().filter_map(|m| m.as_two_link()).collect();

@@ -17,6 +17,14 @@ pub struct RolloutConfig {
     pub integrator: IntegratorKind,
     /// A rollout whose state has a component with `|x_i| > state_bound` is flagged diverged.
     pub state_bound: f64,
+    /// The study-wide index of the batch's first rollout: row `i` is reset as rollout
+    /// `first_rollout + i` (the index a controller's noise stream and a population's member
+    /// follow), so a study run in chunks gives every rollout the results it has in one batch.
+    pub first_rollout: usize,
+    /// The number of rollouts of the whole study this batch is a chunk of (`None`: the batch
+    /// is the study): what controllers with per-rollout data (a population's members, an
+    /// open-loop input per rollout) are checked against.
+    pub study_rollouts: Option<usize>,
 }
 
 impl RolloutConfig {
@@ -28,6 +36,8 @@ impl RolloutConfig {
             record_every: 1,
             integrator,
             state_bound: 1e6,
+            first_rollout: 0,
+            study_rollouts: None,
         }
     }
 
@@ -46,6 +56,26 @@ impl RolloutConfig {
     /// Time of record `j` (s).
     pub fn record_time(&self, j: usize) -> f64 {
         (j * self.record_every) as f64 * self.dt
+    }
+
+    /// The study size the batch's controllers are checked against, after checking that the
+    /// batch's `n` rollouts from `first_rollout` lie inside it.
+    pub fn study_size(&self, n: usize) -> Result<usize, ParamError> {
+        let end = self.first_rollout.saturating_add(n);
+        match self.study_rollouts {
+            None if self.first_rollout == 0 => Ok(n),
+            None => Err(ParamError::new(
+                "first_rollout",
+                self.first_rollout,
+                "0 unless the study's size is given (study_rollouts)",
+            )),
+            Some(total) if end <= total => Ok(total),
+            Some(total) => Err(ParamError::new(
+                "study_rollouts",
+                total,
+                format!("at least first_rollout + N = {end}"),
+            )),
+        }
     }
 
     pub fn validate(&self) -> Result<(), ParamError> {
