@@ -1,16 +1,18 @@
 //! Batches with a Rust controller: output slots, the per-rollout loop, and the parallel run.
 
+use super::lane_driver::{self, LanePath};
 use super::outputs::OutputSet;
 use super::pool::{min_chunk, thread_pool};
 use super::{
     first_unwritten_record, lanes, lanes_flexible, poison_records, RolloutConfig, RolloutStatus,
     StatusCode, Stepper,
 };
-use crate::control::{Controller, ControllerInstance};
+use crate::control::{Controller, ControllerInstance, StateFeedback};
 use crate::error::ParamError;
 use crate::model::flexible_link::FlexibleLink;
 use crate::model::two_link::TwoLinkArm;
 use crate::model::Mechanism;
+use crate::simd;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -274,38 +276,16 @@ pub fn run_batch_recording<M: Mechanism>(
     if let Some(feedback) = controller.as_state_feedback() {
         let arms: Vec<&TwoLinkArm> = models.iter().filter_map(|m| m.as_two_link()).collect();
         if arms.len() == models.len() && lanes::applies(&arms, feedback, cfg) {
-            let groups = n.div_ceil(lanes::width());
-            return on_threads(threads, |n_threads| {
-                lanes::run(
-                    &arms,
-                    feedback,
-                    x0,
-                    cfg,
-                    outputs,
-                    &mut slots,
-                    min_chunk(groups, n_threads),
-                    cancel,
-                    progress,
-                )
-            });
+            return run_lanes(
+                &arms, feedback, x0, cfg, outputs, &mut slots, threads, cancel, progress,
+            );
         }
         let links: Vec<&FlexibleLink> =
             models.iter().filter_map(|m| m.as_flexible_link()).collect();
         if links.len() == models.len() && lanes_flexible::applies(&links, feedback, cfg) {
-            let groups = n.div_ceil(4);
-            return on_threads(threads, |n_threads| {
-                lanes_flexible::run(
-                    &links,
-                    feedback,
-                    x0,
-                    cfg,
-                    outputs,
-                    &mut slots,
-                    min_chunk(groups, n_threads),
-                    cancel,
-                    progress,
-                )
-            });
+            return run_lanes(
+                &links, feedback, x0, cfg, outputs, &mut slots, threads, cancel, progress,
+            );
         }
     }
     let work = |slots: &mut Vec<RolloutSlot<'_>>, n_threads: usize| {
@@ -368,9 +348,34 @@ pub fn run_batch_recording<M: Mechanism>(
     Ok(())
 }
 
-/// Runs `work(n_threads)` on the current rayon pool (`threads = None`) or on the cached pool of
-/// `t` threads: the lane paths' shared way to pick their threads.
-fn on_threads(threads: Option<usize>, work: impl FnOnce(usize) + Send) -> Result<(), ParamError> {
+/// Runs the batch on the SIMD lane path of `M` ([`lane_driver::run`]) on the current rayon pool
+/// (`threads = None`) or on the cached pool of `t` threads.
+#[allow(clippy::too_many_arguments)]
+fn run_lanes<M: LanePath>(
+    models: &[&M],
+    feedback: &StateFeedback,
+    x0: &[f64],
+    cfg: &RolloutConfig,
+    outputs: &OutputSet,
+    slots: &mut [RolloutSlot<'_>],
+    threads: Option<usize>,
+    cancel: &AtomicBool,
+    progress: &AtomicUsize,
+) -> Result<(), ParamError> {
+    let groups = (x0.len() / models[0].nx()).div_ceil(simd::level().width());
+    let mut work = |n_threads: usize| {
+        lane_driver::run(
+            models,
+            feedback,
+            x0,
+            cfg,
+            outputs,
+            slots,
+            min_chunk(groups, n_threads),
+            cancel,
+            progress,
+        )
+    };
     match threads {
         None => work(rayon::current_num_threads()),
         Some(t) => thread_pool(t)?.install(|| work(t)),

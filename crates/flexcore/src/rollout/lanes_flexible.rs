@@ -1,20 +1,12 @@
-//! The SIMD batch path of the single flexible link: plain state feedback, RK4, four rollouts
-//! at a time in SIMD lanes.
+//! The single flexible link's lane kernel: [`FastLink`]'s forward dynamics under plain state
+//! feedback with RK4, run `W` rollouts at a time by the shared [lane driver](super::lane_driver)
+//! (so at the width and instruction set of the CPU's level, as the two-link arm).
 //!
 //! The lanes run [`FastLink`]'s forward dynamics (the Schur complement on the hub row, the
 //! constant modal block solved when the model was built) operation for operation, with the
 //! same `sin_cos` algorithm ([`Real::sin_cos_fast`] evaluates the vector `sin_cos` on a splat),
-//! and the engine's RK4 step, record, check and failure handling as [`run_one`] does them, so
-//! a rollout gives the same bits whichever path runs it (`tests/flexcore/lanes_flexible.rs`
-//! checks this against [`run_one`] bit for bit).
-//!
-//! Rollouts are grouped by index (`4 g .. 4 g + 3`), never by thread, so results do not
-//! depend on the thread count. A short last group is padded with copies of its last rollout,
-//! whose results are discarded. A lane that fails stops (its state frozen at the last good
-//! value, later records NaN) while the others go on, as in the scalar path.
-//!
-//! Only elementwise arithmetic, `sin_cos`, comparisons, `splat`, `new` and `to_array` of the
-//! lane type are used, through the [`Lanes`] alias, so the lane type can be swapped.
+//! so a rollout gives the same bits whichever path runs it (`tests/flexcore/lanes_flexible.rs`
+//! checks this against [`run_one`] bit for bit at every level).
 //!
 //! [`run_one`]: super::run_one
 //! [`Real::sin_cos_fast`]: crate::scalar::Real::sin_cos_fast
@@ -22,29 +14,13 @@
 // Index loops on purpose: they mirror the scalar code line for line (same operation order).
 #![allow(clippy::needless_range_loop)]
 
-use super::outputs::OutputSet;
-use super::{
-    first_unwritten_record, poison_records, RolloutConfig, RolloutSlot, RolloutStatus, StatusCode,
-};
+use super::lane_driver::{LanePath, LaneStep, NON_FINITE, NOT_SPD, OK};
+use super::RolloutConfig;
 use crate::control::StateFeedback;
 use crate::integrate::{tableau::RK4, IntegratorKind};
 use crate::model::flexible_link::FlexibleLink;
 use crate::model::flexible_link_fast::FastLink;
-use crate::model::Mechanism;
-use crate::scalar::wrap_angle;
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-
-/// The lane type: four `f64` rollouts side by side (the same FMA-free arithmetic and `sin_cos`
-/// as [`Real::sin_cos_fast`], so the scalar fast path gives the same bits).
-type Lanes = crate::simd::Lanes<LANES>;
-
-const LANES: usize = 4;
-
-/// Per-lane outcomes of a derivative evaluation.
-const OK: u8 = 0;
-const NON_FINITE: u8 = 1;
-const NOT_SPD: u8 = 2;
+use crate::simd::Lanes;
 
 /// Whether the lane path serves this batch: flexible links with the fast path and one mode
 /// count, a plain state feedback with one input over the whole state, RK4.
@@ -62,67 +38,94 @@ pub(super) fn applies(
             .all(|m| m.n_modes() == n && m.fast_path().is_some())
 }
 
-/// [`FastLink`]'s constants of four rollouts, lane by lane.
-struct LaneLink {
+/// [`FastLink`]'s constants of `W` rollouts, lane by lane, in worker scratch.
+struct LinkConstants<'a, const W: usize> {
     n: usize,
-    phi: Vec<Lanes>,
-    stiffness: Vec<Lanes>,
-    m22_inv: Vec<Lanes>,
-    w: Vec<Lanes>,
-    damping: Vec<Lanes>,
-    a: Vec<Lanes>,
-    schur_inertia: Lanes,
-    grav_first: Lanes,
-    hub_friction: Lanes,
-    g_down: Lanes,
-    g_x: Lanes,
+    phi: &'a [Lanes<W>],
+    stiffness: &'a [Lanes<W>],
+    m22_inv: &'a [Lanes<W>],
+    w: &'a [Lanes<W>],
+    damping: &'a [Lanes<W>],
+    a: &'a [Lanes<W>],
+    schur_inertia: Lanes<W>,
+    grav_first: Lanes<W>,
+    hub_friction: Lanes<W>,
+    g_down: Lanes<W>,
+    g_x: Lanes<W>,
 }
 
-fn gather(c: &[&FastLink; LANES], f: impl Fn(&FastLink) -> f64) -> Lanes {
-    Lanes::new([f(c[0]), f(c[1]), f(c[2]), f(c[3])])
+/// The lane kernel of one group: the constants and the RK4 step's buffers (stage derivatives
+/// `4 nx`, stage state `nx`, kernel scratch `n`).
+pub(super) struct LaneLink<'a, const W: usize> {
+    c: LinkConstants<'a, W>,
+    stages: &'a mut [Lanes<W>],
+    stage: &'a mut [Lanes<W>],
+    r1: &'a mut [Lanes<W>],
 }
 
-fn gather_into(out: &mut Vec<Lanes>, c: &[&FastLink; LANES], f: impl Fn(&FastLink) -> &[f64]) {
-    out.clear();
-    let len = f(c[0]).len();
-    out.extend((0..len).map(|k| gather(c, |m| f(m)[k])));
+#[inline(always)]
+fn gather<const W: usize>(c: &[&FastLink; W], f: impl Fn(&FastLink) -> f64) -> Lanes<W> {
+    Lanes::new(std::array::from_fn(|l| f(c[l])))
 }
 
-impl LaneLink {
-    fn empty() -> Self {
-        let zero = Lanes::splat(0.0);
+/// Fills the first `len` lanes of `scratch` with component `k` of `f` of every model, and
+/// hands them out; `scratch` keeps the rest.
+#[inline(always)]
+fn gather_slice<'a, const W: usize>(
+    scratch: &mut &'a mut [Lanes<W>],
+    c: &[&FastLink; W],
+    len: usize,
+    f: impl Fn(&FastLink) -> &[f64],
+) -> &'a [Lanes<W>] {
+    let (out, rest) = std::mem::take(scratch).split_at_mut(len);
+    for (k, v) in out.iter_mut().enumerate() {
+        *v = gather(c, |m| f(m)[k]);
+    }
+    *scratch = rest;
+    out
+}
+
+/// Lanes of scratch a group of links with `n` modes takes.
+fn scratch_lanes(n: usize) -> usize {
+    let nx = 2 * (n + 1);
+    3 * n * n + 4 * n + 5 * nx
+}
+
+impl<'a, const W: usize> LaneLink<'a, W> {
+    /// Loads the constants of `W` models (same mode count) into `scratch`
+    /// ([`scratch_lanes`] lanes) and lays out the step's buffers after them.
+    #[inline(always)]
+    fn load(c: &[&FastLink; W], mut scratch: &'a mut [Lanes<W>]) -> Self {
+        let n = c[0].n;
+        let nx = 2 * (n + 1);
+        let s = &mut scratch;
+        let consts = LinkConstants {
+            n,
+            phi: gather_slice(s, c, n * n, |m| &m.phi),
+            stiffness: gather_slice(s, c, n * n, |m| &m.stiffness),
+            m22_inv: gather_slice(s, c, n * n, |m| &m.m22_inv),
+            w: gather_slice(s, c, n, |m| &m.schur_coupling),
+            damping: gather_slice(s, c, n, |m| &m.damping),
+            a: gather_slice(s, c, n, |m| &m.grav_modal),
+            schur_inertia: gather(c, |m| m.schur_inertia),
+            grav_first: gather(c, |m| m.grav_first),
+            hub_friction: gather(c, |m| m.hub_friction),
+            g_down: gather(c, |m| m.g_down),
+            g_x: gather(c, |m| m.g_x),
+        };
+        let (stages, rest) = scratch.split_at_mut(4 * nx);
+        let (stage, rest) = rest.split_at_mut(nx);
+        let (r1, _) = rest.split_at_mut(n);
         Self {
-            n: 0,
-            phi: Vec::new(),
-            stiffness: Vec::new(),
-            m22_inv: Vec::new(),
-            w: Vec::new(),
-            damping: Vec::new(),
-            a: Vec::new(),
-            schur_inertia: zero,
-            grav_first: zero,
-            hub_friction: zero,
-            g_down: zero,
-            g_x: zero,
+            c: consts,
+            stages,
+            stage,
+            r1,
         }
     }
+}
 
-    /// Loads the constants of four models (same mode count), reusing the buffers.
-    fn load(&mut self, c: &[&FastLink; LANES]) {
-        self.n = c[0].n;
-        gather_into(&mut self.phi, c, |m| &m.phi);
-        gather_into(&mut self.stiffness, c, |m| &m.stiffness);
-        gather_into(&mut self.m22_inv, c, |m| &m.m22_inv);
-        gather_into(&mut self.w, c, |m| &m.schur_coupling);
-        gather_into(&mut self.damping, c, |m| &m.damping);
-        gather_into(&mut self.a, c, |m| &m.grav_modal);
-        self.schur_inertia = gather(c, |m| m.schur_inertia);
-        self.grav_first = gather(c, |m| m.grav_first);
-        self.hub_friction = gather(c, |m| m.hub_friction);
-        self.g_down = gather(c, |m| m.g_down);
-        self.g_x = gather(c, |m| m.g_x);
-    }
-
+impl<const W: usize> LinkConstants<'_, W> {
     /// `xdot = f(x, u)` (`x`, `xdot`: `2 (n + 1)`; `r1`: `n` scratch); mirrors
     /// `Mechanism::state_derivative` with [`FastLink::forward_dynamics`]. Returns per lane
     /// `OK` or the failure the scalar kernel reports.
@@ -130,11 +133,11 @@ impl LaneLink {
     fn kernel(
         &self,
         n: usize,
-        x: &[Lanes],
-        u: Lanes,
-        r1: &mut [Lanes],
-        xdot: &mut [Lanes],
-    ) -> [u8; LANES] {
+        x: &[Lanes<W>],
+        u: Lanes<W>,
+        r1: &mut [Lanes<W>],
+        xdot: &mut [Lanes<W>],
+    ) -> [u8; W] {
         let nq = n + 1;
         let (x, xdot) = (&x[..2 * nq], &mut xdot[..2 * nq]);
         let (q, qd) = x.split_at(nq);
@@ -149,7 +152,7 @@ impl LaneLink {
         let r1 = &mut r1[..n];
         let (th, delta) = (q[0], &q[1..nq]);
         let (thd, deltad) = (qd[0], &qd[1..nq]);
-        let zero = Lanes::splat(0.0);
+        let zero = Lanes::<W>::splat(0.0);
         let (g, gx) = (self.g_down, self.g_x);
         let (s, c) = th.sin_cos();
         let thd2 = thd * thd;
@@ -170,7 +173,7 @@ impl LaneLink {
             r1[i] = a[i] * (gxc - gs) + thd2 * phi_delta - (k_delta + damping[i] * deltad[i]);
         }
         let sf = self.grav_first;
-        let h0 = Lanes::splat(2.0) * thd * coriolis
+        let h0 = Lanes::<W>::splat(2.0) * thd * coriolis
             + g * (sf * s + a_delta * c)
             + self.hub_friction * thd
             + gx * (a_delta * s - sf * c);
@@ -194,15 +197,15 @@ impl LaneLink {
         let mut inputs = sigma.to_array();
         let r0 = r0.to_array();
         let sigma = sigma.to_array();
-        for l in 0..LANES {
+        for l in 0..W {
             inputs[l] = if sigma[l].is_finite() && r0[l].is_finite() {
                 0.0
             } else {
                 f64::NAN
             };
         }
-        let mut bad = [OK; LANES];
-        let mut probe = Lanes::new(inputs);
+        let mut bad = [OK; W];
+        let mut probe = Lanes::<W>::new(inputs);
         for i in 0..n {
             // `v * 0` is NaN exactly when `v` is not finite.
             probe += r1[i] * zero;
@@ -212,7 +215,7 @@ impl LaneLink {
             out += *v * zero;
         }
         let (probe, out) = (probe.to_array(), out.to_array());
-        for l in 0..LANES {
+        for l in 0..W {
             bad[l] = if probe[l].is_nan() {
                 NON_FINITE
             } else if sigma[l] <= 0.0 {
@@ -226,34 +229,20 @@ impl LaneLink {
         }
         bad
     }
+}
 
-    /// One RK4 step in place (`x`: `nx`); mirrors `integrate::explicit::step` with the RK4
-    /// tableau, which stops at the first failing stage: that stage's failure is the lane's.
-    /// Returns per lane `OK` or the failure the scalar kernel reports.
-    #[inline]
-    fn rk4(&self, x: &mut [Lanes], u: Lanes, h: Lanes, w: &mut Stages) -> [u8; LANES] {
-        // One instance per mode count up to 8, so that every loop below has a constant length.
-        match self.n {
-            1 => self.rk4_n(1, x, u, h, w),
-            2 => self.rk4_n(2, x, u, h, w),
-            3 => self.rk4_n(3, x, u, h, w),
-            4 => self.rk4_n(4, x, u, h, w),
-            5 => self.rk4_n(5, x, u, h, w),
-            6 => self.rk4_n(6, x, u, h, w),
-            7 => self.rk4_n(7, x, u, h, w),
-            8 => self.rk4_n(8, x, u, h, w),
-            n => self.rk4_n(n, x, u, h, w),
-        }
-    }
-
+impl<const W: usize> LaneLink<'_, W> {
+    /// One RK4 step in place (`x`: `nx`) at mode count `n`; mirrors `integrate::explicit::step`
+    /// with the RK4 tableau, which stops at the first failing stage: that stage's failure is
+    /// the lane's. Returns per lane `OK` or the failure the scalar kernel reports.
     #[inline(always)]
-    fn rk4_n(&self, n: usize, x: &mut [Lanes], u: Lanes, h: Lanes, w: &mut Stages) -> [u8; LANES] {
+    fn rk4_n(&mut self, n: usize, x: &mut [Lanes<W>], u: Lanes<W>, h: Lanes<W>) -> [u8; W] {
         let nx = 2 * (n + 1);
         let x = &mut x[..nx];
-        let stages = &mut w.stages[..4 * nx];
-        let stage = &mut w.stage[..nx];
-        let zero = Lanes::splat(0.0);
-        let mut bad = [OK; LANES];
+        let stages = &mut self.stages[..4 * nx];
+        let stage = &mut self.stage[..nx];
+        let zero = Lanes::<W>::splat(0.0);
+        let mut bad = [OK; W];
         for s in 0..4 {
             let (done, rest) = stages.split_at_mut(s * nx);
             for i in 0..nx {
@@ -267,8 +256,8 @@ impl LaneLink {
                 stage[i] = x[i] + h * acc;
             }
             // `xdot = f(x, u)`, as `Mechanism::state_derivative` with `FastLink`.
-            let failed = self.kernel(n, stage, u, &mut w.r1, &mut rest[..nx]);
-            for l in 0..LANES {
+            let failed = self.c.kernel(n, stage, u, self.r1, &mut rest[..nx]);
+            for l in 0..W {
                 if bad[l] == OK {
                     bad[l] = failed[l];
                 }
@@ -288,260 +277,44 @@ impl LaneLink {
     }
 }
 
-/// The RK4 step's buffers: stage derivatives `4 nx`, stage state `nx`, kernel scratch `n`.
-struct Stages {
-    stages: Vec<Lanes>,
-    stage: Vec<Lanes>,
-    r1: Vec<Lanes>,
-}
-
-/// A worker's buffers, made once per worker.
-struct Work {
-    link: LaneLink,
-    x: Vec<Lanes>,
-    next: Vec<Lanes>,
-    rk: Stages,
-    out_scratch: Vec<f64>,
-}
-
-impl Work {
-    fn new(nx: usize, out_scratch: usize) -> Self {
-        let zero = Lanes::splat(0.0);
-        Self {
-            link: LaneLink::empty(),
-            x: vec![zero; nx],
-            next: vec![zero; nx],
-            rk: Stages {
-                stages: vec![zero; 4 * nx],
-                stage: vec![zero; nx],
-                r1: vec![zero; nx],
-            },
-            out_scratch: vec![0.0; out_scratch],
+impl<const W: usize> LaneStep<W> for LaneLink<'_, W> {
+    #[inline(always)]
+    fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
+        // One instance per mode count up to 8, so that every loop below has a constant length.
+        let bad = match self.c.n {
+            1 => self.rk4_n(1, x, u[0], h),
+            2 => self.rk4_n(2, x, u[0], h),
+            3 => self.rk4_n(3, x, u[0], h),
+            4 => self.rk4_n(4, x, u[0], h),
+            5 => self.rk4_n(5, x, u[0], h),
+            6 => self.rk4_n(6, x, u[0], h),
+            7 => self.rk4_n(7, x, u[0], h),
+            8 => self.rk4_n(8, x, u[0], h),
+            n => self.rk4_n(n, x, u[0], h),
+        };
+        if bad.iter().all(|&b| b == OK) {
+            None
+        } else {
+            Some(bad)
         }
     }
 }
 
-/// `u = clamp(u_ff - K (x - x_ref))` lane by lane, one input; mirrors `StateFeedback::evaluate`.
-#[inline(always)]
-fn feedback(ctrl: &StateFeedback, x: &[Lanes]) -> Lanes {
-    let mut acc = Lanes::splat(ctrl.u_ff[0]);
-    for i in 0..ctrl.nx {
-        let mut e = x[i] - Lanes::splat(ctrl.x_ref[i]);
-        if ctrl.wrap[i] {
-            e = Lanes::new(e.to_array().map(wrap_angle));
-        }
-        acc -= Lanes::splat(ctrl.gain[i]) * e;
-    }
-    // f64::clamp per lane: NaN stays NaN, as in the scalar path.
-    let (lo, hi) = (ctrl.u_min[0], ctrl.u_max[0]);
-    Lanes::new(acc.to_array().map(|v| v.clamp(lo, hi)))
-}
+impl LanePath for FlexibleLink {
+    type Step<'a, const W: usize> = LaneLink<'a, W>;
 
-fn lane(v: &[Lanes], l: usize) -> impl Iterator<Item = f64> + '_ {
-    v.iter().map(move |x| x.to_array()[l])
-}
+    fn scratch_lanes(&self) -> usize {
+        scratch_lanes(self.n_modes())
+    }
 
-/// Writes record `j` of every live lane (`x`: `nx` lanes, `u`: one input).
-fn record(slots: &mut [RolloutSlot<'_>], live: &[bool; LANES], x: &[Lanes], u: Lanes, j: usize) {
-    let nx = x.len();
-    let u = u.to_array();
-    for (l, slot) in slots.iter_mut().enumerate() {
-        if live[l] {
-            for (dst, v) in slot.x[j * nx..(j + 1) * nx].iter_mut().zip(lane(x, l)) {
-                *dst = v;
-            }
-            slot.u[j] = u[l];
-        }
+    #[inline(always)]
+    fn load<'a, const W: usize>(
+        models: &[&'a Self; W],
+        scratch: &'a mut [Lanes<W>],
+    ) -> LaneLink<'a, W> {
+        let fast = models.map(|m| m.fast_path().expect("checked by `applies`"));
+        LaneLink::load(&fast, scratch)
     }
-}
-
-/// Runs one group of up to four rollouts (`slots`), the models already loaded into `w.link`
-/// and the initial states into `w.x`.
-fn run_group(
-    ctrl: &StateFeedback,
-    cfg: &RolloutConfig,
-    slots: &mut [RolloutSlot<'_>],
-    w: &mut Work,
-    cancel: &AtomicBool,
-) {
-    let nx = w.x.len();
-    let used = slots.len();
-    let h = Lanes::splat(cfg.dt);
-    let mut u = Lanes::splat(0.0);
-    let mut status = [RolloutStatus::OK; LANES];
-    // Lanes past `used` are padding (copies of the last rollout): they run like the others but
-    // are never recorded or reported.
-    let mut live = [true; LANES];
-    let stop_all = |status: &mut [RolloutStatus; LANES], live: &mut [bool; LANES], step| {
-        for l in 0..LANES {
-            if live[l] {
-                status[l] = RolloutStatus {
-                    code: StatusCode::Cancelled,
-                    step,
-                };
-                live[l] = false;
-            }
-        }
-    };
-    let mut step = 0;
-    while step < cfg.steps && live[..used].iter().any(|&a| a) {
-        if cancel.load(Ordering::Relaxed) {
-            stop_all(&mut status, &mut live, step);
-            break;
-        }
-        u = feedback(ctrl, &w.x);
-        let ua = u.to_array();
-        for l in 0..LANES {
-            if live[l] && !ua[l].is_finite() {
-                status[l] = RolloutStatus {
-                    code: StatusCode::NonFinite,
-                    step,
-                };
-                live[l] = false;
-            }
-        }
-        let to = (step + cfg.control_every).min(cfg.steps);
-        for s in step..to {
-            // Polled every step (a relaxed load), so a long control period stops at once.
-            if cancel.load(Ordering::Relaxed) {
-                stop_all(&mut status, &mut live, s);
-                break;
-            }
-            if cfg.record_every != 0 && s % cfg.record_every == 0 {
-                record(slots, &live, &w.x, u, s / cfg.record_every);
-            }
-            let next = &mut w.next;
-            next.copy_from_slice(&w.x);
-            let model_failed = w.link.rk4(next, u, h, &mut w.rk);
-            let all_fine = live.iter().all(|&a| a) && model_failed.iter().all(|&b| b == OK) && {
-                // Finite and within the bound in every lane: `|v| <= bound` is false for NaN.
-                let mut fine = true;
-                for v in next.iter() {
-                    for e in v.to_array() {
-                        fine &= e.abs() <= cfg.state_bound && e.is_finite();
-                    }
-                }
-                fine
-            };
-            if all_fine {
-                std::mem::swap(&mut w.x, &mut w.next);
-                continue;
-            }
-            let failed_at = s + 1;
-            for l in 0..LANES {
-                if !live[l] {
-                    continue;
-                }
-                let code = match model_failed[l] {
-                    NON_FINITE => StatusCode::NonFinite,
-                    NOT_SPD => StatusCode::ModelError,
-                    _ => {
-                        let mut code = StatusCode::Ok;
-                        for v in lane(&w.next, l) {
-                            if !v.is_finite() {
-                                code = StatusCode::NonFinite;
-                                break;
-                            }
-                            if v.abs() > cfg.state_bound {
-                                code = StatusCode::Diverged;
-                            }
-                        }
-                        code
-                    }
-                };
-                if code != StatusCode::Ok {
-                    status[l] = RolloutStatus {
-                        code,
-                        step: failed_at,
-                    };
-                    live[l] = false;
-                }
-            }
-            // Failed lanes keep their last good state; live lanes advance.
-            for i in 0..nx {
-                let (old, new) = (w.x[i].to_array(), w.next[i].to_array());
-                let mut merged = old;
-                for l in 0..LANES {
-                    if live[l] {
-                        merged[l] = new[l];
-                    }
-                }
-                w.x[i] = Lanes::new(merged);
-            }
-            if !live[..used].iter().any(|&a| a) {
-                break;
-            }
-        }
-        step = to;
-    }
-    if cfg.record_every != 0 && cfg.steps % cfg.record_every == 0 {
-        record(slots, &live, &w.x, u, cfg.steps / cfg.record_every);
-    }
-    for (l, slot) in slots.iter_mut().enumerate() {
-        // A cancelled batch is discarded by its caller: no NaN fill of its tail.
-        if status[l].code != StatusCode::Ok && status[l].code != StatusCode::Cancelled {
-            let j = first_unwritten_record(cfg, status[l].step);
-            poison_records(slot.x, nx, j);
-            poison_records(slot.u, 1, j);
-        }
-        for (dst, v) in slot.x_final.iter_mut().zip(lane(&w.x, l)) {
-            *dst = v;
-        }
-        *slot.status = status[l];
-    }
-}
-
-/// Runs the whole batch in lane groups (rayon over groups).
-#[allow(clippy::too_many_arguments)]
-pub(super) fn run(
-    models: &[&FlexibleLink],
-    ctrl: &StateFeedback,
-    x0: &[f64],
-    cfg: &RolloutConfig,
-    outputs: &OutputSet,
-    slots: &mut [RolloutSlot<'_>],
-    min_groups_per_task: usize,
-    cancel: &AtomicBool,
-    progress: &AtomicUsize,
-) {
-    let nx = models[0].nx();
-    slots
-        .par_chunks_mut(LANES)
-        .enumerate()
-        .with_min_len(min_groups_per_task)
-        .for_each_init(
-            || {
-                (
-                    Work::new(nx, outputs.scratch_len()),
-                    models[0].make_data::<f64>(),
-                )
-            },
-            |(w, out_data), (g, group)| {
-                let first = g * LANES;
-                let index = |l: usize| (first + l).min(first + group.len() - 1);
-                let model_of = |l: usize| models[if models.len() == 1 { 0 } else { index(l) }];
-                let lane_models = [model_of(0), model_of(1), model_of(2), model_of(3)];
-                let fast = lane_models.map(|m| m.fast_path().expect("checked by `applies`"));
-                w.link.load(&fast);
-                for i in 0..nx {
-                    w.x[i] = Lanes::new([0, 1, 2, 3].map(|l| x0[index(l) * nx + i]));
-                }
-                run_group(ctrl, cfg, group, w, cancel);
-                // Outputs from the recorded states, by the scalar model code (as the scalar path).
-                for (l, slot) in group.iter_mut().enumerate() {
-                    outputs.record(
-                        lane_models[l],
-                        out_data,
-                        &mut w.out_scratch,
-                        cfg,
-                        *slot.status,
-                        slot.x,
-                        slot.y,
-                    );
-                }
-                progress.fetch_add(group.len(), Ordering::Relaxed);
-            },
-        );
 }
 
 #[cfg(test)]

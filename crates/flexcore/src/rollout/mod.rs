@@ -28,6 +28,7 @@
 mod actuation;
 mod batch;
 mod config;
+mod lane_driver;
 mod lanes;
 mod lanes_flexible;
 mod lockstep;

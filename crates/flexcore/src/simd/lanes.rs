@@ -79,6 +79,16 @@ impl<const W: usize> Lanes<W> {
     pub fn as_array(&self) -> &[f64; W] {
         &self.0
     }
+    /// `flat` (a whole number of `W`-double groups, rollout-minor) viewed as lanes, so one
+    /// `f64` buffer can serve kernels of any width.
+    #[inline(always)]
+    pub fn view_mut(flat: &mut [f64]) -> &mut [Self] {
+        assert_eq!(flat.len() % W, 0, "a lane buffer holds whole lanes");
+        // SAFETY: `Lanes<W>` is `repr(transparent)` over `[f64; W]`, which has the size,
+        // alignment and validity of `W` consecutive `f64`s; the length is checked above and the
+        // borrow of `flat` is handed on.
+        unsafe { std::slice::from_raw_parts_mut(flat.as_mut_ptr().cast(), flat.len() / W) }
+    }
     /// Lanes from the raw bits of `u64`s.
     #[inline(always)]
     pub fn from_bits(b: [u64; W]) -> Self {

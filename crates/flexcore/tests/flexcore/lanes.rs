@@ -4,128 +4,14 @@
 //! rollouts that fail part-way, at every SIMD level the CPU has (baseline, AVX2, AVX-512);
 //! and the lane `sin_cos` and angle wrapping against independent references.
 
+use crate::lanes_harness::{assert_identical, at_every_level, same_bits, via_engine, via_scalar};
 use crate::support::SplitMix;
 use flexcore::control::{Controller, StateFeedback};
 use flexcore::integrate::IntegratorKind;
 use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
-use flexcore::rollout::{
-    run_batch, run_one, BatchOutput, RolloutConfig, RolloutSlot, RolloutStatus, Stepper,
-};
+use flexcore::rollout::RolloutConfig;
 use flexcore::simd::{self, Lanes, Level};
 use std::f64::consts::PI;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
-use std::sync::Mutex;
-
-/// Serialises the tests that pick a level (the level is process-wide).
-static LEVEL_LOCK: Mutex<()> = Mutex::new(());
-
-/// Runs `check` once at every level this CPU has (the engine reads the level per batch).
-fn at_every_level(mut check: impl FnMut(Level)) {
-    let _guard = LEVEL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let best = simd::detected();
-    for level in [Level::Baseline, Level::Avx2, Level::Avx512] {
-        if level <= best {
-            assert_eq!(simd::set_level(level), level);
-            check(level);
-        }
-    }
-    simd::set_level(best);
-}
-
-struct Batch {
-    x: Vec<f64>,
-    u: Vec<f64>,
-    xf: Vec<f64>,
-    st: Vec<RolloutStatus>,
-}
-
-fn via_engine(
-    models: &[TwoLinkArm],
-    ctrl: &StateFeedback,
-    x0: &[f64],
-    cfg: &RolloutConfig,
-    threads: Option<usize>,
-) -> Batch {
-    let n = x0.len() / 4;
-    let (t, nu) = (cfg.n_records(), ctrl.nu());
-    let mut b = Batch {
-        x: vec![0.0; n * t * 4],
-        u: vec![0.0; n * t * nu],
-        xf: vec![0.0; n * 4],
-        st: vec![RolloutStatus::OK; n],
-    };
-    run_batch(
-        models,
-        ctrl,
-        x0,
-        cfg,
-        BatchOutput {
-            x: &mut b.x,
-            u: &mut b.u,
-            x_final: &mut b.xf,
-            status: &mut b.st,
-        },
-        threads,
-        &AtomicBool::new(false),
-        &AtomicUsize::new(0),
-    )
-    .unwrap();
-    b
-}
-
-/// The scalar reference: `run_one` rollout by rollout.
-fn via_scalar(
-    models: &[TwoLinkArm],
-    ctrl: &StateFeedback,
-    x0: &[f64],
-    cfg: &RolloutConfig,
-) -> Batch {
-    let n = x0.len() / 4;
-    let (t, nu) = (cfg.n_records(), ctrl.nu());
-    let mut b = Batch {
-        x: vec![0.0; n * t * 4],
-        u: vec![0.0; n * t * nu],
-        xf: vec![0.0; n * 4],
-        st: vec![RolloutStatus::OK; n],
-    };
-    let mut inst = ctrl.instance();
-    for i in 0..n {
-        let model = &models[if models.len() == 1 { 0 } else { i }];
-        let mut stepper = Stepper::new(model, cfg.integrator);
-        let (mut x, mut u, mut scratch) = (vec![0.0; 4], vec![0.0; nu], vec![0.0; 4]);
-        let slot = RolloutSlot {
-            x: &mut b.x[i * t * 4..(i + 1) * t * 4],
-            u: &mut b.u[i * t * nu..(i + 1) * t * nu],
-            x_final: &mut b.xf[i * 4..(i + 1) * 4],
-            status: &mut b.st[i],
-            y: &mut [],
-        };
-        run_one(
-            &mut stepper,
-            inst.as_mut(),
-            cfg,
-            i,
-            &x0[i * 4..i * 4 + 4],
-            slot,
-            &mut x,
-            &mut u,
-            &mut scratch,
-            &AtomicBool::new(false),
-        );
-    }
-    b
-}
-
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
-}
-
-fn assert_identical(a: &Batch, b: &Batch, what: &str) {
-    assert_eq!(a.st, b.st, "{what}: statuses");
-    assert!(same_bits(&a.x, &b.x), "{what}: records differ");
-    assert!(same_bits(&a.u, &b.u), "{what}: inputs differ");
-    assert!(same_bits(&a.xf, &b.xf), "{what}: final states differ");
-}
 
 fn lqr() -> StateFeedback {
     let gain = vec![-1603.62265789, -801.82695089, -561.28164764, -320.70926785];
@@ -226,13 +112,7 @@ fn lanes_flag_failures_like_scalar() {
     cfg.state_bound = 4.0;
     let x0 = states(10, 0.4, 5);
     let slow = via_scalar(std::slice::from_ref(&arm), &ctrl, &x0, &cfg);
-    let _guard = LEVEL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let best = simd::detected();
-    for level in [Level::Baseline, Level::Avx2, Level::Avx512] {
-        if level > best {
-            continue;
-        }
-        simd::set_level(level);
+    at_every_level(|level| {
         let fast = via_engine(std::slice::from_ref(&arm), &ctrl, &x0, &cfg, Some(2));
         assert!(
             fast.st
@@ -248,8 +128,7 @@ fn lanes_flag_failures_like_scalar() {
         );
         // NaN records compare by bits too (the poisoning is the same NaN).
         assert_identical(&fast, &slow, &format!("failures, {level:?}"));
-    }
-    simd::set_level(best);
+    });
 }
 
 #[test]

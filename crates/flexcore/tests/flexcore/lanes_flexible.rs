@@ -2,113 +2,16 @@
 //! engine, bit for bit: same records, inputs, final states and statuses, for batch sizes around
 //! the lane width, mode counts with and without an unrolled kernel, per-rollout models, angle
 //! wrapping, saturation, control and record strides, thread counts, and rollouts that fail
-//! part-way (diverged, and a mass matrix that loses definiteness).
+//! part-way (diverged, and a mass matrix that loses definiteness), at every SIMD level the
+//! CPU has (baseline, AVX2, AVX-512).
 
+use crate::lanes_harness::{assert_identical, at_every_level, via_engine, via_scalar};
 use crate::support::SplitMix;
 use flexcore::beam::{BoundaryCondition, UniformBeam};
-use flexcore::control::{Controller, StateFeedback};
+use flexcore::control::StateFeedback;
 use flexcore::integrate::IntegratorKind;
 use flexcore::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
-use flexcore::rollout::{
-    run_batch, run_one, BatchOutput, RolloutConfig, RolloutSlot, RolloutStatus, StatusCode, Stepper,
-};
-use flexcore::Mechanism;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
-
-struct Batch {
-    x: Vec<f64>,
-    u: Vec<f64>,
-    xf: Vec<f64>,
-    st: Vec<RolloutStatus>,
-}
-
-impl Batch {
-    fn new(n: usize, t: usize, nx: usize) -> Self {
-        Self {
-            x: vec![0.0; n * t * nx],
-            u: vec![0.0; n * t],
-            xf: vec![0.0; n * nx],
-            st: vec![RolloutStatus::OK; n],
-        }
-    }
-}
-
-fn via_engine(
-    models: &[FlexibleLink],
-    ctrl: &StateFeedback,
-    x0: &[f64],
-    cfg: &RolloutConfig,
-    threads: Option<usize>,
-) -> Batch {
-    let nx = models[0].nx();
-    let mut b = Batch::new(x0.len() / nx, cfg.n_records(), nx);
-    run_batch(
-        models,
-        ctrl,
-        x0,
-        cfg,
-        BatchOutput {
-            x: &mut b.x,
-            u: &mut b.u,
-            x_final: &mut b.xf,
-            status: &mut b.st,
-        },
-        threads,
-        &AtomicBool::new(false),
-        &AtomicUsize::new(0),
-    )
-    .unwrap();
-    b
-}
-
-/// The scalar reference: `run_one` rollout by rollout.
-fn via_scalar(
-    models: &[FlexibleLink],
-    ctrl: &StateFeedback,
-    x0: &[f64],
-    cfg: &RolloutConfig,
-) -> Batch {
-    let nx = models[0].nx();
-    let (n, t) = (x0.len() / nx, cfg.n_records());
-    let mut b = Batch::new(n, t, nx);
-    let mut inst = ctrl.instance();
-    for i in 0..n {
-        let model = &models[if models.len() == 1 { 0 } else { i }];
-        let mut stepper = Stepper::new(model, cfg.integrator);
-        let (mut x, mut u, mut scratch) = (vec![0.0; nx], vec![0.0; 1], vec![0.0; nx]);
-        let slot = RolloutSlot {
-            x: &mut b.x[i * t * nx..(i + 1) * t * nx],
-            u: &mut b.u[i * t..(i + 1) * t],
-            x_final: &mut b.xf[i * nx..(i + 1) * nx],
-            status: &mut b.st[i],
-            y: &mut [],
-        };
-        run_one(
-            &mut stepper,
-            inst.as_mut(),
-            cfg,
-            i,
-            &x0[i * nx..(i + 1) * nx],
-            slot,
-            &mut x,
-            &mut u,
-            &mut scratch,
-            &AtomicBool::new(false),
-        );
-    }
-    b
-}
-
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
-}
-
-fn assert_identical(a: &Batch, b: &Batch, what: &str) {
-    assert_eq!(a.st, b.st, "{what}: statuses");
-    assert!(same_bits(&a.x, &b.x), "{what}: records differ");
-    assert!(same_bits(&a.u, &b.u), "{what}: inputs differ");
-    assert!(same_bits(&a.xf, &b.xf), "{what}: final states differ");
-}
+use flexcore::rollout::{RolloutConfig, StatusCode};
 
 fn link(modes: usize, p: FlexibleLinkParams) -> FlexibleLink {
     let md = UniformBeam::new(1.0, 1.0, 10.0)
@@ -188,14 +91,16 @@ fn lanes_equal_scalar_for_every_batch_size_and_mode_count() {
         for n in [1, 3, 4, 5, 9] {
             let x0 = states(n, modes + 1, 0.3, 0.01, (10 * modes + n) as u64);
             let slow = via_scalar(std::slice::from_ref(&model), &ctrl, &x0, &cfg);
-            for threads in [Some(1), Some(2)] {
-                let fast = via_engine(std::slice::from_ref(&model), &ctrl, &x0, &cfg, threads);
-                assert_identical(
-                    &fast,
-                    &slow,
-                    &format!("{modes} modes, N = {n}, {threads:?}"),
-                );
-            }
+            at_every_level(|level| {
+                for threads in [Some(1), Some(2)] {
+                    let fast = via_engine(std::slice::from_ref(&model), &ctrl, &x0, &cfg, threads);
+                    assert_identical(
+                        &fast,
+                        &slow,
+                        &format!("{modes} modes, N = {n}, {threads:?}, {level:?}"),
+                    );
+                }
+            });
         }
     }
 }
@@ -223,21 +128,25 @@ fn lanes_equal_scalar_with_strides_wrap_saturation_and_per_rollout_models() {
     cfg.control_every = 3;
     cfg.record_every = 7;
     let x0 = states(11, 5, 3.0, 0.02, 4);
-    let fast = via_engine(&models, &ctrl, &x0, &cfg, None);
     let slow = via_scalar(&models, &ctrl, &x0, &cfg);
     assert!(
         slow.u.iter().any(|v| v.abs() == 1.5),
         "the torque limit never acted: the test needs it"
     );
-    assert_identical(
-        &fast,
-        &slow,
-        "strided, wrapped, saturated, per-rollout models",
-    );
+    at_every_level(|level| {
+        let fast = via_engine(&models, &ctrl, &x0, &cfg, None);
+        assert_identical(
+            &fast,
+            &slow,
+            &format!("strided, wrapped, saturated, per-rollout models, {level:?}"),
+        );
+    });
     cfg.record_every = 0;
-    let fast = via_engine(&models, &ctrl, &x0, &cfg, Some(2));
     let slow = via_scalar(&models, &ctrl, &x0, &cfg);
-    assert_identical(&fast, &slow, "summary mode");
+    at_every_level(|level| {
+        let fast = via_engine(&models, &ctrl, &x0, &cfg, Some(2));
+        assert_identical(&fast, &slow, &format!("summary mode, {level:?}"));
+    });
 }
 
 #[test]
@@ -265,12 +174,14 @@ fn lanes_flag_failures_like_scalar() {
     }
     x0[5 * 8 + 4] = 1.9;
     x0[5 * 8] = 1.9;
-    let fast = via_engine(std::slice::from_ref(&model), &ctrl, &x0, &cfg, Some(2));
     let slow = via_scalar(std::slice::from_ref(&model), &ctrl, &x0, &cfg);
     let has = |code| slow.st.iter().any(|s| s.code == code);
     assert!(has(StatusCode::ModelError), "{:?}", slow.st);
     assert!(has(StatusCode::Diverged), "{:?}", slow.st);
     assert!(has(StatusCode::Ok), "{:?}", slow.st);
-    // NaN records compare by bits too (the poisoning is the same NaN).
-    assert_identical(&fast, &slow, "failures");
+    at_every_level(|level| {
+        let fast = via_engine(std::slice::from_ref(&model), &ctrl, &x0, &cfg, Some(2));
+        // NaN records compare by bits too (the poisoning is the same NaN).
+        assert_identical(&fast, &slow, &format!("failures, {level:?}"));
+    });
 }

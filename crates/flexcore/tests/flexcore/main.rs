@@ -24,6 +24,7 @@ mod flexible_link;
 mod flexible_link_fast;
 mod lanes;
 mod lanes_flexible;
+mod lanes_harness;
 mod planar_chain;
 mod second_order;
 mod simulator;

@@ -1,0 +1,386 @@
+//! The SIMD batch driver shared by every model with a lane kernel: `W` rollouts at a time in
+//! [`Lanes<W>`] (4 on baseline x86-64 and AVX2, 8 on AVX-512), the kernel compiled per level
+//! and chosen at run time by [`simd::level`](crate::simd::level).
+//!
+//! A model brings its RK4 step over lanes ([`LaneStep`], built per group by [`LanePath`]); the
+//! driver does the rest as [`run_one`](super::run_one) does it for one rollout: the state
+//! feedback (mirroring `StateFeedback::evaluate`), the records, the checks after each step,
+//! the failures, the statuses, the NaN tails, cancellation, the outputs and the thread split.
+//! So a rollout gives the same bits whichever path, width or CPU level runs it
+//! (`tests/flexcore/lanes*.rs` check this bit for bit against `run_one` at every level).
+//!
+//! Rollouts are grouped by index (`W g .. W g + W - 1`), never by thread, so results do not
+//! depend on the thread count. A short last group is padded with copies of its last rollout,
+//! whose results are discarded. A lane that fails stops (its state is frozen at the last good
+//! value, later records are NaN) while the others go on. The common case (every lane live and
+//! fine) is decided with vector masks; the per-lane bookkeeping runs only when some lane fails.
+
+// Index loops on purpose: they mirror the scalar code line for line (same operation order).
+#![allow(clippy::needless_range_loop)]
+
+use super::outputs::OutputSet;
+use super::{
+    first_unwritten_record, poison_records, RolloutConfig, RolloutSlot, RolloutStatus, StatusCode,
+};
+use crate::control::StateFeedback;
+use crate::model::Mechanism;
+use crate::simd::{self, Kernel, Lanes, Mask};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// Per-lane outcome of a model's step: fine.
+pub(super) const OK: u8 = 0;
+/// Per-lane outcome: a stage state or derivative overflowed (the scalar `NonFinite`).
+pub(super) const NON_FINITE: u8 = 1;
+/// Per-lane outcome: the mass matrix is not positive definite (the scalar `ModelError`).
+pub(super) const NOT_SPD: u8 = 2;
+
+/// A model's RK4 step over `W` rollouts.
+pub(super) trait LaneStep<const W: usize> {
+    /// One RK4 step of `x` (`nx` lanes) under the held inputs `u` (`nu` lanes), in place,
+    /// mirroring `integrate::explicit::step` with the model's scalar forward dynamics. `None`
+    /// when every lane is fine, else per lane [`OK`], [`NON_FINITE`] or [`NOT_SPD`] (the failure
+    /// of the lane's first failing stage, as the scalar integrator reports it).
+    fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]>;
+}
+
+/// A model type with a lane kernel.
+pub(super) trait LanePath: Mechanism {
+    /// The kernel of one group, borrowing its constants and buffers from worker scratch.
+    type Step<'a, const W: usize>: LaneStep<W>
+    where
+        Self: 'a;
+
+    /// Lanes of worker scratch [`load`](Self::load) takes (the same for every model the
+    /// batch's [`applies`](super::lanes::applies) test let through).
+    fn scratch_lanes(&self) -> usize;
+
+    /// The kernel of the `W` models of one group (`scratch`: [`scratch_lanes`] lanes).
+    ///
+    /// [`scratch_lanes`]: Self::scratch_lanes
+    fn load<'a, const W: usize>(
+        models: &[&'a Self; W],
+        scratch: &'a mut [Lanes<W>],
+    ) -> Self::Step<'a, W>;
+}
+
+/// One checked step of the live lanes of `x` (`next`: a buffer of `x`'s length), with the
+/// scalar path's checks (`advance_interval`): `None` when every lane was live and is fine (the
+/// common case, decided with vector masks; `all_live` says whether every lane is live). Else
+/// the new status code per lane (`Ok` for lanes that go on or were already stopped): a lane
+/// that fails is cleared in `live` and keeps its last good state; live lanes advance.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) fn step_checked<const W: usize>(
+    kernel: &mut impl LaneStep<W>,
+    x: &mut [Lanes<W>],
+    next: &mut [Lanes<W>],
+    u: &[Lanes<W>],
+    h: Lanes<W>,
+    bound: Lanes<W>,
+    live: &mut [bool; W],
+    all_live: bool,
+) -> Option<[StatusCode; W]> {
+    next.copy_from_slice(x);
+    let model_failed = kernel.rk4(next, u, h);
+    if all_live && model_failed.is_none() {
+        let mut fine = Mask::splat(true);
+        for v in next.iter() {
+            // `|v| <= bound` is false for NaN.
+            fine = fine & v.is_finite() & v.abs().simd_le(bound);
+        }
+        if fine.all() {
+            x.copy_from_slice(next);
+            return None;
+        }
+    }
+    let model_failed = model_failed.unwrap_or([OK; W]);
+    let bound = bound.0[0];
+    let mut codes = [StatusCode::Ok; W];
+    for l in 0..W {
+        if !live[l] {
+            continue;
+        }
+        codes[l] = if model_failed[l] == NON_FINITE {
+            StatusCode::NonFinite
+        } else if model_failed[l] == NOT_SPD {
+            StatusCode::ModelError
+        } else {
+            let mut code = StatusCode::Ok;
+            for v in next.iter().map(|v| v.0[l]) {
+                if !v.is_finite() {
+                    code = StatusCode::NonFinite;
+                    break;
+                }
+                if v.abs() > bound {
+                    code = StatusCode::Diverged;
+                }
+            }
+            code
+        };
+        if codes[l] != StatusCode::Ok {
+            live[l] = false;
+        }
+    }
+    let keep = Mask::from_bools(*live);
+    for (old, new) in x.iter_mut().zip(next.iter()) {
+        *old = keep.select(*new, *old);
+    }
+    Some(codes)
+}
+
+/// `u = clamp(u_ff - K (x - x_ref))` lane by lane; mirrors `StateFeedback::evaluate`.
+#[inline(always)]
+fn feedback<const W: usize>(ctrl: &StateFeedback, x: &[Lanes<W>], u: &mut [Lanes<W>]) {
+    let nx = x.len();
+    for r in 0..u.len() {
+        let row = &ctrl.gain[r * nx..(r + 1) * nx];
+        let mut acc = Lanes::splat(ctrl.u_ff[r]);
+        for i in 0..nx {
+            let mut e = x[i] - Lanes::splat(ctrl.x_ref[i]);
+            if ctrl.wrap[i] {
+                e = e.wrap_angle();
+            }
+            acc -= Lanes::splat(row[i]) * e;
+        }
+        u[r] = acc.clamp(ctrl.u_min[r], ctrl.u_max[r]);
+    }
+}
+
+/// Writes record `j` (`x` and `u`) of every live lane into its rollout's row.
+#[inline(always)]
+fn write_record<const W: usize>(
+    slots: &mut [RolloutSlot<'_>],
+    live: &[bool; W],
+    x: &[Lanes<W>],
+    u: &[Lanes<W>],
+    j: usize,
+) {
+    let (nx, nu) = (x.len(), u.len());
+    for (l, slot) in slots.iter_mut().enumerate() {
+        if live[l] {
+            let row = &mut slot.x[j * nx..(j + 1) * nx];
+            for i in 0..nx {
+                row[i] = x[i].0[l];
+            }
+            let row = &mut slot.u[j * nu..(j + 1) * nu];
+            for r in 0..nu {
+                row[r] = u[r].0[l];
+            }
+        }
+    }
+}
+
+/// Stops every live lane with `code` at `step`.
+#[inline(always)]
+fn stop_all<const W: usize>(
+    live: &mut [bool; W],
+    status: &mut [RolloutStatus; W],
+    code: StatusCode,
+    step: usize,
+) {
+    for l in 0..W {
+        if live[l] {
+            status[l] = RolloutStatus { code, step };
+            live[l] = false;
+        }
+    }
+}
+
+/// A group's lane buffers: state `x`, step buffer `next` (`nx` each) and inputs `u` (`nu`).
+struct GroupState<'a, const W: usize> {
+    x: &'a mut [Lanes<W>],
+    next: &'a mut [Lanes<W>],
+    u: &'a mut [Lanes<W>],
+}
+
+/// Runs one group of up to `W` rollouts (`slots`), the initial states already in `st.x`.
+#[inline(always)]
+fn run_group<const W: usize>(
+    kernel: &mut impl LaneStep<W>,
+    ctrl: &StateFeedback,
+    cfg: &RolloutConfig,
+    st: GroupState<'_, W>,
+    slots: &mut [RolloutSlot<'_>],
+    cancel: &AtomicBool,
+) {
+    let GroupState { x, next, u } = st;
+    let (nx, nu) = (x.len(), u.len());
+    let used = slots.len();
+    let h = Lanes::splat(cfg.dt);
+    u.fill(Lanes::splat(0.0));
+    let mut status = [RolloutStatus::OK; W];
+    // Lanes past `used` are padding (copies of the last rollout): they run like the others but
+    // are never recorded or reported.
+    let mut live = [true; W];
+    let bound = Lanes::splat(cfg.state_bound);
+    let every = cfg.record_every;
+
+    let mut step = 0;
+    while step < cfg.steps && live[..used].iter().any(|&a| a) {
+        if cancel.load(Ordering::Relaxed) {
+            stop_all(&mut live, &mut status, StatusCode::Cancelled, step);
+            break;
+        }
+        feedback(ctrl, x, u);
+        let mut u_finite = Mask::splat(true);
+        for v in u.iter() {
+            u_finite = u_finite & v.is_finite();
+        }
+        if !u_finite.all() {
+            for l in 0..W {
+                if live[l] && !u_finite.test(l) {
+                    status[l] = RolloutStatus {
+                        code: StatusCode::NonFinite,
+                        step,
+                    };
+                    live[l] = false;
+                }
+            }
+        }
+        let to = (step + cfg.control_every).min(cfg.steps);
+        let mut all_live = live.iter().all(|&a| a);
+        for s in step..to {
+            // Polled every step (a relaxed load), so a long control period stops at once.
+            if cancel.load(Ordering::Relaxed) {
+                stop_all(&mut live, &mut status, StatusCode::Cancelled, s);
+                break;
+            }
+            if every != 0 && s % every == 0 {
+                write_record(slots, &live, x, u, s / every);
+            }
+            if let Some(codes) = step_checked(kernel, x, next, u, h, bound, &mut live, all_live) {
+                for l in 0..W {
+                    if codes[l] != StatusCode::Ok {
+                        status[l] = RolloutStatus {
+                            code: codes[l],
+                            step: s + 1,
+                        };
+                    }
+                }
+                all_live = live.iter().all(|&a| a);
+            }
+            if !live[..used].iter().any(|&a| a) {
+                break;
+            }
+        }
+        step = to;
+    }
+    if every != 0 && cfg.steps % every == 0 {
+        write_record(slots, &live, x, u, cfg.steps / every);
+    }
+    for (l, slot) in slots.iter_mut().enumerate() {
+        // A cancelled batch is discarded by its caller: no NaN fill of its tail.
+        if status[l].code != StatusCode::Ok && status[l].code != StatusCode::Cancelled {
+            let j = first_unwritten_record(cfg, status[l].step);
+            poison_records(slot.x, nx, j);
+            poison_records(slot.u, nu, j);
+        }
+        for (i, dst) in slot.x_final.iter_mut().enumerate() {
+            *dst = x[i].0[l];
+        }
+        *slot.status = status[l];
+    }
+}
+
+/// One group of rollouts as a [`Kernel`]: loads the per-lane models and states at the
+/// kernel's width and runs [`run_group`].
+struct Group<'a, 's, M> {
+    models: &'a [&'a M],
+    ctrl: &'a StateFeedback,
+    x0: &'a [f64],
+    cfg: &'a RolloutConfig,
+    first: usize,
+    slots: &'a mut [RolloutSlot<'s>],
+    cancel: &'a AtomicBool,
+    /// The worker's scratch, `W (2 nx + nu + scratch_lanes)` doubles.
+    scratch: &'a mut [f64],
+}
+
+impl<M: LanePath> Kernel for Group<'_, '_, M> {
+    type Output = ();
+    #[inline(always)]
+    fn run<const W: usize>(self) {
+        let (first, len) = (self.first, self.slots.len());
+        let index = |l: usize| (first + l).min(first + len - 1);
+        let one = self.models.len() == 1;
+        let models: [&M; W] = std::array::from_fn(|l| self.models[if one { 0 } else { index(l) }]);
+        let (nx, nu) = (models[0].nx(), self.ctrl.nu);
+        let lanes = Lanes::<W>::view_mut(self.scratch);
+        let (x, rest) = lanes.split_at_mut(nx);
+        let (next, rest) = rest.split_at_mut(nx);
+        let (u, rest) = rest.split_at_mut(nu);
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi = Lanes::new(std::array::from_fn(|l| self.x0[index(l) * nx + i]));
+        }
+        let mut kernel = M::load(&models, rest);
+        let st = GroupState { x, next, u };
+        run_group::<W>(
+            &mut kernel,
+            self.ctrl,
+            self.cfg,
+            st,
+            self.slots,
+            self.cancel,
+        )
+    }
+}
+
+/// Runs the whole batch in lane groups of the level's width (rayon over groups).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn run<M: LanePath>(
+    models: &[&M],
+    ctrl: &StateFeedback,
+    x0: &[f64],
+    cfg: &RolloutConfig,
+    outputs: &OutputSet,
+    slots: &mut [RolloutSlot<'_>],
+    min_groups_per_task: usize,
+    cancel: &AtomicBool,
+    progress: &AtomicUsize,
+) {
+    let level = simd::level();
+    let w = level.width();
+    let scratch_len = w * (2 * models[0].nx() + ctrl.nu + models[0].scratch_lanes());
+    slots
+        .par_chunks_mut(w)
+        .enumerate()
+        .with_min_len(min_groups_per_task)
+        .for_each_init(
+            || {
+                (
+                    vec![0.0; scratch_len],
+                    models[0].make_data::<f64>(),
+                    vec![0.0; outputs.scratch_len()],
+                )
+            },
+            |(scratch, out_data, out_scratch), (g, group)| {
+                let first = g * w;
+                let kernel = Group {
+                    models,
+                    ctrl,
+                    x0,
+                    cfg,
+                    first,
+                    slots: group,
+                    cancel,
+                    scratch,
+                };
+                simd::dispatch(level, kernel);
+                // Outputs from the recorded states, by the scalar model code (as the scalar path).
+                for (l, slot) in group.iter_mut().enumerate() {
+                    let model = models[if models.len() == 1 { 0 } else { first + l }];
+                    outputs.record(
+                        model,
+                        out_data,
+                        out_scratch,
+                        cfg,
+                        *slot.status,
+                        slot.x,
+                        slot.y,
+                    );
+                }
+                progress.fetch_add(group.len(), Ordering::Relaxed);
+            },
+        );
+}
