@@ -51,8 +51,8 @@ pub(super) trait LanePath: Mechanism {
     where
         Self: 'a;
 
-    /// Lanes of worker scratch [`load`](Self::load) takes (the same for every model the
-    /// batch's [`applies`](super::lanes::applies) test let through).
+    /// Lanes of worker scratch [`load`](Self::load) takes (the same for every model of a
+    /// batch that the model's `applies` test let onto the lane path).
     fn scratch_lanes(&self) -> usize;
 
     /// The kernel of the `W` models of one group (`scratch`: [`scratch_lanes`] lanes).
