@@ -8,7 +8,7 @@
 //! one at run time from the CPU's features. A portable build (no `-C target-cpu=native`, as
 //! `pip install` makes) therefore runs the AVX2 or AVX-512 kernels on a CPU that has them.
 //!
-//! `FLEXARM_SIMD=baseline|avx2|avx512` (read once, at the first batch) caps the level, for
+//! `FLEXARM_SIMD=baseline|avx2|avx512` (read once, at the first batch) picks the level, for
 //! measurements and tests; a level the CPU lacks falls back to the best one it has.
 
 mod lanes;
@@ -86,7 +86,22 @@ pub fn detected() -> Level {
 const UNSET: u8 = u8::MAX;
 static CHOSEN: AtomicU8 = AtomicU8::new(UNSET);
 
-/// The level the lane kernels run at: [`detected`], capped by `FLEXARM_SIMD` if set.
+/// The level used unless `FLEXARM_SIMD` asks for another: [`detected`], but at most AVX2 in a
+/// binary compiled for an AVX-512 CPU (`-C target-cpu=native`). There LLVM's tuning for the
+/// CPU (`prefer-256-bit`) splits the 8-lane kernels into 256-bit halves, and they ran slower
+/// than the 4-lane AVX2 ones (Acrobot N = 4096, one thread: 7.8 against 10.1 M steps/s in one
+/// run; docs/performance.md). A portable build keeps them whole and uses them.
+fn default_level() -> Level {
+    let best = detected();
+    if cfg!(target_feature = "avx512f") {
+        best.min(Level::Avx2)
+    } else {
+        best
+    }
+}
+
+/// The level the lane kernels run at: the default (see `default_level`), or the one
+/// `FLEXARM_SIMD` asks for (capped at [`detected`]).
 pub fn level() -> Level {
     let v = CHOSEN.load(Ordering::Relaxed);
     if v != UNSET {
@@ -96,7 +111,7 @@ pub fn level() -> Level {
     let chosen = std::env::var("FLEXARM_SIMD")
         .ok()
         .and_then(|s| Level::parse(&s))
-        .map_or(best, |asked| asked.min(best));
+        .map_or_else(default_level, |asked| asked.min(best));
     CHOSEN.store(chosen as u8, Ordering::Relaxed);
     chosen
 }
