@@ -89,8 +89,8 @@ static CHOSEN: AtomicU8 = AtomicU8::new(UNSET);
 /// The level used unless `FLEXARM_SIMD` asks for another: [`detected`], but at most AVX2 in a
 /// binary compiled for an AVX-512 CPU (`-C target-cpu=native`). There LLVM's tuning for the
 /// CPU (`prefer-256-bit`) splits the 8-lane kernels into 256-bit halves, and they ran slower
-/// than the 4-lane AVX2 ones (Acrobot N = 4096, one thread: 7.8 against 10.1 M steps/s in one
-/// run; docs/performance.md). A portable build keeps them whole and uses them.
+/// than the 4-lane AVX2 ones (idle, Acrobot N = 4096, one thread: 4.49 against 5.15 M steps/s;
+/// docs/performance.md). A portable build keeps them whole and uses them.
 fn default_level() -> Level {
     let best = detected();
     if cfg!(target_feature = "avx512f") {
