@@ -281,3 +281,59 @@ def test_built_in_controller_equals_rollout() -> None:
         assert np.array_equal(sim.state, res.x[:, -1])
     with pytest.raises(TypeError, match="u is required"):
         fa.Simulator(model, x0, dt=0.002).step()
+
+
+def _unaligned(a: np.ndarray) -> np.ndarray:
+    """A copy of `a` whose data starts one byte into its buffer (as Dask's zero-copy buffers
+    may)."""
+    out = np.ndarray(a.shape, dtype=np.float64, buffer=bytearray(a.nbytes + 1), offset=1)
+    out[...] = a
+    assert not out.flags.aligned
+    return out
+
+
+def test_step_reads_unaligned_strided_and_flat_inputs_as_the_plain_one() -> None:
+    # The step reads a float64 C-contiguous aligned `u` in place; every other layout numpy can
+    # convert (unaligned, strided, other byte order, `(N,)` for nu = 1, a list) is read as a
+    # copy: the same states bit for bit, never a refusal.
+    model = fa.Acrobot.gymnasium()
+    rng = np.random.default_rng(3)
+    x0 = rng.uniform(-0.5, 0.5, (6, 4))
+    u = rng.uniform(-1.0, 1.0, (6, 1))
+    strided = np.zeros((6, 2))
+    strided[:, ::2] = u
+    variants = [_unaligned(u), strided[:, ::2], u.astype(">f8"), u[:, 0].copy(), u.tolist()]
+    plain = fa.Simulator(model, x0, dt=0.05)
+    want = [plain.step(u).copy() for _ in range(3)]
+    for v in variants:
+        sim = fa.Simulator(model, x0, dt=0.05)
+        got = [sim.step(v).copy() for _ in range(3)]
+        assert np.array_equal(np.stack(got), np.stack(want)), type(v)
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_single_queries_reusing_the_workspace_equal_a_fresh_model(index: int) -> None:
+    # A model object keeps one workspace for its queries: queries of every kind, interleaved,
+    # repeated and from several threads at once, give the bits of the first query of a model
+    # built afresh (whose workspace is new).
+    from concurrent.futures import ThreadPoolExecutor
+
+    model = _models()[index]
+    rng = np.random.default_rng(20 + index)
+    nq = model.nq
+    xs = rng.uniform(-0.6, 0.6, (8, 2 * nq))
+    us = rng.uniform(-1.0, 1.0, (8, model.nu))
+
+    def queries(m: fa.Model, x: np.ndarray, u: np.ndarray) -> bytes:
+        q, qd = x[:nq], x[nq:]
+        parts = [m.forward_dynamics(x, u), m.mass_matrix(q), m.bias(q, qd), m.input_matrix(q),
+                 np.array(m.energy(x)), m.output(x, "tip_position"),
+                 np.array([m.dissipated_power(x)])]  # fmt: skip
+        return b"".join(p.tobytes() for p in parts)
+
+    want = [queries(_models()[index], x, u) for x, u in zip(xs, us, strict=True)]
+    for _ in range(2):
+        assert [queries(model, x, u) for x, u in zip(xs, us, strict=True)] == want
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda k: queries(model, xs[k % 8], us[k % 8]), range(64)))
+    assert got == [want[k % 8] for k in range(64)]

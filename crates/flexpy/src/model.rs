@@ -3,8 +3,8 @@
 //! model type) and a rollout runs fully monomorphised code for the model it is given.
 
 use crate::convert::{flat_f64, to_array1, to_array2, vector};
-use crate::errors::value_error;
 use crate::errors::{guard, model_err, param_err};
+use crate::errors::{internal_error, value_error};
 use crate::spec;
 use flexcore::beam::ModalData;
 use flexcore::error::require_non_negative;
@@ -19,10 +19,12 @@ use flexcore::schema::Params;
 use flexcore::ParamError;
 use flexcore::{Mechanism, OutputKind};
 use nalgebra::DMatrix;
-use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::ndarray::{Dimension, IntoDimension};
+use numpy::{PyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use std::sync::Arc;
+use std::any::Any;
+use std::sync::{Arc, Mutex};
 
 /// Every model the engine can run.
 // Always held in an `Arc` and built once per model, so the size difference costs nothing;
@@ -133,18 +135,56 @@ fn require_finite(values: &[f64], name: &str, width: Option<usize>) -> PyResult<
     }
 }
 
+/// Entries a [`SmallRow`] holds without a heap allocation (every two-link argument, and the
+/// flexible link's with up to 7 modes).
+const INLINE_ROW: usize = 16;
+
+/// A short vector argument copied out of its array: on the stack up to [`INLINE_ROW`]
+/// entries (a single query then allocates nothing for its arguments), on the heap beyond.
+struct SmallRow {
+    inline: [f64; INLINE_ROW],
+    heap: Vec<f64>,
+    len: usize,
+}
+
+impl SmallRow {
+    fn new(values: &[f64]) -> Self {
+        let mut row = Self {
+            inline: [0.0; INLINE_ROW],
+            heap: Vec::new(),
+            len: values.len(),
+        };
+        match row.inline.get_mut(..values.len()) {
+            Some(dst) => dst.copy_from_slice(values),
+            None => row.heap = values.to_vec(),
+        }
+        row
+    }
+}
+
+impl std::ops::Deref for SmallRow {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        if self.len <= INLINE_ROW {
+            &self.inline[..self.len]
+        } else {
+            &self.heap
+        }
+    }
+}
+
 /// A finite float64 vector of length `n` named `name`. A float64 C-contiguous, aligned numpy
 /// array is read in place (no conversion through numpy); anything else (strided, unaligned,
 /// other dtypes, lists) numpy copies first.
-fn finite_vector(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
+fn finite_vector(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<SmallRow> {
     let fast = obj
         .cast::<PyArray1<f64>>()
         .ok()
         .filter(|a| a.len() == n)
-        .and_then(|a| a.readonly().as_slice().ok().map(<[f64]>::to_vec));
+        .and_then(|a| a.readonly().as_slice().ok().map(SmallRow::new));
     let v = match fast {
         Some(v) => v,
-        None => vector(obj, name, n)?,
+        None => SmallRow::new(&vector(obj, name, n)?),
     };
     require_finite(&v, name, None)?;
     Ok(v)
@@ -197,6 +237,9 @@ pub struct Model {
     pub kind: &'static str,
     /// Every parameter, resolved: `build_model(kind, parameters())` rebuilds it bit for bit.
     pub params: Arc<Params>,
+    /// The workspace of the single and batched queries (a `Scratch` of the model's type),
+    /// made at the first query: a query allocates no workspace.
+    scratch: Mutex<Option<Box<dyn Any + Send>>>,
 }
 
 #[pymethods]
@@ -242,7 +285,12 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let nq = self.inner.nq();
         let q = finite_vector(q, "q", nq)?;
-        guard(|| PyArray1::from_vec(py, self.mass_matrix_rows(&q, 1)).reshape([nq, nq]))
+        guard(|| {
+            new_array(py, [nq, nq], |out| {
+                self.mass_matrix_rows(&q, 1, out);
+                Ok(())
+            })
+        })
     }
 
     /// Bias `h(q, qdot)`, shape `(nq,)`.
@@ -254,7 +302,12 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let nq = self.inner.nq();
         let (q, qd) = (finite_vector(q, "q", nq)?, finite_vector(qd, "qd", nq)?);
-        guard(|| Ok(to_array1(py, self.bias_rows(&q, &qd, 1))))
+        guard(|| {
+            new_array(py, [nq], |out| {
+                self.bias_rows(&q, &qd, 1, out);
+                Ok(())
+            })
+        })
     }
 
     /// Input matrix `B(q)`, shape `(nq, nu)`.
@@ -265,7 +318,12 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (nq, nu) = (self.inner.nq(), self.inner.nu());
         let q = finite_vector(q, "q", nq)?;
-        guard(|| PyArray1::from_vec(py, self.input_matrix_rows(&q, 1)).reshape([nq, nu]))
+        guard(|| {
+            new_array(py, [nq, nu], |out| {
+                self.input_matrix_rows(&q, 1, out);
+                Ok(())
+            })
+        })
     }
 
     /// `xdot = f(x, u)`, shape `(nx,)`.
@@ -275,18 +333,20 @@ impl Model {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let nx = 2 * self.inner.nq();
         let (x, u) = (
-            finite_vector(x, "x", 2 * self.inner.nq())?,
+            finite_vector(x, "x", nx)?,
             finite_vector(u, "u", self.inner.nu())?,
         );
-        guard(|| Ok(to_array1(py, self.forward_dynamics_rows(&x, &u, 1)?)))
+        guard(|| new_array(py, [nx], |out| self.forward_dynamics_rows(&x, &u, 1, out)))
     }
 
     /// `(kinetic, potential)` energy (J) at `x`.
     fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
         let x = finite_vector(x, "x", 2 * self.inner.nq())?;
         guard(|| {
-            let e = self.energy_rows(&x, 1);
+            let mut e = [0.0; 2];
+            self.energy_rows(&x, 1, &mut e);
             Ok((e[0], e[1]))
         })
     }
@@ -296,9 +356,9 @@ impl Model {
         let nq = self.inner.nq();
         let x = vector(x, "x", 2 * nq)?;
         guard(|| {
-            Ok(
-                dispatch!(&*self.inner, m => { let mut d = m.make_data::<f64>(); m.dissipated_power(&mut d, &x[..nq], &x[nq..]) }),
-            )
+            Ok(dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
+                m.dissipated_power(&mut w.data, &x[..nq], &x[nq..])
+            })))
         })
     }
 
@@ -312,7 +372,12 @@ impl Model {
         let kind = parse_output(name)?;
         let x = finite_vector(x, "x", 2 * self.inner.nq())?;
         let ny = self.output_len(kind, name)?;
-        guard(|| Ok(to_array1(py, self.output_rows(kind, ny, &x, 1))))
+        guard(|| {
+            new_array(py, [ny], |out| {
+                self.output_rows(kind, ny, &x, 1, out);
+                Ok(())
+            })
+        })
     }
 
     /// Exact `(A (nx, nx), B (nx, nu))` of `xdot = f(x, u)` at `(x, u)` (dual numbers).
@@ -325,11 +390,14 @@ impl Model {
         let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
         let (x, u) = (finite_vector(x, "x", nx)?, finite_vector(u, "u", nu)?);
         guard(|| {
-            let (a, b) = self.linearization_rows(&x, &u, 1)?;
-            Ok((
-                PyArray1::from_vec(py, a).reshape([nx, nx])?,
-                PyArray1::from_vec(py, b).reshape([nx, nu])?,
-            ))
+            let b = PyArray2::<f64>::zeros(py, [nx, nu], false);
+            let a = new_array(py, [nx, nx], |a| {
+                // SAFETY: `b` was just made here; nothing else refers to it yet.
+                let b = unsafe { b.as_slice_mut() }
+                    .map_err(|e| internal_error(format!("a new array ({e})")))?;
+                self.linearization_rows(&x, &u, 1, a, b)
+            })?;
+            Ok((a, b))
         })
     }
 
@@ -364,7 +432,11 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
         let (x, u, n) = finite_row_pairs(x, u, nx, nu)?;
-        guard(|| PyArray1::from_vec(py, self.forward_dynamics_rows(&x, &u, n)?).reshape([n, nx]))
+        guard(|| {
+            new_array(py, [n, nx], |out| {
+                self.forward_dynamics_rows(&x, &u, n, out)
+            })
+        })
     }
 
     /// `mass_matrix` of every row of `q (N, nq)` -> `(N, nq, nq)`.
@@ -375,7 +447,12 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let nq = self.inner.nq();
         let (q, n) = finite_rows(q, "q", nq)?;
-        guard(|| PyArray1::from_vec(py, self.mass_matrix_rows(&q, n)).reshape([n, nq, nq]))
+        guard(|| {
+            new_array(py, [n, nq, nq], |out| {
+                self.mass_matrix_rows(&q, n, out);
+                Ok(())
+            })
+        })
     }
 
     /// `input_matrix` of every row of `q (N, nq)` -> `(N, nq, nu)`.
@@ -386,7 +463,12 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let (nq, nu) = (self.inner.nq(), self.inner.nu());
         let (q, n) = finite_rows(q, "q", nq)?;
-        guard(|| PyArray1::from_vec(py, self.input_matrix_rows(&q, n)).reshape([n, nq, nu]))
+        guard(|| {
+            new_array(py, [n, nq, nu], |out| {
+                self.input_matrix_rows(&q, n, out);
+                Ok(())
+            })
+        })
     }
 
     /// `bias` of every row: `q (N, nq)`, `qd (N, nq)` -> `(N, nq)`.
@@ -404,7 +486,12 @@ impl Model {
                 "qd must have shape ({n}, {nq}) (as q), got ({n_qd}, {nq})"
             )));
         }
-        guard(|| PyArray1::from_vec(py, self.bias_rows(&q, &qd, n)).reshape([n, nq]))
+        guard(|| {
+            new_array(py, [n, nq], |out| {
+                self.bias_rows(&q, &qd, n, out);
+                Ok(())
+            })
+        })
     }
 
     /// `energy` of every row of `x (N, nx)` -> `(N, 2)` (kinetic, potential; J).
@@ -414,7 +501,12 @@ impl Model {
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (x, n) = finite_rows(x, "x", 2 * self.inner.nq())?;
-        guard(|| PyArray1::from_vec(py, self.energy_rows(&x, n)).reshape([n, 2]))
+        guard(|| {
+            new_array(py, [n, 2], |out| {
+                self.energy_rows(&x, n, out);
+                Ok(())
+            })
+        })
     }
 
     /// Output `name` of every row of `x (N, nx)` -> `(N, ny)`.
@@ -427,7 +519,12 @@ impl Model {
         let kind = parse_output(name)?;
         let (x, n) = finite_rows(x, "x", 2 * self.inner.nq())?;
         let ny = self.output_len(kind, name)?;
-        guard(|| PyArray1::from_vec(py, self.output_rows(kind, ny, &x, n)).reshape([n, ny]))
+        guard(|| {
+            new_array(py, [n, ny], |out| {
+                self.output_rows(kind, ny, &x, n, out);
+                Ok(())
+            })
+        })
     }
 
     /// `linearization` of every row: `x (N, nx)`, `u (N, nu)` -> `(A (N, nx, nx), B (N, nx,
@@ -441,11 +538,14 @@ impl Model {
         let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
         let (x, u, n) = finite_row_pairs(x, u, nx, nu)?;
         guard(|| {
-            let (a, b) = self.linearization_rows(&x, &u, n)?;
-            Ok((
-                PyArray1::from_vec(py, a).reshape([n, nx, nx])?,
-                PyArray1::from_vec(py, b).reshape([n, nx, nu])?,
-            ))
+            let b = PyArray3::<f64>::zeros(py, [n, nx, nu], false);
+            let a = new_array(py, [n, nx, nx], |a| {
+                // SAFETY: `b` was just made here; nothing else refers to it yet.
+                let b = unsafe { b.as_slice_mut() }
+                    .map_err(|e| internal_error(format!("a new array ({e})")))?;
+                self.linearization_rows(&x, &u, n, a, b)
+            })?;
+            Ok((a, b))
         })
     }
 
@@ -553,68 +653,127 @@ impl Model {
     }
 }
 
+/// What a model object keeps between its queries: the model's `f64` workspace and the
+/// matrices the queries fill (made at the first query, reused after).
+struct Scratch<M: Mechanism> {
+    data: M::Data<f64>,
+    /// `(nq, nq)`.
+    mass: DMatrix<f64>,
+    /// `(nq, nu)`.
+    input: DMatrix<f64>,
+}
+
+impl<M: Mechanism> Scratch<M> {
+    fn new(m: &M) -> Self {
+        Self {
+            data: m.make_data(),
+            mass: DMatrix::zeros(m.nq(), m.nq()),
+            input: DMatrix::zeros(m.nq(), m.nu()),
+        }
+    }
+}
+
+/// A new zeroed float64 array of shape `dims`, its row-major data written by `fill`.
+fn new_array<'py, D, ID>(
+    py: Python<'py>,
+    dims: ID,
+    fill: impl FnOnce(&mut [f64]) -> PyResult<()>,
+) -> PyResult<Bound<'py, PyArray<f64, D>>>
+where
+    D: Dimension,
+    ID: IntoDimension<Dim = D>,
+{
+    let array = PyArray::<f64, D>::zeros(py, dims, false);
+    // SAFETY: the array was just made here and no other reference to it exists yet, so
+    // nothing else can read or write its (C-contiguous, zeroed) data during `fill`.
+    let data = unsafe { array.as_slice_mut() }
+        .map_err(|e| internal_error(format!("a new array is not contiguous ({e})")))?;
+    fill(data)?;
+    Ok(array)
+}
+
 /// The row loops behind the single and batched queries: `n` rows of flat row-major inputs in,
-/// `n` row-major results out, one workspace for all rows (a single call is `n = 1`, so both
-/// give the same bits).
+/// `n` row-major results written to `out`, one workspace for all rows (a single call is
+/// `n = 1`, so both give the same bits).
 impl Model {
-    fn mass_matrix_rows(&self, q: &[f64], n: usize) -> Vec<f64> {
-        let nq = self.inner.nq();
-        let mut mass = DMatrix::zeros(nq, nq);
-        dispatch!(&*self.inner, m => {
-            let mut d = m.make_data::<f64>();
-            map_rows(&[(q, nq)], n, nq * nq, |r, out| {
-                m.mass_matrix(&mut d, r[0], &mut mass);
-                write_row_major(&mass, out);
-            })
-        })
+    /// `f` with this object's workspace for `m` (its model). A second thread querying the
+    /// same object at the same moment gets a workspace of its own instead of waiting: the
+    /// results do not depend on which workspace served them (each query overwrites what it
+    /// reads).
+    fn with_scratch<M, R>(&self, m: &M, f: impl FnOnce(&mut Scratch<M>) -> R) -> R
+    where
+        M: Mechanism + 'static,
+        M::Data<f64>: 'static,
+    {
+        let Ok(mut slot) = self.scratch.try_lock() else {
+            return f(&mut Scratch::new(m));
+        };
+        if let Some(s) = slot.as_mut().and_then(|b| b.downcast_mut::<Scratch<M>>()) {
+            return f(s);
+        }
+        let mut s = Scratch::new(m);
+        let result = f(&mut s);
+        *slot = Some(Box::new(s));
+        result
     }
 
-    fn input_matrix_rows(&self, q: &[f64], n: usize) -> Vec<f64> {
+    fn mass_matrix_rows(&self, q: &[f64], n: usize, out: &mut [f64]) {
+        let nq = self.inner.nq();
+        dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
+            map_rows([(q, nq)], n, nq * nq, out, |[q], out| {
+                m.mass_matrix(&mut w.data, q, &mut w.mass);
+                write_row_major(&w.mass, out);
+            })
+        }))
+    }
+
+    fn input_matrix_rows(&self, q: &[f64], n: usize, out: &mut [f64]) {
         let (nq, nu) = (self.inner.nq(), self.inner.nu());
-        let mut b = DMatrix::zeros(nq, nu);
-        dispatch!(&*self.inner, m => {
-            let mut d = m.make_data::<f64>();
-            map_rows(&[(q, nq)], n, nq * nu, |r, out| {
-                m.input_matrix(&mut d, r[0], &mut b);
-                write_row_major(&b, out);
+        dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
+            map_rows([(q, nq)], n, nq * nu, out, |[q], out| {
+                m.input_matrix(&mut w.data, q, &mut w.input);
+                write_row_major(&w.input, out);
             })
-        })
+        }))
     }
 
-    fn bias_rows(&self, q: &[f64], qd: &[f64], n: usize) -> Vec<f64> {
+    fn bias_rows(&self, q: &[f64], qd: &[f64], n: usize, out: &mut [f64]) {
         let nq = self.inner.nq();
-        dispatch!(&*self.inner, m => {
-            let mut d = m.make_data::<f64>();
-            map_rows(&[(q, nq), (qd, nq)], n, nq, |r, out| {
-                m.bias(&mut d, r[0], r[1], out);
+        dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
+            map_rows([(q, nq), (qd, nq)], n, nq, out, |[q, qd], out| {
+                m.bias(&mut w.data, q, qd, out);
             })
-        })
+        }))
     }
 
-    fn forward_dynamics_rows(&self, x: &[f64], u: &[f64], n: usize) -> PyResult<Vec<f64>> {
+    fn forward_dynamics_rows(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        n: usize,
+        out: &mut [f64],
+    ) -> PyResult<()> {
         let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
         let mut failed = None;
-        let out = dispatch!(&*self.inner, m => {
-            let mut d = m.make_data::<f64>();
-            map_rows(&[(x, nx), (u, nu)], n, nx, |r, out| {
+        dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
+            map_rows([(x, nx), (u, nu)], n, nx, out, |[x, u], out| {
                 if failed.is_none() {
-                    failed = m.state_derivative(&mut d, r[0], r[1], out).err();
+                    failed = m.state_derivative(&mut w.data, x, u, out).err();
                 }
             })
-        });
-        failed.map_or(Ok(out), |e| Err(model_err(e)))
+        }));
+        failed.map_or(Ok(()), |e| Err(model_err(e)))
     }
 
     /// `(kinetic, potential)` per row.
-    fn energy_rows(&self, x: &[f64], n: usize) -> Vec<f64> {
+    fn energy_rows(&self, x: &[f64], n: usize, out: &mut [f64]) {
         let nq = self.inner.nq();
-        dispatch!(&*self.inner, m => {
-            let mut d = m.make_data::<f64>();
-            map_rows(&[(x, 2 * nq)], n, 2, |r, out| {
-                let e = m.energy(&mut d, &r[0][..nq], &r[0][nq..]);
+        dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
+            map_rows([(x, 2 * nq)], n, 2, out, |[x], out| {
+                let e = m.energy(&mut w.data, &x[..nq], &x[nq..]);
                 out.copy_from_slice(&[e.kinetic, e.potential]);
             })
-        })
+        }))
     }
 
     /// The size of output `kind` (`name` as the user wrote it), or an error naming it.
@@ -627,67 +786,51 @@ impl Model {
         })
     }
 
-    fn output_rows(&self, kind: OutputKind, ny: usize, x: &[f64], n: usize) -> Vec<f64> {
+    fn output_rows(&self, kind: OutputKind, ny: usize, x: &[f64], n: usize, out: &mut [f64]) {
         let nq = self.inner.nq();
-        dispatch!(&*self.inner, m => {
-            let mut d = m.make_data::<f64>();
-            map_rows(&[(x, 2 * nq)], n, ny, |r, out| {
-                m.output(&mut d, kind, &r[0][..nq], out);
+        dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
+            map_rows([(x, 2 * nq)], n, ny, out, |[x], out| {
+                m.output(&mut w.data, kind, &x[..nq], out);
             })
-        })
+        }))
     }
 
-    /// `(A (n, nx, nx), B (n, nx, nu))` row-major.
-    fn linearization_rows(&self, x: &[f64], u: &[f64], n: usize) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    /// `(A (n, nx, nx), B (n, nx, nu))` row-major into `a` and `b`.
+    fn linearization_rows(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        n: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> PyResult<()> {
         let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
-        let mut failed = None;
-        // A and B of a row side by side in one output row, split below.
-        let ab = dispatch!(&*self.inner, m => {
-            map_rows(&[(x, nx), (u, nu)], n, nx * (nx + nu), |r, out| {
-                if failed.is_some() {
-                    return;
-                }
-                match state_jacobians(m, r[0], r[1]) {
-                    Ok((a, b)) => {
-                        let (oa, ob) = out.split_at_mut(nx * nx);
-                        write_row_major(&a, oa);
-                        write_row_major(&b, ob);
-                    }
-                    Err(e) => failed = Some(e),
-                }
-            })
-        });
-        if let Some(e) = failed {
-            return Err(model_err(e));
+        for i in 0..n {
+            let (xi, ui) = (&x[i * nx..(i + 1) * nx], &u[i * nu..(i + 1) * nu]);
+            let (ai, bi) =
+                dispatch!(&*self.inner, m => state_jacobians(m, xi, ui)).map_err(model_err)?;
+            write_row_major(&ai, &mut a[i * nx * nx..(i + 1) * nx * nx]);
+            write_row_major(&bi, &mut b[i * nx * nu..(i + 1) * nx * nu]);
         }
-        let (mut a, mut b) = (
-            Vec::with_capacity(n * nx * nx),
-            Vec::with_capacity(n * nx * nu),
-        );
-        for row in ab.chunks_exact(nx * (nx + nu)) {
-            a.extend_from_slice(&row[..nx * nx]);
-            b.extend_from_slice(&row[nx * nx..]);
-        }
-        Ok((a, b))
+        Ok(())
     }
 }
 
 /// `eval(rows, out)` for each of the `n` rows: `rows[j]` is row `i` of `inputs[j]` (a flat
 /// row-major array of rows `width_j` wide), `out` row `i` of the result (`width` wide).
-fn map_rows(
-    inputs: &[(&[f64], usize)],
+fn map_rows<const K: usize>(
+    inputs: [(&[f64], usize); K],
     n: usize,
     width: usize,
-    mut eval: impl FnMut(&[&[f64]], &mut [f64]),
-) -> Vec<f64> {
-    let mut out = vec![0.0; n * width];
-    let mut rows: Vec<&[f64]> = Vec::with_capacity(inputs.len());
-    for i in 0..n {
-        rows.clear();
-        rows.extend(inputs.iter().map(|(data, w)| &data[i * w..(i + 1) * w]));
-        eval(&rows, &mut out[i * width..(i + 1) * width]);
+    out: &mut [f64],
+    mut eval: impl FnMut([&[f64]; K], &mut [f64]),
+) {
+    if width == 0 {
+        return;
     }
-    out
+    for (i, out) in out.chunks_exact_mut(width).take(n).enumerate() {
+        eval(inputs.map(|(data, w)| &data[i * w..(i + 1) * w]), out);
+    }
 }
 
 /// The model kinds `build_model` knows (`flexcore::model::SCHEMAS`).
@@ -740,6 +883,7 @@ pub fn build_model(kind: &str, params: &Bound<'_, PyAny>) -> PyResult<Model> {
             inner: Arc::new(model),
             kind: schema.kind,
             params: Arc::new(resolved),
+            scratch: Mutex::new(None),
         })
     })
 }
