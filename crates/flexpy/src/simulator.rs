@@ -10,7 +10,7 @@
 
 use crate::controller::Controller;
 use crate::convert::flat_f64;
-use crate::errors::{guard, param_err, type_error, value_error};
+use crate::errors::{guard, internal_error, param_err, type_error, value_error};
 use crate::model::{AnyModel, Model};
 use crate::rollout::config;
 use flexcore::control::{self, ControllerInstance};
@@ -292,14 +292,26 @@ impl Simulator {
             }
             None => None,
             Some(u) => {
-                // The fast path: a float64 C-contiguous array of the right size, read in place.
+                // The fast path: a float64 C-contiguous aligned array of the right size (`(N,)`
+                // too when `nu = 1`), read in place. Anything else (an unaligned buffer, say)
+                // numpy copies first.
+                let aligned = |a: &Bound<'py, numpy::PyArrayDyn<f64>>| {
+                    a.is_c_contiguous() && (a.data() as usize) % std::mem::align_of::<f64>() == 0
+                };
                 fast = u
-                    .cast::<PyArray2<f64>>()
+                    .cast::<numpy::PyArrayDyn<f64>>()
                     .ok()
-                    .filter(|a| a.shape() == [n, nu] && a.is_c_contiguous())
+                    .filter(|a| {
+                        let shape = a.shape();
+                        (shape == [n, nu] || (nu == 1 && shape == [n])) && aligned(a)
+                    })
                     .map(|a| a.readonly());
                 match &fast {
-                    Some(a) => Some(a.as_slice()?),
+                    Some(a) => {
+                        Some(a.as_slice().map_err(|e| {
+                            internal_error(format!("u: not readable in place ({e})"))
+                        })?)
+                    }
                     None => {
                         let (data, shape) = flat_f64(u, "u")?;
                         let ok = (shape.len() == 2 && shape[0] == n && shape[1] == nu)
