@@ -29,6 +29,7 @@ use crate::control::ControllerInstance;
 use crate::error::ParamError;
 use crate::integrate::{Integrator, IntegratorKind};
 use crate::linearize::DynamicsJacobian;
+use crate::model::two_link::TwoLinkConstants;
 use crate::model::Mechanism;
 use crate::simd::{self, Kernel, Lanes};
 use rayon::prelude::*;
@@ -91,6 +92,9 @@ pub struct Simulator<M: Mechanism> {
     /// Whether [`step`](Self::step) runs the SIMD lanes: every model a closed-form two-link
     /// arm (`Mechanism::as_two_link`) with one actuation pattern, RK4, at least 4 rollouts.
     lane_path: bool,
+    /// The closed-form constants of each model on the lane path (empty otherwise), taken
+    /// once here rather than per lane group and step.
+    arms: Vec<TwoLinkConstants>,
 }
 
 impl<M: Mechanism> Simulator<M> {
@@ -160,6 +164,14 @@ impl<M: Mechanism> Simulator<M> {
             && models
                 .iter()
                 .all(|m| m.as_two_link().map(|a| a.constants().input_of_joint) == pattern);
+        let arms = if lane_path {
+            models
+                .iter()
+                .filter_map(|m| m.as_two_link().map(|a| a.constants()))
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(Self {
             models,
             cfg,
@@ -169,6 +181,7 @@ impl<M: Mechanism> Simulator<M> {
             lanes,
             spare: vec![0.0; n],
             lane_path,
+            arms,
         })
     }
 
@@ -225,6 +238,7 @@ impl<M: Mechanism> Simulator<M> {
         };
         let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
         if self.lane_path {
+            let arms = &self.arms[..];
             let level = simd::level();
             let w = level.width();
             let group = |(g, ((lanes, xg), yg)): GroupRows<'_, M>| {
@@ -232,6 +246,7 @@ impl<M: Mechanism> Simulator<M> {
                 let len = lanes.len();
                 let kernel = SimGroup {
                     models,
+                    arms,
                     cfg,
                     outputs,
                     first,
@@ -457,6 +472,8 @@ fn step_lane<M: Mechanism>(
 /// padded with copies of its last rollout (computed, never written back).
 struct SimGroup<'a, M: Mechanism> {
     models: &'a [M],
+    /// `models`' closed-form constants, one per model.
+    arms: &'a [TwoLinkConstants],
     cfg: &'a RolloutConfig,
     outputs: &'a OutputSet,
     /// Index of the group's first rollout.
@@ -478,6 +495,7 @@ impl<M: Mechanism> Kernel for SimGroup<'_, M> {
     fn run<const W: usize>(self) {
         let Self {
             models,
+            arms,
             cfg,
             outputs,
             first,
@@ -511,12 +529,7 @@ impl<M: Mechanism> Kernel for SimGroup<'_, M> {
         let mut live: [bool; W] =
             std::array::from_fn(|l| lanes[src(l)].status.code == StatusCode::Ok);
         if live[..len].iter().any(|&a| a) {
-            let arm = |l: usize| {
-                model_of(src(l))
-                    .as_two_link()
-                    .expect("lane_path holds only closed-form two-link arms")
-                    .constants()
-            };
+            let arm = |l: usize| arms[if arms.len() == 1 { 0 } else { first + src(l) }];
             let model = LaneModel::<W>::new(&std::array::from_fn(arm));
             let mut xl: [Lanes<W>; 4] =
                 std::array::from_fn(|i| Lanes::new(std::array::from_fn(|l| x[src(l) * 4 + i])));
