@@ -76,7 +76,7 @@ class Model:
 
     # Dynamics ----------------------------------------------------------------------------
     def _q(self, q: Any, name: str = "q") -> np.ndarray:
-        if _is_f64_vector(q, self.nq):
+        if _is_f64_vector(q, self._native.nq):
             return q  # the engine reads it as it is (and checks it is finite)
         arr = as_float_array(q, name, ndim=1)
         if arr.shape != (self.nq,):
@@ -84,7 +84,7 @@ class Model:
         return arr
 
     def _x(self, x: Any) -> np.ndarray:
-        if _is_f64_vector(x, self.nx):
+        if _is_f64_vector(x, self._native.nx):
             return x
         arr = as_float_array(x, "x", ndim=1)
         if arr.shape != (self.nx,):
@@ -115,11 +115,12 @@ class Model:
         """`xdot = f(x, u)`, shape `(nx,)`; `u` defaults to zero. `x` and `u` must be finite
         (`ValueError` naming the entry; a NaN would otherwise surface as a failed Cholesky
         solve, i.e. as a misleading `NumericalError` about the mass matrix)."""
-        if _is_f64_vector(x, self.nx) and _is_f64_vector(u, self.nu):
+        native = self._native
+        if _are_f64_vectors(x, native.nx, u, native.nu):
             # Already what the engine reads in place (it checks finiteness): no conversion.
-            return self._native.forward_dynamics(x, u)
+            return native.forward_dynamics(x, u)
         u = np.zeros(self.nu) if u is None else u
-        return self._native.forward_dynamics(self._finite_x(x), self._finite_u(u))
+        return native.forward_dynamics(self._finite_x(x), self._finite_u(u))
 
     def _finite_x(self, x: Any) -> np.ndarray:
         arr = self._x(x)
@@ -161,8 +162,9 @@ class Model:
 
     def linearization(self, x: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Exact `(A (nx, nx), B (nx, nu))` of `xdot = f(x, u)` (forward-mode dual numbers)."""
-        if _is_f64_vector(x, self.nx) and _is_f64_vector(u, self.nu):
-            return self._native.linearization(x, u)
+        native = self._native
+        if _are_f64_vectors(x, native.nx, u, native.nu):
+            return native.linearization(x, u)
         u = np.zeros(self.nu) if u is None else u
         return self._native.linearization(self._finite_x(x), self._finite_u(u))
 
@@ -248,6 +250,19 @@ def _is_f64_vector(v: Any, n: int) -> bool:
     """`v` is already what the engine reads in place (a native float64 vector of length `n`;
     the builtin dtype is a singleton, so `is` is the cheap exact test)."""
     return type(v) is np.ndarray and v.dtype is _FLOAT64 and v.shape == (n,)
+
+
+def _are_f64_vectors(x: Any, nx: int, u: Any, nu: int) -> bool:
+    """`_is_f64_vector(x, nx) and _is_f64_vector(u, nu)` in one call: on the path of every
+    single `forward_dynamics` from Python, where each Python call is a noticeable share."""
+    return (
+        type(x) is np.ndarray
+        and type(u) is np.ndarray
+        and x.dtype is _FLOAT64
+        and u.dtype is _FLOAT64
+        and x.shape == (nx,)
+        and u.shape == (nu,)
+    )
 
 
 def _rebuild_model(
