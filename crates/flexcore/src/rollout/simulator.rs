@@ -573,6 +573,10 @@ impl<M: Mechanism> Kernel for SimGroup<'_, M> {
                 }
             }
         }
+        if ny == 0 {
+            // No outputs: nothing to evaluate or mark (the rows are stand-ins).
+            return;
+        }
         for (l, lane) in lanes.iter_mut().enumerate() {
             if !active[l] {
                 continue;
