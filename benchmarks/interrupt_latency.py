@@ -50,8 +50,8 @@ except KeyboardInterrupt:
 
 # (label, controller, N, steps, control_every, delay before SIGINT in s, record_every)
 CASES = [
-    ("205 MB recorded", "native", 16, 320_000, 1, 1.0, 1),
-    ("820 MB recorded", "native", 64, 320_000, 1, 1.5, 1),
+    ("205 MB recorded", "native", 16, 320_000, 1, 0.3, 1),
+    ("820 MB recorded", "native", 64, 320_000, 1, 0.6, 1),
     ("control_every = 10**7, native", "native", 4, 10**9, 10**7, 0.5, 0),
     ("control_every = 10**7, callback", "callback", 4, 10**9, 10**7, 0.5, 0),
     ("control_every = 10**7, SIMD lanes", "simd", 8, 10**9, 10**7, 0.5, 0),
