@@ -5,7 +5,7 @@ steps, every step recorded (`x (N, 2501, 4)`, `u (N, 2501, 1)`), for N = 1, 64, 
 rollouts. Rows of one run:
 
 - flexarm on 1 thread and on all cores, at the SIMD level it picks at run time
-  (`flexarm.build_info()["simd_level"]`), and at each lower level (`FLEXARM_SIMD`, in a
+  (`flexarm.build_info()["simd_level_two_link"]`), and at each lower level (`FLEXARM_SIMD`, in a
   subprocess) for N = 4096;
 - a scalar C reference of the same work (the same closed form, RK4, LQR, every step recorded
   into freshly allocated arrays), written here into a temporary folder and compiled by
@@ -252,7 +252,7 @@ def flexarm_rates(n: int, repeat: int) -> dict[str, float]:
     one = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS, threads=1), repeat)
     every = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS), repeat)
     info = fa.build_info()
-    return {"one": work / one, "all": work / every, "level": info["simd_level"]}
+    return {"one": work / one, "all": work / every, "level": info["simd_level_two_link"]}
 
 
 def measure(n: int, c_ref, repeat: int) -> dict[str, float]:
@@ -304,7 +304,7 @@ def main() -> None:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
         f"cores: {os.cpu_count()}, load average {load:.2f}; RK4, dt = {DT}, {STEPS} steps, "
-        f"every step recorded; flexarm SIMD level {info['simd_level']} "
+        f"every step recorded; flexarm SIMD level {info['simd_level_two_link']} for the arm "
         f"({info['simd_lanes']} lanes; CPU best {info['simd_detected']}), compiled with "
         f"{'+'.join(info['cpu_features']) or 'baseline x86-64'}"
     )

@@ -12,7 +12,6 @@ use crate::error::ParamError;
 use crate::model::flexible_link::FlexibleLink;
 use crate::model::two_link::TwoLinkArm;
 use crate::model::Mechanism;
-use crate::simd;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -365,7 +364,7 @@ fn run_lanes<M: LanePath>(
     cancel: &AtomicBool,
     progress: &AtomicUsize,
 ) -> Result<(), ParamError> {
-    let groups = (x0.len() / models[0].nx()).div_ceil(simd::level().width());
+    let groups = (x0.len() / models[0].nx()).div_ceil(M::lane_level().width());
     let mut work = |n_threads: usize| {
         lane_driver::run(
             models,

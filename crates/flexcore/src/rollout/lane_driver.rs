@@ -51,6 +51,12 @@ pub(super) trait LanePath: Mechanism {
     where
         Self: 'a;
 
+    /// The SIMD level this model's kernel runs at ([`simd::level`] unless the kernel is
+    /// faster as the build's own code, [`simd::level_preferring_build_code`]).
+    fn lane_level() -> simd::Level {
+        simd::level()
+    }
+
     /// Lanes of worker scratch [`load`](Self::load) takes (the same for every model of a
     /// batch that the model's `applies` test let onto the lane path).
     fn scratch_lanes(&self) -> usize;
@@ -339,7 +345,7 @@ pub(super) fn run<M: LanePath>(
     cancel: &AtomicBool,
     progress: &AtomicUsize,
 ) {
-    let level = simd::level();
+    let level = M::lane_level();
     let w = level.width();
     let scratch_len = w * (2 * models[0].nx() + ctrl.nu + models[0].scratch_lanes());
     slots

@@ -17,7 +17,7 @@ mod trig;
 pub use lanes::{F64x4, F64x8, Lanes, Mask};
 pub use trig::mask_bools;
 
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 /// An instruction-set level of the lane kernels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -85,6 +85,8 @@ pub fn detected() -> Level {
 
 const UNSET: u8 = u8::MAX;
 static CHOSEN: AtomicU8 = AtomicU8::new(UNSET);
+/// Whether the level was asked for (`FLEXARM_SIMD`, [`set_level`]) rather than defaulted.
+static ASKED: AtomicBool = AtomicBool::new(false);
 
 /// The level used unless `FLEXARM_SIMD` asks for another: [`detected`], but at most AVX2 in a
 /// binary compiled for an AVX-512 CPU (`-C target-cpu=native`). There LLVM's tuning for the
@@ -108,12 +110,29 @@ pub fn level() -> Level {
         return Level::from_u8(v);
     }
     let best = detected();
-    let chosen = std::env::var("FLEXARM_SIMD")
+    let asked = std::env::var("FLEXARM_SIMD")
         .ok()
-        .and_then(|s| Level::parse(&s))
-        .map_or_else(default_level, |asked| asked.min(best));
+        .and_then(|s| Level::parse(&s));
+    ASKED.store(asked.is_some(), Ordering::Relaxed);
+    let chosen = asked.map_or_else(default_level, |asked| asked.min(best));
     CHOSEN.store(chosen as u8, Ordering::Relaxed);
     chosen
+}
+
+/// The level for a kernel that runs fastest as the build target's own code where that target
+/// already has AVX2 (a `-C target-cpu=native` build): [`Level::Baseline`] there unless a level
+/// was asked for (`FLEXARM_SIMD`, [`set_level`]), else [`level`]. The baseline kernel is then
+/// compiled with every feature of the build's CPU and LLVM's tuning for it, and for the
+/// two-link arm it measured 1.5x the explicit AVX2 kernel (idle, Acrobot N = 4096, one thread,
+/// two runs: 16.4 and 16.5 against 10.4 and 10.8 M steps/s; docs/performance.md). Same width
+/// (4) as the AVX2 level, and the same bits at every level.
+pub fn level_preferring_build_code() -> Level {
+    let chosen = level();
+    if cfg!(target_feature = "avx2") && !ASKED.load(Ordering::Relaxed) && chosen == Level::Avx2 {
+        Level::Baseline
+    } else {
+        chosen
+    }
 }
 
 /// Runs the lane kernels at `asked` (capped at [`detected`]) from now on, process-wide;
@@ -121,6 +140,7 @@ pub fn level() -> Level {
 /// measurements and for the tests that show it.
 pub fn set_level(asked: Level) -> Level {
     let chosen = asked.min(detected());
+    ASKED.store(true, Ordering::Relaxed);
     CHOSEN.store(chosen as u8, Ordering::Relaxed);
     chosen
 }
