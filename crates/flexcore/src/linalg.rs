@@ -117,13 +117,19 @@ pub fn cholesky_solve<T: Real, S: RawStorage<T, Dyn, Dyn>>(l: &Square<T, S>, b: 
     }
 }
 
-/// `sum_{k > i} l[(k, i)] b[k]` summed as nalgebra's `dot` sums a dynamic-length vector: eight
-/// interleaved partial sums over blocks of eight, combined pairwise, then the tail in order.
+/// `sum_{k > i} l[(k, i)] b[k]` summed as nalgebra's `dot` sums a dynamic-length vector (see
+/// [`unrolled_sum`]).
 #[inline(always)]
 fn unrolled_dot<T: Real, S: RawStorage<T, Dyn, Dyn>>(l: &Square<T, S>, i: usize, b: &[T]) -> T {
-    let n = l.nrows();
-    let len = n - (i + 1);
-    let term = |k: usize| l[(i + 1 + k, i)] * b[i + 1 + k];
+    unrolled_sum(l.nrows() - (i + 1), |k| l[(i + 1 + k, i)] * b[i + 1 + k])
+}
+
+/// `sum_{k < len} term(k)` in nalgebra's order for a dynamic-length dot product: eight
+/// interleaved partial sums over blocks of eight, combined pairwise, then the tail in order.
+/// Every Cholesky solve of the crate sums this way, so a flat-storage solve
+/// (`planar_chain_fast`) gives `model::spd::solve_spd_in_place`'s bits.
+#[inline(always)]
+pub(crate) fn unrolled_sum<T: Real>(len: usize, term: impl Fn(usize) -> T) -> T {
     let mut acc = [T::zero(); 8];
     let mut k = 0;
     while len - k >= 8 {

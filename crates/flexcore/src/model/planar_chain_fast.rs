@@ -32,6 +32,7 @@
 
 use super::Body;
 use crate::error::ModelError;
+use crate::linalg::unrolled_sum;
 use crate::scalar::Real;
 
 /// The constants of one link of the fast assembly.
@@ -420,26 +421,8 @@ pub(super) fn solve_spd_flat<T: Real>(mass: &mut [T], rhs: &mut [T]) -> Result<(
     }
 }
 
-/// `sum_k l[k] b[k]` summed as `linalg::cholesky_solve` sums it: eight interleaved partial sums
-/// over blocks of eight, combined pairwise, then the tail in order.
+/// `sum_k l[k] b[k]` summed as the crate's Cholesky solve sums it ([`unrolled_sum`]).
 #[inline(always)]
 fn unrolled_dot<T: Real>(l: &[T], b: &[T]) -> T {
-    let len = l.len();
-    let mut acc = [T::zero(); 8];
-    let mut k = 0;
-    while len - k >= 8 {
-        for (m, a) in acc.iter_mut().enumerate() {
-            *a += l[k + m] * b[k + m];
-        }
-        k += 8;
-    }
-    let mut res = T::zero();
-    res += acc[0] + acc[4];
-    res += acc[1] + acc[5];
-    res += acc[2] + acc[6];
-    res += acc[3] + acc[7];
-    for k in k..len {
-        res += l[k] * b[k];
-    }
-    res
+    unrolled_sum(l.len(), |k| l[k] * b[k])
 }
