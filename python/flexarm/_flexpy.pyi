@@ -68,6 +68,8 @@ class Model:
     def nx(self) -> int: ...
     @property
     def n_joints(self) -> int: ...
+    def extra_state_names(self) -> list[str]:
+        """Labels of the states after `[q, qdot]` (`["i2"]` with motor inductance)."""
     def mass_matrix(self, q: npt.ArrayLike) -> _F64:
         """`M(q)`, `(nq, nq)`."""
     def bias(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> _F64:
@@ -77,7 +79,7 @@ class Model:
     def forward_dynamics(self, x: npt.ArrayLike, u: npt.ArrayLike) -> _F64:
         """`xdot`, `(nx,)`."""
     def energy(self, x: npt.ArrayLike) -> tuple[float, float]:
-        """`(kinetic, potential)` in J."""
+        """`(kinetic, potential)` in J (an inductor's `1/2 L i^2` counts as kinetic)."""
     def dissipated_power(self, x: npt.ArrayLike) -> float: ...
     def output(self, x: npt.ArrayLike, name: str) -> _F64: ...
     def linearization(self, x: npt.ArrayLike, u: npt.ArrayLike) -> tuple[_F64, _F64]:

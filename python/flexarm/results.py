@@ -157,7 +157,7 @@ def read_npz(
 def check_results(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str, Any]) -> None:
     """Checks that `arrays` and `metadata` form a results file: the model entry (a known kind,
     parameters as a dict, `nq`, `nu`, `n_joints`), the dtypes and consistent shapes of every
-    array (`t (T,)`, `x (N, T, 2 nq)`, `u (N, T, nu)`, ...)."""
+    array (`t (T,)`, `x (N, T, nx)` with `nx = 2 nq` unless stored, `u (N, T, nu)`, ...)."""
     from . import _flexpy
 
     model = metadata.get("model")
@@ -194,7 +194,11 @@ def check_results(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str,
     t, x = arrays["t"], arrays["x"]
     if t.ndim != 1:
         raise _fail(path, "t", f"expected shape (T,), got {t.shape}")
-    nx = 2 * nq
+    # `nx` is stored since the motor currents (states after the velocities); older files have
+    # `x = [q, qdot]`.
+    nx = model.get("nx", 2 * nq)
+    if not isinstance(nx, int) or isinstance(nx, bool) or not 2 * nq <= nx <= 2 * nq + 10_000:
+        raise _fail(path, "metadata.model.nx", f"expected a count >= 2 nq, got {nx!r}")
     if x.ndim != 3 or x.shape[2] != nx:
         raise _fail(path, "x", f"expected shape (N, T, {nx}) for this model, got {x.shape}")
     n, t_count = x.shape[0], x.shape[1]
@@ -231,12 +235,12 @@ def check_results(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str,
             f"do not build a {kind} model "
             f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})",
         ) from exc
-    if (native.nq, native.nu) != (nq, nu):
+    if (native.nq, native.nu, native.nx) != (nq, nu, nx):
         raise _fail(
             path,
             "metadata.model",
-            f"nq = {nq}, nu = {nu} but the parameters build a "
-            f"model with nq = {native.nq}, nu = {native.nu}",
+            f"nq = {nq}, nu = {nu}, nx = {nx} but the parameters build a "
+            f"model with nq = {native.nq}, nu = {native.nu}, nx = {native.nx}",
         )
 
 
@@ -360,7 +364,7 @@ def model_metadata(model: Any) -> dict[str, Any]:
     """The metadata entry of a model (`fa.Model` or native): kind, every parameter, sizes and
     state names, enough for `native_model` to rebuild it."""
     native = getattr(model, "native", model)
-    return {
+    entry = {
         "kind": native.kind,
         "native": True,
         "preset": None,
@@ -371,6 +375,14 @@ def model_metadata(model: Any) -> dict[str, Any]:
         "nu": int(native.nu),
         "n_joints": int(native.n_joints),
     }
+    return {**entry, **extra_state_count(native)}
+
+
+def extra_state_count(native: Any) -> dict[str, int]:
+    """`{"nx": nx}` for a model with states after the velocities (motor currents), else
+    empty: files of the other models stay as they were (`nx = 2 nq` is implied)."""
+    nx = int(native.nx)
+    return {"nx": nx} if nx != 2 * int(native.nq) else {}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -18,33 +18,85 @@ fn seeded(values: &[f64], direction: Option<usize>) -> Vec<Dual64> {
         .collect()
 }
 
-/// `A = df/dx (nx, nx)` and `B = df/du (nx, nu)` of `xdot = f(x, u)` at `(x, u)`.
+/// `A = df/dx (nx, nx)` and `B = df/du (nx, nu)` of `xdot = f(x, u)` at `(x, u)`, with a
+/// fresh workspace (see [`StateJacobians`] for repeated calls).
 pub fn state_jacobians<M: Mechanism>(
     model: &M,
     x: &[f64],
     u: &[f64],
 ) -> Result<(DMatrix<f64>, DMatrix<f64>), ModelError> {
-    let nx = model.nx();
-    let nu = model.nu();
-    assert_eq!(x.len(), nx, "x has the wrong length");
-    assert_eq!(u.len(), nu, "u has the wrong length");
-    let mut data = model.make_data::<Dual64>();
+    let (nx, nu) = (model.nx(), model.nu());
     let mut a = DMatrix::zeros(nx, nx);
     let mut b = DMatrix::zeros(nx, nu);
-    let mut xdot = vec![Dual64::from_re(0.0); nx];
-    for j in 0..nx + nu {
-        let xs = seeded(x, (j < nx).then_some(j));
-        let us = seeded(u, (j >= nx).then(|| j - nx));
-        model.state_derivative(&mut data, &xs, &us, &mut xdot)?;
-        for i in 0..nx {
-            if j < nx {
-                a[(i, j)] = xdot[i].eps;
-            } else {
-                b[(i, j - nx)] = xdot[i].eps;
-            }
+    StateJacobians::new(model).eval(model, x, u, &mut a, &mut b)?;
+    Ok((a, b))
+}
+
+/// The workspace of [`state_jacobians`]: dual-number copies of `x`, `u` and `xdot` and the
+/// model's dual workspace, made once; [`eval`](Self::eval) then allocates nothing.
+pub struct StateJacobians<M: Mechanism> {
+    data: M::Data<Dual64>,
+    x: Vec<Dual64>,
+    u: Vec<Dual64>,
+    xdot: Vec<Dual64>,
+}
+
+impl<M: Mechanism> StateJacobians<M> {
+    /// Allocates the workspace for `model` (not for the hot loop).
+    pub fn new(model: &M) -> Self {
+        let zero = Dual64::from_re(0.0);
+        Self {
+            data: model.make_data(),
+            x: vec![zero; model.nx()],
+            u: vec![zero; model.nu()],
+            xdot: vec![zero; model.nx()],
         }
     }
-    Ok((a, b))
+
+    /// Writes `A = df/dx` into `a (nx, nx)` and `B = df/du` into `b (nx, nu)` at `(x, u)`: one
+    /// dual-number pass of `state_derivative` per column, `nx + nu` passes.
+    pub fn eval(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        u: &[f64],
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+    ) -> Result<(), ModelError> {
+        let (nx, nu) = (model.nx(), model.nu());
+        assert_eq!(x.len(), nx, "x has the wrong length");
+        assert_eq!(u.len(), nu, "u has the wrong length");
+        assert_eq!(a.shape(), (nx, nx), "A has the wrong shape");
+        assert_eq!(b.shape(), (nx, nu), "B has the wrong shape");
+        for (d, &v) in self.x.iter_mut().zip(x) {
+            *d = Dual64::from_re(v);
+        }
+        for (d, &v) in self.u.iter_mut().zip(u) {
+            *d = Dual64::from_re(v);
+        }
+        for j in 0..nx + nu {
+            if j < nx {
+                self.x[j].eps = 1.0;
+            } else {
+                self.u[j - nx].eps = 1.0;
+            }
+            let r = model.state_derivative(&mut self.data, &self.x, &self.u, &mut self.xdot);
+            if j < nx {
+                self.x[j].eps = 0.0;
+            } else {
+                self.u[j - nx].eps = 0.0;
+            }
+            r?;
+            for i in 0..nx {
+                if j < nx {
+                    a[(i, j)] = self.xdot[i].eps;
+                } else {
+                    b[(i, j - nx)] = self.xdot[i].eps;
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Allocation-free exact Jacobian `df/dx (nx, nx)` of `xdot = f(x, u)` for the implicit
@@ -57,7 +109,13 @@ pub fn state_jacobians<M: Mechanism>(
 /// its cost (no dual-number solve per column, no mass matrix for the velocity columns); the
 /// two differ in the last bits, so each keeps its own callers (integrators here, analysis and
 /// gain design there) and their results stay what they were.
+///
+/// A model with first-order states after `[q, qdot]` (motor currents) takes the general path
+/// instead: dual numbers through its whole `state_derivative` ([`StateJacobians`], whose
+/// `B` it discards), one pass per column.
 pub struct DynamicsJacobian<M: Mechanism> {
+    /// The general path, for models with extra states.
+    general: Option<(StateJacobians<M>, DMatrix<f64>, DMatrix<f64>)>,
     data: M::Data<Dual64>,
     q: Vec<Dual64>,
     qd: Vec<Dual64>,
@@ -74,9 +132,17 @@ pub struct DynamicsJacobian<M: Mechanism> {
 impl<M: Mechanism> DynamicsJacobian<M> {
     /// Allocates the workspace for `model` (not for the hot loop).
     pub fn new(model: &M) -> Self {
-        let (nq, nu) = (model.nq(), model.nu());
+        let (nq, nu, nx) = (model.nq(), model.nu(), model.nx());
         let zero = Dual64::from_re(0.0);
+        let general = (model.n_extra() > 0).then(|| {
+            (
+                StateJacobians::new(model),
+                DMatrix::zeros(nx, nx),
+                DMatrix::zeros(nx, nu),
+            )
+        });
         Self {
+            general,
             data: model.make_data(),
             q: vec![zero; nq],
             qd: vec![zero; nq],
@@ -100,6 +166,16 @@ impl<M: Mechanism> DynamicsJacobian<M> {
         jac: &mut [f64],
     ) -> Result<(), ModelError> {
         let w = self;
+        if let Some((general, a, b)) = w.general.as_mut() {
+            general.eval(model, x, u, a, b)?;
+            let nx = model.nx();
+            for i in 0..nx {
+                for j in 0..nx {
+                    jac[i * nx + j] = a[(i, j)];
+                }
+            }
+            return Ok(());
+        }
         let nq = model.nq();
         let nx = 2 * nq;
         let (q, qd) = x.split_at(nq);
@@ -167,7 +243,7 @@ pub fn state_derivative<M: Mechanism>(
 }
 
 /// `C = dy/dx (ny, nx)` of an output at `x`; `None` if the model lacks the output. Outputs
-/// depend on `q` only, so the velocity columns are zero.
+/// depend on `q` only, so the velocity (and extra-state) columns are zero.
 pub fn output_jacobian<M: Mechanism>(
     model: &M,
     kind: OutputKind,
@@ -176,7 +252,7 @@ pub fn output_jacobian<M: Mechanism>(
     let ny = model.output_len(kind)?;
     let nq = model.nq();
     let mut data = model.make_data::<Dual64>();
-    let mut c = DMatrix::zeros(ny, 2 * nq);
+    let mut c = DMatrix::zeros(ny, model.nx());
     let mut y = vec![Dual64::from_re(0.0); ny];
     for j in 0..nq {
         let qs = seeded(&x[..nq], Some(j));
@@ -198,16 +274,16 @@ pub fn output_value<M: Mechanism>(model: &M, kind: OutputKind, x: &[f64]) -> Opt
 }
 
 /// Time derivative of the total energy, `dE/dt = grad E . f(x, u)`, exact (dual numbers):
-/// used to check the power balance `dE/dt = qdot^T B u - dissipated_power`.
+/// used to check the power balance `dE/dt = qdot^T B u - dissipated_power` (with extra
+/// states: `E` is [`Mechanism::state_energy`], the input power that of the extra states).
 pub fn energy_rate<M: Mechanism>(model: &M, x: &[f64], u: &[f64]) -> Result<f64, ModelError> {
     let xdot = state_derivative(model, x, u)?;
-    let nq = model.nq();
     let xs: Vec<Dual64> = x
         .iter()
         .zip(&xdot)
         .map(|(&v, &d)| Dual64::new(v, d))
         .collect();
     let mut data = model.make_data::<Dual64>();
-    let e = model.energy(&mut data, &xs[..nq], &xs[nq..]);
+    let e = model.state_energy(&mut data, &xs);
     Ok(e.total().eps)
 }

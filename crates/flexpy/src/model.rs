@@ -84,6 +84,10 @@ impl AnyModel {
     pub fn nu(&self) -> usize {
         dispatch!(self, m => m.nu())
     }
+    /// `2 nq + n_extra` (the two-link arm's motor currents with inductance).
+    pub fn nx(&self) -> usize {
+        dispatch!(self, m => m.nx())
+    }
     pub fn n_joints(&self) -> usize {
         dispatch!(self, m => m.n_joints())
     }
@@ -270,7 +274,16 @@ impl Model {
     }
     #[getter]
     fn nx(&self) -> usize {
-        2 * self.inner.nq()
+        self.inner.nx()
+    }
+
+    /// The labels of the states after `[q, qdot]` (`["i2"]`: the elbow motor's current, A,
+    /// with winding inductance); empty for most models.
+    fn extra_state_names(&self) -> Vec<String> {
+        let n = dispatch!(&*self.inner, m => m.n_extra());
+        (0..n)
+            .map(|k| dispatch!(&*self.inner, m => m.extra_state_name(k)))
+            .collect()
     }
     #[getter]
     fn n_joints(&self) -> usize {
@@ -333,7 +346,7 @@ impl Model {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let nx = 2 * self.inner.nq();
+        let nx = self.inner.nx();
         let (x, u) = (
             finite_vector(x, "x", nx)?,
             finite_vector(u, "u", self.inner.nu())?,
@@ -343,7 +356,7 @@ impl Model {
 
     /// `(kinetic, potential)` energy (J) at `x`.
     fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
-        let x = finite_vector(x, "x", 2 * self.inner.nq())?;
+        let x = finite_vector(x, "x", self.inner.nx())?;
         guard(|| {
             let mut e = [0.0; 2];
             self.energy_rows(&x, 1, &mut e);
@@ -351,13 +364,12 @@ impl Model {
         })
     }
 
-    /// Power lost to friction and structural damping at `x` (W).
+    /// Power lost to friction, structural damping and winding resistance at `x` (W).
     fn dissipated_power(&self, x: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let nq = self.inner.nq();
-        let x = vector(x, "x", 2 * nq)?;
+        let x = vector(x, "x", self.inner.nx())?;
         guard(|| {
             Ok(dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
-                m.dissipated_power(&mut w.data, &x[..nq], &x[nq..])
+                m.state_dissipated_power(&mut w.data, &x)
             })))
         })
     }
@@ -370,7 +382,7 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let kind = parse_output(name)?;
-        let x = finite_vector(x, "x", 2 * self.inner.nq())?;
+        let x = finite_vector(x, "x", self.inner.nx())?;
         let ny = self.output_len(kind, name)?;
         guard(|| {
             new_array(py, [ny], |out| {
@@ -387,7 +399,7 @@ impl Model {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
     ) -> PyResult<MatrixPair<'py>> {
-        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let (nx, nu) = (self.inner.nx(), self.inner.nu());
         let (x, u) = (finite_vector(x, "x", nx)?, finite_vector(u, "u", nu)?);
         guard(|| {
             let b = PyArray2::<f64>::zeros(py, [nx, nu], false);
@@ -409,7 +421,7 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let kind = parse_output(name)?;
-        let x = finite_vector(x, "x", 2 * self.inner.nq())?;
+        let x = finite_vector(x, "x", self.inner.nx())?;
         guard(|| {
             let c =
                 dispatch!(&*self.inner, m => output_jacobian(m, kind, &x)).ok_or_else(|| {
@@ -430,7 +442,7 @@ impl Model {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let (nx, nu) = (self.inner.nx(), self.inner.nu());
         let (x, u, n) = finite_row_pairs(x, u, nx, nu)?;
         guard(|| {
             new_array(py, [n, nx], |out| {
@@ -500,7 +512,7 @@ impl Model {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (x, n) = finite_rows(x, "x", 2 * self.inner.nq())?;
+        let (x, n) = finite_rows(x, "x", self.inner.nx())?;
         guard(|| {
             new_array(py, [n, 2], |out| {
                 self.energy_rows(&x, n, out);
@@ -517,7 +529,7 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let kind = parse_output(name)?;
-        let (x, n) = finite_rows(x, "x", 2 * self.inner.nq())?;
+        let (x, n) = finite_rows(x, "x", self.inner.nx())?;
         let ny = self.output_len(kind, name)?;
         guard(|| {
             new_array(py, [n, ny], |out| {
@@ -535,7 +547,7 @@ impl Model {
         x: &Bound<'py, PyAny>,
         u: &Bound<'py, PyAny>,
     ) -> PyResult<MatrixPairs<'py>> {
-        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let (nx, nu) = (self.inner.nx(), self.inner.nu());
         let (x, u, n) = finite_row_pairs(x, u, nx, nu)?;
         guard(|| {
             let b = PyArray3::<f64>::zeros(py, [n, nx, nu], false);
@@ -753,7 +765,7 @@ impl Model {
         n: usize,
         out: &mut [f64],
     ) -> PyResult<()> {
-        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let (nx, nu) = (self.inner.nx(), self.inner.nu());
         let mut failed = None;
         dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
             map_rows([(x, nx), (u, nu)], n, nx, out, |[x, u], out| {
@@ -767,10 +779,10 @@ impl Model {
 
     /// `(kinetic, potential)` per row.
     fn energy_rows(&self, x: &[f64], n: usize, out: &mut [f64]) {
-        let nq = self.inner.nq();
+        let nx = self.inner.nx();
         dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
-            map_rows([(x, 2 * nq)], n, 2, out, |[x], out| {
-                let e = m.energy(&mut w.data, &x[..nq], &x[nq..]);
+            map_rows([(x, nx)], n, 2, out, |[x], out| {
+                let e = m.state_energy(&mut w.data, x);
                 out.copy_from_slice(&[e.kinetic, e.potential]);
             })
         }))
@@ -787,9 +799,9 @@ impl Model {
     }
 
     fn output_rows(&self, kind: OutputKind, ny: usize, x: &[f64], n: usize, out: &mut [f64]) {
-        let nq = self.inner.nq();
+        let (nq, nx) = (self.inner.nq(), self.inner.nx());
         dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
-            map_rows([(x, 2 * nq)], n, ny, out, |[x], out| {
+            map_rows([(x, nx)], n, ny, out, |[x], out| {
                 m.output(&mut w.data, kind, &x[..nq], out);
             })
         }))
@@ -804,7 +816,7 @@ impl Model {
         a: &mut [f64],
         b: &mut [f64],
     ) -> PyResult<()> {
-        let (nx, nu) = (2 * self.inner.nq(), self.inner.nu());
+        let (nx, nu) = (self.inner.nx(), self.inner.nu());
         for i in 0..n {
             let (xi, ui) = (&x[i * nx..(i + 1) * nx], &u[i * nu..(i + 1) * nu]);
             let (ai, bi) =

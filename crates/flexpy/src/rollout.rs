@@ -698,7 +698,7 @@ pub fn rollout<'py>(
         ..cfg
     };
     let models: Vec<Arc<AnyModel>> = models.iter().map(|m| m.inner.clone()).collect();
-    let nx = 2 * models[0].nq();
+    let nx = models[0].nx();
     let (x0, shape) = flat_f64(x0, "x0")?;
     // `(nx,)` is one rollout.
     let n = match shape.as_slice() {

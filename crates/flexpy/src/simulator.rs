@@ -174,7 +174,7 @@ impl Simulator {
         };
         let cfg = config(dt, 1, control_every, 0, integrator, rtol, atol, state_bound)?;
         let models: Vec<Arc<AnyModel>> = models.iter().map(|m| m.inner.clone()).collect();
-        let (nx, nu) = (2 * models[0].nq(), models[0].nu());
+        let (nx, nu) = (models[0].nx(), models[0].nu());
         let (x0, shape) = flat_f64(x0, "x0")?;
         if shape.len() != 2 || shape[1] != nx || shape[0] == 0 {
             return Err(value_error(format!(

@@ -72,7 +72,8 @@ def state_labels(model) -> list[str]:
     if hasattr(model, "state_names"):
         return [str(s) for s in model.state_names()]
     nq = model.nq
-    return [f"q{i}" for i in range(nq)] + [f"dq{i}" for i in range(nq)]
+    extra = [f"z{i}" for i in range(model.nx - 2 * nq)]
+    return [f"q{i}" for i in range(nq)] + [f"dq{i}" for i in range(nq)] + extra
 
 
 def input_labels(model) -> list[str]:

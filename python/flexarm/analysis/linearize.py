@@ -115,8 +115,10 @@ def combine_outputs(
 
 def equilibrium(model, q_guess, u=0.0, *, tol: float = 1e-10, maxfev: int = 200) -> np.ndarray:
     """Find a rest configuration: solve `qdd(q, qd=0, u) = 0` by `scipy.optimize.root`.
+    A model with states after the velocities (motor currents `i`) is solved for them too,
+    `zdot = 0` (at rest a current is `V / R`).
 
-    The Jacobian `d qdd / dq` is taken from the exact `model.linearization`.
+    The Jacobian `d (qdd, zdot) / d (q, z)` is taken from the exact `model.linearization`.
 
     **Parameters**
 
@@ -126,29 +128,32 @@ def equilibrium(model, q_guess, u=0.0, *, tol: float = 1e-10, maxfev: int = 200)
 
     **Returns**
 
-    - `x_eq`: `(nx,)` state `[q_eq, 0]`.
+    - `x_eq`: `(nx,)` state `[q_eq, 0]` (`[q_eq, 0, z_eq]` with states after the velocities).
 
     **Raises**
 
     RuntimeError if the root finder does not reach the tolerance.
     """
-    nq = model.nq
+    nq, nx = model.nq, model.nx
     u_vec = as_input_vector(model, u)
     q0 = np.asarray(q_guess, dtype=float).reshape(-1)
     if q0.shape != (nq,):
         raise ValueError(f"q_guess has shape {q0.shape}, expected ({nq},)")
+    # The unknowns: q, then the states after the velocities (none for most models).
+    unknowns = np.r_[0:nq, 2 * nq : nx]
+    y0 = np.concatenate([q0, np.zeros(nx - 2 * nq)])
 
-    def xfull(q):
-        return np.concatenate([q, np.zeros(nq)])
+    def xfull(y):
+        return np.concatenate([y[:nq], np.zeros(nq), y[nq:]])
 
-    def fun(q):
-        return np.asarray(model.forward_dynamics(xfull(q), u_vec), dtype=float)[nq:]
+    def fun(y):
+        return np.asarray(model.forward_dynamics(xfull(y), u_vec), dtype=float)[nq:]
 
-    def jac(q):
-        A, _ = model.linearization(xfull(q), u_vec)
-        return np.asarray(A, dtype=float)[nq:, :nq]
+    def jac(y):
+        A, _ = model.linearization(xfull(y), u_vec)
+        return np.asarray(A, dtype=float)[nq:][:, unknowns]
 
-    sol = optimize.root(fun, q0, jac=jac, method="hybr", options={"xtol": 1e-13, "maxfev": maxfev})
+    sol = optimize.root(fun, y0, jac=jac, method="hybr", options={"xtol": 1e-13, "maxfev": maxfev})
     res = np.max(np.abs(fun(sol.x))) if nq else 0.0
     if not np.isfinite(res) or res > tol:
         raise RuntimeError(

@@ -182,7 +182,7 @@ def overview(arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any], path
     target = np.asarray(arrays["target"]) if "target" in arrays else x[0, -1]
     meta_model = metadata["model"]
     nq, nj = meta_model["nq"], meta_model["n_joints"]
-    names = meta_model.get("state_names") or [f"x{j}" for j in range(2 * nq)]
+    names = meta_model.get("state_names") or [f"x{j}" for j in range(x.shape[2])]
     n = x.shape[0]
     batch = n > 1
     picked = np.unique(np.linspace(0, n - 1, min(shown, n)).round().astype(int))

@@ -39,7 +39,8 @@ class Model:
 
     @property
     def nx(self) -> int:
-        """State size, `2 nq`."""
+        """State size, `2 nq` plus any states after the velocities (the motor currents of a
+        two-link arm with winding inductance)."""
         return self._native.nx
 
     @property
@@ -146,14 +147,16 @@ class Model:
         return arr
 
     def energy(self, x: Any) -> Any:
-        """`(kinetic, potential)` energy in J; potential includes gravity and elastic energy.
-        `x (N, nx)` gives an array `(N, 2)`."""
+        """`(kinetic, potential)` energy in J; potential includes gravity and elastic energy,
+        kinetic a motor winding's magnetic `1/2 L i^2` (with inductance). `x (N, nx)` gives an
+        array `(N, 2)`."""
         if _is_rows(x):
             return self.energy_batch(x)
         return self._native.energy(self._x(x))
 
     def dissipated_power(self, x: Any) -> float:
-        """Power lost to friction and structural damping at `x` (W)."""
+        """Power lost to friction, structural damping and winding resistance (`R i^2`, with
+        motor inductance) at `x` (W)."""
         return self._native.dissipated_power(self._x(x))
 
     def output(self, x: Any, name: str) -> np.ndarray:
@@ -240,8 +243,10 @@ class Model:
         ]
 
     def state_names(self) -> list[str]:
+        """`theta1, ..., dtheta1, ...`, then the states after the velocities (`i2`: the
+        elbow motor's current, A)."""
         q = self.coordinate_names()
-        return q + ["d" + name for name in q]
+        return q + ["d" + name for name in q] + list(self._native.extra_state_names())
 
     def input_names(self) -> list[str]:
         """`tau<j>` after the joint `j` (from 1) each input acts on: `["tau2"]` for the

@@ -51,6 +51,7 @@ class TwoLinkParams:
     torque_constant: tuple[float, float] = _TWO_LINK["torque_constant"]
     back_emf: tuple[float, float] = _TWO_LINK["back_emf"]
     resistance: tuple[float, float] = _TWO_LINK["resistance"]
+    inductance: tuple[float, float] = _TWO_LINK["inductance"]
     input_min: tuple[float, float] = _TWO_LINK["input_min"]
     input_max: tuple[float, float] = _TWO_LINK["input_max"]
     input_delay: int = _TWO_LINK["input_delay"]
@@ -81,8 +82,10 @@ class TwoLinkArm(Model):
     (`limit_lower`, `limit_upper` rad, `-inf`/`inf` for none; `limit_stiffness` N m/rad,
     `limit_damping` N m s/rad: a one-sided spring-damper); `input_type="voltage"` makes the
     inputs DC-motor voltages (V; `torque_constant` N m/A, `back_emf` V s/rad, `resistance`
-    ohm per joint); actuator limits `input_min`, `input_max` per joint (the input's units,
-    `-inf`/`inf` for none: the engine clamps the command and records the applied input) and a
+    ohm per joint; `inductance` H: with `L > 0` the actuated joints' motor currents are states
+    after the velocities, `x = [q, qdot, i]`, `L di/dt = V - R i - K_e n qdot`); actuator
+    limits `input_min`, `input_max` per joint (the input's units, `-inf`/`inf` for none: the
+    engine clamps the command and records the applied input) and a
     pure `input_delay` in whole control periods (zero input until the first command arrives);
     see `docs/real_arms.md`.
     Defaults, bounds and presets come from the Rust schema; Rust checks every value.
@@ -103,12 +106,15 @@ class TwoLinkArm(Model):
         return type(self)(dataclasses.replace(self.params, **changes))
 
     def upright(self) -> np.ndarray:
-        """The upright equilibrium state `(pi, 0, 0, 0)`."""
-        return np.array([math.pi, 0.0, 0.0, 0.0])
+        """The upright equilibrium state `(pi, 0, 0, 0)` (`(nx,)`: zero currents after the
+        velocities with motor inductance)."""
+        x = np.zeros(self.nx)
+        x[0] = math.pi
+        return x
 
     def hanging(self) -> np.ndarray:
-        """The hanging-down equilibrium state `(0, 0, 0, 0)`."""
-        return np.zeros(4)
+        """The hanging-down equilibrium state `(0, 0, 0, 0)` (`(nx,)`)."""
+        return np.zeros(self.nx)
 
     # Named parameter sets (numbers in Rust: `flexcore::model::two_link`) --------------------
     @classmethod

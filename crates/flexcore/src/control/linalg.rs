@@ -123,9 +123,28 @@ pub(crate) fn check_limits(lower: &[f64], upper: &[f64], nu: usize) -> Result<()
 /// back-EMF is then part of the model's bias `h`). A model-based law that needs joint torque
 /// `tau_k` on coordinate `act[k]` commands `u_k = tau_k / g_k`, so it acts on the geared or
 /// voltage-driven arm exactly as on the direct-drive one. `B` is assumed constant.
+///
+/// Every model-based law (PFL, computed torque, backstepping, swing-up, joint PD, output
+/// linearization) comes through here, and each commands joint torques from `x = [q, qdot]`:
+/// a model with first-order states after them (motor currents, whose `B` maps currents, not
+/// the input) is refused, naming the model parameter that made them.
 pub(crate) fn actuated_inputs<M: Mechanism>(
     model: &M,
 ) -> Result<(Vec<usize>, Vec<f64>), ParamError> {
+    if model.n_extra() > 0 {
+        let (name, value) = model.extra_states_parameter();
+        return Err(ParamError::new(
+            name,
+            value,
+            format!(
+                "none (0) for a model-based law: it commands joint torques from x = [q, qdot], \
+                 and this model has {} more state(s) (nx = {}); use state feedback, e.g. LQR \
+                 on the full linearization",
+                model.n_extra(),
+                model.nx()
+            ),
+        ));
+    }
     let (nq, nu) = (model.nq(), model.nu());
     let mut data = model.make_data::<f64>();
     let mut b = DMatrix::zeros(nq, nu);

@@ -57,7 +57,8 @@ impl<F: FnMut(&[f64], &mut [f64]) -> Result<(), ModelError>> OdeRhs for F {
 pub enum IntegratorKind {
     /// Explicit Euler, order 1.
     Euler,
-    /// Semi-implicit (symplectic) Euler, order 1: `qd += h qdd(q, qd)`, then `q += h qd`.
+    /// Semi-implicit (symplectic) Euler, order 1: `qd += h qdd(q, qd)`, then `q += h qd`;
+    /// states after `[q, qdot]` (motor currents) take an explicit Euler step.
     SemiImplicitEuler,
     /// Classic fourth-order Runge-Kutta.
     Rk4,
@@ -130,8 +131,9 @@ pub struct Integrator {
 }
 
 impl Integrator {
-    /// Buffers for a system of `nx` states whose first `nq` are positions (used by the
-    /// semi-implicit method; `nx = 2 nq` for mechanisms).
+    /// Buffers for a system of `nx` states whose first `nq` are positions and next `nq`
+    /// velocities (used by the semi-implicit method); any after `2 nq` are first-order
+    /// states (`nx = 2 nq + n_extra` for mechanisms).
     pub fn new(kind: IntegratorKind, nq: usize, nx: usize) -> Self {
         let n_stages = match kind {
             IntegratorKind::Euler | IntegratorKind::SemiImplicitEuler => 1,
@@ -209,6 +211,12 @@ impl Integrator {
                 }
                 for i in 0..nq {
                     x[i] += dt * x[nq + i];
+                }
+                // First-order states after `[q, qdot]` (motor currents) take an explicit
+                // Euler step from the same evaluation: they have no position/velocity pair
+                // to split.
+                for i in 2 * nq..self.nx {
+                    x[i] += dt * xdot[i];
                 }
                 Ok(1)
             }

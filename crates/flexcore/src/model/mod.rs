@@ -10,7 +10,9 @@
 //! angle is measured from the downward vertical (-y), counterclockwise positive, so hanging
 //! down is 0 and upright is pi; later joint angles are relative to the previous link's tip
 //! tangent. Coordinates `q = [joint angles, modal coordinates link by link]`, state
-//! `x = [q, qdot]`. Equations of motion `M(q) qdd + h(q, qdot) = B(q) u`.
+//! `x = [q, qdot, z]`: `z` are a model's first-order states after the velocities
+//! ([`Mechanism::n_extra`], none by default; the two-link arm's motor currents with winding
+//! inductance). Equations of motion `M(q) qdd + h(q, qdot) = B(q) u`.
 
 pub mod actuation;
 pub mod chain_link;
@@ -122,9 +124,26 @@ pub trait Mechanism: Send + Sync {
     fn nu(&self) -> usize;
     /// Number of joints (the first `n_joints` coordinates are joint angles).
     fn n_joints(&self) -> usize;
-    /// State size `2 nq`.
+    /// First-order states after `[q, qdot]` (the motor currents of an arm with winding
+    /// inductance); 0 by default. A model with any overrides
+    /// [`state_derivative`](Mechanism::state_derivative), [`state_energy`](Mechanism::state_energy)
+    /// and [`state_dissipated_power`](Mechanism::state_dissipated_power).
+    fn n_extra(&self) -> usize {
+        0
+    }
+    /// State size `2 nq + n_extra`.
     fn nx(&self) -> usize {
-        2 * self.nq()
+        2 * self.nq() + self.n_extra()
+    }
+    /// The model parameter that gives it extra states and its value, printed
+    /// (`("inductance", "[0.0, 0.005]")`), for the errors of the laws that need
+    /// `x = [q, qdot]`; unused without extra states.
+    fn extra_states_parameter(&self) -> (&'static str, String) {
+        ("extra states", self.n_extra().to_string())
+    }
+    /// The label of extra state `k` (`"current 1"`, joints numbered from 1). Not for hot loops.
+    fn extra_state_name(&self, k: usize) -> String {
+        format!("z{k}")
     }
 
     /// Allocates the workspace. Not for the hot loop.
@@ -183,7 +202,24 @@ pub trait Mechanism: Send + Sync {
         None
     }
 
-    /// `xdot = f(x, u)` with `x = [q, qdot]`: the ODE right-hand side the integrators see.
+    /// Kinetic and potential energy (J) of the full state `x (nx,)`: [`energy`](Mechanism::energy)
+    /// plus what the extra states store (an inductor's `1/2 L i^2` counts as kinetic: in the
+    /// circuit's Lagrangian with charge coordinates it is the current's co-energy).
+    fn state_energy<T: Real>(&self, data: &mut Self::Data<T>, x: &[T]) -> Energy<T> {
+        let nq = self.nq();
+        self.energy(data, &x[..nq], &x[nq..2 * nq])
+    }
+
+    /// Power dissipated at the full state `x (nx,)` (W): [`dissipated_power`](Mechanism::dissipated_power)
+    /// plus the extra states' losses (a winding's `R i^2`), so that
+    /// `d state_energy/dt = input power - state_dissipated_power`.
+    fn state_dissipated_power<T: Real>(&self, data: &mut Self::Data<T>, x: &[T]) -> T {
+        let nq = self.nq();
+        self.dissipated_power(data, &x[..nq], &x[nq..2 * nq])
+    }
+
+    /// `xdot = f(x, u)` with `x = [q, qdot]` (a model with extra states overrides it):
+    /// the ODE right-hand side the integrators see.
     #[inline]
     fn state_derivative<T: Real>(
         &self,

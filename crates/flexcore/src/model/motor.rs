@@ -1,5 +1,5 @@
-//! A DC motor driven by its winding voltage (no inductance: the current follows the voltage
-//! at once).
+//! A DC motor driven by its winding voltage (without inductance the current follows the
+//! voltage at once).
 //!
 //! With torque constant `K_t` (N m/A), back-EMF constant `K_e` (V s/rad), winding resistance
 //! `R` (ohm) and gear `n`, the motor turns at `n qdot` and
@@ -14,7 +14,9 @@
 //! less the electrical input it does not see). At a constant voltage on a joint with viscous
 //! friction `b` and no other load the joint settles at
 //! `qdot = n K_t V / (R b + n^2 K_t K_e)` with current `i = (V - K_e n qdot) / R`.
-//! The inductance (`L di/dt = V - R i - K_e n qdot`, a state) is not modelled.
+//! With a winding inductance `L > 0` the current is a state instead,
+//! `L di/dt = V - R i - K_e n qdot` and `tau = n K_t i`: the two-link arm's `inductance`
+//! (`TwoLinkArm::with_inductance`) adds it after the velocities.
 
 use crate::error::{require_non_negative, require_positive, ParamError};
 

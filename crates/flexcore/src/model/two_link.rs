@@ -34,7 +34,18 @@
 //! Joint stops (`limit_lower`, `limit_upper`, `limit_stiffness`, `limit_damping`;
 //! [`JointLimit`]) likewise: one-sided spring-dampers in `h`, their spring in `V`.
 //! `input_type = "voltage"` makes each input a DC motor's winding voltage ([`DcMotor`]:
-//! `B` entry `n K_t / R`, back-EMF friction `n^2 K_t K_e / R` in `h`).
+//! `B` entry `n K_t / R`, back-EMF friction `n^2 K_t K_e / R` in `h`). With a winding
+//! `inductance` `L > 0` the actuated joints' motor currents are states after the velocities,
+//! `x = [q, qdot, i]` (one current per input, in input order):
+//!
+//! ```text
+//! L di/dt = V - R i - K_e n qdot,      tau = n K_t i
+//! ```
+//!
+//! The mechanical methods (`input_matrix`, `forward_dynamics`) then take the currents as their
+//! input (`B` entry `n K_t`, N m/A; no back-EMF term in `h`: it acts through the winding), and
+//! [`Mechanism::state_derivative`] feeds them from the state. `L = 0` (the default) is the
+//! algebraic current above, bit for bit.
 //!
 //! This closed form is the fast path for two-link rollouts (fixed-size arithmetic, two
 //! `sin_cos`, a 2x2 solve) and an independent check of the general planar chain.
@@ -277,8 +288,12 @@ pub struct TwoLinkArm {
     input_gain: [f64; 2],
     /// The motors, with voltage input.
     motors: Option<[DcMotor; 2]>,
-    /// `n^2 K_t K_e / R` per joint (0 with torque input).
+    /// `n^2 K_t K_e / R` per joint (0 with torque input or inductance).
     emf_damping: [f64; 2],
+    /// Winding inductance `L` per joint (H); used when `inductive`.
+    inductance: [f64; 2],
+    /// Whether the actuated joints' motor currents are states (`L > 0`).
+    inductive: bool,
     /// For each joint, the index of its input, if actuated.
     input_of_joint: [Option<usize>; 2],
     nu: usize,
@@ -323,6 +338,8 @@ impl TwoLinkArm {
             input_gain: [1.0, 1.0],
             motors: None,
             emf_damping: [0.0, 0.0],
+            inductance: [0.0, 0.0],
+            inductive: false,
             actuation: None,
         })
     }
@@ -374,6 +391,76 @@ impl TwoLinkArm {
         self.emf_damping = [0, 1].map(|j| motors[j].back_emf_damping(n[j]));
         self.motors = Some(motors);
         Ok(self)
+    }
+
+    /// Winding inductances `L_j` (H) of the motors: with `L > 0` on the actuated joints their
+    /// currents become states (see the module docs). Call after
+    /// [`with_motors`](Self::with_motors); all zero leaves the arm as it was. Every actuated
+    /// joint's motor has a current state, or none: a mix is refused, as is an inductance with
+    /// torque input. An unactuated joint's entry is ignored.
+    pub fn with_inductance(mut self, inductance: [f64; 2]) -> Result<Self, ParamError> {
+        for (j, &l) in inductance.iter().enumerate() {
+            require_non_negative(&format!("inductance[{j}]"), l)?;
+        }
+        let actuated: Vec<usize> = (0..2)
+            .filter(|&j| self.input_of_joint[j].is_some())
+            .collect();
+        let Some(&first) = actuated.iter().find(|&&j| inductance[j] > 0.0) else {
+            return Ok(self);
+        };
+        let Some(motors) = self.motors else {
+            return Err(ParamError::new(
+                format!("inductance[{first}]"),
+                inductance[first],
+                "0 with input_type = 'torque' (it is a DC motor's: set input_type = 'voltage')",
+            ));
+        };
+        if let Some(&j) = actuated.iter().find(|&&j| inductance[j] == 0.0) {
+            return Err(ParamError::new(
+                format!("inductance[{j}]"),
+                0.0,
+                format!(
+                    "> 0 like inductance[{first}] (every actuated joint's motor current is a \
+                     state, or none)"
+                ),
+            ));
+        }
+        let n = self.transmission.gear;
+        // The mechanics sees the current: joint torque n K_t i; the back-EMF acts through the
+        // winding's equation instead of as a damping in `h`. An unactuated joint's motor keeps
+        // its algebraic (shorted-winding) back-EMF damping, as without inductance.
+        for &j in &actuated {
+            self.input_gain[j] = n[j] * motors[j].torque_constant;
+            self.emf_damping[j] = 0.0;
+        }
+        self.inductance = inductance;
+        self.inductive = true;
+        Ok(self)
+    }
+
+    /// The winding inductances (H), if the motor currents are states.
+    pub fn inductance(&self) -> Option<[f64; 2]> {
+        self.inductive.then_some(self.inductance)
+    }
+
+    /// The joint that input (and current state) `k` acts on.
+    fn joint_of_input(&self, k: usize) -> usize {
+        (0..2)
+            .find(|&j| self.input_of_joint[j] == Some(k))
+            .unwrap_or(0)
+    }
+
+    /// `L di/dt = V - R i - K_e n qdot` for every current state: `di (nu,)` from the
+    /// velocities `qd (2,)`, the currents `i (nu,)` and the voltages `v (nu,)` (A/s).
+    #[inline]
+    fn current_derivative<T: Real>(&self, motors: &[DcMotor; 2], qd: &[T], i: &[T], v: &[T], di: &mut [T]) {
+        for j in 0..2 {
+            if let Some(k) = self.input_of_joint[j] {
+                let m = &motors[j];
+                let emf = T::c(m.back_emf * self.transmission.gear[j]) * qd[j];
+                di[k] = (v[k] - T::c(m.resistance) * i[k] - emf) / T::c(self.inductance[j]);
+            }
+        }
     }
 
     /// The DC motors, if the inputs are voltages.
@@ -542,7 +629,78 @@ impl Mechanism for TwoLinkArm {
     fn n_joints(&self) -> usize {
         2
     }
+    fn n_extra(&self) -> usize {
+        if self.inductive {
+            self.nu
+        } else {
+            0
+        }
+    }
+    fn extra_states_parameter(&self) -> (&'static str, String) {
+        ("inductance", format!("{:?}", self.inductance))
+    }
+    /// `i<j>`: the current of joint `j`'s motor (A), joints from 1, as the inputs' `tau<j>`.
+    fn extra_state_name(&self, k: usize) -> String {
+        format!("i{}", self.joint_of_input(k) + 1)
+    }
     fn make_data<T: Real>(&self) -> Self::Data<T> {}
+
+    #[inline]
+    fn state_derivative<T: Real>(
+        &self,
+        data: &mut (),
+        x: &[T],
+        u: &[T],
+        xdot: &mut [T],
+    ) -> Result<(), ModelError> {
+        let (q, rest) = x.split_at(2);
+        let (qdot_out, rest_out) = xdot.split_at_mut(2);
+        match (self.inductive, self.motors.as_ref()) {
+            (true, Some(motors)) => {
+                let (qd, i) = rest.split_at(2);
+                let (qdd, di) = rest_out.split_at_mut(2);
+                qdot_out.copy_from_slice(qd);
+                self.forward_dynamics(data, q, qd, i, qdd)?;
+                self.current_derivative(motors, qd, i, u, di);
+                Ok(())
+            }
+            // The trait's own `[q, qdot]` path, operation for operation.
+            _ => {
+                qdot_out.copy_from_slice(rest);
+                self.forward_dynamics(data, q, rest, u, rest_out)
+            }
+        }
+    }
+
+    fn state_energy<T: Real>(&self, data: &mut (), x: &[T]) -> Energy<T> {
+        let mut e = self.energy(data, &x[..2], &x[2..4]);
+        if self.inductive {
+            for j in 0..2 {
+                if let Some(k) = self.input_of_joint[j] {
+                    let i = x[4 + k];
+                    e.kinetic += T::c(0.5 * self.inductance[j]) * i * i;
+                }
+            }
+        }
+        e
+    }
+
+    /// With current states: the mechanical losses, `R i^2` in each winding and the
+    /// conversion mismatch `(K_e - K_t) n qdot i` (zero in SI units, where `K_e = K_t`), so
+    /// that `dE/dt = sum V i - state_dissipated_power` with `E` including `1/2 L i^2`.
+    fn state_dissipated_power<T: Real>(&self, data: &mut (), x: &[T]) -> T {
+        let mut p = self.dissipated_power(data, &x[..2], &x[2..4]);
+        if let (true, Some(motors)) = (self.inductive, self.motors.as_ref()) {
+            for j in 0..2 {
+                if let Some(k) = self.input_of_joint[j] {
+                    let (m, i, w) = (&motors[j], x[4 + k], x[2 + j]);
+                    let mismatch = (m.back_emf - m.torque_constant) * self.transmission.gear[j];
+                    p += T::c(m.resistance) * i * i + T::c(mismatch) * w * i;
+                }
+            }
+        }
+        p
+    }
 
     fn mass_matrix<T: Real>(&self, _data: &mut (), q: &[T], out: &mut DMatrix<T>) {
         let (m11, m12, m22) = self.mass_entries(q[1].cos());
@@ -673,7 +831,7 @@ const ELBOW: &[bool] = &[false, true];
 const SHOULDER: &[bool] = &[true, false];
 
 /// The two-link parameters; `actuated` is free (two_link) or fixed (acrobot, pendubot).
-const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 29] {
+const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 30] {
     use DefaultRule::{Derived, Value as V};
     [
         Param::real(
@@ -890,6 +1048,16 @@ const fn two_link_params(actuated: &'static [bool], bound: Bound) -> [Param; 29]
             default: V(Fixed::Vector2([1.0, 1.0])),
         },
         Param {
+            name: "inductance",
+            unit: "H",
+            doc: "winding inductance L of each joint's DC motor (input_type = 'voltage'); L > 0 \
+                  makes the actuated joints' motor currents states after the velocities, \
+                  x = [q, qdot, i], with L di/dt = V - R i - K_e n qdot; 0: algebraic current",
+            ty: Type::Vector2,
+            bound: Bound::NonNegative,
+            default: V(Fixed::Vector2([0.0, 0.0])),
+        },
+        Param {
             name: "input_min",
             unit: "N m or V",
             doc: "lower limit of each actuated joint's input (its units: N m, V with voltage \
@@ -1090,8 +1258,9 @@ impl TwoLinkArm {
                 p.vector2("input_max")?,
                 input_delay(p)?,
             )?;
+        let inductance = p.vector2("inductance")?;
         if p.choice("input_type")? == "torque" {
-            return Ok(arm);
+            return arm.with_inductance(inductance);
         }
         let (kt, ke, r) = (
             p.vector2("torque_constant")?,
@@ -1102,6 +1271,7 @@ impl TwoLinkArm {
             torque_constant: kt[j],
             back_emf: ke[j],
             resistance: r[j],
-        }))
+        }))?
+        .with_inductance(inductance)
     }
 }

@@ -273,6 +273,16 @@ pub fn run_batch_recording<M: Mechanism>(
             format!("nx = {nx} (the model's state size)"),
         ));
     }
+    if controller.has_generalized_force() && models[0].n_extra() > 0 {
+        // The disturbance sizes its force `nx / 2` and the engine adds it to `qdd`: both
+        // assume `x = [q, qdot]`.
+        let (name, value) = models[0].extra_states_parameter();
+        return Err(ParamError::new(
+            name,
+            value,
+            "none (0) with generalized-force disturbances (channel 2), which need x = [q, qdot]",
+        ));
+    }
     controller.check_batch(cfg.study_size(n)?, cfg.n_control_steps())?;
     let mut slots = split_slots(out, y, nx, nu, ny, t);
     if let Some(feedback) = controller.as_state_feedback() {

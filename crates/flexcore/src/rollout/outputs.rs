@@ -9,7 +9,7 @@
 //!
 //! The values are computed from the recorded states after a rollout ends, in the worker task
 //! that ran it (the same model evaluation as [`output_value`](crate::linearize::output_value)
-//! and [`Mechanism::energy`] on that state, so the bits equal a later call on the recorded
+//! and [`Mechanism::state_energy`] on that state, so the bits equal a later call on the recorded
 //! state), with buffers made once per worker. A failed rollout's outputs are NaN from the
 //! record where its states are.
 
@@ -214,14 +214,14 @@ impl OutputSet {
         scratch: &mut [f64],
         y: &mut [f64],
     ) {
-        let (q, qd) = x.split_at(model.nq());
+        let q = &x[..model.nq()];
         let mut at = 0;
         for e in &self.entries {
             let full = &mut scratch[..e.len];
             match e.quantity {
                 Quantity::Model(kind) => model.output(data, kind, q, full),
                 Quantity::Energy => {
-                    let energy = model.energy(data, q, qd);
+                    let energy = model.state_energy(data, x);
                     full[0] = energy.kinetic;
                     full[1] = energy.potential;
                 }

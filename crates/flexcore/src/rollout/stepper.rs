@@ -110,7 +110,7 @@ impl<M: Mechanism> OdeRhs for ModelRhs<'_, M> {
 impl<'m, M: Mechanism> Stepper<'m, M> {
     pub fn new(model: &'m M, kind: IntegratorKind) -> Self {
         let nq = model.nq();
-        let integrator = Integrator::new(kind, nq, 2 * nq);
+        let integrator = Integrator::new(kind, nq, model.nx());
         let jacobian = integrator
             .needs_jacobian()
             .then(|| DynamicsJacobian::new(model));
@@ -292,7 +292,9 @@ mod tests {
     use crate::model::chain_link::Link;
     use crate::model::flexible_joint::{ElasticJoint, FlexibleJointArm};
     use crate::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
+    use crate::model::motor::DcMotor;
     use crate::model::planar_chain::PlanarChain;
+    use crate::model::two_link::{TwoLinkArm, TwoLinkParams};
 
     fn check_jacobian<M: Mechanism>(model: &M, u: &[f64]) {
         let nx = model.nx();
@@ -359,6 +361,20 @@ mod tests {
         )
         .unwrap();
         check_jacobian(&arm, &[0.3]);
+        // A model with a state after the velocities (the elbow motor's current) takes the
+        // general path: dual numbers through its whole state derivative.
+        let motor = DcMotor {
+            torque_constant: 0.2,
+            back_emf: 0.2,
+            resistance: 1.5,
+        };
+        let inductive = TwoLinkArm::new(TwoLinkParams::spong1995())
+            .unwrap()
+            .with_motors([motor, motor])
+            .unwrap()
+            .with_inductance([0.0, 0.01])
+            .unwrap();
+        check_jacobian(&inductive, &[4.0]);
         // Explicit methods get no dual workspace.
         assert!(Stepper::new(&link, IntegratorKind::Rk4).jacobian.is_none());
     }

@@ -14,6 +14,7 @@ import numpy as np
 
 import flexarm as fa
 
+from ...results import extra_state_count
 from .controllers import CONTROLLERS, BuildContext
 from .fields import SpecError, read_spec, unknown_key
 from .models import MODELS
@@ -256,6 +257,7 @@ def resolve(spec: dict[str, Any]) -> Resolved:
             "nq": model.nq,
             "nu": model.nu,
             "n_joints": model.n_joints,
+            **extra_state_count(model.native),
         },  # fmt: skip
         "controller": ctrl_resolved,
         "passive": centry.passive,
