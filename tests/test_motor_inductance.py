@@ -203,3 +203,21 @@ def test_results_file_keeps_the_state_size(tmp_path) -> None:  # type: ignore[no
     arrays, metadata = read_results(path)
     assert metadata["model"]["nx"] == 5 and arrays["x"].shape[2] == 5
     assert metadata["model"]["state_names"][-1] == "i1"
+
+
+def test_relative_degree_grows_by_one_through_the_winding() -> None:
+    """The shoulder angle of a voltage-driven Pendubot has relative degree 2 with an algebraic
+    current (`d^2 theta1/dt^2` has `(M^-1)_11 n K_t / R` per volt) and 3 with the current a
+    state (`d^3 theta1/dt^3` has `(M^-1)_11 n K_t / L`): the decoupling coefficients differ by
+    `R / L` = 100 (the third-order one is a finite difference: 1e-6 relative)."""
+    from flexarm.analysis.relative_degree import relative_degree_at
+
+    x = np.array([0.3, 0.0, 0.2, 0.0])
+    rd = {}
+    for inductance in (0.0, 0.01):
+        arm = fa.Pendubot.spong1995(input_type="voltage", inductance=(inductance, 0.0))
+        xx = np.r_[x, np.zeros(arm.nx - 4)]
+        rd[inductance] = relative_degree_at(arm, xx, "joint", weights=[[1.0, 0.0]])
+    assert rd[0.0].orders == (2,) and rd[0.01].orders == (3,)
+    ratio = rd[0.01].decoupling_matrix[0, 0] / rd[0.0].decoupling_matrix[0, 0]
+    assert ratio == pytest.approx(1.0 / 0.01, rel=1e-6)

@@ -202,7 +202,7 @@ def relative_degree_at(
         return np.asarray(model.linearization(xx, u_vec)[1], dtype=float).reshape(model.nx, nu)
 
     def phi1(xx):  # L_f h = J(q) qd
-        return jac_q(xx)[:, :nq] @ xx[nq:]
+        return jac_q(xx)[:, :nq] @ xx[nq : 2 * nq]
 
     def make_phi(k):
         if k == 1:
@@ -216,7 +216,7 @@ def relative_degree_at(
             return np.zeros((p, nu))
         G = gcols(xx)
         if r == 2:  # exact: J M^-1 B
-            return jac_q(xx)[:, :nq] @ G[nq:]
+            return jac_q(xx)[:, :nq] @ G[nq : 2 * nq]
         phik = make_phi(r - 1)
         return np.column_stack([_dir_deriv(phik, xx, G[:, j], eps) for j in range(nu)])
 

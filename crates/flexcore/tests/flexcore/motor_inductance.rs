@@ -64,9 +64,9 @@ fn electrical_step_response_of_a_clamped_rotor() {
     // K_e = 0 decouples the winding from the motion exactly (no back-EMF), as a clamped
     // rotor would: L di/dt = V - R i, so i(t) = V/R (1 - exp(-t R/L)). tau = L/R = 10 ms,
     // dt = 0.1 ms, 30 ms: RK4's local error (dt/tau)^5 / 120 ~ 1e-12 of V/R per step, so
-    // the current is exact to 1e-9 A; DOPRI to its tolerance (rtol 1e-10); semi-implicit
-    // Euler (an explicit Euler step for the current) to first order, error ~ dt/(2 tau)
-    // of the transient e^-3 * V/R: 1e-3 A at most.
+    // the current is exact to 1e-9 A; DOPRI to its tolerance (rtol 1e-10). Semi-implicit
+    // Euler gives the current an explicit Euler step: its own closed form
+    // i_k = V/R (1 - (1 - dt R/L)^k), to rounding.
     let motor = DcMotor {
         back_emf: 0.0,
         ..MOTOR
@@ -85,13 +85,16 @@ fn electrical_step_response_of_a_clamped_rotor() {
             1e-8,
         ),
         (IntegratorKind::Rosenbrock, 1e-6),
-        (IntegratorKind::SemiImplicitEuler, 1e-3),
     ] {
         let mut x = [0.0; 5];
         integrate(&arm, kind, &mut x, &[v], 1e-4, 300);
         let err = (x[4] - exact).abs();
         assert!(err < tol, "{kind:?}: i = {} A, exact {exact} A", x[4]);
     }
+    let mut x = [0.0; 5];
+    integrate(&arm, IntegratorKind::SemiImplicitEuler, &mut x, &[v], 1e-4, 300);
+    let euler = v / r * (1.0 - (1.0 - 1e-4 * r / l).powi(300));
+    assert!((x[4] - euler).abs() < 1e-12, "i = {} A, Euler's {euler} A", x[4]);
 }
 
 #[test]
@@ -112,8 +115,8 @@ fn steady_state_equals_the_algebraic_model() {
 #[test]
 fn trajectory_converges_to_the_algebraic_model_at_first_order_in_l() {
     // The current lags the algebraic one by about L/R: the trajectory differs by O(L).
-    // Halving L halves the difference at 2 s (observed ratio within 0.1 of 2), and
-    // L = 1e-6 H leaves 1e-5 of the motion.
+    // Halving L halves the difference over 2 s (observed ratio within 0.1 of 2). dt = 0.1 ms
+    // resolves L/R >= 2 ms (RK4 is stable for dt < 2.78 L/R).
     let algebraic = shoulder_arm(0.0, MOTOR);
     let mut x_ref = [0.1, -0.2, 0.0, 0.0];
     integrate(&algebraic, IntegratorKind::Rk4, &mut x_ref, &[6.0], 1e-4, 20_000);
@@ -127,7 +130,6 @@ fn trajectory_converges_to_the_algebraic_model_at_first_order_in_l() {
     let (g1, g2) = (gap(4e-3), gap(2e-3));
     let ratio = g1 / g2;
     assert!((ratio - 2.0).abs() < 0.1, "gaps {g1:e}, {g2:e}: ratio {ratio}");
-    assert!(gap(1e-6) < 1e-5 * x_ref[0].abs().max(1.0));
 }
 
 #[test]
