@@ -453,7 +453,14 @@ impl TwoLinkArm {
     /// `L di/dt = V - R i - K_e n qdot` for every current state: `di (nu,)` from the
     /// velocities `qd (2,)`, the currents `i (nu,)` and the voltages `v (nu,)` (A/s).
     #[inline]
-    fn current_derivative<T: Real>(&self, motors: &[DcMotor; 2], qd: &[T], i: &[T], v: &[T], di: &mut [T]) {
+    fn current_derivative<T: Real>(
+        &self,
+        motors: &[DcMotor; 2],
+        qd: &[T],
+        i: &[T],
+        v: &[T],
+        di: &mut [T],
+    ) {
         for j in 0..2 {
             if let Some(k) = self.input_of_joint[j] {
                 let m = &motors[j];

@@ -4,7 +4,7 @@
 use flexcore::integrate::{DopriOptions, Integrator, IntegratorKind};
 use flexcore::linearize::{energy_rate, state_derivative, state_jacobians, StateJacobians};
 use flexcore::model::motor::DcMotor;
-use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams, Transmission};
+use flexcore::model::two_link::{Transmission, TwoLinkArm, TwoLinkParams};
 use flexcore::Mechanism;
 use nalgebra::DMatrix;
 
@@ -40,7 +40,14 @@ fn shoulder_arm(l: f64, motor: DcMotor) -> TwoLinkArm {
 }
 
 /// Integrates `xdot = f(x, u)` from `x` for `steps` steps of `dt` under the constant `u`.
-fn integrate(arm: &TwoLinkArm, kind: IntegratorKind, x: &mut [f64], u: &[f64], dt: f64, steps: usize) {
+fn integrate(
+    arm: &TwoLinkArm,
+    kind: IntegratorKind,
+    x: &mut [f64],
+    u: &[f64],
+    dt: f64,
+    steps: usize,
+) {
     let mut integ = Integrator::new(kind, arm.nq(), arm.nx());
     let mut rhs = |x: &[f64], xd: &mut [f64]| arm.state_derivative(&mut (), x, u, xd);
     for _ in 0..steps {
@@ -92,9 +99,20 @@ fn electrical_step_response_of_a_clamped_rotor() {
         assert!(err < tol, "{kind:?}: i = {} A, exact {exact} A", x[4]);
     }
     let mut x = [0.0; 5];
-    integrate(&arm, IntegratorKind::SemiImplicitEuler, &mut x, &[v], 1e-4, 300);
+    integrate(
+        &arm,
+        IntegratorKind::SemiImplicitEuler,
+        &mut x,
+        &[v],
+        1e-4,
+        300,
+    );
     let euler = v / r * (1.0 - (1.0 - 1e-4 * r / l).powi(300));
-    assert!((x[4] - euler).abs() < 1e-12, "i = {} A, Euler's {euler} A", x[4]);
+    assert!(
+        (x[4] - euler).abs() < 1e-12,
+        "i = {} A, Euler's {euler} A",
+        x[4]
+    );
 }
 
 #[test]
@@ -119,7 +137,14 @@ fn trajectory_converges_to_the_algebraic_model_at_first_order_in_l() {
     // resolves L/R >= 2 ms (RK4 is stable for dt < 2.78 L/R).
     let algebraic = shoulder_arm(0.0, MOTOR);
     let mut x_ref = [0.1, -0.2, 0.0, 0.0];
-    integrate(&algebraic, IntegratorKind::Rk4, &mut x_ref, &[6.0], 1e-4, 20_000);
+    integrate(
+        &algebraic,
+        IntegratorKind::Rk4,
+        &mut x_ref,
+        &[6.0],
+        1e-4,
+        20_000,
+    );
     let gap = |l: f64| {
         let arm = shoulder_arm(l, MOTOR);
         let i0 = MOTOR.current(5.0, 6.0, 0.0);
@@ -129,7 +154,10 @@ fn trajectory_converges_to_the_algebraic_model_at_first_order_in_l() {
     };
     let (g1, g2) = (gap(4e-3), gap(2e-3));
     let ratio = g1 / g2;
-    assert!((ratio - 2.0).abs() < 0.1, "gaps {g1:e}, {g2:e}: ratio {ratio}");
+    assert!(
+        (ratio - 2.0).abs() < 0.1,
+        "gaps {g1:e}, {g2:e}: ratio {ratio}"
+    );
 }
 
 #[test]
@@ -163,7 +191,9 @@ fn power_balance_includes_the_winding() {
     let rate = energy_rate(&arm, &x, &u).unwrap();
     let input = u[0] * x[4] + u[1] * x[5];
     let dissipated = arm.state_dissipated_power(&mut (), &x);
-    let by_hand = 0.1 * 1.2 * 1.2 + 0.05 * 0.7 * 0.7 + 1.0 * (0.8 * 0.8 + 1.5 * 1.5)
+    let by_hand = 0.1 * 1.2 * 1.2
+        + 0.05 * 0.7 * 0.7
+        + 1.0 * (0.8 * 0.8 + 1.5 * 1.5)
         + (0.15 - 0.2) * 2.0 * (-0.7) * (-1.5);
     assert!((dissipated - by_hand).abs() < 1e-14 * by_hand);
     assert!(
@@ -202,7 +232,10 @@ fn linearization_matches_central_differences() {
         for i in 0..5 {
             let fd = (fp[i] - fm[i]) / (2.0 * h);
             let exact = if j < 5 { a[(i, j)] } else { b[(i, 0)] };
-            assert!((fd - exact).abs() < 1e-7 * scale, "({i}, {j}): {fd} vs {exact}");
+            assert!(
+                (fd - exact).abs() < 1e-7 * scale,
+                "({i}, {j}): {fd} vs {exact}"
+            );
         }
     }
     // The voltage enters the current only (1/L), the current the mechanics only.
@@ -247,7 +280,10 @@ fn parameters_are_checked() {
         .unwrap()
         .with_inductance([0.0, -1.0])
         .unwrap_err();
-    assert_eq!(e.to_string(), "inductance[1] = -1 is invalid: expected a finite number >= 0");
+    assert_eq!(
+        e.to_string(),
+        "inductance[1] = -1 is invalid: expected a finite number >= 0"
+    );
     // Both motors of a fully actuated arm have a current state, or neither.
     let full = TwoLinkArm::new(TwoLinkParams {
         actuated: [true, true],
