@@ -221,3 +221,17 @@ def test_relative_degree_grows_by_one_through_the_winding() -> None:
     assert rd[0.0].orders == (2,) and rd[0.01].orders == (3,)
     ratio = rd[0.01].decoupling_matrix[0, 0] / rd[0.0].decoupling_matrix[0, 0]
     assert ratio == pytest.approx(1.0 / 0.01, rel=1e-6)
+
+
+def test_generalized_force_disturbances_refuse_current_states() -> None:
+    """The coordinate channel adds `M^-1 f` to `qdd` with `f` sized `nq` from `x = [q, qdot]`:
+    refused with the model parameter named, rather than misplaced on a current."""
+    from flexarm import controllers as C
+
+    arm = fa.TwoLinkArm.spong1995(actuated=(True, True), inductance=(0.01, 0.01), **MOTOR)
+    ctrl = C.Disturbed(C.ZeroInput(), [C.Step(0.0, 0.1, 1, "coordinate")])
+    with pytest.raises(ParameterError, match=r"inductance = \[0\.01, 0\.01\] .*channel 2"):
+        fa.rollout(arm, ctrl, np.zeros(arm.nx), dt=1e-3, steps=10)
+    # Input disturbances (channel 0) act on the voltage, as for any model.
+    ok = C.Disturbed(C.ZeroInput(), [C.Step(0.0, 0.1, 1, "input")])
+    assert fa.rollout(arm, ok, np.zeros(arm.nx), dt=1e-4, steps=10).status[0] == "ok"
