@@ -235,3 +235,18 @@ def test_generalized_force_disturbances_refuse_current_states() -> None:
     # Input disturbances (channel 0) act on the voltage, as for any model.
     ok = C.Disturbed(C.ZeroInput(), [C.Step(0.0, 0.1, 1, "input")])
     assert fa.rollout(arm, ok, np.zeros(arm.nx), dt=1e-4, steps=10).status[0] == "ok"
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "rosenbrock", "semi_implicit_euler"])
+def test_simulator_steps_the_current_as_rollout_does(integrator: str) -> None:
+    """`Simulator.step` with inputs u_k gives the states of `fa.rollout` under the same
+    open-loop inputs bit for bit, the current state included."""
+    arm = shoulder_arm(0.01)
+    x0 = np.array([[0.1, -0.2, 0.0, 0.0, 0.0], [0.3, 0.1, 0.5, -0.2, 1.0]])
+    volts = np.linspace(-3.0, 6.0, 40)
+    sim = fa.Simulator(arm, x0, dt=1e-4, control_every=5, integrator=integrator)
+    for v in volts:
+        sim.step(np.full((2, 1), v))
+    res = fa.rollout(arm, OpenLoop(np.repeat(volts, 5)[:, None]), x0, dt=1e-4, steps=200,
+                     integrator=integrator)  # fmt: skip
+    assert np.array_equal(np.asarray(sim.state), res.x_final)
