@@ -11,7 +11,11 @@ at dt = 0.5 ms (the chain's linearization at rest allows 7 ms, but in motion its
 modes blow up RK4 at 2 ms), 0.5 s simulated, a joint PD towards 0.5 rad
 (`u = -K (x - x_ref)`), final states only (`record_every=0`, so memory traffic does not enter).
 
-Side by side: flexarm on 1 and 2 threads, and a numpy RK4 vectorised over the batch that
+Side by side: flexarm's scalar engine on 1 thread (one rollout after the other: the same
+state feedback wrapped in a `Saturated` whose limit, 1e300 N m, never acts, which the SIMD lane
+path does not serve), flexarm's lane path (`W` rollouts at a time in SIMD lanes) on 1 and 2
+threads with the lane/scalar ratio (the two give the same bits: checked and printed), and a
+numpy RK4 vectorised over the batch that
 assembles `M` and `h` from the same modal data (`Model.modal_parts`) by the Kane-form
 formulas of the planar chain's module docs, written independently here, and solves with
 `numpy.linalg.solve`. The final states are compared (the largest difference is printed), so
@@ -233,8 +237,12 @@ def flexarm_final(
     steps: int,
     threads: int,
     repeat: int,
+    scalar: bool = False,
 ) -> tuple[float, np.ndarray]:
-    ctrl = fa.controllers.StateFeedback(gain, x_ref=x_ref)
+    """Best wall time (s) and final states `(N, nx)`; `scalar`: through the scalar engine."""
+    ctrl: fa.controllers.Controller = fa.controllers.StateFeedback(gain, x_ref=x_ref)
+    if scalar:
+        ctrl = fa.controllers.Saturated(ctrl, [1e300] * model.nu)
     best, res = np.inf, None
     for _ in range(repeat):
         start = time.perf_counter()
@@ -265,8 +273,9 @@ def main() -> None:
          chain_deriv(chain_ref, np.arange(chain.nu))),
         ("2-link flexible-joint arm", arm, arm.nu, joint_arm_deriv(arm_ref)),
     ]  # fmt: skip
-    header = (f"{'model':<34}{'nx':>4}{'dt ms':>8}{'flexarm 1 thr':>15}{'flexarm 2 thr':>15}"
-              f"{'2/1':>6}{'numpy':>12}{'fa1/np':>8}{'max |dx|':>10}")  # fmt: skip
+    header = (f"{'model':<34}{'nx':>4}{'dt ms':>8}{'scalar 1 thr':>14}{'lanes 1 thr':>13}"
+              f"{'lanes/scalar':>14}{'lanes 2 thr':>13}{'2/1':>6}{'numpy':>12}{'fa1/np':>8}"
+              f"{'max |dx|':>10}{'same bits':>11}")  # fmt: skip
     print(header)
     print("-" * len(header))
     for name, model, joints, deriv in cases:
@@ -278,15 +287,19 @@ def main() -> None:
         if model is arm:
             x0[:, joints : 2 * joints] = x0[:, :joints]
         gain, x_ref = pd(model, 0 if model is chain else joints)
+        ts, xfs = flexarm_final(model, gain, x_ref, x0, dt, steps, 1, repeat, scalar=True)
         t1, xf1 = flexarm_final(model, gain, x_ref, x0, dt, steps, 1, repeat)
         t2, xf2 = flexarm_final(model, gain, x_ref, x0, dt, steps, 2, repeat)
         t_np, xf_np = numpy_rk4(deriv, x0, gain, x_ref, dt, steps)
         diff = max(np.abs(xf_np - xf1).max(), np.abs(xf2 - xf1).max())
+        same = "yes" if np.array_equal(xfs, xf1) and np.array_equal(xf2, xf1) else "NO"
         work = n * steps
-        print(f"{name:<34}{model.nx:>4}{1e3 * dt:>8.3f}{work / t1:>15.3g}{work / t2:>15.3g}"
-              f"{t1 / t2:>6.2f}{work / t_np:>12.3g}{t_np / t1:>8.1f}{diff:>10.1e}")  # fmt: skip
+        print(f"{name:<34}{model.nx:>4}{1e3 * dt:>8.3f}{work / ts:>14.3g}{work / t1:>13.3g}"
+              f"{ts / t1:>14.2f}{work / t2:>13.3g}{t1 / t2:>6.2f}{work / t_np:>12.3g}"
+              f"{t_np / t1:>8.1f}{diff:>10.1e}{same:>11}")  # fmt: skip
     print("steps/s = sample intervals of one rollout x N per wall second; max |dx| = largest "
-          "difference of the final states from flexarm's 1-thread run")  # fmt: skip
+          "difference of the final states from flexarm's 1-thread lane run; same bits: the "
+          "scalar engine and the lanes on 1 and 2 threads give identical final states")  # fmt: skip
 
 
 if __name__ == "__main__":

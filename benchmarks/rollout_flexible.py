@@ -11,6 +11,13 @@ memory traffic does not enter), all cores.
   is 2.83), `omega_max` the highest frequency of the linearization at rest;
 * `rosenbrock` (RODAS3) at the control rate, `dt = 2 ms`, whatever the modes.
 
+Except the two-link chain: there both methods run at 1 ms. At 2 ms its sampled PD under
+gravity ends far from the converged motion (largest final state 2.5 with RK4 and 24.7 with
+RODAS3 against 0.33 for 64 rollouts; reference RK4 at 0.125 ms), although RK4's limit at rest
+allows 7.8 ms: in motion the links' coupling, not the modes at rest, sets the step. At 1 ms
+both end within 5e-4 of the reference, the error of the PD's sampling (first order: 2.1e-4 at
+0.5 ms), and the row times a converged run.
+
 Prints steps/s (sample intervals of one rollout x N per wall second), the cost ratio of a
 RODAS3 step to an RK4 step, the wall time of one simulated second of the whole batch, and a
 least-squares fit `cost ~ n_modes^p` for each method: the per-step cost exponent and, for RK4,
@@ -44,6 +51,7 @@ import numpy as np
 import flexarm as fa
 
 T_END, DT_CONTROL = 1.0, 0.002
+DT_CHAIN = 0.001  # the two-link chain's step (module docs)
 SIDE_BY_SIDE_BATCH = 256
 
 
@@ -385,12 +393,14 @@ def main() -> None:
     args = ap.parse_args()
     n, repeat = (64, 1) if args.quick else (args.batch, args.repeat)
     print(f"batch N = {n}, {T_END:g} s simulated, cores = {os.cpu_count()}, best of {repeat}\n")
-    cases: list[tuple[str, fa.Model, int]] = [
-        (f"link, {m} mode{'s' if m > 1 else ''}", single_link(m), m) for m in (1, 2, 3, 4, 6, 8)
+    # (name, model, modes, largest step s: the control period, 1 ms for the chain, see above)
+    cases: list[tuple[str, fa.Model, int, float]] = [
+        (f"link, {m} mode{'s' if m > 1 else ''}", single_link(m), m, DT_CONTROL)
+        for m in (1, 2, 3, 4, 6, 8)
     ]
-    cases.append(("2-link chain, 2+2 modes", two_link_chain(), 4))
+    cases.append(("2-link chain, 2+2 modes", two_link_chain(), 4, DT_CHAIN))
     # Stiff links: the highest mode far above the control rate, where RK4's step must shrink.
-    cases += [(f"stiff link EI=1e3, {m} modes", single_link(m, 1e3), m) for m in (3, 6)]
+    cases += [(f"stiff link EI=1e3, {m} modes", single_link(m, 1e3), m, DT_CONTROL) for m in (3, 6)]
     header = (
         f"{'model':<28}{'nx':>4}{'w_max rad/s':>13}{'rk4 dt ms':>11}{'rk4 steps/s':>14}"
         f"{'ros steps/s':>14}{'ros/rk4':>9}{'rk4 s/sim-s':>13}{'ros s/sim-s':>13}"
@@ -399,14 +409,14 @@ def main() -> None:
     print("-" * len(header))
     fit: dict[str, list[float]] = {"modes": [], "rk4_step": [], "ros_step": [], "rk4_sim": []}
     ratios: list[float] = []
-    for name, model, modes in cases:
+    for name, model, modes, dt_max in cases:
         w_max = float(model.natural_frequencies().max())
-        dt_rk4 = min(DT_CONTROL, 2.5 / w_max)
+        dt_rk4 = min(dt_max, 2.5 / w_max)
         dt_rk4 = T_END / np.ceil(T_END / dt_rk4)
         t_rk4 = timed(model, "rk4", dt_rk4, n, repeat)
-        t_ros = timed(model, "rosenbrock", DT_CONTROL, n, repeat)
+        t_ros = timed(model, "rosenbrock", dt_max, n, repeat)
         sps_rk4 = n * round(T_END / dt_rk4) / t_rk4
-        sps_ros = n * round(T_END / DT_CONTROL) / t_ros
+        sps_ros = n * round(T_END / dt_max) / t_ros
         print(
             f"{name:<28}{model.nx:>4}{w_max:>13.0f}{1e3 * dt_rk4:>11.3f}{sps_rk4:>14.3g}"
             f"{sps_ros:>14.3g}{sps_rk4 / sps_ros:>9.1f}{t_rk4 / T_END:>13.4f}"

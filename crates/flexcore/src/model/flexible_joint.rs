@@ -22,7 +22,9 @@
 
 use super::chain_link::Link;
 use super::chain_link::LINK;
-use super::planar_chain::{links_from_params, PlanarChain, PlanarChainData, CHAIN_GRAVITY};
+use super::planar_chain::{
+    links_from_params, ChainKernel, PlanarChain, PlanarChainData, CHAIN_GRAVITY,
+};
 use crate::error::{require_non_negative, require_positive, ModelError, ParamError};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
@@ -124,6 +126,13 @@ impl FlexibleJointArm {
         &self.joints
     }
 
+    /// The chain assembly the forward dynamics runs around the joints' springs, dampers and
+    /// motors, for the batch engine's SIMD lanes (`rollout::lanes_flexible_joint`): `None` when
+    /// the forward dynamics adds other terms, and the lanes then do not apply.
+    pub(crate) fn lane_kernel(&self) -> Option<&ChainKernel> {
+        self.chain.lane_kernel()
+    }
+
     /// Spring and damper torque on link `i`: `k (q1 - q2) + c (q1dot - q2dot)`.
     fn coupling<T: Real>(&self, i: usize, q: &[T], qd: &[T]) -> T {
         let n = self.joints.len();
@@ -134,6 +143,10 @@ impl FlexibleJointArm {
 
 impl Mechanism for FlexibleJointArm {
     type Data<T: Real> = FlexibleJointData<T>;
+
+    fn as_flexible_joint_arm(&self) -> Option<&FlexibleJointArm> {
+        Some(self)
+    }
 
     fn nq(&self) -> usize {
         2 * self.joints.len()

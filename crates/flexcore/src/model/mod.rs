@@ -183,6 +183,18 @@ pub trait Mechanism: Send + Sync {
         None
     }
 
+    /// The planar chain behind this model, if it is one: the batch engine then runs it in SIMD
+    /// lanes (`rollout::lanes_chain`) when its lane kernel applies.
+    fn as_planar_chain(&self) -> Option<&planar_chain::PlanarChain> {
+        None
+    }
+
+    /// The flexible-joint arm behind this model, if it is one: the batch engine then runs it in
+    /// SIMD lanes (`rollout::lanes_flexible_joint`) when its lane kernel applies.
+    fn as_flexible_joint_arm(&self) -> Option<&flexible_joint::FlexibleJointArm> {
+        None
+    }
+
     /// `xdot = f(x, u)` with `x = [q, qdot]`: the ODE right-hand side the integrators see.
     #[inline]
     fn state_derivative<T: Real>(

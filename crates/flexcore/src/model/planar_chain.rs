@@ -95,7 +95,9 @@ use crate::model::spd::require_spd_at_rest;
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Schema, Type};
-use fast::{ChainKernel, KernelWork};
+pub(crate) use fast::lanes::{solve_spd_lanes, ChainLanes, LANE_NON_FINITE, LANE_NOT_SPD, LANE_OK};
+pub(crate) use fast::ChainKernel;
+use fast::KernelWork;
 use nalgebra::DMatrix;
 
 /// Per-link constants, computed once.
@@ -333,6 +335,13 @@ impl PlanarChain {
         fast::solve_spd_flat(mass.as_mut_slice(), rhs)
     }
 
+    /// The assembly the forward dynamics runs, for the batch engine's SIMD lanes
+    /// (`rollout::lanes_chain`): `None` when the forward dynamics adds terms around it, and
+    /// the lanes then do not apply.
+    pub(crate) fn lane_kernel(&self) -> Option<&ChainKernel> {
+        Some(&self.kernel)
+    }
+
     /// Absolute angle `phi_i` of link `i`'s base frame (rad).
     fn link_angle<T: Real>(&self, q: &[T], i: usize) -> T {
         let mut phi = T::zero();
@@ -396,6 +405,10 @@ impl PlanarChain {
 
 impl Mechanism for PlanarChain {
     type Data<T: Real> = PlanarChainData<T>;
+
+    fn as_planar_chain(&self) -> Option<&PlanarChain> {
+        Some(self)
+    }
 
     fn nq(&self) -> usize {
         self.nq

@@ -35,6 +35,9 @@ use crate::error::ModelError;
 use crate::linalg::unrolled_sum;
 use crate::scalar::Real;
 
+#[path = "planar_chain_lanes.rs"]
+pub(crate) mod lanes;
+
 /// The constants of one link of the fast assembly.
 #[derive(Debug, Clone)]
 struct KernelLink {
@@ -62,7 +65,7 @@ struct KernelLink {
 
 /// The fast assembly of a planar chain (built once by [`ChainKernel::new`]).
 #[derive(Debug, Clone)]
-pub(super) struct ChainKernel {
+pub(crate) struct ChainKernel {
     nq: usize,
     gravity: [f64; 2],
     /// `(nq, nq)` column-major: the part of `M` that does not depend on `q`.

@@ -4,12 +4,14 @@ use super::lane_driver::{self, LanePath};
 use super::outputs::OutputSet;
 use super::pool::{min_chunk, thread_pool};
 use super::{
-    first_unwritten_record, lanes, lanes_flexible, poison_records, RolloutConfig, RolloutStatus,
-    StatusCode, Stepper,
+    first_unwritten_record, lanes, lanes_chain, lanes_flexible, lanes_flexible_joint,
+    poison_records, RolloutConfig, RolloutStatus, StatusCode, Stepper,
 };
 use crate::control::{Controller, ControllerInstance, StateFeedback};
 use crate::error::ParamError;
+use crate::model::flexible_joint::FlexibleJointArm;
 use crate::model::flexible_link::FlexibleLink;
+use crate::model::planar_chain::PlanarChain;
 use crate::model::two_link::TwoLinkArm;
 use crate::model::Mechanism;
 use rayon::prelude::*;
@@ -287,6 +289,21 @@ pub fn run_batch_recording<M: Mechanism>(
         if links.len() == models.len() && lanes_flexible::applies(&links, feedback, cfg) {
             return run_lanes(
                 &links, feedback, x0, cfg, outputs, &mut slots, threads, cancel, progress,
+            );
+        }
+        let chains: Vec<&PlanarChain> = models.iter().filter_map(|m| m.as_planar_chain()).collect();
+        if chains.len() == models.len() && lanes_chain::applies(&chains, feedback, cfg) {
+            return run_lanes(
+                &chains, feedback, x0, cfg, outputs, &mut slots, threads, cancel, progress,
+            );
+        }
+        let arms: Vec<&FlexibleJointArm> = models
+            .iter()
+            .filter_map(|m| m.as_flexible_joint_arm())
+            .collect();
+        if arms.len() == models.len() && lanes_flexible_joint::applies(&arms, feedback, cfg) {
+            return run_lanes(
+                &arms, feedback, x0, cfg, outputs, &mut slots, threads, cancel, progress,
             );
         }
     }

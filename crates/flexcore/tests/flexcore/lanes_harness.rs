@@ -1,4 +1,5 @@
-//! The harness of the lane-path tests (`lanes.rs`, `lanes_flexible.rs`): a batch through the
+//! The harness of the lane-path tests (`lanes.rs`, `lanes_flexible.rs`, `lanes_chain.rs`,
+//! `lanes_flexible_joint.rs`): a batch through the
 //! engine (which takes the lane path where it applies), the same batch through the scalar
 //! reference `run_one` rollout by rollout, a bit-for-bit comparison, and a loop over the SIMD
 //! levels this CPU has.

@@ -1,0 +1,194 @@
+//! The planar chain's lane kernel (rigid and flexible links): its fast assembly and Cholesky
+//! solve ([`ChainLanes`], [`solve_spd_lanes`]) under plain state feedback with RK4, run `W`
+//! rollouts at a time by the shared [lane driver](super::lane_driver).
+//!
+//! The lanes run [`PlanarChain`]'s forward dynamics operation for operation (`M` and `h` by the
+//! fast assembly, `qdd = M^-1 (B u - h)` by the flat Cholesky), so a rollout gives the same bits
+//! whichever path, width or CPU level runs it (`tests/flexcore/lanes_chain.rs` checks this
+//! against [`run_one`](super::run_one) bit for bit at every level).
+
+use super::lane_driver::{LanePath, LaneStep, NON_FINITE, NOT_SPD, OK};
+use super::lanes_rk4::{failures, rk4_step};
+use super::RolloutConfig;
+use crate::control::StateFeedback;
+use crate::integrate::IntegratorKind;
+use crate::model::planar_chain::{
+    solve_spd_lanes, ChainLanes, PlanarChain, LANE_NON_FINITE, LANE_NOT_SPD, LANE_OK,
+};
+use crate::model::Mechanism;
+use crate::simd::Lanes;
+
+// The model's lane codes are the driver's.
+const _: () = assert!(LANE_OK == OK && LANE_NON_FINITE == NON_FINITE && LANE_NOT_SPD == NOT_SPD);
+
+/// Whether the lane path serves this batch: chains whose forward dynamics is the plain
+/// assembly ([`PlanarChain::lane_kernel`]), of one structure and one set of actuated joints, a
+/// plain state feedback over the whole state, RK4.
+pub(super) fn applies(
+    models: &[&PlanarChain],
+    controller: &StateFeedback,
+    cfg: &RolloutConfig,
+) -> bool {
+    let first = models[0];
+    let Some(k0) = first.lane_kernel() else {
+        return false;
+    };
+    cfg.integrator == IntegratorKind::Rk4
+        && controller.nx == first.nx()
+        && controller.nu == first.nu()
+        && models.iter().all(|m| {
+            m.actuated_joints() == first.actuated_joints()
+                && m.lane_kernel().is_some_and(|k| k0.same_lane_structure(k))
+        })
+}
+
+/// The lane kernel of one group: the assembly, the inputs' joints, and the step's buffers
+/// (stage derivatives `4 nx`, stage state `nx`, `M` `nq^2`, `h` `nq`).
+pub(super) struct LaneChain<'a, const W: usize> {
+    chain: ChainLanes<'a, W>,
+    inputs: &'a [usize],
+    stages: &'a mut [Lanes<W>],
+    stage: &'a mut [Lanes<W>],
+    mass: &'a mut [Lanes<W>],
+    bias: &'a mut [Lanes<W>],
+}
+
+/// Lanes of the step's buffers of a chain of `nq` coordinates.
+fn buffer_lanes(nq: usize) -> usize {
+    let nx = 2 * nq;
+    5 * nx + nq * nq + nq
+}
+
+impl<const W: usize> LaneStep<W> for LaneChain<'_, W> {
+    #[inline(always)]
+    fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
+        let Self {
+            chain,
+            inputs,
+            stages,
+            stage,
+            mass,
+            bias,
+        } = self;
+        let nq = bias.len();
+        // `xdot = f(x, u)`, as `Mechanism::state_derivative` with `PlanarChain`.
+        let bad = rk4_step(x, h, stages, stage, |x, xdot| {
+            let (q, qd) = x.split_at(nq);
+            let (qdot_out, qdd) = xdot.split_at_mut(nq);
+            qdot_out.copy_from_slice(qd);
+            chain.mass_and_bias(q, qd, mass, bias);
+            for (o, h) in qdd.iter_mut().zip(bias.iter()) {
+                *o = -*h;
+            }
+            for (col, &joint) in inputs.iter().enumerate() {
+                qdd[joint] += u[col];
+            }
+            solve_spd_lanes(mass, qdd)
+        });
+        failures(bad)
+    }
+}
+
+impl LanePath for PlanarChain {
+    type Step<'a, const W: usize> = LaneChain<'a, W>;
+
+    fn scratch_lanes(&self) -> usize {
+        let kernel = self.lane_kernel().expect("checked by `applies`");
+        kernel.lane_scratch() + buffer_lanes(self.nq())
+    }
+
+    #[inline(always)]
+    fn load<'a, const W: usize>(
+        models: &[&'a Self; W],
+        scratch: &'a mut [Lanes<W>],
+    ) -> LaneChain<'a, W> {
+        let kernels = models.map(|m| m.lane_kernel().expect("checked by `applies`"));
+        let (chain, rest) = ChainLanes::load(&kernels, scratch);
+        let nq = models[0].nq();
+        let (stages, rest) = rest.split_at_mut(8 * nq);
+        let (stage, rest) = rest.split_at_mut(2 * nq);
+        let (mass, rest) = rest.split_at_mut(nq * nq);
+        let (bias, _) = rest.split_at_mut(nq);
+        LaneChain {
+            chain,
+            inputs: models[0].actuated_joints(),
+            stages,
+            stage,
+            mass,
+            bias,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::beam::{BoundaryCondition, UniformBeam};
+    use crate::model::chain_link::Link;
+
+    fn feedback(nx: usize, nu: usize) -> StateFeedback {
+        let inf = f64::INFINITY;
+        StateFeedback::new(
+            nx,
+            nu,
+            vec![1.0; nx * nu],
+            vec![0.0; nx],
+            vec![0.0; nu],
+            vec![-inf; nu],
+            vec![inf; nu],
+            vec![false; nx],
+        )
+        .unwrap()
+    }
+
+    fn flexible(modes: usize, ei: f64) -> Link {
+        let md = UniformBeam::new(1.0, 1.0, ei)
+            .unwrap()
+            .modal_data(modes, BoundaryCondition::ClampedFree, 0.01)
+            .unwrap();
+        Link::flexible(md).with_joint_inertia(0.1)
+    }
+
+    /// The batches of `tests/flexcore/lanes_chain.rs` take this path (there the results are
+    /// compared with the scalar engine; here, that the comparison is with the lanes).
+    #[test]
+    fn the_lane_path_serves_chains_of_one_structure_under_state_feedback_with_rk4() {
+        let g = [0.0, -9.81];
+        let two = |ei: f64| {
+            PlanarChain::new(
+                vec![flexible(2, ei), flexible(2, 2.0 * ei).with_tip(0.1, 0.0)],
+                g,
+            )
+            .unwrap()
+        };
+        let (a, b) = (two(10.0), two(20.0));
+        let rigid = PlanarChain::new(
+            vec![
+                Link::rigid(1.0, 0.8, 0.4, 0.05),
+                Link::rigid(1.0, 0.8, 0.4, 0.05).passive(),
+            ],
+            g,
+        )
+        .unwrap();
+        let rk4 = RolloutConfig::new(0.001, 10, IntegratorKind::Rk4);
+        assert!(applies(&[&a], &feedback(12, 2), &rk4));
+        assert!(applies(&[&a, &b], &feedback(12, 2), &rk4));
+        assert!(applies(&[&rigid], &feedback(4, 1), &rk4));
+        // Other mode counts, another payload pattern, other inputs, another integrator.
+        let three = PlanarChain::new(vec![flexible(3, 10.0), flexible(1, 10.0)], g).unwrap();
+        assert!(!applies(&[&a, &three], &feedback(12, 2), &rk4));
+        let bare = PlanarChain::new(vec![flexible(2, 10.0), flexible(2, 20.0)], g).unwrap();
+        assert!(!applies(&[&a, &bare], &feedback(12, 2), &rk4));
+        let elbow = PlanarChain::new(
+            vec![
+                Link::rigid(1.0, 0.8, 0.4, 0.05).passive(),
+                Link::rigid(1.0, 0.8, 0.4, 0.05),
+            ],
+            g,
+        )
+        .unwrap();
+        assert!(!applies(&[&rigid, &elbow], &feedback(4, 1), &rk4));
+        let euler = RolloutConfig::new(0.001, 10, IntegratorKind::Euler);
+        assert!(!applies(&[&a], &feedback(12, 2), &euler));
+    }
+}
