@@ -139,18 +139,27 @@ impl<'a, const W: usize> ChainLanes<'a, W> {
         (lanes, rest)
     }
 
+    /// The number of coordinates `nq` of the chains.
+    pub(crate) fn nq(&self) -> usize {
+        self.kernel.nq
+    }
+
     /// `M(q)` into `m` (`(nq, nq)` column-major) and `h(q, qdot)` into `h` (`(nq,)`), lane by
-    /// lane; mirrors [`ChainKernel::assemble`] called with both outputs.
+    /// lane; mirrors [`ChainKernel::assemble`] called with both outputs. `nq` is
+    /// [`ChainLanes::nq`], passed in so that a caller can make it a constant (the loops over
+    /// `M` then have a known length).
     #[inline(always)]
     pub(crate) fn mass_and_bias(
         &mut self,
+        nq: usize,
         q: &[Lanes<W>],
         qd: &[Lanes<W>],
         m: &mut [Lanes<W>],
         h: &mut [Lanes<W>],
     ) {
         let kernel = self.kernel;
-        let nq = kernel.nq;
+        debug_assert_eq!(nq, kernel.nq);
+        let (m, h) = (&mut m[..nq * nq], &mut h[..nq]);
         let zero = Lanes::<W>::splat(0.0);
         let two = Lanes::<W>::splat(2.0);
         let mut c = self.consts;

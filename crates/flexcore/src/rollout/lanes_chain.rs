@@ -59,9 +59,11 @@ fn buffer_lanes(nq: usize) -> usize {
     5 * nx + nq * nq + nq
 }
 
-impl<const W: usize> LaneStep<W> for LaneChain<'_, W> {
+impl<const W: usize> LaneChain<'_, W> {
+    /// One RK4 step in place at `nq` coordinates (a constant in each instance of
+    /// [`LaneStep::rk4`]'s match, so that the loops over `M` have a known length).
     #[inline(always)]
-    fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
+    fn rk4_n(&mut self, nq: usize, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> [u8; W] {
         let Self {
             chain,
             inputs,
@@ -70,13 +72,13 @@ impl<const W: usize> LaneStep<W> for LaneChain<'_, W> {
             mass,
             bias,
         } = self;
-        let nq = bias.len();
+        let (mass, bias) = (&mut mass[..nq * nq], &mut bias[..nq]);
         // `xdot = f(x, u)`, as `Mechanism::state_derivative` with `PlanarChain`.
-        let bad = rk4_step(x, h, stages, stage, |x, xdot| {
+        rk4_step(&mut x[..2 * nq], h, stages, stage, |x, xdot| {
             let (q, qd) = x.split_at(nq);
             let (qdot_out, qdd) = xdot.split_at_mut(nq);
             qdot_out.copy_from_slice(qd);
-            chain.mass_and_bias(q, qd, mass, bias);
+            chain.mass_and_bias(nq, q, qd, mass, bias);
             for (o, h) in qdd.iter_mut().zip(bias.iter()) {
                 *o = -*h;
             }
@@ -84,7 +86,25 @@ impl<const W: usize> LaneStep<W> for LaneChain<'_, W> {
                 qdd[joint] += u[col];
             }
             solve_spd_lanes(mass, qdd)
-        });
+        })
+    }
+}
+
+impl<const W: usize> LaneStep<W> for LaneChain<'_, W> {
+    #[inline(always)]
+    fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
+        // One instance per size up to 8 coordinates (the same operations at every size).
+        let bad = match self.chain.nq() {
+            1 => self.rk4_n(1, x, u, h),
+            2 => self.rk4_n(2, x, u, h),
+            3 => self.rk4_n(3, x, u, h),
+            4 => self.rk4_n(4, x, u, h),
+            5 => self.rk4_n(5, x, u, h),
+            6 => self.rk4_n(6, x, u, h),
+            7 => self.rk4_n(7, x, u, h),
+            8 => self.rk4_n(8, x, u, h),
+            nq => self.rk4_n(nq, x, u, h),
+        };
         failures(bad)
     }
 }

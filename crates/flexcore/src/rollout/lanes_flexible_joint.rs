@@ -62,6 +62,23 @@ fn buffer_lanes(n: usize) -> usize {
 impl<const W: usize> LaneStep<W> for LaneJointArm<'_, W> {
     #[inline(always)]
     fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
+        // One instance per joint count up to 4 (the same operations at every size).
+        let bad = match self.chain.nq() {
+            1 => self.rk4_n(1, x, u, h),
+            2 => self.rk4_n(2, x, u, h),
+            3 => self.rk4_n(3, x, u, h),
+            4 => self.rk4_n(4, x, u, h),
+            n => self.rk4_n(n, x, u, h),
+        };
+        failures(bad)
+    }
+}
+
+impl<const W: usize> LaneJointArm<'_, W> {
+    /// One RK4 step in place at `n` joints (a constant in each instance of
+    /// [`LaneStep::rk4`]'s match, so that the loops have a known length).
+    #[inline(always)]
+    fn rk4_n(&mut self, n: usize, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> [u8; W] {
         let Self {
             chain,
             stiffness,
@@ -73,21 +90,22 @@ impl<const W: usize> LaneStep<W> for LaneJointArm<'_, W> {
             mass,
             bias,
         } = self;
-        let n = bias.len();
+        let (mass, bias) = (&mut mass[..n * n], &mut bias[..n]);
+        let (stiffness, damping) = (&stiffness[..n], &damping[..n]);
+        let (motor_friction, motor_inertia) = (&motor_friction[..n], &motor_inertia[..n]);
         // `xdot = f(x, u)`, as `Mechanism::state_derivative` with `FlexibleJointArm`.
-        let bad = rk4_step(x, h, stages, stage, |x, xdot| {
+        rk4_step(&mut x[..4 * n], h, stages, stage, |x, xdot| {
             let (q, qd) = x.split_at(2 * n);
             let (qdot_out, qdd) = xdot.split_at_mut(2 * n);
             qdot_out.copy_from_slice(qd);
-            chain.mass_and_bias(&q[..n], &qd[..n], mass, bias);
+            chain.mass_and_bias(n, &q[..n], &qd[..n], mass, bias);
             for i in 0..n {
                 let tau = stiffness[i] * (q[i] - q[n + i]) + damping[i] * (qd[i] - qd[n + i]);
                 qdd[i] = -bias[i] - tau;
                 qdd[n + i] = (u[i] + tau - motor_friction[i] * qd[n + i]) / motor_inertia[i];
             }
             solve_spd_lanes(mass, &mut qdd[..n])
-        });
-        failures(bad)
+        })
     }
 }
 
