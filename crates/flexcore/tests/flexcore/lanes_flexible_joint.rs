@@ -1,7 +1,7 @@
 //! The SIMD lane path of the flexible-joint arm (state feedback, RK4) against the scalar
 //! engine, bit for bit: same records, inputs, final states and statuses, for batch sizes 1 to
-//! 9, one to three joints (with torsional damping and motor friction, passive-free since every
-//! motor is an input), per-rollout models, wrapping, saturation, strides, 1 and 2 threads, and
+//! 9, one to three joints (with torsional damping and motor friction; every motor is an input),
+//! per-rollout models, wrapping, saturation, strides, 1 and 2 threads, and
 //! rollouts that fail part-way (diverged, overflowed), at every SIMD level the CPU has.
 
 use crate::lanes_chain::{joint_pd, states};
