@@ -202,6 +202,18 @@ pub trait Mechanism: Send + Sync {
         None
     }
 
+    /// The planar chain behind this model, if it is one: the batch engine then runs it in SIMD
+    /// lanes (`rollout::lanes_chain`) when its lane kernel applies.
+    fn as_planar_chain(&self) -> Option<&planar_chain::PlanarChain> {
+        None
+    }
+
+    /// The flexible-joint arm behind this model, if it is one: the batch engine then runs it in
+    /// SIMD lanes (`rollout::lanes_flexible_joint`) when its lane kernel applies.
+    fn as_flexible_joint_arm(&self) -> Option<&flexible_joint::FlexibleJointArm> {
+        None
+    }
+
     /// Kinetic and potential energy (J) of the full state `x (nx,)`: [`energy`](Mechanism::energy)
     /// plus what the extra states store (an inductor's `1/2 L i^2` counts as kinetic: in the
     /// circuit's Lagrangian with charge coordinates it is the current's co-energy).
