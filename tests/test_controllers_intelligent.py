@@ -78,11 +78,15 @@ def test_mlp_npz_round_trip(tmp_path) -> None:
 
 def test_mlp_rejects_bad_weight_shapes() -> None:
     rng = np.random.default_rng(0)
-    with pytest.raises(ValueError, match=r"weights\[1\] has shape \(1, 3\): expected 8 columns"):
+    with pytest.raises(
+        ValueError,
+        match=r"mlp\.weights\[1\] = shape \(1, 3\) is invalid: expected \(n_2, n_1\) with "
+        r"n_1 = 8, the size weights\[0\] gives",
+    ):
         C.MLP([rng.normal(size=(8, 4)), rng.normal(size=(1, 3))])
-    with pytest.raises(ValueError, match=r"biases\[0\] has shape \(3,\)"):
+    with pytest.raises(ValueError, match=r"mlp\.biases\[0\] = shape \(3,\) is invalid"):
         C.MLP([rng.normal(size=(8, 4))], [np.zeros(3)])
-    with pytest.raises(ValueError, match="weights is empty"):
+    with pytest.raises(ValueError, match=r"mlp\.weights = an empty list is invalid"):
         C.MLP([])
     # Sizes against the model and the native checks (Rust names the field).
     with pytest.raises(ValueError, match=r"input_mean"):

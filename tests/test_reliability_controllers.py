@@ -101,11 +101,12 @@ MISMATCHES = [
     ("SeedBackstepping", LINK, lambda: C.SeedBackstepping(),
      r"model = nq = 4, actuated coordinates \[0\] is invalid: expected an Acrobot"),
     ("FlexibleJointBackstepping", LINK, lambda: C.FlexibleJointBackstepping(1, 1, 1, 1),
-     r"needs a single flexible joint .* flexible_link with nx = 8, nu = 1"),
+     r"flexible_joint_backstepping\.model = a FlexibleLink with nx = 8, nu = 1 is invalid: "
+     r"expected a single-link FlexibleJointArm"),
     # Found by this file: sizes match (nx = 4, nu = 1), but the state of an Acrobot is not
     # [link, motor, rates]; it used to be accepted.
     ("FlexibleJointBackstepping.kind", ACRO, lambda: C.FlexibleJointBackstepping(1, 1, 1, 1),
-     r"needs a single flexible joint .* the model is a two_link"),
+     r"flexible_joint_backstepping\.model = a TwoLinkArm with nx = 4, nu = 1 is invalid"),
     ("LuenbergerObserver.C_meas", LINK,
      lambda: C.LuenbergerObserver(A4, B4, C4, np.ones(4), np.ones((1, 4)), period=1e-3),
      r"luenberger_observer\.C_meas = shape \(1, 4\) is invalid: expected the model's "
@@ -133,7 +134,8 @@ MISMATCHES = [
     ("LQI", LINK, lambda: C.LQI(np.ones((1, 4)), np.ones((1, 1)), np.ones((1, 8)), [0.0]),
      r"lqi\.C = shape \(1, 8\) is invalid: expected \(ny, nx\) with nx = 4, the size K gives"),
     ("OutputLinearization", LINK, lambda: C.OutputLinearization(np.ones((1, 3)), 0.0, 1.0, 1.0),
-     r"C has 3 columns: expected nq = 4"),
+     r"output_linearization\.C = shape \(1, 3\) is invalid: expected the model's \(nu, nq\) = "
+     r"\(1, 4\)"),
     ("Disturbed", LINK, lambda: C.Disturbed(C.ZeroInput(), [C.Step(0.0, 1.0, index=1)]),
      r"disturbance 0 index = 1 is invalid: expected an input index < nu = 1"),
     ("PID", LINK, lambda: C.PID(np.ones((1, 4)), 0.0, kp=1.0),

@@ -291,11 +291,16 @@ def deformed_shapes(model: Model, q: npt.ArrayLike, points_per_link: int) -> _F6
     per link from joint to tip (two-link arms: straight links)."""
 
 def build_info() -> dict[str, Any]:
-    """How the module was compiled: `arch`, `cpu_features` (SIMD features compiled in, e.g.
-    `["sse4.2", "avx", "avx2", "fma"]` for `-C target-cpu=native` on a recent x86-64), `debug`,
-    `simd_level` (the SIMD lane kernels in use, chosen at run time: `"baseline"`, `"avx2"` or
-    `"avx512"`, capped by the `FLEXARM_SIMD` environment variable), `simd_detected` (the best
-    level of this CPU) and `simd_lanes` (rollouts advanced together at that level)."""
+    """How the module was compiled and the SIMD levels in use. Fixed at compile time: `arch`,
+    `cpu_features` (those of `sse4.2`, `avx`, `avx2`, `fma`, `avx512f`, `neon` the build's
+    target enables, e.g. `["sse4.2", "avx", "avx2", "fma"]` for `-C target-cpu=native` on an
+    AVX2 x86-64), `debug` (debug assertions on). Read at run time: `simd_level` (the lane
+    kernels' level, `"baseline"`, `"avx2"` or `"avx512"`: the one `FLEXARM_SIMD` asks for, capped
+    at `simd_detected`, else `simd_detected` but at most `"avx2"` in a build whose target has
+    AVX-512), `simd_level_two_link` (the two-link arm's kernels: `"baseline"` where the build's
+    target has AVX2, `simd_level` is `"avx2"` and no level was asked for, else `simd_level`),
+    `simd_detected` (the best level of this CPU) and `simd_lanes` (rollouts advanced together at
+    `simd_level`: 8 for `"avx512"`, else 4)."""
 
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
 def rollout(

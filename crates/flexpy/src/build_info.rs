@@ -1,15 +1,20 @@
-//! How this native module was compiled: the CPU features the batch engine may use, so that a
-//! speed figure can say which build produced it.
+//! How this native module was compiled and which SIMD level its lane kernels run at in this
+//! process, so that a speed figure can say which build and which kernels produced it.
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-/// `{"arch", "cpu_features" (list of the SIMD features compiled in), "debug" (bool),
-/// "simd_level" (the lane kernels' level in use: "baseline", "avx2" or "avx512", chosen at run
-/// time from the CPU, or the one `FLEXARM_SIMD` asks for), "simd_level_two_link" (the two-link
-/// arm's kernels' level: "baseline" in a build for an AVX2 CPU, where the build's own code is
-/// its fastest, unless a level was asked for), "simd_detected" (the best level this CPU has),
-/// "simd_lanes" (rollouts per lane group at that level)}`.
+/// `{"arch", "cpu_features", "debug", "simd_level", "simd_level_two_link", "simd_detected",
+/// "simd_lanes"}`. Fixed at compile time: `arch` (the target architecture), `cpu_features`
+/// (those of `sse4.2`, `avx`, `avx2`, `fma`, `avx512f`, `neon` the build's target enables:
+/// all but `neon` for `-C target-cpu=native` on an AVX-512 x86-64), `debug` (whether debug
+/// assertions are on). Read at run time: `simd_level` (the level of the lane kernels:
+/// `"baseline"`, `"avx2"` or `"avx512"`; the one `FLEXARM_SIMD` or `simd::set_level` asks for,
+/// capped at `simd_detected`, else `simd_detected`, but at most `"avx2"` in a build whose target
+/// has AVX-512), `simd_level_two_link` (the two-link arm's kernels: `"baseline"` where the
+/// build's target has AVX2, `simd_level` is `"avx2"` and no level was asked for, else
+/// `simd_level`), `simd_detected` (the best level this CPU has) and `simd_lanes` (rollouts
+/// advanced together at `simd_level`: 8 for `"avx512"`, else 4).
 #[pyfunction]
 pub fn build_info<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let mut features: Vec<&str> = Vec::new();

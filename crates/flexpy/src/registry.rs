@@ -13,7 +13,7 @@ use crate::errors::{guard, param_err};
 use crate::errors::{type_error, value_error};
 use crate::model::Model;
 use flexcore::control::registry::{
-    Bound as LowerBound, KindSpec, ParamDefault, ParamSpec, ParamType, Params, Value,
+    Bound as LowerBound, KindSpec, ParamDefault, ParamType, Params, Value,
 };
 use flexcore::control::{self};
 use pyo3::prelude::*;
@@ -26,8 +26,40 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "object".into())
 }
 
-fn wrong_type(p: &ParamSpec, what: &str, obj: &Bound<'_, PyAny>) -> PyErr {
-    type_error(format!("{} must be {what}, got {}", p.name, type_name(obj)))
+fn wrong_type(name: &str, what: &str, obj: &Bound<'_, PyAny>) -> PyErr {
+    type_error(format!("{name} must be {what}, got {}", type_name(obj)))
+}
+
+/// The items of a list-like `obj` (a string is not one).
+fn items<'py>(name: &str, what: &str, obj: &Bound<'py, PyAny>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(wrong_type(name, what, obj));
+    }
+    obj.try_iter()
+        .map_err(|_| wrong_type(name, what, obj))?
+        .collect()
+}
+
+/// One row of a `Rows` parameter: as many cells as `columns` declares, each converted.
+fn row(
+    name: &str,
+    columns: &[(&'static str, ParamType)],
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<Vec<Value>> {
+    let names: Vec<&str> = columns.iter().map(|(c, _)| *c).collect();
+    let expected = format!("a row ({})", names.join(", "));
+    let cells = items(name, &expected, obj)?;
+    if cells.len() != columns.len() {
+        return Err(value_error(format!(
+            "{name} = {} is invalid: expected {expected}",
+            obj.repr()?
+        )));
+    }
+    columns
+        .iter()
+        .zip(&cells)
+        .map(|((cell, ty), v)| convert(&format!("{name}.{cell}"), *ty, v))
+        .collect()
 }
 
 /// Whether `obj` is a single number: a Python `int` or `float`, or a 0-d numpy value.
@@ -41,41 +73,38 @@ fn is_number(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
     }
 }
 
-/// `obj` as the value `p` declares.
-fn convert(p: &ParamSpec, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
+/// `obj` as a value of type `ty`; `name` names it in errors.
+fn convert(name: &str, ty: ParamType, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
     let is_bool = obj.is_instance_of::<PyBool>();
-    Ok(match p.ty {
+    Ok(match ty {
         ParamType::Real => {
             if is_bool || obj.is_instance_of::<PyString>() {
-                return Err(wrong_type(p, "a number", obj));
+                return Err(wrong_type(name, "a number", obj));
             }
             Value::Real(
                 obj.extract::<f64>()
-                    .map_err(|_| wrong_type(p, "a number", obj))?,
+                    .map_err(|_| wrong_type(name, "a number", obj))?,
             )
         }
         ParamType::Count => {
             if is_bool {
-                return Err(wrong_type(p, "an integer", obj));
+                return Err(wrong_type(name, "an integer", obj));
             }
             let v: i128 = obj
                 .extract()
-                .map_err(|_| wrong_type(p, "an integer", obj))?;
+                .map_err(|_| wrong_type(name, "an integer", obj))?;
             let v = u64::try_from(v).map_err(|_| {
-                value_error(format!(
-                    "{} = {v} is invalid: expected an integer >= 0",
-                    p.name
-                ))
+                value_error(format!("{name} = {v} is invalid: expected an integer >= 0"))
             })?;
             Value::Count(v)
         }
         ParamType::Bool => Value::Bool(
             obj.extract::<bool>()
-                .map_err(|_| wrong_type(p, "a bool", obj))?,
+                .map_err(|_| wrong_type(name, "a bool", obj))?,
         ),
         ParamType::Choice(_) => Value::Text(
             obj.extract::<String>()
-                .map_err(|_| wrong_type(p, "a string", obj))?,
+                .map_err(|_| wrong_type(name, "a string", obj))?,
         ),
         ParamType::PerInput
         | ParamType::Gain
@@ -83,13 +112,13 @@ fn convert(p: &ParamSpec, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
         | ParamType::Matrix
         | ParamType::Array => {
             if obj.is_instance_of::<PyString>() {
-                return Err(wrong_type(p, "an array of numbers", obj));
+                return Err(wrong_type(name, "an array of numbers", obj));
             }
             let (d, mut s) =
-                flat_f64(obj, p.name).map_err(|_| wrong_type(p, "an array of numbers", obj))?;
+                flat_f64(obj, name).map_err(|_| wrong_type(name, "an array of numbers", obj))?;
             // numpy gives a number the shape (1,); a broadcast parameter keeps it a number
             // (shape ()), which `Params::per_input` spreads over the inputs.
-            let broadcast = matches!(p.ty, ParamType::PerInput | ParamType::Gain);
+            let broadcast = matches!(ty, ParamType::PerInput | ParamType::Gain);
             if broadcast && is_number(obj)? {
                 s.clear();
             }
@@ -97,25 +126,25 @@ fn convert(p: &ParamSpec, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
         }
         ParamType::Flags => Value::Flags(
             obj.extract::<Vec<bool>>()
-                .map_err(|_| wrong_type(p, "a list of bools", obj))?,
+                .map_err(|_| wrong_type(name, "a list of bools", obj))?,
         ),
         ParamType::Reference => Value::Reference(
             obj.cast::<PyReference>()
-                .map_err(|_| wrong_type(p, "a native Reference", obj))?
+                .map_err(|_| wrong_type(name, "a native Reference", obj))?
                 .get()
                 .inner
                 .clone(),
         ),
         ParamType::Shaper => Value::Shaper(
             obj.cast::<PyShaper>()
-                .map_err(|_| wrong_type(p, "a native Shaper", obj))?
+                .map_err(|_| wrong_type(name, "a native Shaper", obj))?
                 .get()
                 .inner
                 .clone(),
         ),
         ParamType::Controller => Value::Controller(
             obj.cast::<Controller>()
-                .map_err(|_| wrong_type(p, "a native controller", obj))?
+                .map_err(|_| wrong_type(name, "a native controller", obj))?
                 .get()
                 .inner
                 .clone(),
@@ -123,12 +152,12 @@ fn convert(p: &ParamSpec, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
         ParamType::Controllers => {
             let list = obj
                 .cast::<PyList>()
-                .map_err(|_| wrong_type(p, "a list of native controllers", obj))?;
+                .map_err(|_| wrong_type(name, "a list of native controllers", obj))?;
             let mut members = Vec::with_capacity(list.len());
             for item in list.iter() {
                 members.push(
                     item.cast::<Controller>()
-                        .map_err(|_| wrong_type(p, "a list of native controllers", obj))?
+                        .map_err(|_| wrong_type(name, "a list of native controllers", obj))?
                         .get()
                         .inner
                         .clone(),
@@ -136,9 +165,32 @@ fn convert(p: &ParamSpec, obj: &Bound<'_, PyAny>) -> PyResult<Value> {
             }
             Value::Controllers(members)
         }
+        ParamType::ArrayList => {
+            let what = "a list of arrays of numbers";
+            let mut list = Vec::new();
+            for (k, item) in items(name, what, obj)?.iter().enumerate() {
+                let entry = format!("{name}[{k}]");
+                if item.is_instance_of::<PyString>() {
+                    return Err(wrong_type(&entry, "an array of numbers", item));
+                }
+                list.push(
+                    flat_f64(item, &entry)
+                        .map_err(|_| wrong_type(&entry, "an array of numbers", item))?,
+                );
+            }
+            Value::Arrays(list)
+        }
+        ParamType::Rows(columns) => {
+            let what = "a list of rows";
+            let mut rows = Vec::new();
+            for (r, item) in items(name, what, obj)?.iter().enumerate() {
+                rows.push(row(&format!("{name}[{r}]"), columns, item)?);
+            }
+            Value::Rows(rows)
+        }
         ParamType::Region => Value::Region(
             obj.cast::<PySwitchCondition>()
-                .map_err(|_| wrong_type(p, "a native SwitchCondition", obj))?
+                .map_err(|_| wrong_type(name, "a native SwitchCondition", obj))?
                 .get()
                 .inner
                 .clone(),
@@ -154,7 +206,7 @@ fn values(kind: &'static KindSpec, given: &Bound<'_, PyDict>) -> PyResult<Vec<(S
         let name: String = key.extract()?;
         match kind.param(&name) {
             Some(p) if obj.is_none() && p.default == ParamDefault::Optional => {}
-            Some(p) => values.push((name, convert(p, &obj)?)),
+            Some(p) => values.push((name, convert(p.name, p.ty, &obj)?)),
             // Unknown names are reported by the registry, with the list of known ones.
             None => values.push((name, Value::Bool(false))),
         }

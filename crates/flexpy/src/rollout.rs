@@ -307,6 +307,12 @@ impl<'a, M: Mechanism> Batch<'a, M> {
         })
     }
 
+    /// The state updates of `steps` steps of every rollout (`N * steps * nx`): what decides
+    /// whether a stretch of work runs inline or with the signal watcher of [`run_released`].
+    fn work_size(&self, steps: usize) -> usize {
+        self.n.saturating_mul(steps).saturating_mul(self.nx)
+    }
+
     /// The zeroed state and input records `x (n, t, nx)`, `u (n, t, nu)`, after checking that
     /// all the records (`ny` outputs too) fit `memory_limit`: the one allocation path of both.
     fn state_input_records(&self) -> PyResult<(Vec<f64>, Vec<f64>)> {
@@ -355,7 +361,7 @@ fn run_native<M: Mechanism>(
     let cancel = AtomicBool::new(false);
     let progress = AtomicUsize::new(0);
     let ctrl = controller.inner.clone();
-    let work_size = n.saturating_mul(cfg.steps).saturating_mul(nx);
+    let work_size = batch.work_size(cfg.steps);
     let released = run_released(py, &cancel, &progress, n, work_size, batch.progress, || {
         run_batch_recording(
             models,
@@ -444,6 +450,14 @@ fn callback_inputs(
     )))
 }
 
+/// Runs `work` on `pool` (the `threads` asked for), or on rayon's global pool.
+fn on_pool<R: Send>(pool: Option<&rayon::ThreadPool>, work: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(p) => p.install(work),
+        None => work(),
+    }
+}
+
 fn run_lockstep<M: Mechanism>(
     py: Python<'_>,
     batch: &Batch<'_, M>,
@@ -473,21 +487,13 @@ fn run_lockstep<M: Mechanism>(
         let u = callback_inputs(&u_obj, callback, n, nu, t).inspect_err(|_| lock.cancel())?;
         // A long control period runs with the watcher of `run_released`, so Ctrl-C stops it
         // within a step instead of at the next period.
-        let period = cfg.control_every.min(cfg.steps);
-        let work_size = n.saturating_mul(period).saturating_mul(nx);
+        let work_size = batch.work_size(cfg.control_every.min(cfg.steps));
         let lock_ref = &mut lock;
-        let advanced = run_released(
-            py,
-            &cancel,
-            &no_progress,
-            0,
-            work_size,
-            None,
-            || match &pool {
-                Some(p) => p.install(|| lock_ref.advance_cancellable(&u, &cancel)),
-                None => lock_ref.advance_cancellable(&u, &cancel),
-            },
-        );
+        let advanced = run_released(py, &cancel, &no_progress, 0, work_size, None, || {
+            on_pool(pool.as_deref(), || {
+                lock_ref.advance_cancellable(&u, &cancel)
+            })
+        });
         if let Err(e) = advanced {
             lock.cancel();
             return Err(e);
@@ -498,10 +504,8 @@ fn run_lockstep<M: Mechanism>(
             }
         }
     }
-    let ((x, u, x_final, status), y) = py.detach(|| match &pool {
-        Some(p) => p.install(|| lock.finish_recording(recorded)),
-        None => lock.finish_recording(recorded),
-    });
+    let ((x, u, x_final, status), y) =
+        py.detach(|| on_pool(pool.as_deref(), || lock.finish_recording(recorded)));
     Ok(Outputs {
         x,
         u,

@@ -109,11 +109,8 @@ class FlexibleJointBackstepping(NativeController):
         equations: `I = M[0, 0]`, `J = M[1, 1]`, and from the bias at rest
         `h_0(q) = m g l sin q1 + k (q1 - q2)`: `k = -h_0(0, 1)`, `m g l = h_0(pi/2, pi/2)`.
         Damping and friction are not part of the design (they should be zero)."""
-        if (model.nx, model.nu) != (4, 1):
-            raise ValueError(
-                f"model must be a single flexible joint (nx = 4, nu = 1), got nx = {model.nx}, "
-                f"nu = {model.nu}"
-            )
+        # Rust checks the model's family first (`flexible_joint_backstepping.model = ...`).
+        cls(1.0, 1.0, 1.0, 1.0, gains, q1_ref).build(model)
         m = model.mass_matrix(np.zeros(2))
         zero = np.zeros(2)
         k = -float(model.bias(np.array([0.0, 1.0]), zero)[0])
@@ -129,15 +126,6 @@ class FlexibleJointBackstepping(NativeController):
         p = self.params
         r = self.q1_ref
         return np.array([r, r + p["mgl"] / p["stiffness"] * math.sin(r), 0.0, 0.0])
-
-    def build(self, model: Model) -> _flexpy.Controller:
-        if (model.nx, model.nu) != (4, 1) or model.native.family != "flexible_joint_arm":
-            raise ValueError(
-                f"FlexibleJointBackstepping needs a single flexible joint (a "
-                f"fa.FlexibleJointArm with nx = 4, nu = 1); the model is a "
-                f"{model.native.family} with nx = {model.nx}, nu = {model.nu}"
-            )
-        return self._native
 
     def errors(self, x: Any) -> np.ndarray:
         """`z (..., 4)` at `x (..., 4)`."""

@@ -2,7 +2,8 @@
 Mamdani rule bases given as arrays, evaluated natively (allocation-free) at batch speed.
 
 Inputs `z = C (x - x_ref)` (`C (n_in, nx)`; angle errors wrapped where `wrap` says): errors,
-rates, a tip deflection. Fuzzy sets are rows `(input, shape, points)`: `shape` is
+rates, a tip deflection. Fuzzy sets are rows `(input, shape, points)`, declared and checked
+once in Rust (`sets[0].shape = 'bell' is invalid: expected 'triangular' or ...`): `shape` is
 `"triangular"` `(a, b, c)`, `"trapezoidal"` `(a, b, c, d)` (`a = b = -inf` or `c = d = inf`
 for a shoulder) or `"gaussian"` `(mean, sigma)` (scikit-fuzzy's `trimf`, `trapmf`,
 `gaussmf`). `rules (n_rules, n_in)`: per rule and input the index of a set of that input,
@@ -21,7 +22,7 @@ No firing rule gives `u = 0`; the output is clamped to `±u_max` (N m).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -29,33 +30,6 @@ import numpy as np
 from .._validation import as_float_array
 from ..models import Model
 from ._base import NativeController
-
-SHAPES = {"triangular": 0, "trapezoidal": 1, "gaussian": 2}
-
-
-def _set_arrays(rows: Sequence[Any], what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """`(owner (n,), shape codes (n,), points (n, 4))` from rows `(owner, shape, points)`."""
-    owners, codes, points = [], [], []
-    for i, row in enumerate(rows):
-        try:
-            owner, shape, pts = row
-        except (TypeError, ValueError):
-            raise ValueError(f"{what}[{i}] must be (index, shape, points), got {row!r}") from None
-        if shape not in SHAPES:
-            raise ValueError(
-                f"{what}[{i}] shape = {shape!r} is invalid: expected one of {sorted(SHAPES)}"
-            )
-        p = as_float_array(pts, f"{what}[{i}] points").reshape(-1)
-        if p.size > 4:
-            raise ValueError(f"{what}[{i}] has {p.size} points: expected at most 4")
-        owners.append(float(owner))
-        codes.append(float(SHAPES[shape]))
-        points.append(np.r_[p, np.zeros(4 - p.size)])
-    return (
-        np.asarray(owners),
-        np.asarray(codes),
-        np.asarray(points, dtype=np.float64).reshape(-1, 4),
-    )
 
 
 def triangular_partition(input_index: int, centres: Sequence[float]) -> list[tuple]:
@@ -97,20 +71,19 @@ class Fuzzy(NativeController):
         u_max: Any = None,
     ) -> None:
         self.input_matrix = np.atleast_2d(as_float_array(input_matrix, "input_matrix"))
-        self.set_input, self.set_shape, self.sets = _set_arrays(sets, "sets")
-        n_in = self.input_matrix.shape[0]
-        self.rules = as_float_array(rules, "rules").reshape(-1, n_in)
+        self.sets = _listed(sets)
+        self.rules = _matrix(as_float_array(rules, "rules"), self.input_matrix.shape[0])
         self.method = method
         self.inference = inference
         self.defuzzification = defuzzification
         self.consequents = (
             None if consequents is None else as_float_array(consequents, "consequents")
         )
-        self.out_sets = None if out_sets is None else _set_arrays(out_sets, "out_sets")
+        self.out_sets = None if out_sets is None else _listed(out_sets)
         self.rule_outputs = (
             None
             if rule_outputs is None
-            else as_float_array(rule_outputs, "rule_outputs").reshape(-1, nu)
+            else _matrix(as_float_array(rule_outputs, "rule_outputs"), nu)
         )
         self.universe = None if universe is None else as_float_array(universe, "universe")
         self.resolution = resolution
@@ -119,6 +92,8 @@ class Fuzzy(NativeController):
         self.wrap = None if wrap is None else [bool(w) for w in wrap]
         self.u_max = u_max
         self._check(
+            sets=self.sets,
+            out_sets=self.out_sets,
             method=method,
             inference=inference,
             defuzzification=defuzzification,
@@ -133,8 +108,6 @@ class Fuzzy(NativeController):
             "x_ref": self.x_ref,
             "wrap": self.wrap,
             "sets": self.sets,
-            "set_input": self.set_input,
-            "set_shape": self.set_shape,
             "rules": self.rules,
             "method": self.method,
             "inference": self.inference,
@@ -144,7 +117,7 @@ class Fuzzy(NativeController):
             "u_max": self.u_max,
         }
         if self.out_sets is not None:
-            p["out_set_output"], p["out_set_shape"], p["out_sets"] = self.out_sets
+            p["out_sets"] = self.out_sets
         if self.rule_outputs is not None:
             p["rule_outputs"] = self.rule_outputs
         if self.universe is not None:
@@ -153,4 +126,17 @@ class Fuzzy(NativeController):
         return p
 
 
-__all__ = ["SHAPES", "Fuzzy", "triangular_partition"]
+def _listed(rows: Any) -> Any:
+    """Rows as a list (read twice: checked when made, passed when built); anything else as
+    given, for Rust to name (`sets must be a list of rows, got int`)."""
+    return list(rows) if isinstance(rows, Iterable) and not isinstance(rows, str) else rows
+
+
+def _matrix(a: np.ndarray, cols: int) -> np.ndarray:
+    """A flat table as rows of `cols` (shape normalisation only: Rust checks the shape)."""
+    if a.ndim == 1 and cols > 0 and a.size % cols == 0:
+        return a.reshape(-1, cols)
+    return a
+
+
+__all__ = ["Fuzzy", "triangular_partition"]

@@ -15,13 +15,11 @@ from ._gains import Tracking, broadcast, pd_gains
 
 def output_map(model: Model, output: Any, *, seed: int = 0) -> np.ndarray:
     """`C` `(ny, nq)` of an output `y = C q`: a model output name (its Jacobian, checked to be
-    constant over random states and free of velocities) or an explicit matrix."""
+    constant over random states and free of velocities) or an explicit matrix (as given: its
+    shape is checked by Rust when the controller meets the model)."""
     nq = model.nq
     if not isinstance(output, str):
-        C = np.atleast_2d(np.asarray(output, dtype=float))
-        if C.shape[1] != nq:
-            raise ParameterError(f"C has {C.shape[1]} columns: expected nq = {nq}")
-        return C
+        return np.atleast_2d(np.asarray(output, dtype=float))
     J0 = np.atleast_2d(np.asarray(model.output_jacobian(np.zeros(model.nx), output)))
     rng = np.random.default_rng(seed)
     for _ in range(3):

@@ -35,7 +35,8 @@ class MLP(NativeController):
     zeros). `activation`: `"tanh"` or `"relu"` (hidden layers). `output`: `"tanh"` or
     `"linear"`. `input_mean`, `input_scale` `(nx,)` (state units; defaults 0 and 1), `wrap`
     `(nx,)` bools, `output_scale` and `u_max` scalars or `(nu,)` (N m; defaults 1 and no
-    limit). Shapes are checked when built (a `ValueError` naming the field)."""
+    limit). Layer shapes are checked when the object is made, the sizes against the model when
+    built (a `ValueError` naming the entry, e.g. `mlp.weights[1] = shape (1, 3) is invalid`)."""
 
     kind = "mlp"
 
@@ -52,31 +53,16 @@ class MLP(NativeController):
         output_scale: Any = None,
         u_max: Any = None,
     ) -> None:
+        # Shapes are normalised here (a row vector is a 1-row matrix) and checked by Rust,
+        # where the registry declares the layers' chained shapes once.
         self.weights = [
             np.atleast_2d(as_float_array(w, f"weights[{i}]")) for i, w in enumerate(weights)
         ]
-        if not self.weights:
-            raise ValueError("weights is empty: expected at least one (n_out, n_in) matrix")
-        if biases is None:
-            biases = [np.zeros(w.shape[0]) for w in self.weights]
-        self.biases = [as_float_array(b, f"biases[{i}]").reshape(-1) for i, b in enumerate(biases)]
-        if len(self.biases) != len(self.weights):
-            raise ValueError(
-                f"biases has {len(self.biases)} vectors; weights has {len(self.weights)} layers"
-            )
-        for i, w in enumerate(self.weights):
-            if w.ndim != 2:
-                raise ValueError(f"weights[{i}] must have shape (n_out, n_in), got {w.shape}")
-            if self.biases[i].shape != (w.shape[0],):
-                raise ValueError(
-                    f"biases[{i}] has shape {self.biases[i].shape}; weights[{i}] needs "
-                    f"({w.shape[0]},)"
-                )
-            if i and w.shape[1] != self.weights[i - 1].shape[0]:
-                raise ValueError(
-                    f"weights[{i}] has shape {w.shape}: expected {self.weights[i - 1].shape[0]} "
-                    f"columns (the output size of weights[{i - 1}])"
-                )
+        given_biases = (
+            None
+            if biases is None
+            else [as_float_array(b, f"biases[{i}]").reshape(-1) for i, b in enumerate(biases)]
+        )
         self.activation = activation
         self.output = output
         self.input_mean = None if input_mean is None else as_float_array(input_mean, "input_mean")
@@ -86,7 +72,10 @@ class MLP(NativeController):
         self.wrap = None if wrap is None else [bool(w) for w in wrap]
         self.output_scale = output_scale
         self.u_max = u_max
-        self._check(activation=activation, output=output)
+        self._check(weights=self.weights, biases=given_biases, activation=activation, output=output)
+        self.biases = (
+            [np.zeros(w.shape[0]) for w in self.weights] if given_biases is None else given_biases
+        )
 
     @property
     def sizes(self) -> list[int]:
@@ -145,8 +134,8 @@ class MLP(NativeController):
 
     def native_params(self, model: Model) -> dict[str, Any]:
         return {
-            "sizes": np.asarray(self.sizes, dtype=np.float64),
-            "weights": self.flat(),
+            "weights": self.weights,
+            "biases": self.biases,
             "activation": self.activation,
             "output": self.output,
             "input_mean": self.input_mean,

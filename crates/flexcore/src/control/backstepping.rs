@@ -311,6 +311,7 @@ impl Controller for FlexibleJointBackstepping {
 }
 
 use super::registry::{Bound, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use crate::model::flexible_joint::FlexibleJointArm;
 use std::sync::Arc;
 
 /// Registry description of [`SeedBackstepping`].
@@ -397,6 +398,24 @@ pub const FLEXIBLE_JOINT_BACKSTEPPING: KindSpec = KindSpec {
             .bound(Bound::Finite),
     ],
 };
+
+/// The plant [`FLEXIBLE_JOINT_BACKSTEPPING`] is designed for, checked when the law meets its
+/// model (`control::build_for`): a single-link [`FlexibleJointArm`], state `[q1, q2, q1', q2']`.
+/// Another model of the same sizes (an Acrobot) has another state, so the family is checked.
+pub fn check_flexible_joint_model<M: Mechanism + 'static>(model: &M) -> Result<(), ParamError> {
+    let is_arm = (model as &dyn std::any::Any).is::<FlexibleJointArm>();
+    if is_arm && model.nx() == 4 && model.nu() == 1 {
+        return Ok(());
+    }
+    let path = std::any::type_name::<M>();
+    let path = path.split('<').next().unwrap_or(path);
+    let name = path.rsplit("::").next().unwrap_or(path);
+    Err(ParamError::new(
+        "flexible_joint_backstepping.model",
+        format!("a {name} with nx = {}, nu = {}", model.nx(), model.nu()),
+        "a single-link FlexibleJointArm (nx = 4, nu = 1)",
+    ))
+}
 
 /// Builds [`FLEXIBLE_JOINT_BACKSTEPPING`].
 pub fn build_flexible_joint_backstepping(p: &Params) -> Result<Built, ParamError> {

@@ -5,6 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::linalg::{check_finite_all, check_len, check_limits, matrix};
+use super::wrapper::{InstanceWrapper, Wrapper};
 use super::{saturate, wrap_angle, ControlFault, Controller, ControllerInstance};
 use crate::error::{require_non_negative, ParamError};
 use nalgebra::DMatrix;
@@ -47,36 +48,33 @@ struct SaturatedInstance<'a> {
     upper: &'a [f64],
 }
 
-impl ControllerInstance for SaturatedInstance<'_> {
-    fn reset(&mut self, rollout: usize, x0: &[f64]) {
-        self.inner.reset(rollout, x0);
+impl InstanceWrapper for SaturatedInstance<'_> {
+    fn inner(&self) -> &dyn ControllerInstance {
+        &*self.inner
+    }
+    fn inner_mut(&mut self) -> &mut dyn ControllerInstance {
+        &mut *self.inner
     }
     fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
         self.inner.control(k, t, x, u);
         // NaN stays NaN through clamp, so faults that output NaN still stop the rollout.
         saturate(u, self.lower, self.upper);
     }
-    fn fault(&self) -> Option<ControlFault> {
-        self.inner.fault()
-    }
 }
 
-impl Controller for Saturated {
-    fn nx(&self) -> usize {
-        self.inner.nx()
+impl Wrapper for Saturated {
+    fn inner(&self) -> &dyn Controller {
+        &*self.inner
     }
-    fn nu(&self) -> usize {
-        self.inner.nu()
-    }
-    fn instance(&self) -> Box<dyn ControllerInstance + '_> {
+    fn wrap<'a>(
+        &'a self,
+        inner: Box<dyn ControllerInstance + 'a>,
+    ) -> Box<dyn ControllerInstance + 'a> {
         Box::new(SaturatedInstance {
-            inner: self.inner.instance(),
+            inner,
             lower: &self.lower,
             upper: &self.upper,
         })
-    }
-    fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
-        self.inner.check_batch(n, steps)
     }
 }
 

@@ -31,7 +31,8 @@
 use super::linalg::check_finite_all;
 use super::observer::counter_gaussian;
 use super::registry::{shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
-use super::{ControlFault, Controller, ControllerInstance};
+use super::wrapper::{InstanceWrapper, Wrapper};
+use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
 use std::sync::Arc;
 
@@ -219,12 +220,17 @@ impl DisturbedInstance<'_> {
     }
 }
 
-impl ControllerInstance for DisturbedInstance<'_> {
-    fn reset(&mut self, rollout: usize, x0: &[f64]) {
+impl InstanceWrapper for DisturbedInstance<'_> {
+    fn inner(&self) -> &dyn ControllerInstance {
+        &*self.inner
+    }
+    fn inner_mut(&mut self) -> &mut dyn ControllerInstance {
+        &mut *self.inner
+    }
+    fn restart(&mut self, rollout: usize, _x0: &[f64]) {
         self.rollout = (rollout as u64).wrapping_add(self.owner.rollout_offset);
         self.noise.fill(0.0);
         self.started = false;
-        self.inner.reset(rollout, x0);
     }
     fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
         self.advance_noise(k, t);
@@ -246,38 +252,32 @@ impl ControllerInstance for DisturbedInstance<'_> {
             }
         }
     }
-    fn fault(&self) -> Option<ControlFault> {
-        self.inner.fault()
-    }
     fn generalized_force(&self) -> Option<&[f64]> {
         self.forced.then_some(&self.force[..])
     }
 }
 
-impl Controller for Disturbed {
-    fn nx(&self) -> usize {
-        self.inner.nx()
+impl Wrapper for Disturbed {
+    fn inner(&self) -> &dyn Controller {
+        &*self.inner
     }
-    fn nu(&self) -> usize {
-        self.inner.nu()
-    }
-    fn instance(&self) -> Box<dyn ControllerInstance + '_> {
+    fn wrap<'a>(
+        &'a self,
+        inner: Box<dyn ControllerInstance + 'a>,
+    ) -> Box<dyn ControllerInstance + 'a> {
         Box::new(DisturbedInstance {
             owner: self,
-            inner: self.inner.instance(),
+            inner,
             measured: vec![0.0; self.inner.nx()],
             force: vec![0.0; self.inner.nx() / 2],
-            forced: self.has_generalized_force(),
+            forced: self.adds_generalized_force(),
             noise: vec![0.0; self.items.len()],
             rollout: 0,
             t_prev: 0.0,
             started: false,
         })
     }
-    fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
-        self.inner.check_batch(n, steps)
-    }
-    fn has_generalized_force(&self) -> bool {
+    fn adds_generalized_force(&self) -> bool {
         self.has_channel(Channel::Coordinate)
     }
 }

@@ -4,10 +4,10 @@
 //! `[-pi, pi)`), `C` `(n_in, nx)`: errors, rates or a tip deflection (a linear function of the
 //! modal coordinates) are rows of `C`.
 //!
-//! Fuzzy sets: row `s` of `sets` `(n_sets, 4)` holds the set's points, `set_input[s]` the input
-//! it is defined on and `set_shape[s]` its membership function: `0` triangular `(a, b, c)`,
-//! `1` trapezoidal `(a, b, c, d)` (`a = b = -inf` or `c = d = inf` make a shoulder), `2`
-//! Gaussian `(mean, sigma)`; unused points are ignored. The formulas are scikit-fuzzy's
+//! Fuzzy sets: row `s` of `sets` is `(input, shape, points)`: the input it is defined on and
+//! its membership function, `"triangular"` `(a, b, c)`, `"trapezoidal"` `(a, b, c, d)`
+//! (`a = b = -inf` or `c = d = inf` make a shoulder) or `"gaussian"` `(mean, sigma)` (at most
+//! four points; [`Fuzzy::new`] takes [`Membership`]s). The formulas are scikit-fuzzy's
 //! `trimf`, `trapmf`, `gaussmf`.
 //!
 //! Rules: row `r` of `rules` `(n_rules, n_in)` names, per input, the set of that input in the
@@ -17,8 +17,8 @@
 //! * Takagi-Sugeno (`method = "sugeno"`): `consequents` `(n_rules, nu, n_in + 1)`, rule `r`
 //!   proposes `u_k = c[r, k, :n_in] . z + c[r, k, n_in]`; the output is the firing-weighted
 //!   average (`defuzzification = "weighted_average"`).
-//! * Mamdani (`method = "mamdani"`): output sets `out_sets` `(n_out_sets, 4)` with
-//!   `out_set_shape`, each on output `out_set_output`; `rule_outputs` `(n_rules, nu)` names
+//! * Mamdani (`method = "mamdani"`): output sets `out_sets`, rows
+//!   `(output, shape, points)` as the input sets; `rule_outputs` `(n_rules, nu)` names
 //!   rule `r`'s output set for each output (`-1`: none). Implication is the same t-norm as
 //!   the inference (min clips, product scales), aggregation the maximum. `centroid`: the exact
 //!   centroid of the piecewise-linear interpolant of the aggregate sampled at `resolution`
@@ -30,7 +30,9 @@
 //! The instance preallocates inputs, strengths and the sampled aggregate, so `control` does
 //! not allocate.
 
-use super::registry::{shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use super::registry::{
+    shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params, Value,
+};
 use super::{wrap_angle, Controller, ControllerInstance};
 use crate::error::{require_finite, ParamError};
 
@@ -613,13 +615,15 @@ pub const FUZZY: KindSpec = KindSpec {
         ParamSpec::new("x_ref", ParamType::Vector, "state units", "(nx,), default 0").optional(),
         ParamSpec::new("wrap", ParamType::Flags, "", "(nx,): wrap x - x_ref into [-pi, pi)")
             .optional(),
-        ParamSpec::new("sets", ParamType::Matrix, "input units", "(n_sets, 4) membership points"),
-        ParamSpec::new("set_input", ParamType::Vector, "", "(n_sets,) input index of each set"),
         ParamSpec::new(
-            "set_shape",
-            ParamType::Vector,
-            "",
-            "(n_sets,) 0 triangular, 1 trapezoidal, 2 Gaussian",
+            "sets",
+            ParamType::Rows(&[
+                ("input", ParamType::Count),
+                ("shape", ParamType::Choice(&SHAPES)),
+                ("points", ParamType::Vector),
+            ]),
+            "input units",
+            "rows (input index, shape, points): the membership function of each set",
         ),
         ParamSpec::new(
             "rules",
@@ -655,11 +659,17 @@ pub const FUZZY: KindSpec = KindSpec {
             "Sugeno: (n_rules, nu, n_in + 1) linear consequents [coefficients..., constant]",
         )
         .optional(),
-        ParamSpec::new("out_sets", ParamType::Matrix, "N m", "Mamdani: (n_out_sets, 4)").optional(),
-        ParamSpec::new("out_set_shape", ParamType::Vector, "", "Mamdani: (n_out_sets,) codes")
-            .optional(),
-        ParamSpec::new("out_set_output", ParamType::Vector, "", "Mamdani: (n_out_sets,) output index")
-            .optional(),
+        ParamSpec::new(
+            "out_sets",
+            ParamType::Rows(&[
+                ("output", ParamType::Count),
+                ("shape", ParamType::Choice(&SHAPES)),
+                ("points", ParamType::Vector),
+            ]),
+            "N m",
+            "Mamdani: rows (output index, shape, points)",
+        )
+        .optional(),
         ParamSpec::new(
             "rule_outputs",
             ParamType::Matrix,
@@ -678,52 +688,49 @@ pub const FUZZY: KindSpec = KindSpec {
     ],
 };
 
-fn matrix<'a>(p: &'a Params, name: &str, cols: usize) -> Result<(&'a [f64], usize), ParamError> {
-    let (d, s) = p.array(name)?;
-    match s {
-        [r, c] if *c == cols => Ok((d, *r)),
-        _ => Err(ParamError::new(
-            name,
-            format!("shape {}", shape_str(s)),
-            format!("shape (n, {cols})"),
-        )),
-    }
-}
+/// The membership shapes a set's row names, in the order of [`Membership::from_row`]'s codes.
+pub const SHAPES: [&str; 3] = ["triangular", "trapezoidal", "gaussian"];
 
+/// The sets of rows `name` (`(owner, shape, points)`, checked as [`FUZZY`] declares them),
+/// each owner below `n_owner`; the points padded to four as [`Membership::from_row`] reads them.
 fn membership_rows(
     p: &Params,
-    points: &str,
-    shapes: &str,
-    owner: &str,
+    name: &str,
+    owner_name: &str,
     n_owner: usize,
 ) -> Result<Vec<(usize, Membership)>, ParamError> {
-    let (pts, n) = matrix(p, points, 4)?;
-    let codes = p.vector(shapes)?;
-    let owners = p.vector(owner)?;
-    if codes.len() != n || owners.len() != n {
-        return Err(ParamError::new(
-            format!("{shapes}, {owner}"),
-            format!("lengths {}, {}", codes.len(), owners.len()),
-            format!("one entry per row of {points} ({n})"),
-        ));
-    }
-    let mut out = Vec::with_capacity(n);
-    for s in 0..n {
-        let Some(o) = index(
-            owners[s],
-            n_owner,
-            &format!("{owner}[{s}]"),
-            "an input/output",
-        )?
+    let rows = p.rows(name)?;
+    let mut out = Vec::with_capacity(rows.len());
+    for (s, row) in rows.iter().enumerate() {
+        let [Value::Count(owner), Value::Text(shape), Value::Array(points, shape_of_points)] =
+            row.as_slice()
         else {
+            // The registry checks every row's cells against the declaration first.
             return Err(ParamError::new(
-                format!("{owner}[{s}]"),
-                -1,
-                "an index >= 0",
+                format!("{name}[{s}]"),
+                "a row of other cells",
+                format!("a row ({owner_name}, shape, points)"),
             ));
         };
-        let m = Membership::from_row(codes[s], &pts[4 * s..4 * s + 4], &format!("{points}[{s}]"))?;
-        out.push((o, m));
+        if *owner as usize >= n_owner {
+            return Err(ParamError::new(
+                format!("{name}[{s}].{owner_name}"),
+                owner,
+                format!("an index 0..{n_owner}"),
+            ));
+        }
+        if points.len() > 4 {
+            return Err(ParamError::new(
+                format!("{name}[{s}].points"),
+                format!("shape {}", shape_str(shape_of_points)),
+                "at most 4 points",
+            ));
+        }
+        let mut padded = [0.0; 4];
+        padded[..points.len()].copy_from_slice(points);
+        let code = SHAPES.iter().position(|n| n == shape).unwrap_or(0) as f64;
+        let m = Membership::from_row(code, &padded, &format!("{name}[{s}]"))?;
+        out.push((*owner as usize, m));
     }
     Ok(out)
 }
@@ -753,7 +760,7 @@ pub fn build_fuzzy(p: &Params) -> Result<Built, ParamError> {
     } else {
         vec![false; nx]
     };
-    let sets = membership_rows(p, "sets", "set_shape", "set_input", n_in.max(1))?;
+    let sets = membership_rows(p, "sets", "input", n_in.max(1))?;
     let (rule_data, rule_shape) = p.array("rules")?;
     match rule_shape {
         [_, c] if *c == n_in => {}
@@ -812,12 +819,7 @@ pub fn build_fuzzy(p: &Params) -> Result<Built, ParamError> {
             consequents = d.to_vec();
         }
         FuzzyMethod::Mamdani => {
-            for name in [
-                "out_sets",
-                "out_set_shape",
-                "out_set_output",
-                "rule_outputs",
-            ] {
+            for name in ["out_sets", "rule_outputs"] {
                 if !p.has(name) {
                     return Err(ParamError::new(
                         name,
@@ -826,7 +828,7 @@ pub fn build_fuzzy(p: &Params) -> Result<Built, ParamError> {
                     ));
                 }
             }
-            let out = membership_rows(p, "out_sets", "out_set_shape", "out_set_output", nu)?;
+            let out = membership_rows(p, "out_sets", "output", nu)?;
             let (ro, ro_shape) = p.array("rule_outputs")?;
             let n_rules = rules.len() / n_in.max(1);
             if ro_shape != [n_rules, nu] {

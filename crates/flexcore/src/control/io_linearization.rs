@@ -16,7 +16,7 @@
 
 use super::linalg::{actuated_coordinates, check_len, gain_matrix, matrix, ModelWork};
 use super::reference::Reference;
-use super::registry::{shape_str, Built, KindSpec, ParamSpec, ParamType, Params};
+use super::registry::{Built, Dim, KindSpec, ParamSpec, ParamType, Params};
 use super::{ControlFault, Controller, ControllerInstance};
 use crate::error::{ModelError, ParamError};
 use crate::linalg::{cholesky_in_place, cholesky_solve, lu_in_place, lu_solve};
@@ -188,7 +188,8 @@ pub const OUTPUT_LINEARIZATION: KindSpec = KindSpec {
             ParamType::Matrix,
             "output units per coordinate unit",
             "output map (nu, nq), e.g. the Jacobian of point:<alpha>",
-        ),
+        )
+        .dims(&[Dim::Nu, Dim::Nq]),
         ParamSpec::new(
             "reference",
             ParamType::Reference,
@@ -215,15 +216,9 @@ pub fn build_output_linearization<M: Mechanism + Clone + 'static>(
     model: &M,
     p: &Params,
 ) -> Result<Built, ParamError> {
-    let (nq, nu) = (model.nq(), model.nu());
-    let (c, s) = p.array("C")?;
-    if !matches!(s, [r, k] if *r == nu && *k == nq) {
-        return Err(ParamError::new(
-            "C",
-            format!("shape {}", shape_str(s)),
-            format!("shape ({nu}, {nq}): one row per input, one column per coordinate"),
-        ));
-    }
+    let nu = model.nu();
+    // Its shape, (nu, nq), is declared once and checked by `control::build_for`.
+    let (c, _) = p.array("C")?;
     Ok(Built::new(OutputLinearization::new(
         model.clone(),
         c.to_vec(),

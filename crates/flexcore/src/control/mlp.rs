@@ -5,11 +5,13 @@
 //! `h = act(W h + b)` (`tanh` or `relu`); the last layer is affine, then squashed by `tanh`
 //! or left linear, multiplied by `output_scale` (N m) and clamped to `±u_max`.
 //!
-//! The layers are given as `sizes = [n_in, n_1, ..., n_out]` and one flat `weights` vector:
-//! for each layer in order, `W_l` row-major `(n_{l+1}, n_l)` then `b_l` `(n_{l+1},)`. The
+//! [`Mlp::new`] takes the layer sizes `[n_in, n_1, ..., n_out]` and one flat `weights`
+//! vector: for each layer in order, `W_l` row-major `(n_{l+1}, n_l)` then `b_l` `(n_{l+1},)`;
+//! the registry kind `mlp` takes the layers as lists of arrays, their shapes declared once
+//! (`weights[k]` `(n_{k+1}, n_k)`, `biases[k]` `(n_{k+1},)`) and checked by the registry. The
 //! instance holds two buffers of the widest layer, so `control` does not allocate.
 
-use super::registry::{Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
+use super::registry::{Built, Dim, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
 use super::{wrap_angle, Controller, ControllerInstance};
 use crate::error::{require_finite, ParamError};
 
@@ -224,17 +226,20 @@ pub const MLP: KindSpec = KindSpec {
     needs_model: false,
     params: &[
         ParamSpec::new(
-            "sizes",
-            ParamType::Vector,
-            "",
-            "layer sizes [n_in = nx, n_1, ..., n_out = nu]",
-        ),
-        ParamSpec::new(
             "weights",
-            ParamType::Vector,
+            ParamType::ArrayList,
             "",
-            "flat: per layer W (n_out, n_in) row-major then b (n_out,)",
-        ),
+            "per layer k, W_k (n_k+1, n_k): n_0 = nx, the last n = nu",
+        )
+        .dims(&[Dim::Chain(1), Dim::Chain(0)]),
+        ParamSpec::new(
+            "biases",
+            ParamType::ArrayList,
+            "",
+            "per layer k, b_k (n_k+1,), default zeros",
+        )
+        .dims(&[Dim::Chain(1)])
+        .optional(),
         ParamSpec::new(
             "activation",
             ParamType::Choice(&["tanh", "relu"]),
@@ -266,22 +271,24 @@ pub const MLP: KindSpec = KindSpec {
     ],
 };
 
-/// Builds [`MLP`].
+/// Builds [`MLP`]: the layers (their shapes chained by the registry) flattened into the
+/// layout of [`Mlp::new`].
 pub fn build_mlp(p: &Params) -> Result<Built, ParamError> {
-    let raw = p.vector("sizes")?;
-    let mut sizes = Vec::with_capacity(raw.len());
-    for (i, s) in raw.iter().enumerate() {
-        if !(s.is_finite() && *s >= 1.0 && s.fract() == 0.0 && *s < 1e9) {
-            return Err(ParamError::new(format!("sizes[{i}]"), s, "an integer >= 1"));
+    let layers = p.arrays("weights")?;
+    let biases = if p.has("biases") {
+        Some(p.arrays("biases")?)
+    } else {
+        None
+    };
+    let mut sizes = vec![layers[0].1[1]];
+    let mut weights = Vec::new();
+    for (k, (w, shape)) in layers.iter().enumerate() {
+        sizes.push(shape[0]);
+        weights.extend_from_slice(w);
+        match biases {
+            Some(b) => weights.extend_from_slice(&b[k].0),
+            None => weights.extend(std::iter::repeat_n(0.0, shape[0])),
         }
-        sizes.push(*s as usize);
-    }
-    if sizes.len() < 2 {
-        return Err(ParamError::new(
-            "sizes",
-            format!("{raw:?}"),
-            "at least two layer sizes [n_in, ..., n_out]",
-        ));
     }
     let n_in = sizes[0];
     let n_out = sizes[sizes.len() - 1];
@@ -310,7 +317,7 @@ pub fn build_mlp(p: &Params) -> Result<Built, ParamError> {
     };
     let c = Mlp::new(
         sizes,
-        p.vector("weights")?,
+        weights,
         activation,
         output,
         mean,

@@ -55,6 +55,7 @@ pub mod sensor_actuator;
 pub mod shaping;
 pub mod swing_up;
 pub mod tracking;
+pub mod wrapper;
 
 pub use backstepping::{FlexibleJointBackstepping, FlexibleJointParams, SeedBackstepping};
 pub use basic::{OpenLoop, StateFeedback, ZeroInput};
@@ -74,6 +75,7 @@ pub use sensor_actuator::SensorActuator;
 pub use shaping::Shaper;
 pub use swing_up::EnergySwingUp;
 pub use tracking::TrajectoryTracking;
+pub use wrapper::{InstanceWrapper, Wrapper};
 
 use crate::error::{ModelError, ParamError};
 use crate::model::Mechanism;
@@ -82,7 +84,11 @@ use registry::{Built, KindSpec, Params};
 /// The registry: one line per native controller kind, its description and its `build`.
 /// Model-free kinds are built from their parameters alone, model-based ones for a model.
 macro_rules! registry {
-    (free: [$($fs:path => $fb:path),* $(,)?], model: [$($ms:path => $mb:path),* $(,)?] $(,)?) => {
+    (
+        free: [$($fs:path => $fb:path),* $(,)?],
+        model: [$($ms:path => $mb:path),* $(,)?],
+        plant: [$($ps:path => $pc:path),* $(,)?] $(,)?
+    ) => {
         /// Every native controller kind, in registry order.
         pub const KINDS: &[&KindSpec] = &[$(&$fs,)* $(&$ms,)*];
 
@@ -100,6 +106,14 @@ macro_rules! registry {
                 return $mb(model, p);
             })*
             Err(ParamError::new("kind", p.kind.name, "a model-based controller kind"))
+        }
+
+        /// Checks the model family of a kind designed for one (sizes alone do not tell).
+        fn check_plant<M: Mechanism + 'static>(model: &M, p: &Params) -> Result<(), ParamError> {
+            $(if p.kind.name == $ps.name {
+                return $pc(model);
+            })*
+            Ok(())
         }
     };
 }
@@ -132,19 +146,25 @@ registry! {
         backstepping::SEED_BACKSTEPPING => backstepping::build_seed_backstepping,
         io_linearization::OUTPUT_LINEARIZATION => io_linearization::build_output_linearization,
     ],
+    plant: [
+        backstepping::FLEXIBLE_JOINT_BACKSTEPPING => backstepping::check_flexible_joint_model,
+    ],
 }
 
 /// Builds any kind for the model it will run on: the parameters' declared sizes
-/// ([`registry::Dim`]) are checked against `model` first, so a gain of the wrong shape is
-/// refused naming the kind, the parameter and both shapes.
+/// ([`registry::Dim`]) and, for a kind designed for one family, the model's family are
+/// checked against `model` first, so a gain of the wrong shape is refused naming the kind,
+/// the parameter and both shapes.
 pub fn build_for<M: Mechanism + Clone + 'static>(
     model: &M,
     p: &Params,
 ) -> Result<Built, ParamError> {
     p.check_sizes(registry::Sizes {
         nx: model.nx(),
+        nq: model.nq(),
         nu: model.nu(),
     })?;
+    check_plant(model, p)?;
     if p.kind.needs_model {
         build(model, p)
     } else {

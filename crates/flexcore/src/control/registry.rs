@@ -52,6 +52,12 @@ pub enum ParamType {
     Region,
     /// A list of native controllers (a population).
     Controllers,
+    /// A list of arrays (an MLP's layer weights): at least one entry, each checked against
+    /// the declared dims, where [`Dim::Chain`] sizes chain from entry to entry.
+    ArrayList,
+    /// A list of rows, each a tuple of the named cells (a fuzzy controller's sets
+    /// `(input, shape, points)`); every cell is checked as its type says.
+    Rows(&'static [(&'static str, ParamType)]),
 }
 
 impl ParamType {
@@ -73,6 +79,8 @@ impl ParamType {
             ParamType::Controller => "controller",
             ParamType::Region => "region",
             ParamType::Controllers => "controllers",
+            ParamType::ArrayList => "array_list",
+            ParamType::Rows(_) => "rows",
         }
     }
 }
@@ -127,24 +135,39 @@ pub enum Dim {
     Nx,
     /// The model's input size.
     Nu,
+    /// The model's coordinate count.
+    Nq,
     /// A size the parameters choose (`"n_samples"`, `"ny"`).
     Free(&'static str),
+    /// In an [`ParamType::ArrayList`], the size `n_{k+offset}` of entry `k`: layer `k`'s
+    /// weight `(n_{k+1}, n_k)` is `[Chain(1), Chain(0)]`, so its columns must equal the rows
+    /// of entry `k - 1`.
+    Chain(usize),
 }
 
 impl Dim {
-    fn name(&self) -> &'static str {
-        match self {
-            Dim::Nx => "nx",
-            Dim::Nu => "nu",
-            Dim::Free(name) => name,
+    /// The axis's name for entry `entry` of a list (`n_2`), or the generic one (`n_k+1`).
+    fn label(&self, entry: Option<usize>) -> String {
+        match (self, entry) {
+            (Dim::Nx, _) => "nx".into(),
+            (Dim::Nu, _) => "nu".into(),
+            (Dim::Nq, _) => "nq".into(),
+            (Dim::Free(name), _) => (*name).into(),
+            (Dim::Chain(o), Some(k)) => format!("n_{}", k + o),
+            (Dim::Chain(0), None) => "n_k".into(),
+            (Dim::Chain(o), None) => format!("n_k+{o}"),
         }
+    }
+    fn name(&self) -> String {
+        self.label(None)
     }
     /// The size the model asks for (`None` for a free size).
     fn of(&self, sizes: Sizes) -> Option<usize> {
         match self {
             Dim::Nx => Some(sizes.nx),
             Dim::Nu => Some(sizes.nu),
-            Dim::Free(_) => None,
+            Dim::Nq => Some(sizes.nq),
+            Dim::Free(_) | Dim::Chain(_) => None,
         }
     }
 }
@@ -153,6 +176,7 @@ impl Dim {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Sizes {
     pub nx: usize,
+    pub nq: usize,
     pub nu: usize,
 }
 
@@ -227,9 +251,9 @@ pub const U_MIN: ParamSpec = ParamSpec::new(
 )
 .optional();
 
-/// `(nu, nx)`: the names of declared axes.
-fn dims_str(dims: &[Dim]) -> String {
-    let names: Vec<&str> = dims.iter().map(Dim::name).collect();
+/// `(nu, nx)`: the names of declared axes (of entry `entry` of a list).
+fn dims_str(dims: &[Dim], entry: Option<usize>) -> String {
+    let names: Vec<String> = dims.iter().map(|d| d.label(entry)).collect();
     if names.len() == 1 {
         format!("({},)", names[0])
     } else {
@@ -270,6 +294,10 @@ pub enum Value {
     Controller(Arc<dyn Controller>),
     Region(SwitchCondition),
     Controllers(Vec<Arc<dyn Controller>>),
+    /// Row-major data and shape of each entry.
+    Arrays(Vec<(Vec<f64>, Vec<usize>)>),
+    /// The cells of each row, in the declared order.
+    Rows(Vec<Vec<Value>>),
 }
 
 /// A scalar function of the state (a design's Lyapunov function).
@@ -313,8 +341,40 @@ fn unknown(kind: &KindSpec, name: &str) -> ParamError {
     )
 }
 
-fn type_error(p: &ParamSpec, got: &str) -> ParamError {
-    ParamError::new(p.name, got, format!("a value of type {}", p.ty.name()))
+fn type_error(name: &str, ty: ParamType, got: &str) -> ParamError {
+    ParamError::new(name, got, format!("a value of type {}", ty.name()))
+}
+
+/// One array among the parameters: a parameter's value or an entry of a list.
+struct Shaped<'a> {
+    p: &'static ParamSpec,
+    /// `K`, or `weights[1]` for an entry of a list.
+    label: String,
+    entry: Option<usize>,
+    shape: &'a [usize],
+}
+
+/// The arrays `v` holds for `p`, each with its label (none for a non-array value).
+fn shaped<'a>(p: &'static ParamSpec, v: &'a Value) -> Vec<Shaped<'a>> {
+    match v {
+        Value::Array(_, shape) => vec![Shaped {
+            p,
+            label: p.name.into(),
+            entry: None,
+            shape,
+        }],
+        Value::Arrays(list) => list
+            .iter()
+            .enumerate()
+            .map(|(k, (_, shape))| Shaped {
+                p,
+                label: format!("{}[{k}]", p.name),
+                entry: Some(k),
+                shape,
+            })
+            .collect(),
+        _ => Vec::new(),
+    }
 }
 
 impl Params {
@@ -346,18 +406,15 @@ impl Params {
                 check(kind, p, v)?;
             }
         }
-        let arrays: Vec<(&ParamSpec, &[usize])> = kind
+        let given: Vec<(&'static ParamSpec, &Value)> = kind
             .params
             .iter()
             .zip(&values)
-            .filter_map(|(p, v)| match v {
-                Some(Value::Array(_, shape)) => Some((p, shape.as_slice())),
-                _ => None,
-            })
+            .filter_map(|(p, v)| v.as_ref().map(|v| (p, v)))
             .collect();
         // The model's sizes are compared with the model (`check_sizes`), which names the
         // parameter that does not fit it rather than the one that disagrees with it.
-        agree(kind, &arrays, |d| matches!(d, Dim::Free(_)))?;
+        agree(kind, &given, |d| matches!(d, Dim::Free(_) | Dim::Chain(_)))?;
         Ok(Self { kind, values })
     }
 
@@ -367,18 +424,18 @@ impl Params {
         kind: &'static KindSpec,
         given: &[(String, Value)],
     ) -> Result<(), ParamError> {
-        let mut arrays = Vec::with_capacity(given.len());
+        let mut known = Vec::with_capacity(given.len());
         for (name, value) in given {
             match kind.param(name) {
-                Some(p) => check(kind, p, value)?,
+                Some(p) => {
+                    check(kind, p, value)?;
+                    known.push((p, value));
+                }
                 None => return Err(unknown(kind, name)),
-            }
-            if let (Some(p), Value::Array(_, shape)) = (kind.param(name), value) {
-                arrays.push((p, shape.as_slice()));
             }
         }
         // Before the model is known its sizes must at least agree between the parameters.
-        agree(kind, &arrays, |_| true)
+        agree(kind, &known, |_| true)
     }
 
     /// Checks every array parameter with declared [`Dim`]s against the model's `sizes`:
@@ -400,7 +457,7 @@ impl Params {
                 let wanted: Vec<String> = p
                     .dims
                     .iter()
-                    .map(|d| d.of(sizes).map_or(d.name().to_string(), |n| n.to_string()))
+                    .map(|d| d.of(sizes).map_or(d.name(), |n| n.to_string()))
                     .collect();
                 let wanted = if wanted.len() == 1 {
                     format!("({},)", wanted[0])
@@ -410,7 +467,7 @@ impl Params {
                 return Err(ParamError::new(
                     format!("{}.{}", self.kind.name, p.name),
                     format!("shape {}", shape_str(shape)),
-                    format!("the model's {} = {wanted}", dims_str(p.dims)),
+                    format!("the model's {} = {wanted}", dims_str(p.dims, None)),
                 ));
             }
         }
@@ -541,6 +598,20 @@ impl Params {
             _ => Err(self.missing(name)),
         }
     }
+    /// A list of arrays: each entry's data and shape.
+    pub fn arrays(&self, name: &str) -> Result<&[(Vec<f64>, Vec<usize>)], ParamError> {
+        match self.get(name) {
+            Some(Value::Arrays(x)) => Ok(x),
+            _ => Err(self.missing(name)),
+        }
+    }
+    /// A list of rows, each with its cells in the declared order.
+    pub fn rows(&self, name: &str) -> Result<&[Vec<Value>], ParamError> {
+        match self.get(name) {
+            Some(Value::Rows(x)) => Ok(x),
+            _ => Err(self.missing(name)),
+        }
+    }
     pub fn region(&self, name: &str) -> Result<SwitchCondition, ParamError> {
         match self.get(name) {
             Some(Value::Region(x)) => Ok(x.clone()),
@@ -578,36 +649,57 @@ pub fn shape_str(s: &[usize]) -> String {
     out
 }
 
-/// Checks that the sizes named alike (the `n` of `A (n, n)` and `B (n, nu)`) agree between the
-/// arrays `given`, for the dims `compared` selects: `luenberger_observer.L = shape (4, 4) is
-/// invalid: expected (n, ny) with ny = 2, the size C gives`.
+/// Checks that the sizes named alike (the `n` of `A (n, n)` and `B (n, nu)`, the chained
+/// `n_k` of a list's entries) agree between the arrays `given`, for the dims `compared`
+/// selects: `luenberger_observer.L = shape (4, 4) is invalid: expected (n, ny) with ny = 2, the
+/// size C gives`, `mlp.weights[1] = shape (1, 3) is invalid: expected (n_2, n_1) with n_1 = 8,
+/// the size weights[0] gives`. Lists whose dims chain must have as many entries each.
 fn agree(
     kind: &KindSpec,
-    given: &[(&ParamSpec, &[usize])],
+    given: &[(&'static ParamSpec, &Value)],
     compared: impl Fn(&Dim) -> bool,
 ) -> Result<(), ParamError> {
-    let mut seen: Vec<(&'static str, usize, &'static str)> = Vec::new();
-    for (p, shape) in given {
-        if p.dims.len() != shape.len() {
+    let mut chained: Option<(&str, usize)> = None;
+    for (p, v) in given {
+        let Value::Arrays(list) = v else { continue };
+        if !p.dims.iter().any(|d| matches!(d, Dim::Chain(_))) {
+            continue;
+        }
+        match chained {
+            Some((by, n)) if n != list.len() => {
+                return Err(ParamError::new(
+                    format!("{}.{}", kind.name, p.name),
+                    format!("{} entries", list.len()),
+                    format!("{n} entries, one per entry of {by}"),
+                ))
+            }
+            Some(_) => {}
+            None => chained = Some((p.name, list.len())),
+        }
+    }
+    let mut seen: Vec<(String, usize, String)> = Vec::new();
+    for a in given.iter().flat_map(|(p, v)| shaped(p, v)) {
+        if a.p.dims.len() != a.shape.len() {
             continue; // a broadcast number, or a parameter without declared dims
         }
-        for (d, &n) in p.dims.iter().zip(shape.iter()) {
+        for (d, &n) in a.p.dims.iter().zip(a.shape) {
             if !compared(d) {
                 continue;
             }
-            match seen.iter().find(|(name, ..)| *name == d.name()) {
-                Some(&(name, m, by)) if m != n => {
+            let name = d.label(a.entry);
+            match seen.iter().find(|(s, ..)| *s == name) {
+                Some((_, m, by)) if *m != n => {
                     return Err(ParamError::new(
-                        format!("{}.{}", kind.name, p.name),
-                        format!("shape {}", shape_str(shape)),
+                        format!("{}.{}", kind.name, a.label),
+                        format!("shape {}", shape_str(a.shape)),
                         format!(
                             "{} with {name} = {m}, the size {by} gives",
-                            dims_str(p.dims)
+                            dims_str(a.p.dims, a.entry)
                         ),
                     ))
                 }
                 Some(_) => {}
-                None => seen.push((d.name(), n, p.name)),
+                None => seen.push((name, n, a.label.clone())),
             }
         }
     }
@@ -631,39 +723,38 @@ fn entry_name(name: &str, i: usize, shape: &[usize]) -> String {
 
 /// The rank and free sizes of an array parameter with declared [`Dim`]s (a number for a
 /// broadcast parameter passes).
-fn check_rank(kind: &KindSpec, p: &ParamSpec, shape: &[usize]) -> Result<(), ParamError> {
-    let broadcast = matches!(p.ty, ParamType::PerInput | ParamType::Gain) && shape.is_empty();
+fn check_rank(kind: &KindSpec, a: &Shaped<'_>) -> Result<(), ParamError> {
+    let p = a.p;
+    let broadcast = matches!(p.ty, ParamType::PerInput | ParamType::Gain) && a.shape.is_empty();
     if p.dims.is_empty() || broadcast {
         return Ok(());
     }
-    let free_empty = p
-        .dims
-        .iter()
-        .zip(shape)
-        .any(|(d, n)| matches!(d, Dim::Free(_)) && *n == 0);
-    if shape.len() != p.dims.len() || free_empty {
+    let sized = |d: &Dim| matches!(d, Dim::Free(_) | Dim::Chain(_));
+    let free_empty = p.dims.iter().zip(a.shape).any(|(d, n)| sized(d) && *n == 0);
+    if a.shape.len() != p.dims.len() || free_empty {
         let free: Vec<String> = p
             .dims
             .iter()
-            .filter(|d| matches!(d, Dim::Free(_)))
-            .map(|d| format!("{} >= 1", d.name()))
+            .filter(|d| sized(d))
+            .map(|d| format!("{} >= 1", d.label(a.entry)))
             .collect();
-        let mut expected = format!("shape {}", dims_str(p.dims));
+        let mut expected = format!("shape {}", dims_str(p.dims, a.entry));
         if !free.is_empty() {
             expected = format!("{expected} with {}", free.join(", "));
         }
         return Err(ParamError::new(
-            format!("{}.{}", kind.name, p.name),
-            format!("shape {}", shape_str(shape)),
+            format!("{}.{}", kind.name, a.label),
+            format!("shape {}", shape_str(a.shape)),
             expected,
         ));
     }
     Ok(())
 }
 
-fn check(kind: &KindSpec, p: &ParamSpec, v: &Value) -> Result<(), ParamError> {
-    let ok_type = matches!(
-        (p.ty, v),
+/// Whether `v` is a value of type `ty` (the cells of rows are checked by [`check_cells`]).
+fn fits_type(ty: ParamType, v: &Value) -> bool {
+    matches!(
+        (ty, v),
         (ParamType::Real, Value::Real(_))
             | (ParamType::Count, Value::Count(_))
             | (ParamType::Bool, Value::Bool(_))
@@ -682,37 +773,86 @@ fn check(kind: &KindSpec, p: &ParamSpec, v: &Value) -> Result<(), ParamError> {
             | (ParamType::Controller, Value::Controller(_))
             | (ParamType::Region, Value::Region(_))
             | (ParamType::Controllers, Value::Controllers(_))
-    );
-    if !ok_type {
-        return Err(type_error(p, "a value of another type"));
-    }
-    if let (ParamType::Choice(options), Value::Text(s)) = (p.ty, v) {
+            | (ParamType::ArrayList, Value::Arrays(_))
+            | (ParamType::Rows(_), Value::Rows(_))
+    )
+}
+
+/// A choice among the listed strings (`sets[0].shape = 'bell' is invalid: expected ...`).
+fn check_choice(name: &str, ty: ParamType, v: &Value) -> Result<(), ParamError> {
+    if let (ParamType::Choice(options), Value::Text(s)) = (ty, v) {
         if !options.contains(&s.as_str()) {
             let quoted: Vec<String> = options.iter().map(|o| format!("'{o}'")).collect();
-            return Err(ParamError::new(
-                p.name,
-                format!("'{s}'"),
-                quoted.join(" or "),
-            ));
+            return Err(ParamError::new(name, format!("'{s}'"), quoted.join(" or ")));
         }
     }
-    if let Value::Array(_, shape) = v {
-        check_rank(kind, p, shape)?;
+    Ok(())
+}
+
+/// Every row of a [`ParamType::Rows`] parameter: the declared cells, each of its type.
+fn check_cells(
+    name: &str,
+    columns: &[(&'static str, ParamType)],
+    rows: &[Vec<Value>],
+) -> Result<(), ParamError> {
+    for (r, row) in rows.iter().enumerate() {
+        if row.len() != columns.len() {
+            let names: Vec<&str> = columns.iter().map(|(c, _)| *c).collect();
+            return Err(ParamError::new(
+                format!("{name}[{r}]"),
+                format!("{} cells", row.len()),
+                format!("a row ({})", names.join(", ")),
+            ));
+        }
+        for ((cell, ty), v) in columns.iter().zip(row) {
+            let field = format!("{name}[{r}].{cell}");
+            if !fits_type(*ty, v) {
+                return Err(type_error(&field, *ty, "a value of another type"));
+            }
+            check_choice(&field, *ty, v)?;
+        }
+    }
+    Ok(())
+}
+
+fn check(kind: &KindSpec, p: &'static ParamSpec, v: &Value) -> Result<(), ParamError> {
+    if !fits_type(p.ty, v) {
+        return Err(type_error(p.name, p.ty, "a value of another type"));
+    }
+    check_choice(p.name, p.ty, v)?;
+    match (p.ty, v) {
+        (ParamType::Rows(columns), Value::Rows(rows)) => check_cells(p.name, columns, rows)?,
+        (_, Value::Arrays(list)) if list.is_empty() => {
+            return Err(ParamError::new(
+                format!("{}.{}", kind.name, p.name),
+                "an empty list",
+                "at least one array",
+            ))
+        }
+        _ => {}
+    }
+    for a in shaped(p, v) {
+        check_rank(kind, &a)?;
     }
     if let Some(b) = p.bound {
         match v {
             Value::Real(x) if !b.holds(*x) => return Err(ParamError::new(p.name, x, b.expected())),
-            Value::Array(d, shape) => {
-                if let Some((i, x)) = d.iter().enumerate().find(|(_, x)| !b.holds(**x)) {
-                    return Err(ParamError::new(
-                        entry_name(p.name, i, shape),
-                        x,
-                        b.expected(),
-                    ));
+            Value::Array(d, shape) => check_entries(p.name, d, shape, b)?,
+            Value::Arrays(list) => {
+                for (k, (d, shape)) in list.iter().enumerate() {
+                    check_entries(&format!("{}[{k}]", p.name), d, shape, b)?;
                 }
             }
             _ => {}
         }
     }
     Ok(())
+}
+
+/// Every entry of one array within the bound `b`, the first one outside named numpy's way.
+fn check_entries(name: &str, d: &[f64], shape: &[usize], b: Bound) -> Result<(), ParamError> {
+    match d.iter().enumerate().find(|(_, x)| !b.holds(**x)) {
+        Some((i, x)) => Err(ParamError::new(entry_name(name, i, shape), x, b.expected())),
+        None => Ok(()),
+    }
 }

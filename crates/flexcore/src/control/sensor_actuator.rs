@@ -15,7 +15,8 @@
 //! after the delay.
 
 use super::registry::{Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
-use super::{ControlFault, Controller, ControllerInstance};
+use super::wrapper::{InstanceWrapper, Wrapper};
+use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
 use std::sync::Arc;
 
@@ -73,11 +74,16 @@ struct SensorActuatorInstance<'a> {
     head: usize,
 }
 
-impl ControllerInstance for SensorActuatorInstance<'_> {
-    fn reset(&mut self, rollout: usize, x0: &[f64]) {
+impl InstanceWrapper for SensorActuatorInstance<'_> {
+    fn inner(&self) -> &dyn ControllerInstance {
+        &*self.inner
+    }
+    fn inner_mut(&mut self) -> &mut dyn ControllerInstance {
+        &mut *self.inner
+    }
+    fn restart(&mut self, _rollout: usize, _x0: &[f64]) {
         self.queue.fill(0.0);
         self.head = 0;
-        self.inner.reset(rollout, x0);
     }
     fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
         let o = self.owner;
@@ -93,29 +99,23 @@ impl ControllerInstance for SensorActuatorInstance<'_> {
             self.head = (self.head + 1) % o.delay;
         }
     }
-    fn fault(&self) -> Option<ControlFault> {
-        self.inner.fault()
-    }
 }
 
-impl Controller for SensorActuator {
-    fn nx(&self) -> usize {
-        self.inner.nx()
+impl Wrapper for SensorActuator {
+    fn inner(&self) -> &dyn Controller {
+        &*self.inner
     }
-    fn nu(&self) -> usize {
-        self.inner.nu()
-    }
-    fn instance(&self) -> Box<dyn ControllerInstance + '_> {
+    fn wrap<'a>(
+        &'a self,
+        inner: Box<dyn ControllerInstance + 'a>,
+    ) -> Box<dyn ControllerInstance + 'a> {
         Box::new(SensorActuatorInstance {
             owner: self,
-            inner: self.inner.instance(),
+            inner,
             measured: vec![0.0; self.inner.nx()],
             queue: vec![0.0; self.delay * self.inner.nu()],
             head: 0,
         })
-    }
-    fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
-        self.inner.check_batch(n, steps)
     }
 }
 

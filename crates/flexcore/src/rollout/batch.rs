@@ -28,6 +28,21 @@ pub struct RolloutSlot<'a> {
     pub y: &'a mut [f64],
 }
 
+impl RolloutSlot<'_> {
+    /// Fills `y` with `outputs` at the recorded states of this finished rollout (see
+    /// [`OutputSet::record`]; `data`, `scratch`: the worker's buffers). Allocation-free.
+    pub fn record_outputs<M: Mechanism>(
+        &mut self,
+        outputs: &OutputSet,
+        model: &M,
+        data: &mut M::Data<f64>,
+        scratch: &mut [f64],
+        cfg: &RolloutConfig,
+    ) {
+        outputs.record(model, data, scratch, cfg, *self.status, self.x, self.y);
+    }
+}
+
 /// Runs one rollout with a Rust controller instance.
 #[allow(clippy::too_many_arguments)]
 pub fn run_one<M: Mechanism>(
@@ -330,15 +345,7 @@ pub fn run_batch_recording<M: Mechanism>(
                         scratch,
                         cancel,
                     );
-                    outputs.record(
-                        model,
-                        out_data,
-                        out_scratch,
-                        cfg,
-                        *slot.status,
-                        slot.x,
-                        slot.y,
-                    );
+                    slot.record_outputs(outputs, model, out_data, out_scratch, cfg);
                     progress.fetch_add(1, Ordering::Relaxed);
                 },
             );

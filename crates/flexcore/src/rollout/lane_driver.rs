@@ -376,15 +376,7 @@ pub(super) fn run<M: LanePath>(
                 // Outputs from the recorded states, by the scalar model code (as the scalar path).
                 for (l, slot) in group.iter_mut().enumerate() {
                     let model = models[if models.len() == 1 { 0 } else { first + l }];
-                    outputs.record(
-                        model,
-                        out_data,
-                        out_scratch,
-                        cfg,
-                        *slot.status,
-                        slot.x,
-                        slot.y,
-                    );
+                    slot.record_outputs(outputs, model, out_data, out_scratch, cfg);
                 }
                 progress.fetch_add(group.len(), Ordering::Relaxed);
             },

@@ -421,3 +421,200 @@ fn registry() {
         "k4"
     );
 }
+
+/// A list-of-arrays parameter (the MLP's layers) is checked from its one declaration,
+/// `weights[k]` `(n_{k+1}, n_k)` and `biases[k]` `(n_{k+1},)`: rank, chaining between
+/// consecutive entries, agreement between the two lists; and the network built from the
+/// lists equals the one built from the flat layout, bit for bit.
+#[test]
+fn array_lists_chain_their_shapes() {
+    use flexcore::control::mlp::{Activation, OutputMap};
+    use flexcore::control::registry::{Params, Value};
+    use flexcore::control::{build_free, kind, Mlp};
+    let mlp = kind("mlp").unwrap();
+    let layers = |shapes: &[(usize, usize)]| {
+        Value::Arrays(
+            shapes
+                .iter()
+                .map(|&(r, c)| ((0..r * c).map(|i| 0.1 * i as f64).collect(), vec![r, c]))
+                .collect(),
+        )
+    };
+    let message = |given: Vec<(String, Value)>| match Params::new(mlp, given) {
+        Ok(_) => panic!("accepted bad layers"),
+        Err(e) => e.to_string(),
+    };
+    let w = |shapes: &[(usize, usize)]| vec![("weights".to_string(), layers(shapes))];
+    assert_eq!(
+        message(w(&[(3, 4), (2, 5)])),
+        "mlp.weights[1] = shape (2, 5) is invalid: expected (n_2, n_1) with n_1 = 3, the size \
+         weights[0] gives"
+    );
+    assert_eq!(
+        message(vec![("weights".to_string(), Value::Arrays(vec![]))]),
+        "mlp.weights = an empty list is invalid: expected at least one array"
+    );
+    assert_eq!(
+        message(vec![(
+            "weights".to_string(),
+            Value::Arrays(vec![(vec![1.0; 3], vec![3])])
+        )]),
+        "mlp.weights[0] = shape (3,) is invalid: expected shape (n_1, n_0) with n_1 >= 1, \
+         n_0 >= 1"
+    );
+    let mut with_biases = w(&[(3, 4), (1, 3)]);
+    with_biases.push((
+        "biases".to_string(),
+        Value::Arrays(vec![(vec![0.0; 3], vec![3]), (vec![0.0; 2], vec![2])]),
+    ));
+    assert_eq!(
+        message(with_biases),
+        "mlp.biases[1] = shape (2,) is invalid: expected (n_2,) with n_2 = 1, the size \
+         weights[1] gives"
+    );
+    let mut one_bias = w(&[(3, 4), (1, 3)]);
+    one_bias.push((
+        "biases".to_string(),
+        Value::Arrays(vec![(vec![0.0; 3], vec![3])]),
+    ));
+    assert_eq!(
+        message(one_bias),
+        "mlp.biases = 1 entries is invalid: expected 2 entries, one per entry of weights"
+    );
+    assert!(Params::check_given(mlp, &w(&[(3, 4), (1, 2)])).is_err());
+
+    // Built from the lists (biases omitted: zeros) = built from the flat layout.
+    let p = Params::new(mlp, w(&[(3, 4), (1, 3)])).unwrap();
+    let via = build_free(&p).unwrap().controller;
+    let mut flat: Vec<f64> = (0..12).map(|i| 0.1 * i as f64).collect();
+    flat.extend([0.0; 3]);
+    flat.extend((0..3).map(|i| 0.1 * i as f64));
+    flat.push(0.0);
+    let direct = Mlp::new(
+        vec![4, 3, 1],
+        flat,
+        Activation::Tanh,
+        OutputMap::Tanh,
+        vec![0.0; 4],
+        vec![1.0; 4],
+        vec![false; 4],
+        vec![1.0],
+        vec![f64::INFINITY],
+    )
+    .unwrap();
+    let x = [0.3, -0.2, 0.1, 0.4];
+    let (mut a, mut b) = ([0.0], [0.0]);
+    via.instance().control(0, 0.0, &x, &mut a);
+    direct.instance().control(0, 0.0, &x, &mut b);
+    assert_eq!(a[0].to_bits(), b[0].to_bits());
+}
+
+/// Rows (a fuzzy controller's sets) are checked cell by cell from the declaration, and the
+/// points per set by the law: `sets[0].shape = 'bell' is invalid`.
+#[test]
+fn rows_check_every_cell() {
+    use flexcore::control::registry::{Params, Value};
+    use flexcore::control::{build_free, kind};
+    let fuzzy = kind("fuzzy").unwrap();
+    let given = |shape: &str, points: Vec<f64>| {
+        let n = points.len();
+        vec![
+            ("nu".to_string(), Value::Count(1)),
+            (
+                "input_matrix".to_string(),
+                Value::Array(vec![1.0, 0.0], vec![1, 2]),
+            ),
+            (
+                "sets".to_string(),
+                Value::Rows(vec![vec![
+                    Value::Count(0),
+                    Value::Text(shape.to_string()),
+                    Value::Array(points, vec![n]),
+                ]]),
+            ),
+            ("rules".to_string(), Value::Array(vec![0.0], vec![1, 1])),
+            (
+                "consequents".to_string(),
+                Value::Array(vec![1.0, 0.0], vec![1, 1, 2]),
+            ),
+        ]
+    };
+    let message = |r: Result<(), flexcore::ParamError>| r.unwrap_err().to_string();
+    assert_eq!(
+        message(Params::new(fuzzy, given("bell", vec![0.0, 1.0])).map(|_| ())),
+        "sets[0].shape = 'bell' is invalid: expected 'triangular' or 'trapezoidal' or 'gaussian'"
+    );
+    let built = |shape: &str, points: Vec<f64>| {
+        build_free(&Params::new(fuzzy, given(shape, points)).unwrap()).map(|_| ())
+    };
+    assert_eq!(
+        message(built("triangular", vec![0.0; 5])),
+        "sets[0].points = shape (5,) is invalid: expected at most 4 points"
+    );
+    assert_eq!(
+        message(built("triangular", vec![2.0, 1.0, 0.0])),
+        "sets[0] = [2.0, 1.0, 0.0] is invalid: expected a triangle a <= b <= c"
+    );
+    assert!(built("gaussian", vec![0.0, 1.0]).is_ok());
+    let mut wrong_cells = given("gaussian", vec![0.0, 1.0]);
+    wrong_cells[2].1 = Value::Rows(vec![vec![Value::Count(0)]]);
+    assert_eq!(
+        message(Params::new(fuzzy, wrong_cells).map(|_| ())),
+        "sets[0] = 1 cells is invalid: expected a row (input, shape, points)"
+    );
+}
+
+/// What needs the model is checked when the law meets it (`build_for`): the family of a
+/// design for one plant, and sizes the model fixes (`C (nu, nq)`).
+#[test]
+fn build_for_checks_the_plant() {
+    use flexcore::control::registry::{Params, Value};
+    use flexcore::control::{build_for, kind};
+    use flexcore::model::flexible_joint::{ElasticJoint, FlexibleJointArm};
+    let fjb = kind("flexible_joint_backstepping").unwrap();
+    let mut plant: Vec<(String, Value)> = ["link_inertia", "motor_inertia", "stiffness", "mgl"]
+        .iter()
+        .map(|n| (n.to_string(), Value::Real(1.0)))
+        .collect();
+    plant.push(("gains".to_string(), Value::Array(vec![2.0; 4], vec![4])));
+    let p = Params::new(fjb, plant).unwrap();
+    let arm = FlexibleJointArm::single_link(
+        1.0,
+        1.0,
+        0.5,
+        0.1,
+        [0.0, -9.81],
+        ElasticJoint::new(0.1, 50.0),
+    )
+    .unwrap();
+    assert!(build_for(&arm, &p).is_ok());
+    // The Acrobot has the same sizes (nx = 4, nu = 1) but another state.
+    assert_eq!(
+        build_for(&acrobot(), &p)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string(),
+        "flexible_joint_backstepping.model = a TwoLinkArm with nx = 4, nu = 1 is invalid: \
+         expected a single-link FlexibleJointArm (nx = 4, nu = 1)"
+    );
+    let ol = kind("output_linearization").unwrap();
+    let given = |cols: usize| {
+        vec![
+            (
+                "C".to_string(),
+                Value::Array(vec![1.0; cols], vec![1, cols]),
+            ),
+            ("reference".to_string(), Value::Reference(sp(1))),
+            ("kp".to_string(), Value::Array(vec![1.0], vec![])),
+            ("kd".to_string(), Value::Array(vec![1.0], vec![])),
+        ]
+    };
+    assert_eq!(
+        build_for(&acrobot(), &Params::new(ol, given(3)).unwrap())
+            .map(|_| ())
+            .unwrap_err()
+            .to_string(),
+        "output_linearization.C = shape (1, 3) is invalid: expected the model's (nu, nq) = (1, 2)"
+    );
+    assert!(build_for(&acrobot(), &Params::new(ol, given(2)).unwrap()).is_ok());
+}

@@ -3,21 +3,14 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::support::{
-    bias_from_lagrange, power_balance, rel_diff, rk4_step, symmetric_positive_definite, SplitMix,
+    bias_from_lagrange, chain_state, clamped_free_modal as modal, power_balance, rel_diff,
+    rk4_step, symmetric_positive_definite, SplitMix,
 };
-use flexcore::beam::{BoundaryCondition, ModalData, UniformBeam};
 use flexcore::model::chain_link::Link;
 use flexcore::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
 use flexcore::model::planar_chain::PlanarChain;
 use flexcore::{Mechanism, OutputKind};
 use nalgebra::DMatrix;
-
-fn modal(l: f64, rho: f64, ei: f64, n: usize, zeta: f64) -> ModalData {
-    UniformBeam::new(l, rho, ei)
-        .unwrap()
-        .modal_data(n, BoundaryCondition::ClampedFree, zeta)
-        .unwrap()
-}
 
 fn mass_and_bias<M: Mechanism>(m: &M, q: &[f64], qd: &[f64]) -> (DMatrix<f64>, Vec<f64>) {
     let mut d = m.make_data::<f64>();
@@ -26,21 +19,6 @@ fn mass_and_bias<M: Mechanism>(m: &M, q: &[f64], qd: &[f64]) -> (DMatrix<f64>, V
     let mut h = vec![0.0; m.nq()];
     m.bias(&mut d, q, qd, &mut h);
     (mm, h)
-}
-
-/// Random state in the small-deflection range (tip deflections of a few % of the length).
-fn random_state(rng: &mut SplitMix, n_joints: usize, nq: usize) -> (Vec<f64>, Vec<f64>) {
-    let q = (0..nq)
-        .map(|i| {
-            if i < n_joints {
-                rng.uniform(-3.2, 3.2)
-            } else {
-                rng.uniform(-0.02, 0.02)
-            }
-        })
-        .collect();
-    let qd = (0..nq).map(|_| rng.uniform(-3.0, 3.0)).collect();
-    (q, qd)
 }
 
 /// n = 1: the chain equals the closed-form flexible link in `M`, `h` and the energies to 1e-12
@@ -81,7 +59,7 @@ fn one_link_chain_equals_closed_form_link_under(gravity: [f64; 2]) {
     let mut rng = SplitMix::new(1);
     let mut worst: f64 = 0.0;
     for _ in 0..200 {
-        let (q, qd) = random_state(&mut rng, 1, 5);
+        let (q, qd) = chain_state(&mut rng, 1, 5);
         let (m1, h1) = mass_and_bias(&link, &q, &qd);
         let (m2, h2) = mass_and_bias(&chain, &q, &qd);
         let em = rel_diff(m2.as_slice(), m1.as_slice());
@@ -145,7 +123,7 @@ fn rigid_two_link_chain_equals_formulas() {
     assert_eq!((chain.nq(), chain.nu()), (2, 1));
     let mut rng = SplitMix::new(2);
     for _ in 0..200 {
-        let (q, qd) = random_state(&mut rng, 2, 2);
+        let (q, qd) = chain_state(&mut rng, 2, 2);
         let (m, h) = mass_and_bias(&chain, &q, &qd);
         let (mw, hw) = two_link_formulas(&p, &q, &qd);
         let mw_flat = [mw[0][0], mw[1][0], mw[0][1], mw[1][1]];
@@ -190,7 +168,7 @@ fn bias_matches_lagrange_equations() {
     let mut rng = SplitMix::new(3);
     let mut worst: f64 = 0.0;
     for _ in 0..100 {
-        let (q, qd) = random_state(&mut rng, 3, chain.nq());
+        let (q, qd) = chain_state(&mut rng, 3, chain.nq());
         let (_, h) = mass_and_bias(&chain, &q, &qd);
         let want = bias_from_lagrange(&chain, &q, &qd);
         let e = rel_diff(&h, &want);
@@ -208,7 +186,7 @@ fn mass_matrix_is_spd() {
     let mut d = chain.make_data::<f64>();
     let mut m = DMatrix::zeros(chain.nq(), chain.nq());
     for _ in 0..500 {
-        let (q, _) = random_state(&mut rng, 3, chain.nq());
+        let (q, _) = chain_state(&mut rng, 3, chain.nq());
         chain.mass_matrix(&mut d, &q, &mut m);
         let (asym, pd) = symmetric_positive_definite(&m);
         assert!(asym == 0.0 && pd);
@@ -221,7 +199,7 @@ fn power_balance_holds() {
     let chain = mixed_chain(0.03, 0.2, [0.4, -9.81]);
     let mut rng = SplitMix::new(6);
     for _ in 0..100 {
-        let (q, qd) = random_state(&mut rng, 3, chain.nq());
+        let (q, qd) = chain_state(&mut rng, 3, chain.nq());
         let u: Vec<f64> = (0..chain.nu()).map(|_| rng.uniform(-4.0, 4.0)).collect();
         let (de, rhs) = power_balance(&chain, &q, &qd, &u);
         assert!(
@@ -273,7 +251,7 @@ fn energy_is_conserved() {
 fn outputs_and_shape_agree() {
     let chain = mixed_chain(0.0, 0.0, [0.0, -9.81]);
     let mut rng = SplitMix::new(9);
-    let (q, _) = random_state(&mut rng, 3, chain.nq());
+    let (q, _) = chain_state(&mut rng, 3, chain.nq());
     let mut d = chain.make_data::<f64>();
     let mut tip = [0.0; 2];
     chain.output(&mut d, OutputKind::TipPosition, &q, &mut tip);
@@ -349,7 +327,7 @@ fn rigid_two_link_chain_equals_two_link_module() {
         let chain = PlanarChain::new(vec![l1, l2], p.gravity).unwrap();
         assert_eq!((chain.nq(), chain.nu()), (arm.nq(), arm.nu()));
         for _ in 0..100 {
-            let (q, qd) = random_state(&mut rng, 2, 2);
+            let (q, qd) = chain_state(&mut rng, 2, 2);
             let (m1, h1) = mass_and_bias(&arm, &q, &qd);
             let (m2, h2) = mass_and_bias(&chain, &q, &qd);
             assert!(rel_diff(m2.as_slice(), m1.as_slice()) < 1e-12);

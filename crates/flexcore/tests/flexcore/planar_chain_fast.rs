@@ -7,8 +7,7 @@
 //! three-link chain; a missing or wrong term shows up at 1e-3 or more.
 #![allow(clippy::needless_range_loop)]
 
-use crate::support::{rel_diff, SplitMix};
-use flexcore::beam::{BoundaryCondition, ModalData, UniformBeam};
+use crate::support::{clamped_free_modal as modal, rel_diff, SplitMix};
 use flexcore::model::chain_link::Link;
 use flexcore::model::flexible_joint::{ElasticJoint, FlexibleJointArm};
 use flexcore::model::planar_chain::PlanarChain;
@@ -18,13 +17,6 @@ use nalgebra::DMatrix;
 use num_dual::Dual64;
 
 const TOL: f64 = 1e-13;
-
-fn modal(l: f64, rho: f64, ei: f64, n: usize, zeta: f64) -> ModalData {
-    UniformBeam::new(l, rho, ei)
-        .unwrap()
-        .modal_data(n, BoundaryCondition::ClampedFree, zeta)
-        .unwrap()
-}
 
 /// Chains covering every branch of the assembly: one flexible link, the two-link flexible
 /// example, a rigid two-link arm with payloads, a mixed three-link chain (flexible, rigid,

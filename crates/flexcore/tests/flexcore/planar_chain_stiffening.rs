@@ -4,20 +4,14 @@
 //! against the reference one.
 #![allow(clippy::needless_range_loop)]
 
-use crate::support::{bias_from_lagrange, rel_diff, rk4_step, SplitMix};
-use flexcore::beam::{BoundaryCondition, ModalData, UniformBeam};
+use crate::support::{
+    bias_from_lagrange, chain_state, clamped_free_modal as modal, rel_diff, rk4_step, SplitMix,
+};
 use flexcore::model::chain_link::Link;
 use flexcore::model::flexible_link::{FlexibleLink, FlexibleLinkParams};
 use flexcore::model::planar_chain::PlanarChain;
 use flexcore::Mechanism;
 use nalgebra::DMatrix;
-
-fn modal(l: f64, rho: f64, ei: f64, n: usize, zeta: f64) -> ModalData {
-    UniformBeam::new(l, rho, ei)
-        .unwrap()
-        .modal_data(n, BoundaryCondition::ClampedFree, zeta)
-        .unwrap()
-}
 
 /// Two flexible links with payloads, undamped, frictionless.
 fn two_links() -> Vec<Link> {
@@ -27,20 +21,6 @@ fn two_links() -> Vec<Link> {
             .with_tip(0.1, 0.0),
         Link::flexible(modal(0.8, 0.7, 8.0, 2, 0.0)).with_tip(0.2, 0.001),
     ]
-}
-
-fn state(rng: &mut SplitMix, n_joints: usize, nq: usize) -> (Vec<f64>, Vec<f64>) {
-    let q = (0..nq)
-        .map(|i| {
-            if i < n_joints {
-                rng.uniform(-3.2, 3.2)
-            } else {
-                rng.uniform(-0.02, 0.02)
-            }
-        })
-        .collect();
-    let qd = (0..nq).map(|_| rng.uniform(-3.0, 3.0)).collect();
-    (q, qd)
 }
 
 /// One link: the stiffened chain equals the single flexible link with its (default)
@@ -76,7 +56,7 @@ fn one_link_chain_equals_the_stiffened_single_link() {
         let (mut dl, mut dc) = (link.make_data::<f64>(), chain.make_data::<f64>());
         let mut rng = SplitMix::new(5);
         for _ in 0..200 {
-            let (q, qd) = state(&mut rng, 1, 5);
+            let (q, qd) = chain_state(&mut rng, 1, 5);
             let (mut m1, mut m2) = (DMatrix::zeros(5, 5), DMatrix::zeros(5, 5));
             let (mut h1, mut h2) = (vec![0.0; 5], vec![0.0; 5]);
             link.mass_matrix(&mut dl, &q, &mut m1);
@@ -109,7 +89,7 @@ fn stiffened_bias_matches_lagrange_and_the_reference() {
     let mut rng = SplitMix::new(7);
     let mut smallest_change = f64::INFINITY;
     for _ in 0..100 {
-        let (q, qd) = state(&mut rng, 2, nq);
+        let (q, qd) = chain_state(&mut rng, 2, nq);
         let mut h = vec![0.0; nq];
         chain.bias(&mut data, &q, &qd, &mut h);
         let want = bias_from_lagrange(&chain, &q, &qd);

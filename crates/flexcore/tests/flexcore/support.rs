@@ -324,3 +324,35 @@ pub fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
     }
     v
 }
+
+/// The modal data of a uniform clamped-free beam (m, kg/m, N m^2; `n` modes, damping ratio
+/// `zeta`): the links of the chain tests.
+pub fn clamped_free_modal(
+    l: f64,
+    rho: f64,
+    ei: f64,
+    n: usize,
+    zeta: f64,
+) -> flexcore::beam::ModalData {
+    flexcore::beam::UniformBeam::new(l, rho, ei)
+        .unwrap()
+        .modal_data(n, flexcore::beam::BoundaryCondition::ClampedFree, zeta)
+        .unwrap()
+}
+
+/// A random chain state `(q, qd)` of `nq` coordinates: the `n_joints` joint angles in
+/// [-3.2, 3.2] rad, the modal coordinates small (tip deflections of a few % of the length),
+/// every rate in [-3, 3] per s.
+pub fn chain_state(rng: &mut SplitMix, n_joints: usize, nq: usize) -> (Vec<f64>, Vec<f64>) {
+    let q = (0..nq)
+        .map(|i| {
+            if i < n_joints {
+                rng.uniform(-3.2, 3.2)
+            } else {
+                rng.uniform(-0.02, 0.02)
+            }
+        })
+        .collect();
+    let qd = (0..nq).map(|_| rng.uniform(-3.0, 3.0)).collect();
+    (q, qd)
+}
