@@ -225,6 +225,12 @@ def nonlinear_stable_inversion(
     """
     trajs = [trajectory] if isinstance(trajectory, PiecewisePolynomial) else list(trajectory)
     C = output_map(model, output)
+    if C.ndim != 2 or C.shape[1] != model.nq:
+        # This solver uses C itself (no native law checks it here).
+        raise ParameterError(
+            f"output = C of shape {C.shape} is invalid: expected (nu, nq) = "
+            f"({model.nu}, {model.nq})"
+        )
     if C.shape[0] != model.nu or len(trajs) != C.shape[0]:
         raise ParameterError(
             f"output has {C.shape[0]} components and {len(trajs)} trajectories were given: "

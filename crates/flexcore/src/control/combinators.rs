@@ -5,7 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::linalg::{check_finite_all, check_len, check_limits, matrix};
-use super::wrapper::{InstanceWrapper, Wrapper};
+use super::wrapper::{Wrapper, WrapperState};
 use super::{saturate, wrap_angle, ControlFault, Controller, ControllerInstance};
 use crate::error::{require_non_negative, ParamError};
 use nalgebra::DMatrix;
@@ -42,21 +42,22 @@ impl Saturated {
     }
 }
 
-struct SaturatedInstance<'a> {
-    inner: Box<dyn ControllerInstance + 'a>,
+/// A [`Saturated`] instance's state (its limits).
+pub struct SaturatedState<'a> {
     lower: &'a [f64],
     upper: &'a [f64],
 }
 
-impl InstanceWrapper for SaturatedInstance<'_> {
-    fn inner(&self) -> &dyn ControllerInstance {
-        &*self.inner
-    }
-    fn inner_mut(&mut self) -> &mut dyn ControllerInstance {
-        &mut *self.inner
-    }
-    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
-        self.inner.control(k, t, x, u);
+impl WrapperState for SaturatedState<'_> {
+    fn control(
+        &mut self,
+        inner: &mut dyn ControllerInstance,
+        k: usize,
+        t: f64,
+        x: &[f64],
+        u: &mut [f64],
+    ) {
+        inner.control(k, t, x, u);
         // NaN stays NaN through clamp, so faults that output NaN still stop the rollout.
         saturate(u, self.lower, self.upper);
     }
@@ -66,15 +67,12 @@ impl Wrapper for Saturated {
     fn inner(&self) -> &dyn Controller {
         &*self.inner
     }
-    fn wrap<'a>(
-        &'a self,
-        inner: Box<dyn ControllerInstance + 'a>,
-    ) -> Box<dyn ControllerInstance + 'a> {
-        Box::new(SaturatedInstance {
-            inner,
+    type State<'a> = SaturatedState<'a>;
+    fn state(&self) -> SaturatedState<'_> {
+        SaturatedState {
             lower: &self.lower,
             upper: &self.upper,
-        })
+        }
     }
 }
 

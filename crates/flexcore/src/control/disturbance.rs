@@ -31,7 +31,7 @@
 use super::linalg::check_finite_all;
 use super::observer::counter_gaussian;
 use super::registry::{shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
-use super::wrapper::{InstanceWrapper, Wrapper};
+use super::wrapper::{Wrapper, WrapperState};
 use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
 use std::sync::Arc;
@@ -161,9 +161,9 @@ impl Disturbed {
     }
 }
 
-struct DisturbedInstance<'a> {
+/// A [`Disturbed`] instance's state: the measured state, the force, the noise processes.
+pub struct DisturbedState<'a> {
     owner: &'a Disturbed,
-    inner: Box<dyn ControllerInstance + 'a>,
     measured: Vec<f64>,
     /// `(nq,)` generalized force of the current control period.
     force: Vec<f64>,
@@ -176,7 +176,7 @@ struct DisturbedInstance<'a> {
     started: bool,
 }
 
-impl DisturbedInstance<'_> {
+impl DisturbedState<'_> {
     /// Advances the noise processes to step `k` (time `t`).
     fn advance_noise(&mut self, k: usize, t: f64) {
         let o = self.owner;
@@ -220,19 +220,20 @@ impl DisturbedInstance<'_> {
     }
 }
 
-impl InstanceWrapper for DisturbedInstance<'_> {
-    fn inner(&self) -> &dyn ControllerInstance {
-        &*self.inner
-    }
-    fn inner_mut(&mut self) -> &mut dyn ControllerInstance {
-        &mut *self.inner
-    }
+impl WrapperState for DisturbedState<'_> {
     fn restart(&mut self, rollout: usize, _x0: &[f64]) {
         self.rollout = (rollout as u64).wrapping_add(self.owner.rollout_offset);
         self.noise.fill(0.0);
         self.started = false;
     }
-    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
+    fn control(
+        &mut self,
+        inner: &mut dyn ControllerInstance,
+        k: usize,
+        t: f64,
+        x: &[f64],
+        u: &mut [f64],
+    ) {
         self.advance_noise(k, t);
         self.measured.copy_from_slice(x);
         for row in 0..self.owner.items.len() {
@@ -241,7 +242,7 @@ impl InstanceWrapper for DisturbedInstance<'_> {
                 self.measured[d.index] += self.value(row, t);
             }
         }
-        self.inner.control(k, t, &self.measured, u);
+        inner.control(k, t, &self.measured, u);
         self.force.fill(0.0);
         for row in 0..self.owner.items.len() {
             let d = self.owner.items[row];
@@ -261,13 +262,10 @@ impl Wrapper for Disturbed {
     fn inner(&self) -> &dyn Controller {
         &*self.inner
     }
-    fn wrap<'a>(
-        &'a self,
-        inner: Box<dyn ControllerInstance + 'a>,
-    ) -> Box<dyn ControllerInstance + 'a> {
-        Box::new(DisturbedInstance {
+    type State<'a> = DisturbedState<'a>;
+    fn state(&self) -> DisturbedState<'_> {
+        DisturbedState {
             owner: self,
-            inner,
             measured: vec![0.0; self.inner.nx()],
             force: vec![0.0; self.inner.nx() / 2],
             forced: self.adds_generalized_force(),
@@ -275,7 +273,7 @@ impl Wrapper for Disturbed {
             rollout: 0,
             t_prev: 0.0,
             started: false,
-        })
+        }
     }
     fn adds_generalized_force(&self) -> bool {
         self.has_channel(Channel::Coordinate)

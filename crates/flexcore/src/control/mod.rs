@@ -75,7 +75,7 @@ pub use sensor_actuator::SensorActuator;
 pub use shaping::Shaper;
 pub use swing_up::EnergySwingUp;
 pub use tracking::TrajectoryTracking;
-pub use wrapper::{InstanceWrapper, Wrapper};
+pub use wrapper::{Wrapped, Wrapper, WrapperState};
 
 use crate::error::{ModelError, ParamError};
 use crate::model::Mechanism;

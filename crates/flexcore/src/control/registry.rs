@@ -279,6 +279,9 @@ impl KindSpec {
     }
 }
 
+/// One array of a list: row-major data and shape.
+pub type ArrayEntry = (Vec<f64>, Vec<usize>);
+
 /// A parameter value, as converted by a binding.
 #[derive(Clone)]
 pub enum Value {
@@ -295,7 +298,7 @@ pub enum Value {
     Region(SwitchCondition),
     Controllers(Vec<Arc<dyn Controller>>),
     /// Row-major data and shape of each entry.
-    Arrays(Vec<(Vec<f64>, Vec<usize>)>),
+    Arrays(Vec<ArrayEntry>),
     /// The cells of each row, in the declared order.
     Rows(Vec<Vec<Value>>),
 }
@@ -599,7 +602,7 @@ impl Params {
         }
     }
     /// A list of arrays: each entry's data and shape.
-    pub fn arrays(&self, name: &str) -> Result<&[(Vec<f64>, Vec<usize>)], ParamError> {
+    pub fn arrays(&self, name: &str) -> Result<&[ArrayEntry], ParamError> {
         match self.get(name) {
             Some(Value::Arrays(x)) => Ok(x),
             _ => Err(self.missing(name)),

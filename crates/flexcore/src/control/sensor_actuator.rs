@@ -15,7 +15,7 @@
 //! after the delay.
 
 use super::registry::{Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
-use super::wrapper::{InstanceWrapper, Wrapper};
+use super::wrapper::{Wrapper, WrapperState};
 use super::{Controller, ControllerInstance};
 use crate::error::ParamError;
 use std::sync::Arc;
@@ -65,32 +65,33 @@ pub fn quantize(v: f64, q: f64) -> f64 {
     }
 }
 
-struct SensorActuatorInstance<'a> {
+/// A [`SensorActuator`] instance's state: the quantized measurement and the inputs in flight.
+pub struct SensorActuatorState<'a> {
     owner: &'a SensorActuator,
-    inner: Box<dyn ControllerInstance + 'a>,
     measured: Vec<f64>,
     /// `delay` inputs in flight, `(delay, nu)` row-major, a ring with its oldest row at `head`.
     queue: Vec<f64>,
     head: usize,
 }
 
-impl InstanceWrapper for SensorActuatorInstance<'_> {
-    fn inner(&self) -> &dyn ControllerInstance {
-        &*self.inner
-    }
-    fn inner_mut(&mut self) -> &mut dyn ControllerInstance {
-        &mut *self.inner
-    }
+impl WrapperState for SensorActuatorState<'_> {
     fn restart(&mut self, _rollout: usize, _x0: &[f64]) {
         self.queue.fill(0.0);
         self.head = 0;
     }
-    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
+    fn control(
+        &mut self,
+        inner: &mut dyn ControllerInstance,
+        k: usize,
+        t: f64,
+        x: &[f64],
+        u: &mut [f64],
+    ) {
         let o = self.owner;
         for ((m, &v), &q) in self.measured.iter_mut().zip(x).zip(&o.step) {
             *m = quantize(v, q);
         }
-        self.inner.control(k, t, &self.measured, u);
+        inner.control(k, t, &self.measured, u);
         if o.delay > 0 {
             let nu = u.len();
             let row = &mut self.queue[self.head * nu..(self.head + 1) * nu];
@@ -105,17 +106,14 @@ impl Wrapper for SensorActuator {
     fn inner(&self) -> &dyn Controller {
         &*self.inner
     }
-    fn wrap<'a>(
-        &'a self,
-        inner: Box<dyn ControllerInstance + 'a>,
-    ) -> Box<dyn ControllerInstance + 'a> {
-        Box::new(SensorActuatorInstance {
+    type State<'a> = SensorActuatorState<'a>;
+    fn state(&self) -> SensorActuatorState<'_> {
+        SensorActuatorState {
             owner: self,
-            inner,
             measured: vec![0.0; self.inner.nx()],
             queue: vec![0.0; self.delay * self.inner.nu()],
             head: 0,
-        })
+        }
     }
 }
 

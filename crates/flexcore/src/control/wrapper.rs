@@ -1,20 +1,22 @@
 //! Controllers around one inner controller (saturation, a sensor and actuator, disturbances):
-//! [`Wrapper`] and [`InstanceWrapper`] say once that the sizes, the batch checks, the reset and
-//! the faults are the inner controller's, so each wrapper writes only what it adds.
+//! [`Wrapper`] says once that the sizes, the batch checks, the reset and the faults are the
+//! inner controller's, so each wrapper writes only what it adds: its per-rollout state
+//! ([`WrapperState`]) and what it does around the inner `control`.
 
 use super::{ControlFault, Controller, ControllerInstance};
 use crate::error::ParamError;
 
 /// A controller around one inner controller: its state and input sizes and its batch checks
-/// are the inner one's, and its instance wraps the inner one's instance.
+/// are the inner one's, and its instance is the inner one's inside a [`Wrapped`].
 pub trait Wrapper: Send + Sync {
+    /// The wrapper's own per-rollout state (buffers allocated by [`Wrapper::state`]).
+    type State<'a>: WrapperState + 'a
+    where
+        Self: 'a;
     /// The wrapped controller.
     fn inner(&self) -> &dyn Controller;
-    /// This controller's instance around `inner`, an instance of [`Wrapper::inner`].
-    fn wrap<'a>(
-        &'a self,
-        inner: Box<dyn ControllerInstance + 'a>,
-    ) -> Box<dyn ControllerInstance + 'a>;
+    /// A fresh state for one instance.
+    fn state(&self) -> Self::State<'_>;
     /// Whether the wrapper adds a generalized force ([`Controller::has_generalized_force`]).
     fn adds_generalized_force(&self) -> bool {
         false
@@ -29,7 +31,10 @@ impl<W: Wrapper> Controller for W {
         self.inner().nu()
     }
     fn instance(&self) -> Box<dyn ControllerInstance + '_> {
-        self.wrap(self.inner().instance())
+        Box::new(Wrapped {
+            inner: self.inner().instance(),
+            state: self.state(),
+        })
     }
     fn check_batch(&self, n_rollouts: usize, n_control_steps: usize) -> Result<(), ParamError> {
         self.inner().check_batch(n_rollouts, n_control_steps)
@@ -39,36 +44,44 @@ impl<W: Wrapper> Controller for W {
     }
 }
 
-/// The instance of a [`Wrapper`]: a reset restarts its own state then the inner instance, and
-/// its faults are the inner instance's.
-pub trait InstanceWrapper: Send {
-    /// The wrapped instance.
-    fn inner(&self) -> &dyn ControllerInstance;
-    /// The wrapped instance, to reset.
-    fn inner_mut(&mut self) -> &mut dyn ControllerInstance;
-    /// Restarts this instance's own state for rollout `rollout` from `x0` (before the inner
-    /// instance is reset).
+/// What a [`Wrapper`] keeps per rollout and does around the inner instance.
+pub trait WrapperState: Send {
+    /// Restarts the wrapper's own state for rollout `rollout` from `x0` (the inner instance is
+    /// reset after it).
     fn restart(&mut self, _rollout: usize, _x0: &[f64]) {}
-    /// See [`ControllerInstance::control`].
-    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]);
+    /// [`ControllerInstance::control`], with the inner instance to call.
+    fn control(
+        &mut self,
+        inner: &mut dyn ControllerInstance,
+        k: usize,
+        t: f64,
+        x: &[f64],
+        u: &mut [f64],
+    );
     /// See [`ControllerInstance::generalized_force`].
     fn generalized_force(&self) -> Option<&[f64]> {
         None
     }
 }
 
-impl<I: InstanceWrapper> ControllerInstance for I {
+/// The instance of a [`Wrapper`]: its state around the inner instance, whose faults it reports.
+pub struct Wrapped<'a, S> {
+    inner: Box<dyn ControllerInstance + 'a>,
+    state: S,
+}
+
+impl<S: WrapperState> ControllerInstance for Wrapped<'_, S> {
     fn reset(&mut self, rollout: usize, x0: &[f64]) {
-        self.restart(rollout, x0);
-        self.inner_mut().reset(rollout, x0);
+        self.state.restart(rollout, x0);
+        self.inner.reset(rollout, x0);
     }
     fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
-        InstanceWrapper::control(self, k, t, x, u);
+        self.state.control(&mut *self.inner, k, t, x, u);
     }
     fn fault(&self) -> Option<ControlFault> {
-        self.inner().fault()
+        self.inner.fault()
     }
     fn generalized_force(&self) -> Option<&[f64]> {
-        InstanceWrapper::generalized_force(self)
+        self.state.generalized_force()
     }
 }
