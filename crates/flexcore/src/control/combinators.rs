@@ -5,7 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::linalg::{check_finite_all, check_len, check_limits, matrix};
-use super::wrapper::{Wrapper, WrapperState};
+use super::wrapper::{Inner, Wrapper, WrapperState};
 use super::{saturate, wrap_angle, ControlFault, Controller, ControllerInstance};
 use crate::error::{require_non_negative, ParamError};
 use nalgebra::DMatrix;
@@ -49,14 +49,7 @@ pub struct SaturatedState<'a> {
 }
 
 impl WrapperState for SaturatedState<'_> {
-    fn control(
-        &mut self,
-        inner: &mut dyn ControllerInstance,
-        k: usize,
-        t: f64,
-        x: &[f64],
-        u: &mut [f64],
-    ) {
+    fn control(&mut self, inner: &mut Inner, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
         inner.control(k, t, x, u);
         // NaN stays NaN through clamp, so faults that output NaN still stop the rollout.
         saturate(u, self.lower, self.upper);

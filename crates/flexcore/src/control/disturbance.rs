@@ -31,8 +31,8 @@
 use super::linalg::check_finite_all;
 use super::observer::counter_gaussian;
 use super::registry::{shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
-use super::wrapper::{Wrapper, WrapperState};
-use super::{Controller, ControllerInstance};
+use super::wrapper::{Inner, Wrapper, WrapperState};
+use super::Controller;
 use crate::error::ParamError;
 use std::sync::Arc;
 
@@ -226,14 +226,7 @@ impl WrapperState for DisturbedState<'_> {
         self.noise.fill(0.0);
         self.started = false;
     }
-    fn control(
-        &mut self,
-        inner: &mut dyn ControllerInstance,
-        k: usize,
-        t: f64,
-        x: &[f64],
-        u: &mut [f64],
-    ) {
+    fn control(&mut self, inner: &mut Inner, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
         self.advance_noise(k, t);
         self.measured.copy_from_slice(x);
         for row in 0..self.owner.items.len() {

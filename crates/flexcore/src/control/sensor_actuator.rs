@@ -15,8 +15,8 @@
 //! after the delay.
 
 use super::registry::{Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
-use super::wrapper::{Wrapper, WrapperState};
-use super::{Controller, ControllerInstance};
+use super::wrapper::{Inner, Wrapper, WrapperState};
+use super::Controller;
 use crate::error::ParamError;
 use std::sync::Arc;
 
@@ -79,14 +79,7 @@ impl WrapperState for SensorActuatorState<'_> {
         self.queue.fill(0.0);
         self.head = 0;
     }
-    fn control(
-        &mut self,
-        inner: &mut dyn ControllerInstance,
-        k: usize,
-        t: f64,
-        x: &[f64],
-        u: &mut [f64],
-    ) {
+    fn control(&mut self, inner: &mut Inner, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
         let o = self.owner;
         for ((m, &v), &q) in self.measured.iter_mut().zip(x).zip(&o.step) {
             *m = quantize(v, q);
@@ -166,6 +159,7 @@ pub fn build_sensor_actuator(p: &Params) -> Result<Built, ParamError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::ControllerInstance;
 
     /// Outputs the control sample index and records the last state it measured.
     struct Counter;

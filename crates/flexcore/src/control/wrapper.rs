@@ -44,20 +44,16 @@ impl<W: Wrapper> Controller for W {
     }
 }
 
+/// The inner instance a [`WrapperState`] calls.
+pub type Inner<'a> = dyn ControllerInstance + 'a;
+
 /// What a [`Wrapper`] keeps per rollout and does around the inner instance.
 pub trait WrapperState: Send {
     /// Restarts the wrapper's own state for rollout `rollout` from `x0` (the inner instance is
     /// reset after it).
     fn restart(&mut self, _rollout: usize, _x0: &[f64]) {}
     /// [`ControllerInstance::control`], with the inner instance to call.
-    fn control(
-        &mut self,
-        inner: &mut dyn ControllerInstance,
-        k: usize,
-        t: f64,
-        x: &[f64],
-        u: &mut [f64],
-    );
+    fn control(&mut self, inner: &mut Inner, k: usize, t: f64, x: &[f64], u: &mut [f64]);
     /// See [`ControllerInstance::generalized_force`].
     fn generalized_force(&self) -> Option<&[f64]> {
         None

@@ -578,15 +578,8 @@ fn build_for_checks_the_plant() {
         .collect();
     plant.push(("gains".to_string(), Value::Array(vec![2.0; 4], vec![4])));
     let p = Params::new(fjb, plant).unwrap();
-    let arm = FlexibleJointArm::single_link(
-        1.0,
-        1.0,
-        0.5,
-        0.1,
-        [0.0, -9.81],
-        ElasticJoint::new(0.1, 50.0),
-    )
-    .unwrap();
+    let joint = ElasticJoint::new(0.1, 50.0);
+    let arm = FlexibleJointArm::single_link(1.0, 1.0, 0.5, 0.1, [0.0, -9.81], joint).unwrap();
     assert!(build_for(&arm, &p).is_ok());
     // The Acrobot has the same sizes (nx = 4, nu = 1) but another state.
     assert_eq!(
