@@ -5,6 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::linalg::{check_finite_all, check_len, check_limits, matrix};
+use super::wrapper::{Inner, Wrapper, WrapperState};
 use super::{saturate, wrap_angle, ControlFault, Controller, ControllerInstance};
 use crate::error::{require_non_negative, ParamError};
 use nalgebra::DMatrix;
@@ -41,42 +42,30 @@ impl Saturated {
     }
 }
 
-struct SaturatedInstance<'a> {
-    inner: Box<dyn ControllerInstance + 'a>,
+/// A [`Saturated`] instance's state (its limits).
+pub struct SaturatedState<'a> {
     lower: &'a [f64],
     upper: &'a [f64],
 }
 
-impl ControllerInstance for SaturatedInstance<'_> {
-    fn reset(&mut self, rollout: usize, x0: &[f64]) {
-        self.inner.reset(rollout, x0);
-    }
-    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
-        self.inner.control(k, t, x, u);
+impl WrapperState for SaturatedState<'_> {
+    fn control(&mut self, inner: &mut Inner, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
+        inner.control(k, t, x, u);
         // NaN stays NaN through clamp, so faults that output NaN still stop the rollout.
         saturate(u, self.lower, self.upper);
     }
-    fn fault(&self) -> Option<ControlFault> {
-        self.inner.fault()
-    }
 }
 
-impl Controller for Saturated {
-    fn nx(&self) -> usize {
-        self.inner.nx()
+impl Wrapper for Saturated {
+    fn inner(&self) -> &dyn Controller {
+        &*self.inner
     }
-    fn nu(&self) -> usize {
-        self.inner.nu()
-    }
-    fn instance(&self) -> Box<dyn ControllerInstance + '_> {
-        Box::new(SaturatedInstance {
-            inner: self.inner.instance(),
+    type State<'a> = SaturatedState<'a>;
+    fn state(&self) -> SaturatedState<'_> {
+        SaturatedState {
             lower: &self.lower,
             upper: &self.upper,
-        })
-    }
-    fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
-        self.inner.check_batch(n, steps)
+        }
     }
 }
 

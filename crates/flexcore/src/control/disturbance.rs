@@ -31,7 +31,8 @@
 use super::linalg::check_finite_all;
 use super::observer::counter_gaussian;
 use super::registry::{shape_str, Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
-use super::{ControlFault, Controller, ControllerInstance};
+use super::wrapper::{Inner, Wrapper, WrapperState};
+use super::Controller;
 use crate::error::ParamError;
 use std::sync::Arc;
 
@@ -160,9 +161,9 @@ impl Disturbed {
     }
 }
 
-struct DisturbedInstance<'a> {
+/// A [`Disturbed`] instance's state: the measured state, the force, the noise processes.
+pub struct DisturbedState<'a> {
     owner: &'a Disturbed,
-    inner: Box<dyn ControllerInstance + 'a>,
     measured: Vec<f64>,
     /// `(nq,)` generalized force of the current control period.
     force: Vec<f64>,
@@ -175,7 +176,7 @@ struct DisturbedInstance<'a> {
     started: bool,
 }
 
-impl DisturbedInstance<'_> {
+impl DisturbedState<'_> {
     /// Advances the noise processes to step `k` (time `t`).
     fn advance_noise(&mut self, k: usize, t: f64) {
         let o = self.owner;
@@ -219,14 +220,13 @@ impl DisturbedInstance<'_> {
     }
 }
 
-impl ControllerInstance for DisturbedInstance<'_> {
-    fn reset(&mut self, rollout: usize, x0: &[f64]) {
+impl WrapperState for DisturbedState<'_> {
+    fn restart(&mut self, rollout: usize, _x0: &[f64]) {
         self.rollout = (rollout as u64).wrapping_add(self.owner.rollout_offset);
         self.noise.fill(0.0);
         self.started = false;
-        self.inner.reset(rollout, x0);
     }
-    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
+    fn control(&mut self, inner: &mut Inner, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
         self.advance_noise(k, t);
         self.measured.copy_from_slice(x);
         for row in 0..self.owner.items.len() {
@@ -235,7 +235,7 @@ impl ControllerInstance for DisturbedInstance<'_> {
                 self.measured[d.index] += self.value(row, t);
             }
         }
-        self.inner.control(k, t, &self.measured, u);
+        inner.control(k, t, &self.measured, u);
         self.force.fill(0.0);
         for row in 0..self.owner.items.len() {
             let d = self.owner.items[row];
@@ -246,38 +246,29 @@ impl ControllerInstance for DisturbedInstance<'_> {
             }
         }
     }
-    fn fault(&self) -> Option<ControlFault> {
-        self.inner.fault()
-    }
     fn generalized_force(&self) -> Option<&[f64]> {
         self.forced.then_some(&self.force[..])
     }
 }
 
-impl Controller for Disturbed {
-    fn nx(&self) -> usize {
-        self.inner.nx()
+impl Wrapper for Disturbed {
+    fn inner(&self) -> &dyn Controller {
+        &*self.inner
     }
-    fn nu(&self) -> usize {
-        self.inner.nu()
-    }
-    fn instance(&self) -> Box<dyn ControllerInstance + '_> {
-        Box::new(DisturbedInstance {
+    type State<'a> = DisturbedState<'a>;
+    fn state(&self) -> DisturbedState<'_> {
+        DisturbedState {
             owner: self,
-            inner: self.inner.instance(),
             measured: vec![0.0; self.inner.nx()],
             force: vec![0.0; self.inner.nx() / 2],
-            forced: self.has_generalized_force(),
+            forced: self.adds_generalized_force(),
             noise: vec![0.0; self.items.len()],
             rollout: 0,
             t_prev: 0.0,
             started: false,
-        })
+        }
     }
-    fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
-        self.inner.check_batch(n, steps)
-    }
-    fn has_generalized_force(&self) -> bool {
+    fn adds_generalized_force(&self) -> bool {
         self.has_channel(Channel::Coordinate)
     }
 }

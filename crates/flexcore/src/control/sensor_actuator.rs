@@ -15,7 +15,8 @@
 //! after the delay.
 
 use super::registry::{Built, KindSpec, ParamDefault, ParamSpec, ParamType, Params};
-use super::{ControlFault, Controller, ControllerInstance};
+use super::wrapper::{Inner, Wrapper, WrapperState};
+use super::Controller;
 use crate::error::ParamError;
 use std::sync::Arc;
 
@@ -64,27 +65,26 @@ pub fn quantize(v: f64, q: f64) -> f64 {
     }
 }
 
-struct SensorActuatorInstance<'a> {
+/// A [`SensorActuator`] instance's state: the quantized measurement and the inputs in flight.
+pub struct SensorActuatorState<'a> {
     owner: &'a SensorActuator,
-    inner: Box<dyn ControllerInstance + 'a>,
     measured: Vec<f64>,
     /// `delay` inputs in flight, `(delay, nu)` row-major, a ring with its oldest row at `head`.
     queue: Vec<f64>,
     head: usize,
 }
 
-impl ControllerInstance for SensorActuatorInstance<'_> {
-    fn reset(&mut self, rollout: usize, x0: &[f64]) {
+impl WrapperState for SensorActuatorState<'_> {
+    fn restart(&mut self, _rollout: usize, _x0: &[f64]) {
         self.queue.fill(0.0);
         self.head = 0;
-        self.inner.reset(rollout, x0);
     }
-    fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
+    fn control(&mut self, inner: &mut Inner, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
         let o = self.owner;
         for ((m, &v), &q) in self.measured.iter_mut().zip(x).zip(&o.step) {
             *m = quantize(v, q);
         }
-        self.inner.control(k, t, &self.measured, u);
+        inner.control(k, t, &self.measured, u);
         if o.delay > 0 {
             let nu = u.len();
             let row = &mut self.queue[self.head * nu..(self.head + 1) * nu];
@@ -93,29 +93,20 @@ impl ControllerInstance for SensorActuatorInstance<'_> {
             self.head = (self.head + 1) % o.delay;
         }
     }
-    fn fault(&self) -> Option<ControlFault> {
-        self.inner.fault()
-    }
 }
 
-impl Controller for SensorActuator {
-    fn nx(&self) -> usize {
-        self.inner.nx()
+impl Wrapper for SensorActuator {
+    fn inner(&self) -> &dyn Controller {
+        &*self.inner
     }
-    fn nu(&self) -> usize {
-        self.inner.nu()
-    }
-    fn instance(&self) -> Box<dyn ControllerInstance + '_> {
-        Box::new(SensorActuatorInstance {
+    type State<'a> = SensorActuatorState<'a>;
+    fn state(&self) -> SensorActuatorState<'_> {
+        SensorActuatorState {
             owner: self,
-            inner: self.inner.instance(),
             measured: vec![0.0; self.inner.nx()],
             queue: vec![0.0; self.delay * self.inner.nu()],
             head: 0,
-        })
-    }
-    fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
-        self.inner.check_batch(n, steps)
+        }
     }
 }
 
@@ -168,6 +159,7 @@ pub fn build_sensor_actuator(p: &Params) -> Result<Built, ParamError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::ControllerInstance;
 
     /// Outputs the control sample index and records the last state it measured.
     struct Counter;
