@@ -137,13 +137,13 @@ def exudyn_reference(
 
 
 def flexarm_run(
-    amplitude: float, modes: int, dt: float, stiffening: bool, second_order: bool
+    amplitude: float, modes: int, dt: float, stiffening: bool, second_order: bool, exact: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`(t, theta, w)` of flexarm's link under the same schedule, every `RECORD` s."""
     link = fa.FlexibleLink(
         length=L, linear_density=RHO, flexural_rigidity=EI, hub_inertia=JH, tip_mass=MP,
         modes=modes, damping_ratio=0.0, centrifugal_stiffening=stiffening,
-        second_order=second_order,
+        second_order=second_order, exact_kinematics=exact,
     )  # fmt: skip
     steps = round(T_END / dt)
     # Zero-order hold over each step: the value at the step's midpoint.
@@ -163,28 +163,35 @@ def main() -> None:
     parser.add_argument("--dt", type=float, default=1e-3, help="both step sizes, s (1e-3)")
     parser.add_argument("--modes", type=int, nargs="+", default=[3],
                         help="flexarm's assumed modes, one or more counts (3)")  # fmt: skip
+    parser.add_argument("--axial-stiffness", type=float, default=1e6,
+                        help="the reference cable's EA, N (1e6)")  # fmt: skip
     args = parser.parse_args()
     variants = {
-        "stiffening off": (False, False),
-        "stiffening on": (True, False),
-        "second order": (True, True),
+        "stiffening off": (False, False, False),
+        "stiffening on": (True, False, False),
+        "second order": (True, True, False),
+        "exact kinematics": (True, True, True),
     }
-    print(f"EXUDYN ANCF cable, {args.elements} elements; flexarm {args.modes} modes; "
-          f"dt = {args.dt} s")  # fmt: skip
+    print(f"EXUDYN ANCF cable, {args.elements} elements, EA = {args.axial_stiffness:g} N; "
+          f"flexarm {args.modes} modes; dt = {args.dt} s")  # fmt: skip
     for amplitude in (0.5, 5.0):
         start = time.perf_counter()
-        t_ref, phi, w_ref = exudyn_reference(amplitude, args.elements, args.dt)
+        t_ref, phi, w_ref = exudyn_reference(
+            amplitude, args.elements, args.dt, args.axial_stiffness
+        )
         wall = time.perf_counter() - start
         print(f"\n+-{amplitude} N m: reference peak |w| = {np.abs(w_ref).max():.4f} m "
               f"({wall:.1f} s wall)")  # fmt: skip
         for modes in args.modes:
-            for name, (stiffening, second_order) in variants.items():
-                t, theta, w = flexarm_run(amplitude, modes, args.dt, stiffening, second_order)
+            for name, (stiffening, second_order, exact) in variants.items():
+                t, theta, w = flexarm_run(
+                    amplitude, modes, args.dt, stiffening, second_order, exact
+                )
                 if len(t) != len(t_ref) or np.abs(t - t_ref).max() > 1e-9:
                     raise RuntimeError("the two runs are not sampled at the same times")
                 err = np.abs(w - w_ref).max()
                 hub = np.abs(theta - phi).max()
-                print(f"  {modes} modes, {name:15s} tip-deflection error {err:.3e} m (peak |w| "
+                print(f"  {modes} modes, {name:16s} tip-deflection error {err:.3e} m (peak |w| "
                       f"{np.abs(w).max():.4f} m), hub angle {hub:.2e} rad")  # fmt: skip
 
 

@@ -34,6 +34,7 @@ class FlexibleLinkParams:
     hub_friction: float = _LINK1["hub_friction"]
     modal: Mapping[str, Any] | None = _LINK1["modal"]
     second_order: bool = _LINK1["second_order"]
+    exact_kinematics: bool = _LINK1["exact_kinematics"]
 
 
 def _gravity_vector_or_g(g: Any) -> Any:
@@ -59,7 +60,9 @@ class FlexibleLink(LinkedModel):
     rotating link; off only to compare with the classical linear models or `PlanarChain`,
     which omit it); `second_order` (off by default: also keep the foreshortening of the beam
     and of the payload in the kinetic energy and under gravity, for tip slopes up to about
-    0.5 rad; needs `centrifugal_stiffening` and a uniform beam; docs/large_deflection.md).
+    0.5 rad; needs `centrifugal_stiffening` and a uniform beam; docs/large_deflection.md);
+    `exact_kinematics` (off by default; with `second_order`: the exact inextensible shortening
+    and curvature instead of their second-order truncation, for slopes up to 90 degrees).
 
     `gravity` is a vector `(g_x, g_y)` (m/s^2, any direction in the plane); a bare number `g`
     is shorthand for `(0, -g)`. It defaults to `(0, 0)`: the classic one-link flexible arm
@@ -93,6 +96,7 @@ class FlexibleLink(LinkedModel):
             "gravity": _gravity_vector_or_g(p.gravity),
             "centrifugal_stiffening": bool(p.centrifugal_stiffening),
             "second_order": bool(p.second_order),
+            "exact_kinematics": bool(p.exact_kinematics),
             "modal": None if p.modal is None else _explicit(p.modal),
         }
         for name in ("hub_inertia", "tip_mass", "tip_inertia", "hub_friction"):

@@ -97,6 +97,7 @@ use crate::beam::from_params::{beam_params, modal_data_from_params};
 use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, ModelError, ParamError};
 use crate::model::flexible_link_fast::{FastLink, LinkTerms};
+use crate::model::flexible_link_exact_kinematics::exact_shortening_along;
 use crate::model::flexible_link_second_order::{shortening_along, SecondOrder};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
@@ -124,6 +125,10 @@ pub struct FlexibleLinkParams {
     /// ([`flexible_link_second_order`](super::flexible_link_second_order)); needs
     /// `centrifugal_stiffening`. Default `false`.
     pub second_order: bool,
+    /// With `second_order`: the exact inextensible kinematics instead of their second-order
+    /// truncation ([`flexible_link_exact_kinematics`](super::flexible_link_exact_kinematics)).
+    /// Default `false`.
+    pub exact_kinematics: bool,
 }
 
 impl Default for FlexibleLinkParams {
@@ -139,6 +144,7 @@ impl Default for FlexibleLinkParams {
             hub_friction: 0.0,
             centrifugal_stiffening: true,
             second_order: false,
+            exact_kinematics: false,
         }
     }
 }
@@ -306,6 +312,7 @@ impl FlexibleLink {
         let k = k.max(2);
         let along: Vec<f64> = (0..k).map(|j| l * j as f64 / (k - 1) as f64).collect();
         let shortening = match &self.second_order {
+            Some(so) if so.is_exact() => exact_shortening_along(&self.modal, delta, &along),
             Some(_) => shortening_along(&self.modal, delta, &along),
             None => vec![0.0; k],
         };
@@ -537,7 +544,7 @@ const fn scalar(
     }
 }
 
-const FLEXIBLE_LINK_PARAMS: [Param; 14] =
+const FLEXIBLE_LINK_PARAMS: [Param; 15] =
     {
         let [length, linear_density, flexural_rigidity, modes, boundary, damping_ratio, modal] =
             beam_params(3, "clamped_mass", "required unless modal is given");
@@ -584,6 +591,14 @@ const FLEXIBLE_LINK_PARAMS: [Param; 14] =
             "keep the second-order foreshortening of the beam and of the tip payload in the \
              kinetic energy and gravity's potential (needs centrifugal_stiffening and a uniform \
              beam; for tip slopes up to about 0.5 rad, docs/large_deflection.md)",
+            Fixed::Bool(false),
+        ),
+        scalar(
+            "exact_kinematics",
+            "",
+            "with second_order: the exact inextensible shortening sqrt(1 - w'^2) - 1 and \
+             curvature w'' / sqrt(1 - w'^2) instead of their second-order truncation (slopes \
+             up to 90 degrees; docs/large_deflection.md)",
             Fixed::Bool(false),
         ),
     ]
@@ -634,6 +649,7 @@ impl FlexibleLink {
                 hub_friction: p.real("hub_friction")?,
                 centrifugal_stiffening: p.boolean("centrifugal_stiffening")?,
                 second_order: p.boolean("second_order")?,
+                exact_kinematics: p.boolean("exact_kinematics")?,
             },
         )
     }
@@ -645,6 +661,13 @@ fn second_order_terms(
     params: &FlexibleLinkParams,
 ) -> Result<Option<SecondOrder>, ParamError> {
     if !params.second_order {
+        if params.exact_kinematics {
+            return Err(ParamError::new(
+                "exact_kinematics",
+                "true with second_order = false",
+                "second_order = true (the exact kinematics replace its truncation)",
+            ));
+        }
         return Ok(None);
     }
     if !params.centrifugal_stiffening {
@@ -654,5 +677,10 @@ fn second_order_terms(
             "centrifugal_stiffening = true (the second-order terms extend it)",
         ));
     }
-    SecondOrder::new(modal, params.tip_mass).map(Some)
+    let terms = SecondOrder::new(modal, params.tip_mass)?;
+    Ok(Some(if params.exact_kinematics {
+        terms.with_exact_kinematics(modal.length())
+    } else {
+        terms
+    }))
 }

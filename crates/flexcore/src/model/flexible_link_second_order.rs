@@ -84,6 +84,7 @@
 use crate::beam::quadrature::{gauss_legendre, Quadrature};
 use crate::beam::{ModalData, MAX_MODES};
 use crate::error::ParamError;
+use crate::model::flexible_link_exact_kinematics::{curvature_energy, ExactKinematics, POINTS};
 use crate::scalar::Real;
 use nalgebra::DMatrix;
 
@@ -105,6 +106,11 @@ pub struct SecondOrder {
     slope: Vec<f64>,
     /// `(k - 1, n)` row-major `phi_i''(x_q)` (1/m^2).
     curvature: Vec<f64>,
+    /// `(k,)` the position `x` of each node along the undeformed link (m), the payload last.
+    along: Vec<f64>,
+    /// The exact inextensible kinematics' remainders, when asked for
+    /// ([`super::flexible_link_exact_kinematics`]).
+    exact: Option<ExactKinematics>,
 }
 
 /// `int_a^b phi_i' phi_j'` over one interval where the Hermite slopes are quadratic: the
@@ -159,7 +165,7 @@ impl SecondOrder {
             slope_gram_on(modal, nodes[j - 1], nodes[j], &mut acc);
             g_nodes[j] = acc;
         }
-        let quad = Quadrature::composite(0.0, l, n + 4, 8);
+        let quad = Quadrature::composite(0.0, l, n + 4, POINTS);
         let k = quad.nodes.len() + 1;
         let (mut mass, mut phi, mut gram) = (
             Vec::with_capacity(k),
@@ -209,7 +215,24 @@ impl SecondOrder {
             bending,
             slope,
             curvature,
+            along: quad.nodes.iter().copied().chain([l]).collect(),
+            exact: None,
         })
+    }
+
+    /// The same terms with the exact inextensible kinematics instead of their second-order
+    /// truncation (`exact_kinematics`; [`super::flexible_link_exact_kinematics`]): the
+    /// shortening `int (sqrt(1 - w'^2) - 1)` and the curvature `w'' / sqrt(1 - w'^2)`, on the
+    /// same nodes. `length` is the link's (m).
+    pub fn with_exact_kinematics(mut self, length: f64) -> Self {
+        let panels = self.n + 4;
+        self.exact = Some(ExactKinematics::new(panels, length / panels as f64));
+        self
+    }
+
+    /// Whether the exact kinematics are on.
+    pub fn is_exact(&self) -> bool {
+        self.exact.is_some()
     }
 
     /// The shortening of the tip along the undeformed link, `u(L) = -1/2 delta^T G(L) delta`
@@ -222,7 +245,11 @@ impl SecondOrder {
                 s += delta[i] * T::c(self.tip_gram[i * n + j]) * delta[j];
             }
         }
-        T::c(-0.5) * s
+        let u = T::c(-0.5) * s;
+        match &self.exact {
+            Some(ex) => u + ex.tip_remainder(&self.slope, delta),
+            None => u,
+        }
     }
 
     /// Visits every node with `(mass, phi, G)`.
@@ -242,10 +269,21 @@ impl SecondOrder {
             return;
         }
         let delta = &q[1..];
-        let mut g = [T::zero(); MAX_MODES];
-        for (m, phi, gram) in self.nodes() {
-            let (b, u) = self.node_position(delta, phi, gram, &mut g);
+        let (mut g, mut dg) = ([T::zero(); MAX_MODES], [T::zero(); MAX_MODES]);
+        let still = [T::zero(); MAX_MODES];
+        let mut sweep = self.exact.as_ref().map(|ex| ex.start::<T>(n));
+        for (node, (m, phi, gram)) in self.nodes().enumerate() {
+            let (b, mut u) = self.node_position(delta, phi, gram, &mut g);
             let m = T::c(m);
+            if let (Some(ex), Some(sw)) = (&self.exact, &mut sweep) {
+                let (du, _) = ex.remainders(sw, node, &self.slope, delta, &still, &mut dg);
+                u += du;
+                for k in 0..n {
+                    g[k] -= dg[k];
+                }
+                // The stiffening's `2 x u thetadot^2` holds `u_2` only.
+                out[(0, 0)] += T::c(2.0 * self.along[node]) * m * du;
+            }
             out[(0, 0)] += m * u * u;
             for k in 0..n {
                 let c = m * (b * g[k] + u * T::c(phi[k]));
@@ -271,9 +309,26 @@ impl SecondOrder {
         let (gx, gy) = (T::c(gravity[0]), T::c(gravity[1]));
         let (g_e1, g_e2) = (gx * s - gy * c, gx * c + gy * s);
         let two = T::c(2.0);
-        let mut g = [T::zero(); MAX_MODES];
-        for (m, phi, gram) in self.nodes() {
-            let (b, u) = self.node_position(delta, phi, gram, &mut g);
+        let (mut g, mut dg) = ([T::zero(); MAX_MODES], [T::zero(); MAX_MODES]);
+        let mut sweep = self.exact.as_ref().map(|ex| ex.start::<T>(n));
+        for (node, (m, phi, gram)) in self.nodes().enumerate() {
+            let (b, mut u) = self.node_position(delta, phi, gram, &mut g);
+            let mut sgs_remainder = T::zero();
+            if let (Some(ex), Some(sw)) = (&self.exact, &mut sweep) {
+                let (du, dh) = ex.remainders(sw, node, &self.slope, delta, deltad, &mut dg);
+                u += du;
+                sgs_remainder = -dh;
+                // The stiffening's `2 x u thetadot^2` holds `u_2` only: Lagrange's terms of
+                // `m x du thetadot^2`.
+                let mx = T::c(m * self.along[node]);
+                let mut dgd = T::zero();
+                for k in 0..n {
+                    g[k] -= dg[k];
+                    dgd += dg[k] * deltad[k];
+                    out[k + 1] -= mx * thd * thd * dg[k];
+                }
+                out[0] += two * mx * thd * dgd;
+            }
             let (mut bd, mut ad, mut sgs) = (T::zero(), T::zero(), T::zero());
             for i in 0..n {
                 bd += T::c(phi[i]) * deltad[i];
@@ -283,6 +338,9 @@ impl SecondOrder {
                     gd += T::c(gram[i * n + j]) * deltad[j];
                 }
                 sgs += deltad[i] * gd;
+            }
+            if self.exact.is_some() {
+                sgs += sgs_remainder;
             }
             let m = T::c(m);
             out[0] += m * (b * sgs + two * u * ad * thd - u * g_e2);
@@ -299,6 +357,13 @@ impl SecondOrder {
         ) {
             let (ws, wc) = slope_and_curvature(delta, s, c);
             let ei = T::c(*ei);
+            if self.exact.is_some() {
+                let (_, d_ws, d_wc) = curvature_energy(ei, ws, wc);
+                for k in 0..n {
+                    out[k + 1] += d_wc * T::c(c[k]) + d_ws * T::c(s[k]);
+                }
+                continue;
+            }
             for k in 0..n {
                 out[k + 1] += ei * (wc * ws * ws * T::c(c[k]) + wc * wc * ws * T::c(s[k]));
             }
@@ -315,9 +380,20 @@ impl SecondOrder {
         let (thd, deltad) = (qd[0], &qd[1..]);
         let g_e1 = T::c(gravity[0]) * th.sin() - T::c(gravity[1]) * th.cos();
         let (mut kinetic, mut potential) = (T::zero(), T::zero());
-        let mut g = [T::zero(); MAX_MODES];
-        for (m, phi, gram) in self.nodes() {
-            let (b, u) = self.node_position(delta, phi, gram, &mut g);
+        let (mut g, mut dg) = ([T::zero(); MAX_MODES], [T::zero(); MAX_MODES]);
+        let still = [T::zero(); MAX_MODES];
+        let mut sweep = self.exact.as_ref().map(|ex| ex.start::<T>(n));
+        for (node, (m, phi, gram)) in self.nodes().enumerate() {
+            let (b, mut u) = self.node_position(delta, phi, gram, &mut g);
+            if let (Some(ex), Some(sw)) = (&self.exact, &mut sweep) {
+                let (du, _) = ex.remainders(sw, node, &self.slope, delta, &still, &mut dg);
+                u += du;
+                for k in 0..n {
+                    g[k] -= dg[k];
+                }
+                // The stiffening's `x u thetadot^2` holds `u_2` only.
+                kinetic += T::c(m * self.along[node]) * du * thd * thd;
+            }
             let (mut bd, mut ad) = (T::zero(), T::zero());
             for i in 0..n {
                 bd += T::c(phi[i]) * deltad[i];
@@ -334,7 +410,10 @@ impl SecondOrder {
                 .zip(self.curvature.chunks_exact(n)),
         ) {
             let (ws, wc) = slope_and_curvature(delta, s, c);
-            potential += T::c(0.5 * ei) * wc * wc * ws * ws;
+            potential += match self.exact {
+                Some(_) => curvature_energy(T::c(*ei), ws, wc).0,
+                None => T::c(0.5 * ei) * wc * wc * ws * ws,
+            };
         }
         (kinetic, potential)
     }

@@ -16,6 +16,7 @@ pub mod actuation;
 pub mod chain_link;
 pub mod flexible_joint;
 pub mod flexible_link;
+pub mod flexible_link_exact_kinematics;
 pub mod flexible_link_fast;
 pub mod flexible_link_second_order;
 pub mod friction;

@@ -66,6 +66,7 @@ fn one_link_chain_equals_closed_form_link_under(gravity: [f64; 2]) {
             hub_friction: b,
             centrifugal_stiffening: false,
             second_order: false,
+            exact_kinematics: false,
         },
     )
     .unwrap();

@@ -61,6 +61,7 @@ fn one_link_chain_equals_the_stiffened_single_link() {
                 hub_friction: b,
                 centrifugal_stiffening: true,
                 second_order: false,
+                exact_kinematics: false,
             },
         )
         .unwrap();

@@ -40,6 +40,7 @@ fn link(n: usize, second_order: bool, gravity: [f64; 2], zeta: f64, b: f64) -> F
             hub_friction: b,
             centrifugal_stiffening: true,
             second_order,
+            exact_kinematics: false,
         },
     )
     .unwrap()
