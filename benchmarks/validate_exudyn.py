@@ -22,21 +22,24 @@ the cable's last node's position `p` and the hub node's angle `phi` (from the +x
 `max_t |w_flexarm - w_EXUDYN|` (m).
 
 Printed per torque: the peak `|w|` of the reference, the error of flexarm with
-centrifugal stiffening off, on (the default), and with the second-order option, and the
-largest hub-angle difference. Needs `pip install exudyn` (not a dependency of flexarm; about
+centrifugal stiffening off, on (the default), with the second-order option and with the exact
+inextensible kinematics (`second_order=True, exact_kinematics=True`), and the largest
+hub-angle difference. Needs `pip install exudyn` (not a dependency of flexarm; about
 40 MB). One reference run takes about 10 s on an idle core.
 
 Measured (EXUDYN 1.13.6, 3 modes, 1 ms), error max over time (m):
 
-    +-0.5 N m (peak 0.0446 m): off 1.1e-3, on 3.4e-4, second order 4.8e-5
-    +-5 N m   (peak 0.415 m):  off 0.85,   on 0.22,   second order 0.032
+    +-0.5 N m (peak 0.0446 m): off 1.1e-3, on 3.4e-4, second order 4.8e-5, exact 4.8e-5
+    +-5 N m   (peak 0.415 m):  off 0.85,   on 0.22,   second order 0.032,  exact 1.3e-3
 
-Second order with 5 and 8 modes: 4.3e-5 and 4.2e-5 (+-0.5), 0.0316 and 0.0317 (+-5); 3 modes
-against 64 elements with both steps 0.5 ms: 1.7e-5 and 0.0318. The fast slew's error is the
-model's (the terms beyond second order), not the modes', the reference's or the sampling's
-(docs/large_deflection.md).
+Second order with 3..8 modes stays at 0.0316-0.0321 on the fast slew, and against 16 or 64
+elements (0.5 ms) too: the truncation of the kinematics. The exact kinematics fall with the
+modes: 5.4e-4 (5 modes), 5.6e-4 (8), and 2.2e-4 with 8 modes against 64 elements at 0.5 ms;
+the slow slew's 4.8e-5 is the 1 ms step's and the reference's (1.7e-5 with 64 elements at
+0.5 ms). Tables in docs/large_deflection.md.
 
 Usage: python benchmarks/validate_exudyn.py [--elements 32] [--dt 1e-3] [--modes 3 [5 8]]
+[--axial-stiffness 1e6]
 """
 
 from __future__ import annotations

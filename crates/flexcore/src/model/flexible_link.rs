@@ -56,7 +56,9 @@
 //! depend on it. It is the only second-order term kept by default; the others (the
 //! foreshortening's own kinetic energy, gravity acting on the shortened link, the nonlinear
 //! curvature) come with `second_order`
-//! ([`flexible_link_second_order`](super::flexible_link_second_order), `docs/large_deflection.md`).
+//! ([`flexible_link_second_order`](super::flexible_link_second_order), `docs/large_deflection.md`),
+//! and their untruncated form with `exact_kinematics`
+//! ([`flexible_link_exact_kinematics`](super::flexible_link_exact_kinematics)).
 //!
 //! # Linearized frequencies and the hub-pinned characteristic equation
 //!
@@ -96,8 +98,8 @@
 use crate::beam::from_params::{beam_params, modal_data_from_params};
 use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, ModelError, ParamError};
-use crate::model::flexible_link_fast::{FastLink, LinkTerms};
 use crate::model::flexible_link_exact_kinematics::exact_shortening_along;
+use crate::model::flexible_link_fast::{FastLink, LinkTerms};
 use crate::model::flexible_link_second_order::{shortening_along, SecondOrder};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};

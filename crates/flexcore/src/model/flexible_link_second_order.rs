@@ -60,7 +60,9 @@
 //! Kept here: every `O(eps^4)` term of the kinetic and of the strain energy, and gravity's
 //! work on the second-order shortening. Not kept: the fourth-order shortening
 //! `-1/8 int w'^4` (`O(eps^6)` in `T`; under gravity it is `O(eps^4)` in `V`, so with gravity
-//! the option is complete to `O(eps^2)` relative only in the horizontal plane), and the payload's rotary inertia turning with
+//! the option is complete to `O(eps^2)` relative only in the horizontal plane; the
+//! `exact_kinematics` option keeps all orders, [`super::flexible_link_exact_kinematics`]),
+//! and the payload's rotary inertia turning with
 //! `asin w'(L)` instead of `w'(L)` (`J_p` enters as in the linear model). The option is for
 //! tip slopes up to about 0.5 rad (tip deflections up to about 40 % of the length); beyond
 //! that the dropped `O(eps^6)` terms reach a few per cent of the kept ones.
