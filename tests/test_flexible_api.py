@@ -268,22 +268,33 @@ def test_mass_matrix_is_spd(p, seed) -> None:
     # matrix of the single link and of a two-link chain is symmetric positive definite: for
     # the linear link (without centrifugal stiffening, which is not a sum of squares: with no
     # hub inertia it makes the matrix indefinite at these deflections) and for the link with
-    # the second-order terms (the whole kinetic energy of the shortened beam).
+    # the second-order terms (the whole kinetic energy of the shortened beam), with their
+    # second-order or their exact kinematics.
     rng = np.random.default_rng(seed)
     link = fa.FlexibleLink(**p, centrifugal_stiffening=False)
     full = fa.FlexibleLink(**p, second_order=True)
+    exact = fa.FlexibleLink(**p, second_order=True, exact_kinematics=True)
     first = fa.Link.flexible(
         p["length"], p["linear_density"], p["flexural_rigidity"], modes=p["modes"],
         tip_mass=p["tip_mass"], joint_inertia=p["hub_inertia"],
     )  # fmt: skip
     chain = fa.PlanarChain([first, fa.Link.flexible(1.0, 1.0, 10.0, modes=2, tip_mass=0.1)])
-    for model, nj in ((link, 1), (full, 1), (chain, 2)):
+    for model, nj in ((link, 1), (full, 1), (exact, 1), (chain, 2)):
         scale = p["length"]
         q = np.concatenate([rng.uniform(-np.pi, np.pi, nj),
                             rng.uniform(-0.05, 0.05, model.nq - nj) * scale])  # fmt: skip
+        if model is exact:
+            # Mode k's slope grows as k: amplitudes falling as 1/k^2 keep |w'| < 1, the range
+            # of the exact kinematics (where the shortening sqrt(1 - w'^2) - 1 is real).
+            q[nj:] /= np.arange(1, model.nq - nj + 1) ** 2
         m = model.mass_matrix(q)
         np.testing.assert_allclose(m, m.T, rtol=0, atol=1e-12 * np.abs(m).max())
         assert np.linalg.eigvalsh(m).min() > 0
+
+
+def test_exact_kinematics_needs_second_order() -> None:
+    with pytest.raises(ValueError, match="exact_kinematics"):
+        fa.FlexibleLink(1.0, 1.0, 10.0, 0.1, 0.1, exact_kinematics=True)
 
 
 @settings(max_examples=30, deadline=None)
