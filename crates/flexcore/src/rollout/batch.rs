@@ -364,7 +364,7 @@ fn run_lanes<M: LanePath>(
     cancel: &AtomicBool,
     progress: &AtomicUsize,
 ) -> Result<(), ParamError> {
-    let groups = (x0.len() / models[0].nx()).div_ceil(M::lane_level().width());
+    let groups = (x0.len() / models[0].nx()).div_ceil(models[0].lane_level().width());
     let mut work = |n_threads: usize| {
         lane_driver::run(
             models,

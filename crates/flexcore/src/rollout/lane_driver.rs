@@ -53,7 +53,7 @@ pub(super) trait LanePath: Mechanism {
 
     /// The SIMD level this model's kernel runs at ([`simd::level`] unless the kernel is
     /// faster as the build's own code, [`simd::level_preferring_build_code`]).
-    fn lane_level() -> simd::Level {
+    fn lane_level(&self) -> simd::Level {
         simd::level()
     }
 
@@ -345,7 +345,7 @@ pub(super) fn run<M: LanePath>(
     cancel: &AtomicBool,
     progress: &AtomicUsize,
 ) {
-    let level = M::lane_level();
+    let level = models[0].lane_level();
     let w = level.width();
     let scratch_len = w * (2 * models[0].nx() + ctrl.nu + models[0].scratch_lanes());
     slots

@@ -222,7 +222,7 @@ impl<const W: usize> LaneStep<W> for LaneModel<W> {
 }
 
 impl LanePath for TwoLinkArm {
-    fn lane_level() -> simd::Level {
+    fn lane_level(&self) -> simd::Level {
         simd::level_preferring_build_code()
     }
 

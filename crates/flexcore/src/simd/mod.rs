@@ -119,6 +119,12 @@ pub fn level() -> Level {
     chosen
 }
 
+/// Whether the level was asked for (`FLEXARM_SIMD`, [`set_level`]) rather than defaulted.
+pub fn level_asked() -> bool {
+    level();
+    ASKED.load(Ordering::Relaxed)
+}
+
 /// The level for a kernel that runs fastest as the build target's own code where that target
 /// already has AVX2 (a `-C target-cpu=native` build): [`Level::Baseline`] there unless a level
 /// was asked for (`FLEXARM_SIMD`, [`set_level`]), else [`level`]. The baseline kernel is then
