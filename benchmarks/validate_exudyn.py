@@ -22,21 +22,24 @@ the cable's last node's position `p` and the hub node's angle `phi` (from the +x
 `max_t |w_flexarm - w_EXUDYN|` (m).
 
 Printed per torque: the peak `|w|` of the reference, the error of flexarm with
-centrifugal stiffening off, on (the default), and with the second-order option, and the
-largest hub-angle difference. Needs `pip install exudyn` (not a dependency of flexarm; about
+centrifugal stiffening off, on (the default), with the second-order option and with the exact
+inextensible kinematics (`second_order=True, exact_kinematics=True`), and the largest
+hub-angle difference. Needs `pip install exudyn` (not a dependency of flexarm; about
 40 MB). One reference run takes about 10 s on an idle core.
 
 Measured (EXUDYN 1.13.6, 3 modes, 1 ms), error max over time (m):
 
-    +-0.5 N m (peak 0.0446 m): off 1.1e-3, on 3.4e-4, second order 4.8e-5
-    +-5 N m   (peak 0.415 m):  off 0.85,   on 0.22,   second order 0.032
+    +-0.5 N m (peak 0.0446 m): off 1.1e-3, on 3.4e-4, second order 4.8e-5, exact 4.8e-5
+    +-5 N m   (peak 0.415 m):  off 0.85,   on 0.22,   second order 0.032,  exact 1.3e-3
 
-Second order with 5 and 8 modes: 4.3e-5 and 4.2e-5 (+-0.5), 0.0316 and 0.0317 (+-5); 3 modes
-against 64 elements with both steps 0.5 ms: 1.7e-5 and 0.0318. The fast slew's error is the
-model's (the terms beyond second order), not the modes', the reference's or the sampling's
-(docs/large_deflection.md).
+Second order with 3..8 modes stays at 0.0316-0.0321 on the fast slew, and against 16 or 64
+elements (0.5 ms) too: the truncation of the kinematics. The exact kinematics fall with the
+modes: 5.4e-4 (5 modes), 5.6e-4 (8), and 2.2e-4 with 8 modes against 64 elements at 0.5 ms;
+the slow slew's 4.8e-5 is the 1 ms step's and the reference's (1.7e-5 with 64 elements at
+0.5 ms). Tables in docs/large_deflection.md.
 
 Usage: python benchmarks/validate_exudyn.py [--elements 32] [--dt 1e-3] [--modes 3 [5 8]]
+[--axial-stiffness 1e6]
 """
 
 from __future__ import annotations
@@ -137,13 +140,13 @@ def exudyn_reference(
 
 
 def flexarm_run(
-    amplitude: float, modes: int, dt: float, stiffening: bool, second_order: bool
+    amplitude: float, modes: int, dt: float, stiffening: bool, second_order: bool, exact: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`(t, theta, w)` of flexarm's link under the same schedule, every `RECORD` s."""
     link = fa.FlexibleLink(
         length=L, linear_density=RHO, flexural_rigidity=EI, hub_inertia=JH, tip_mass=MP,
         modes=modes, damping_ratio=0.0, centrifugal_stiffening=stiffening,
-        second_order=second_order,
+        second_order=second_order, exact_kinematics=exact,
     )  # fmt: skip
     steps = round(T_END / dt)
     # Zero-order hold over each step: the value at the step's midpoint.
@@ -163,28 +166,35 @@ def main() -> None:
     parser.add_argument("--dt", type=float, default=1e-3, help="both step sizes, s (1e-3)")
     parser.add_argument("--modes", type=int, nargs="+", default=[3],
                         help="flexarm's assumed modes, one or more counts (3)")  # fmt: skip
+    parser.add_argument("--axial-stiffness", type=float, default=1e6,
+                        help="the reference cable's EA, N (1e6)")  # fmt: skip
     args = parser.parse_args()
     variants = {
-        "stiffening off": (False, False),
-        "stiffening on": (True, False),
-        "second order": (True, True),
+        "stiffening off": (False, False, False),
+        "stiffening on": (True, False, False),
+        "second order": (True, True, False),
+        "exact kinematics": (True, True, True),
     }
-    print(f"EXUDYN ANCF cable, {args.elements} elements; flexarm {args.modes} modes; "
-          f"dt = {args.dt} s")  # fmt: skip
+    print(f"EXUDYN ANCF cable, {args.elements} elements, EA = {args.axial_stiffness:g} N; "
+          f"flexarm {args.modes} modes; dt = {args.dt} s")  # fmt: skip
     for amplitude in (0.5, 5.0):
         start = time.perf_counter()
-        t_ref, phi, w_ref = exudyn_reference(amplitude, args.elements, args.dt)
+        t_ref, phi, w_ref = exudyn_reference(
+            amplitude, args.elements, args.dt, args.axial_stiffness
+        )
         wall = time.perf_counter() - start
         print(f"\n+-{amplitude} N m: reference peak |w| = {np.abs(w_ref).max():.4f} m "
               f"({wall:.1f} s wall)")  # fmt: skip
         for modes in args.modes:
-            for name, (stiffening, second_order) in variants.items():
-                t, theta, w = flexarm_run(amplitude, modes, args.dt, stiffening, second_order)
+            for name, (stiffening, second_order, exact) in variants.items():
+                t, theta, w = flexarm_run(
+                    amplitude, modes, args.dt, stiffening, second_order, exact
+                )
                 if len(t) != len(t_ref) or np.abs(t - t_ref).max() > 1e-9:
                     raise RuntimeError("the two runs are not sampled at the same times")
                 err = np.abs(w - w_ref).max()
                 hub = np.abs(theta - phi).max()
-                print(f"  {modes} modes, {name:15s} tip-deflection error {err:.3e} m (peak |w| "
+                print(f"  {modes} modes, {name:16s} tip-deflection error {err:.3e} m (peak |w| "
                       f"{np.abs(w).max():.4f} m), hub angle {hub:.2e} rad")  # fmt: skip
 
 
