@@ -8,8 +8,10 @@ from collections.abc import Sequence
 from typing import Any
 
 from .. import _flexpy
-from .base import LinkedModel, _listed
-from .planar_chain import Link, _links, _resolved_gravity
+from .base import LinkedModel, _listed, schema_defaults
+from .planar_chain import Link, _drive_settings, _links, _resolved_gravity
+
+_ARM = schema_defaults("flexible_joint_arm")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -28,6 +30,12 @@ class FlexibleJointArm(LinkedModel):
     """Spong's (1987) flexible-joint arm: a chain of rigid `links` driven through elastic
     `joints` (one `ElasticJoint` per link; every motor is an input). `gravity` is a vector,
     default `(0, -9.81)`. `q = [link angles (n), motor angles (n)]`, inputs the motor torques.
+
+    Drives come from the links (`Link.gear`, `coulomb`, ...; docs/real_arms.md): gear, rotor
+    inertia, DC motor and input limits act on the motor angle (`n^2 J_m` joins
+    `motor_inertia`), Coulomb and Stribeck friction and stops on the link angle;
+    `friction_smoothing` (rad/s), `input_type` (`"torque"` or `"voltage"`) and `input_delay`
+    (control periods) as for `PlanarChain`.
     """
 
     def __init__(
@@ -35,11 +43,15 @@ class FlexibleJointArm(LinkedModel):
         links: Sequence[Link] | Link,
         joints: Sequence[ElasticJoint] | ElasticJoint,
         gravity: Sequence[float] = (0.0, -9.81),
+        friction_smoothing: float = _ARM["friction_smoothing"],
+        input_type: str = _ARM["input_type"],
+        input_delay: int = _ARM["input_delay"],
     ) -> None:
         self.links = _links(links, None)
         if isinstance(joints, ElasticJoint):
             joints = [joints]
         self.joints = tuple(joints)
+        self.drive = _drive_settings(friction_smoothing, input_type, input_delay)
         for i, j in enumerate(self.joints):
             if not isinstance(j, ElasticJoint):
                 raise TypeError(f"joints[{i}] must be a fa.ElasticJoint, got {type(j).__name__}")
@@ -49,6 +61,7 @@ class FlexibleJointArm(LinkedModel):
                 "links": [link.spec() for link in self.links],
                 "joints": [dataclasses.asdict(j) for j in self.joints],
                 "gravity": _listed(gravity),
+                **self.drive,
             },
         )
         self.gravity = _resolved_gravity(self._native)
@@ -77,8 +90,10 @@ class FlexibleJointArm(LinkedModel):
         )
 
     def replace(self, **changes: Any) -> FlexibleJointArm:
-        """A copy with `links`, `joints` or `gravity` changed."""
-        args: dict[str, Any] = {"links": self.links, "joints": self.joints, "gravity": self.gravity}
+        """A copy with `links`, `joints`, `gravity` or a drive setting changed."""
+        args: dict[str, Any] = {
+            "links": self.links, "joints": self.joints, "gravity": self.gravity, **self.drive,
+        }  # fmt: skip
         unknown = set(changes) - set(args)
         if unknown:
             raise TypeError(f"unknown FlexibleJointArm parameters {sorted(unknown)}")

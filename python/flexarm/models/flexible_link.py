@@ -13,6 +13,12 @@ from .base import LinkedModel, _listed, schema_defaults
 from .modal import _damping, _explicit, _is_real
 
 _LINK1 = schema_defaults("flexible_link")
+# The hub drive's parameters (`flexcore::model::joint_extras`), passed on as given.
+_DRIVE = (
+    "gear", "rotor_inertia", "coulomb", "stribeck", "stribeck_velocity", "limit_lower",
+    "limit_upper", "limit_stiffness", "limit_damping", "torque_constant", "back_emf",
+    "resistance", "input_min", "input_max", "friction_smoothing", "input_type", "input_delay",
+)  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,6 +40,23 @@ class FlexibleLinkParams:
     hub_friction: float = _LINK1["hub_friction"]
     modal: Mapping[str, Any] | None = _LINK1["modal"]
     second_order: bool = _LINK1["second_order"]
+    gear: float = _LINK1["gear"]
+    rotor_inertia: float = _LINK1["rotor_inertia"]
+    coulomb: float = _LINK1["coulomb"]
+    stribeck: float = _LINK1["stribeck"]
+    stribeck_velocity: float = _LINK1["stribeck_velocity"]
+    limit_lower: float = _LINK1["limit_lower"]
+    limit_upper: float = _LINK1["limit_upper"]
+    limit_stiffness: float = _LINK1["limit_stiffness"]
+    limit_damping: float = _LINK1["limit_damping"]
+    torque_constant: float = _LINK1["torque_constant"]
+    back_emf: float = _LINK1["back_emf"]
+    resistance: float = _LINK1["resistance"]
+    input_min: float = _LINK1["input_min"]
+    input_max: float = _LINK1["input_max"]
+    friction_smoothing: float = _LINK1["friction_smoothing"]
+    input_type: str = _LINK1["input_type"]
+    input_delay: int = _LINK1["input_delay"]
 
 
 def _gravity_vector_or_g(g: Any) -> Any:
@@ -60,6 +83,17 @@ class FlexibleLink(LinkedModel):
     which omit it); `second_order` (off by default: also keep the foreshortening of the beam
     and of the payload in the kinetic energy and under gravity, for tip slopes up to about
     0.5 rad; needs `centrifugal_stiffening` and a uniform beam; docs/large_deflection.md).
+
+    The hub's drive (all off by default; docs/real_arms.md): the motor's `gear` ratio `n`
+    (hub torque `n u`) and `rotor_inertia` `J_m` (kg m^2, motor side: `n^2 J_m` joins the
+    hub's inertia); Coulomb and Stribeck friction (`coulomb` `F_c`, `stribeck` `F_s`, N m;
+    `stribeck_velocity` `v_s`, rad/s; `friction_smoothing` `eps`, rad/s:
+    `tau_f = (F_c + F_s exp(-(v/v_s)^2)) tanh(v/eps)`); hub stops (`limit_lower`,
+    `limit_upper` rad, `-inf`/`inf` for none; `limit_stiffness` N m/rad, `limit_damping`
+    N m s/rad); `input_type="voltage"` makes the input the DC motor's voltage (V;
+    `torque_constant` N m/A, `back_emf` V s/rad, `resistance` ohm); actuator limits
+    `input_min`, `input_max` (the input's units) and a pure `input_delay` in whole control
+    periods. With any term that changes the dynamics the model runs its dense path.
 
     `gravity` is a vector `(g_x, g_y)` (m/s^2, any direction in the plane); a bare number `g`
     is shorthand for `(0, -g)`. It defaults to `(0, 0)`: the classic one-link flexible arm
@@ -95,7 +129,7 @@ class FlexibleLink(LinkedModel):
             "second_order": bool(p.second_order),
             "modal": None if p.modal is None else _explicit(p.modal),
         }
-        for name in ("hub_inertia", "tip_mass", "tip_inertia", "hub_friction"):
+        for name in ("hub_inertia", "tip_mass", "tip_inertia", "hub_friction", *_DRIVE):
             given[name] = getattr(p, name)
         self._native = _flexpy.build_model("flexible_link", given)
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .. import _flexpy
-from .base import LinkedModel, _listed
+from .base import LinkedModel, _listed, schema_defaults
 from .modal import _damping, _explicit
 
 
@@ -22,6 +22,16 @@ def _link_defaults() -> dict[str, Any]:
 
 
 _LINK = _link_defaults()
+_CHAIN = schema_defaults("planar_chain")
+
+
+def _drive_settings(friction_smoothing: Any, input_type: Any, input_delay: Any) -> dict[str, Any]:
+    """The chain-level drive parameters as given (Rust checks them, naming the field)."""
+    return {
+        "friction_smoothing": friction_smoothing,
+        "input_type": input_type,
+        "input_delay": input_delay,
+    }
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,6 +40,17 @@ class Link:
 
     Build with `Link.rigid(...)`, `Link.flexible(...)` or `Link.from_modal(...)`; modify with
     `.passive()`, `.with_payload(mass, inertia)`, `.replace(**changes)`.
+
+    The joint's drive (all off by default; docs/real_arms.md): the motor's `gear` ratio `n`
+    (joint torque `n u`) and `rotor_inertia` `J_m` (kg m^2, motor side: `n^2 J_m` joins the
+    diagonal of `M`); Coulomb and Stribeck friction (`coulomb` `F_c`, `stribeck` `F_s`, N m;
+    `stribeck_velocity` `v_s`, rad/s; the chain's `friction_smoothing`); stops
+    (`limit_lower`, `limit_upper` rad, `-inf`/`inf` for none; `limit_stiffness` N m/rad,
+    `limit_damping` N m s/rad); with the chain's `input_type="voltage"` the DC motor's
+    `torque_constant` (N m/A), `back_emf` (V s/rad), `resistance` (ohm); actuator limits
+    `input_min`, `input_max` (the input's units). In a `FlexibleJointArm` the gear, rotor,
+    motor and input limits act on the joint's motor angle, the friction and stops on the link
+    angle.
     """
 
     body: str = _LINK["body"]
@@ -48,6 +69,20 @@ class Link:
     tip_inertia: float = _LINK["tip_inertia"]
     joint_friction: float = _LINK["joint_friction"]
     actuated: bool = _LINK["actuated"]
+    gear: float = _LINK["gear"]
+    rotor_inertia: float = _LINK["rotor_inertia"]
+    coulomb: float = _LINK["coulomb"]
+    stribeck: float = _LINK["stribeck"]
+    stribeck_velocity: float = _LINK["stribeck_velocity"]
+    limit_lower: float = _LINK["limit_lower"]
+    limit_upper: float = _LINK["limit_upper"]
+    limit_stiffness: float = _LINK["limit_stiffness"]
+    limit_damping: float = _LINK["limit_damping"]
+    torque_constant: float = _LINK["torque_constant"]
+    back_emf: float = _LINK["back_emf"]
+    resistance: float = _LINK["resistance"]
+    input_min: float = _LINK["input_min"]
+    input_max: float = _LINK["input_max"]
 
     @classmethod
     def rigid(
@@ -163,6 +198,11 @@ class PlanarChain(LinkedModel):
 
     `q = [joint angles (one per link), modal coordinates link by link]`; one input per actuated
     joint, in joint order.
+
+    The joints' drives are the links' (`Link.gear`, `coulomb`, `limit_lower`, ...); the chain
+    holds `friction_smoothing` (rad/s, the `tanh` velocity scale of the Coulomb and Stribeck
+    friction), `input_type` (`"torque"`, or `"voltage"`: every input a DC motor's voltage)
+    and `input_delay` (whole control periods); docs/real_arms.md.
     """
 
     def __init__(
@@ -171,15 +211,20 @@ class PlanarChain(LinkedModel):
         gravity: Sequence[float] = (0.0, -9.81),
         actuated: Sequence[bool] | None = None,
         centrifugal_stiffening: bool = False,
+        friction_smoothing: float = _CHAIN["friction_smoothing"],
+        input_type: str = _CHAIN["input_type"],
+        input_delay: int = _CHAIN["input_delay"],
     ) -> None:
         self.links = _links(links, actuated)
         self.centrifugal_stiffening = bool(centrifugal_stiffening)
+        self.drive = _drive_settings(friction_smoothing, input_type, input_delay)
         self._native = _flexpy.build_model(
             "planar_chain",
             {
                 "links": [link.spec() for link in self.links],
                 "gravity": _listed(gravity),
                 "centrifugal_stiffening": self.centrifugal_stiffening,
+                **self.drive,
             },
         )
         self.gravity = _resolved_gravity(self._native)
@@ -187,12 +232,14 @@ class PlanarChain(LinkedModel):
         self.links = tuple(link._resolved(r) for link, r in zip(self.links, resolved, strict=True))
 
     def replace(self, **changes: Any) -> PlanarChain:
-        """A copy with `links`, `gravity`, `actuated` or `centrifugal_stiffening` changed."""
+        """A copy with `links`, `gravity`, `actuated`, `centrifugal_stiffening` or a drive
+        setting (`friction_smoothing`, `input_type`, `input_delay`) changed."""
         args: dict[str, Any] = {
             "links": self.links,
             "gravity": self.gravity,
             "actuated": None,
             "centrifugal_stiffening": self.centrifugal_stiffening,
+            **self.drive,
         }
         unknown = set(changes) - set(args)
         if unknown:

@@ -135,7 +135,7 @@ fn is_rigid(p: &Params) -> bool {
     p.choice("body").is_ok_and(|b| b == "rigid")
 }
 
-const LINK_PARAMS: [Param; 16] = {
+const LINK_OWN_PARAMS: [Param; 16] = {
     let [length, linear_density, flexural_rigidity, modes, boundary, damping_ratio, modal] =
         beam_params(
             2,
@@ -238,6 +238,10 @@ const LINK_PARAMS: [Param; 16] = {
         ),
     ]
 };
+
+/// The link's own parameters, then its joint's drive ([`joint_extras`](super::joint_extras)).
+const LINK_PARAMS: [Param; 30] =
+    super::joint_extras::concat(LINK_OWN_PARAMS, super::joint_extras::joint_params());
 
 /// One link of a chain, with its joint and tip payload (a nested table of the chain models).
 pub static LINK: Schema = Schema {

@@ -22,7 +22,11 @@
 
 use super::chain_link::Link;
 use super::chain_link::LINK;
-use super::planar_chain::{links_from_params, PlanarChain, PlanarChainData, CHAIN_GRAVITY};
+use super::joint_extras::{JointDrive, JointExtras, Placement};
+use super::planar_chain::{
+    drives_from_params, links_from_params, PlanarChain, PlanarChainData, CHAIN_DRIVE,
+    CHAIN_GRAVITY,
+};
 use crate::error::{require_non_negative, require_positive, ModelError, ParamError};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
@@ -60,6 +64,11 @@ impl ElasticJoint {
 pub struct FlexibleJointArm {
     chain: PlanarChain,
     joints: Vec<ElasticJoint>,
+    /// The drives: gear, rotor inertia and DC motor on the motor angles, friction and stops
+    /// on the link angles ([`JointExtras`]; none by default).
+    extras: JointExtras,
+    /// Per motor: `motor_inertia + n^2 J_m` (kg m^2).
+    motor_diag: Vec<f64>,
 }
 
 /// Workspace of a [`FlexibleJointArm`].
@@ -68,6 +77,8 @@ pub struct FlexibleJointData<T> {
     chain: PlanarChainData<T>,
     mass: DMatrix<T>,
     bias: Vec<T>,
+    /// `(2 n,)`: the drives' share of `h`.
+    extra: Vec<T>,
 }
 
 impl FlexibleJointArm {
@@ -95,7 +106,54 @@ impl FlexibleJointArm {
             require_non_negative(&format!("joints[{i}].damping"), j.damping)?;
             require_non_negative(&format!("joints[{i}].motor_friction"), j.motor_friction)?;
         }
-        Ok(Self { chain, joints })
+        let extras = JointExtras::new(n, &Self::placed(n, &vec![JointDrive::NONE; n]), 0)?;
+        let motor_diag = joints.iter().map(|j| j.motor_inertia).collect();
+        Ok(Self {
+            chain,
+            joints,
+            extras,
+            motor_diag,
+        })
+    }
+
+    /// The arm with a drive per joint (`drives[i]` from `links[i]`): the gear, rotor inertia,
+    /// DC motor (voltage input) and input limits of motor `i` act on the motor angle `q2_i`
+    /// (the reflected inertia adds to `motor_inertia`, the input gain scales `B`), the
+    /// Coulomb and Stribeck friction and the stops on the link angle `q1_i`, beside the link
+    /// side's viscous `joint_friction`; `delay` control periods of input delay
+    /// ([`joint_extras`](super::joint_extras)). Drives that add nothing change nothing.
+    pub fn with_drives(mut self, drives: &[JointDrive], delay: usize) -> Result<Self, ParamError> {
+        let n = self.joints.len();
+        if drives.len() != n {
+            return Err(ParamError::new(
+                "drives",
+                format!("{} drives", drives.len()),
+                format!("one per joint ({n})"),
+            ));
+        }
+        self.extras = JointExtras::new(n, &Self::placed(n, drives), delay)?;
+        self.motor_diag = (0..n)
+            .map(|i| self.joints[i].motor_inertia + self.extras.reflected_inertia_at(n + i))
+            .collect();
+        Ok(self)
+    }
+
+    fn placed(n: usize, drives: &[JointDrive]) -> Vec<(String, JointDrive, Placement)> {
+        (0..n)
+            .map(|i| {
+                let at = Placement {
+                    joint: i,
+                    motor: n + i,
+                    input: Some(i),
+                };
+                (format!("links[{i}]."), drives[i], at)
+            })
+            .collect()
+    }
+
+    /// The drive terms.
+    pub fn extras(&self) -> &JointExtras {
+        &self.extras
     }
 
     /// The single-link benchmark: a rigid link (`mass` kg, `length` m, centre of mass at `com`
@@ -151,6 +209,7 @@ impl Mechanism for FlexibleJointArm {
             chain: self.chain.make_data(),
             mass: DMatrix::zeros(n, n),
             bias: vec![T::zero(); n],
+            extra: vec![T::zero(); 2 * n],
         }
     }
 
@@ -163,6 +222,11 @@ impl Mechanism for FlexibleJointArm {
         for i in 0..n {
             out[(n + i, n + i)] = T::c(self.joints[i].motor_inertia);
         }
+        self.extras.add_mass(out);
+    }
+
+    fn actuation(&self) -> Option<&crate::model::actuation::Actuation> {
+        self.extras.actuation()
     }
 
     fn bias<T: Real>(&self, data: &mut FlexibleJointData<T>, q: &[T], qd: &[T], out: &mut [T]) {
@@ -174,6 +238,7 @@ impl Mechanism for FlexibleJointArm {
             out[i] += tau;
             out[n + i] = -tau + T::c(self.joints[i].motor_friction) * qd[n + i];
         }
+        self.extras.add_bias(q, qd, out);
     }
 
     fn input_matrix<T: Real>(
@@ -182,11 +247,7 @@ impl Mechanism for FlexibleJointArm {
         _q: &[T],
         out: &mut DMatrix<T>,
     ) {
-        let n = self.joints.len();
-        out.fill(T::zero());
-        for i in 0..n {
-            out[(n + i, i)] = T::one();
-        }
+        self.extras.input_matrix(out);
     }
 
     fn forward_dynamics<T: Real>(
@@ -205,11 +266,28 @@ impl Mechanism for FlexibleJointArm {
             &mut data.mass,
             &mut data.bias,
         );
+        if self.extras.is_none() {
+            for i in 0..n {
+                let tau = self.coupling(i, q, qd);
+                qdd[i] = -data.bias[i] - tau;
+                let j = &self.joints[i];
+                qdd[n + i] =
+                    (u[i] + tau - T::c(j.motor_friction) * qd[n + i]) / T::c(j.motor_inertia);
+            }
+            return PlanarChain::solve_mass(&mut data.mass, &mut qdd[..n]);
+        }
+        // The drives' torques join each side's right-hand side; the motor block stays
+        // diagonal (the rotor's reflected inertia adds to `motor_inertia`).
+        data.extra.fill(T::zero());
+        self.extras.add_bias(q, qd, &mut data.extra);
         for i in 0..n {
             let tau = self.coupling(i, q, qd);
-            qdd[i] = -data.bias[i] - tau;
-            let j = &self.joints[i];
-            qdd[n + i] = (u[i] + tau - T::c(j.motor_friction) * qd[n + i]) / T::c(j.motor_inertia);
+            qdd[i] = -data.bias[i] - tau - data.extra[i];
+            qdd[n + i] = tau - T::c(self.joints[i].motor_friction) * qd[n + i] - data.extra[n + i];
+        }
+        self.extras.add_inputs(u, qdd);
+        for i in 0..n {
+            qdd[n + i] /= T::c(self.motor_diag[i]);
         }
         PlanarChain::solve_mass(&mut data.mass, &mut qdd[..n])
     }
@@ -223,6 +301,7 @@ impl Mechanism for FlexibleJointArm {
             e.kinetic += half * T::c(j.motor_inertia) * qd[n + i] * qd[n + i];
             e.potential += half * T::c(j.stiffness) * stretch * stretch;
         }
+        self.extras.add_energy(q, qd, &mut e);
         e
     }
 
@@ -234,6 +313,9 @@ impl Mechanism for FlexibleJointArm {
         for (i, j) in self.joints.iter().enumerate() {
             let rate = qd[i] - qd[n + i];
             p += T::c(j.damping) * rate * rate + T::c(j.motor_friction) * qd[n + i] * qd[n + i];
+        }
+        if !self.extras.is_none() {
+            p += self.extras.dissipated_power(q, qd);
         }
         p
     }
@@ -320,6 +402,9 @@ pub static FLEXIBLE_JOINT_ARM: Schema = Schema {
             default: DefaultRule::Required,
         },
         CHAIN_GRAVITY,
+        CHAIN_DRIVE[0],
+        CHAIN_DRIVE[1],
+        CHAIN_DRIVE[2],
     ],
     presets: &[],
     input_names: &["motor {joint} torque"],
@@ -341,6 +426,7 @@ impl FlexibleJointArm {
                 })
             })
             .collect::<Result<Vec<_>, ParamError>>()?;
-        Self::new(chain, joints)
+        let (drives, delay) = drives_from_params(p)?;
+        Self::new(chain, joints)?.with_drives(&drives, delay)
     }
 }

@@ -98,6 +98,7 @@ use crate::beam::ModalData;
 use crate::error::{require_finite, require_non_negative, ModelError, ParamError};
 use crate::model::flexible_link_fast::{FastLink, LinkTerms};
 use crate::model::flexible_link_second_order::{shortening_along, SecondOrder};
+use crate::model::joint_extras::{self, JointDrive, JointExtras, Placement};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
@@ -169,6 +170,8 @@ pub struct FlexibleLink {
     fast: Option<FastLink>,
     /// The foreshortening terms when `second_order` is on.
     second_order: Option<SecondOrder>,
+    /// The hub's drive: motor, gear, friction, stops ([`JointExtras`]; none by default).
+    extras: JointExtras,
 }
 
 /// Workspace of a [`FlexibleLink`].
@@ -214,6 +217,7 @@ impl FlexibleLink {
             modal,
             params,
             fast: None,
+            extras: JointExtras::new(1, &[(String::new(), JointDrive::NONE, HUB)], 0)?,
         };
         // The fast path holds while the modal block is constant; terms that make it state
         // dependent leave `fast` at `None` (the dense path).
@@ -240,6 +244,24 @@ impl FlexibleLink {
             "explicit modal data needs modal_first_moment consistent with inertia and modal_mass",
         )?;
         Ok(link)
+    }
+
+    /// The link with a drive on its hub (motor behind a gear, rotor inertia, Coulomb and
+    /// Stribeck friction, stops, DC motor with voltage input, input limits and delay; see
+    /// [`joint_extras`]). Any term that changes the dynamics moves the model from the fast
+    /// path (and the SIMD lanes, which bake `J_T` and `B = e_1` in) to the dense one; a drive
+    /// that adds nothing leaves the model as it was, bit for bit.
+    pub fn with_hub_drive(mut self, drive: JointDrive, delay: usize) -> Result<Self, ParamError> {
+        self.extras = JointExtras::new(1, &[(String::new(), drive, HUB)], delay)?;
+        if !self.extras.is_none() {
+            self.fast = None;
+        }
+        Ok(self)
+    }
+
+    /// The hub's drive terms.
+    pub fn extras(&self) -> &JointExtras {
+        &self.extras
     }
 
     /// The link's modal data.
@@ -287,10 +309,13 @@ impl FlexibleLink {
             so.add_mass(q, &mut data.mass);
             so.add_bias(q, qd, self.params.gravity, &mut data.rhs);
         }
+        self.extras.add_mass(&mut data.mass);
+        self.extras.add_bias(q, qd, &mut data.rhs);
         for (o, h) in qdd.iter_mut().zip(&data.rhs) {
             *o = -*h;
         }
-        qdd[0] += u[0];
+        // The gain is exactly 1 without a gear or motor: `1 * u` is `u`, bit for bit.
+        self.extras.add_inputs(u, qdd);
         solve_spd_in_place(&mut data.mass, qdd)
     }
 
@@ -393,6 +418,7 @@ impl Mechanism for FlexibleLink {
         if let Some(so) = &self.second_order {
             so.add_mass(q, out);
         }
+        self.extras.add_mass(out);
     }
 
     fn bias<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], qd: &[T], out: &mut [T]) {
@@ -400,6 +426,7 @@ impl Mechanism for FlexibleLink {
         if let Some(so) = &self.second_order {
             so.add_bias(q, qd, self.params.gravity, out);
         }
+        self.extras.add_bias(q, qd, out);
     }
 
     fn input_matrix<T: Real>(
@@ -408,8 +435,7 @@ impl Mechanism for FlexibleLink {
         _q: &[T],
         out: &mut DMatrix<T>,
     ) {
-        out.fill(T::zero());
-        out[(0, 0)] = T::one();
+        self.extras.input_matrix(out);
     }
 
     fn forward_dynamics<T: Real>(
@@ -429,7 +455,12 @@ impl Mechanism for FlexibleLink {
     }
 
     fn as_flexible_link(&self) -> Option<&FlexibleLink> {
-        Some(self)
+        // The SIMD lanes apply no input saturation or delay.
+        self.extras.actuation().is_none().then_some(self)
+    }
+
+    fn actuation(&self) -> Option<&crate::model::actuation::Actuation> {
+        self.extras.actuation()
     }
 
     fn energy<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], qd: &[T]) -> Energy<T> {
@@ -464,13 +495,17 @@ impl Mechanism for FlexibleLink {
             e.kinetic += kinetic;
             e.potential += potential;
         }
+        self.extras.add_energy(q, qd, &mut e);
         e
     }
 
-    fn dissipated_power<T: Real>(&self, _data: &mut FlexibleLinkData<T>, _q: &[T], qd: &[T]) -> T {
+    fn dissipated_power<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], qd: &[T]) -> T {
         let mut p = T::c(self.params.hub_friction) * qd[0] * qd[0];
         for i in 0..self.n {
             p += T::c(self.damping[i]) * qd[i + 1] * qd[i + 1];
+        }
+        if !self.extras.is_none() {
+            p += self.extras.dissipated_power(q, qd);
         }
         p
     }
@@ -537,7 +572,7 @@ const fn scalar(
     }
 }
 
-const FLEXIBLE_LINK_PARAMS: [Param; 14] =
+const FLEXIBLE_LINK_OWN_PARAMS: [Param; 14] =
     {
         let [length, linear_density, flexural_rigidity, modes, boundary, damping_ratio, modal] =
             beam_params(3, "clamped_mass", "required unless modal is given");
@@ -589,6 +624,19 @@ const FLEXIBLE_LINK_PARAMS: [Param; 14] =
     ]
     };
 
+/// The link's own parameters, then its hub drive's ([`joint_extras`]).
+const FLEXIBLE_LINK_PARAMS: [Param; 31] = joint_extras::concat(
+    joint_extras::concat::<14, 14, 28>(FLEXIBLE_LINK_OWN_PARAMS, joint_extras::joint_params()),
+    joint_extras::model_params(),
+);
+
+/// The hub: joint and motor coordinate 0, driven by the only input.
+const HUB: Placement = Placement {
+    joint: 0,
+    motor: 0,
+    input: Some(0),
+};
+
 fn classic() -> Params {
     Params::new()
         .with("length", Value::Real(1.0))
@@ -624,6 +672,8 @@ impl FlexibleLink {
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
         let (tip_mass, tip_inertia) = (p.real("tip_mass")?, p.real("tip_inertia")?);
         let modal = modal_data_from_params(p, "", tip_mass, tip_inertia)?;
+        let (smoothing, voltage, delay) = joint_extras::model_settings(p)?;
+        let drive = JointDrive::from_params(p, smoothing, voltage)?;
         Self::new(
             modal,
             FlexibleLinkParams {
@@ -635,7 +685,8 @@ impl FlexibleLink {
                 centrifugal_stiffening: p.boolean("centrifugal_stiffening")?,
                 second_order: p.boolean("second_order")?,
             },
-        )
+        )?
+        .with_hub_drive(drive, delay)
     }
 }
 

@@ -19,6 +19,7 @@ pub mod flexible_link;
 pub mod flexible_link_fast;
 pub mod flexible_link_second_order;
 pub mod friction;
+pub mod joint_extras;
 pub mod limits;
 pub mod motor;
 pub mod planar_chain;

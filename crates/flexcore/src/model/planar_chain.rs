@@ -90,6 +90,7 @@ mod fast;
 mod reference;
 
 use super::chain_link::{DistalLoad, Link, LinkBody, LINK};
+use super::joint_extras::{self, JointDrive, JointExtras, Placement};
 use crate::error::{require_finite, ModelError, ParamError};
 use crate::model::spd::require_spd_at_rest;
 use crate::model::{Energy, Mechanism, OutputKind};
@@ -138,6 +139,9 @@ pub struct PlanarChain {
     /// The constants of the hot path.
     kernel: ChainKernel,
     centrifugal_stiffening: bool,
+    /// The joints' drives: motors, gears, friction, stops ([`JointExtras`]; none by default),
+    /// added around the kernel's assembly.
+    extras: JointExtras,
 }
 
 /// Workspace of a [`PlanarChain`] (no allocation after [`Mechanism::make_data`]).
@@ -255,8 +259,9 @@ impl PlanarChain {
             }
             jphi[(i, i)] = 1.0;
         }
-        let inputs = (0..n_links).filter(|&i| links[i].actuated).collect();
+        let inputs: Vec<usize> = (0..n_links).filter(|&i| links[i].actuated).collect();
         let kernel = ChainKernel::new(&bodies, &jphi, gravity, nq);
+        let extras = JointExtras::new(inputs.len(), &Self::drives(n_links, &inputs, &[]), 0)?;
         let chain = Self {
             links,
             bodies,
@@ -266,6 +271,7 @@ impl PlanarChain {
             inputs,
             kernel,
             centrifugal_stiffening,
+            extras,
         };
         require_spd_at_rest(
             &chain,
@@ -274,6 +280,50 @@ impl PlanarChain {
              modal_first_moment consistent with inertia and modal_mass",
         )?;
         Ok(chain)
+    }
+
+    /// The chain with a drive per joint (`drives[i]` for joint `i`, prefix `links[i].` in
+    /// errors: motor behind a gear, rotor inertia, Coulomb and Stribeck friction, stops, DC
+    /// motor with voltage input, input limits) and `delay` control periods of input delay
+    /// ([`joint_extras`]), added around the kernel's assembly. Drives that add nothing leave
+    /// the chain as it was, bit for bit.
+    pub fn with_drives(mut self, drives: &[JointDrive], delay: usize) -> Result<Self, ParamError> {
+        if drives.len() != self.links.len() {
+            return Err(ParamError::new(
+                "drives",
+                format!("{} drives", drives.len()),
+                format!("one per joint ({})", self.links.len()),
+            ));
+        }
+        let joints = Self::drives(self.links.len(), &self.inputs, drives);
+        self.extras = JointExtras::new(self.inputs.len(), &joints, delay)?;
+        Ok(self)
+    }
+
+    /// `(prefix, drive, placement)` of each of the `n` joints; `drives` empty for none.
+    fn drives(
+        n: usize,
+        inputs: &[usize],
+        drives: &[JointDrive],
+    ) -> Vec<(String, JointDrive, Placement)> {
+        (0..n)
+            .map(|i| {
+                (
+                    format!("links[{i}]."),
+                    drives.get(i).copied().unwrap_or(JointDrive::NONE),
+                    Placement {
+                        joint: i,
+                        motor: i,
+                        input: inputs.iter().position(|&j| j == i),
+                    },
+                )
+            })
+            .collect()
+    }
+
+    /// The joints' drive terms.
+    pub fn extras(&self) -> &JointExtras {
+        &self.extras
     }
 
     /// The links.
@@ -418,11 +468,17 @@ impl Mechanism for PlanarChain {
     fn mass_matrix<T: Real>(&self, data: &mut PlanarChainData<T>, q: &[T], out: &mut DMatrix<T>) {
         self.kernel
             .assemble(&mut data.work, q, None, Some(out.as_mut_slice()), None);
+        self.extras.add_mass(out);
     }
 
     fn bias<T: Real>(&self, data: &mut PlanarChainData<T>, q: &[T], qd: &[T], out: &mut [T]) {
         self.kernel
             .assemble(&mut data.work, q, Some(qd), None, Some(out));
+        self.extras.add_bias(q, qd, out);
+    }
+
+    fn actuation(&self) -> Option<&crate::model::actuation::Actuation> {
+        self.extras.actuation()
     }
 
     fn input_matrix<T: Real>(
@@ -431,10 +487,7 @@ impl Mechanism for PlanarChain {
         _q: &[T],
         out: &mut DMatrix<T>,
     ) {
-        out.fill(T::zero());
-        for (col, &joint) in self.inputs.iter().enumerate() {
-            out[(joint, col)] = T::one();
-        }
+        self.extras.input_matrix(out);
     }
 
     fn forward_dynamics<T: Real>(
@@ -453,12 +506,13 @@ impl Mechanism for PlanarChain {
             Some(mass.as_mut_slice()),
             Some(rhs.as_mut_slice()),
         );
+        self.extras.add_mass(mass);
+        self.extras.add_bias(q, qd, rhs);
         for (o, h) in qdd.iter_mut().zip(rhs.iter()) {
             *o = -*h;
         }
-        for (col, &joint) in self.inputs.iter().enumerate() {
-            qdd[joint] += u[col];
-        }
+        // The gains are exactly 1 without gears or motors: `1 * u` is `u`, bit for bit.
+        self.extras.add_inputs(u, qdd);
         fast::solve_spd_flat(mass.as_mut_slice(), qdd)
     }
 
@@ -501,16 +555,21 @@ impl Mechanism for PlanarChain {
         });
         let mp = T::c(self.bodies[self.bodies.len() - 1].tip_mass);
         potential -= mp * (g[0] * tip[0] + g[1] * tip[1]);
-        Energy { kinetic, potential }
+        let mut e = Energy { kinetic, potential };
+        self.extras.add_energy(q, qd, &mut e);
+        e
     }
 
-    fn dissipated_power<T: Real>(&self, _data: &mut PlanarChainData<T>, _q: &[T], qd: &[T]) -> T {
+    fn dissipated_power<T: Real>(&self, _data: &mut PlanarChainData<T>, q: &[T], qd: &[T]) -> T {
         let mut p = T::zero();
         for (i, b) in self.bodies.iter().enumerate() {
             p += T::c(b.friction) * qd[i] * qd[i];
             for k in 0..b.n {
                 p += T::c(b.damping[k]) * qd[b.offset + k] * qd[b.offset + k];
             }
+        }
+        if !self.extras.is_none() {
+            p += self.extras.dissipated_power(q, qd);
         }
         p
     }
@@ -558,6 +617,22 @@ pub(crate) const CHAIN_GRAVITY: Param = Param {
     default: DefaultRule::Value(Fixed::Vector2([0.0, -9.81])),
 };
 
+/// The model-level drive parameters of the chain models ([`joint_extras::model_params`]).
+pub(crate) const CHAIN_DRIVE: [Param; 3] = joint_extras::model_params();
+
+/// The drive of every joint of a map resolved by a schema with `links` tables holding
+/// [`joint_extras::joint_params`] and the model-level [`CHAIN_DRIVE`]:
+/// `(drives, input_delay)`.
+pub(crate) fn drives_from_params(p: &Params) -> Result<(Vec<JointDrive>, usize), ParamError> {
+    let (smoothing, voltage, delay) = joint_extras::model_settings(p)?;
+    let drives = p
+        .tables("links")?
+        .iter()
+        .map(|t| JointDrive::from_params(t, smoothing, voltage))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((drives, delay))
+}
+
 /// The chain of rigid and flexible links.
 pub static PLANAR_CHAIN: Schema = Schema {
     kind: "planar_chain",
@@ -584,6 +659,9 @@ pub static PLANAR_CHAIN: Schema = Schema {
             bound: Bound::None,
             default: DefaultRule::Value(Fixed::Bool(false)),
         },
+        CHAIN_DRIVE[0],
+        CHAIN_DRIVE[1],
+        CHAIN_DRIVE[2],
     ],
     presets: &[],
     input_names: &["joint {joint} torque"],
@@ -608,10 +686,12 @@ pub(crate) fn links_from_params(p: &Params) -> Result<Vec<Link>, ParamError> {
 impl PlanarChain {
     /// Builds the chain from a map resolved by [`PLANAR_CHAIN`].
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
+        let (drives, delay) = drives_from_params(p)?;
         Self::build(
             links_from_params(p)?,
             p.vector2("gravity")?,
             p.boolean("centrifugal_stiffening")?,
-        )
+        )?
+        .with_drives(&drives, delay)
     }
 }

@@ -219,13 +219,23 @@ def _chain_link(link: Mapping[str, Any]) -> fa.Link:
     )  # fmt: skip
 
 
+# The chain-level drive settings (`flexcore::model::joint_extras::model_params`).
+_DRIVE_KEYS = ("friction_smoothing", "input_type", "input_delay")
+
+
+def _drive(params: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: params[k] for k in _DRIVE_KEYS if params.get(k) is not None}
+
+
 def _chain_build(**params: Any) -> fa.Model:
     if params.get("links") is None:
         raise SpecError("model.links", "missing required key (expected a non-empty array of "
                         "link tables, [[model.links]])")  # fmt: skip
     gravity = params.get("gravity")
     links = [_chain_link(link) for link in params["links"]]
-    return fa.PlanarChain(links, gravity=(0.0, -9.81) if gravity is None else tuple(gravity))
+    return fa.PlanarChain(
+        links, gravity=(0.0, -9.81) if gravity is None else tuple(gravity), **_drive(params)
+    )
 
 
 def _chain_resolved(model: fa.Model) -> dict[str, Any]:
@@ -241,7 +251,11 @@ def _chain_resolved(model: fa.Model) -> dict[str, Any]:
                 "flexural_rigidity": link.flexural_rigidity, "modes": link.modes,
                 "boundary": link.boundary, "damping_ratio": link.damping_ratio, **common,
             })  # fmt: skip
-    return {"links": links, "gravity": list(model.gravity)}  # type: ignore[attr-defined]
+    return {
+        "links": links,
+        "gravity": list(model.gravity),  # type: ignore[attr-defined]
+        **model.drive,  # type: ignore[attr-defined]
+    }
 
 
 def _sampled_link(parts: Mapping[str, Any], length: float, n_modes: int) -> dict[str, Any]:
@@ -313,14 +327,17 @@ def _fja_build(**params: Any) -> fa.Model:
     links = [_chain_link(link) for link in params["links"]]
     joints = [fa.ElasticJoint(**{k: j[k] for k in _JOINT_FIELDS}) for j in params["joints"]]
     return fa.FlexibleJointArm(
-        links, joints, gravity=(0.0, -9.81) if gravity is None else tuple(gravity)
-    )
+        links, joints, gravity=(0.0, -9.81) if gravity is None else tuple(gravity),
+        **_drive(params),
+    )  # fmt: skip
 
 
 def _fja_resolved(model: fa.Model) -> dict[str, Any]:
     chain = _chain_resolved(model)
     joints = [dataclasses.asdict(j) for j in model.joints]  # type: ignore[attr-defined]
-    return {"links": chain["links"], "joints": joints, "gravity": chain["gravity"]}
+    return {
+        "links": chain["links"], "joints": joints, "gravity": chain["gravity"], **model.drive,  # type: ignore[attr-defined]
+    }  # fmt: skip
 
 
 def _fja_geometry(params: Mapping[str, Any]) -> dict[str, Any]:
