@@ -60,7 +60,7 @@ def test_reflected_inertia_and_gear_on_every_model() -> None:
         expected = np.zeros_like(added)
         expected[m, m] = n * n * jm
         np.testing.assert_allclose(added, expected, rtol=0, atol=1e-15)
-        b = np.zeros((plain.nq, plain.nu))
+        b = plain.input_matrix(q)
         b[m, k] = n
         np.testing.assert_array_equal(geared.input_matrix(q), b)
         x = np.concatenate([q, qd])
@@ -125,12 +125,13 @@ def test_power_balance_with_friction_stops_and_motor(model: str) -> None:
     """Central difference of `E = T + V` along the flow against `qdot' B u - P_d`, with the
     Coulomb/Stribeck friction, a damped stop (penetrated: joint at 0.35 rad, stop at 0.3) and
     a voltage-driven geared motor with rotor inertia all on; in the friction's smoothing layer
-    (joint speed 4e-4 rad/s) and outside it (1e-6 relative or 1e-8 W: step 1e-5 s, truncation
-    O(h^2) and rounding eps |E| / h both below that). The stop's power is positive while it is
+    (joint speed 4e-4 rad/s) and outside it (1e-6 relative or 1e-8 W: step 1e-6 s, so the
+    truncation O(h^2), large in the smoothing layer where the speed moves by h qdd ~ eps, and
+    the rounding eps |E| / h ~ 1e-10 W both stay below that). The stop's power is positive while it is
     compressed."""
     arm = _all_terms(model)
     rng = np.random.default_rng(3)
-    h = 1e-5
+    h = 1e-6
     for speed in (4e-4, 1.3):
         q = rng.uniform(-0.2, 0.2, arm.nq)
         qd = rng.uniform(-0.5, 0.5, arm.nq)
@@ -160,7 +161,7 @@ def test_hub_stop_penetration_is_bounded_by_the_impact_energy() -> None:
     res = fa.rollout(arm, C.ZeroInput(), x0, dt=1e-4, steps=3000)
     x = res.x[0]
     e0 = sum(arm.energy(x0))
-    assert e0 == pytest.approx(0.5 * arm.rigid_inertia * 4.0, rel=1e-12)
+    assert e0 == pytest.approx(0.5 * arm.mass_matrix(x0[: arm.nq])[0, 0] * 4.0, rel=1e-12)
     depth = x[:, 0].max() - 0.5
     bound = np.sqrt(2 * e0 / 1e4)
     print(f"hub stop: penetration {depth:.4g} rad, bound {bound:.4g} rad")

@@ -14,7 +14,7 @@ use num_dual::Dual64;
 use crate::support::allocations;
 
 /// Calls every hot method `reps` times on preallocated buffers; returns the allocation count.
-fn count_hot_path<M: Mechanism, T: flexcore::Real>(m: &M, x: &[f64]) -> usize {
+pub(crate) fn count_hot_path<M: Mechanism, T: flexcore::Real>(m: &M, x: &[f64]) -> usize {
     let nq = m.nq();
     let mut data = m.make_data::<T>();
     let q: Vec<T> = x[..nq].iter().map(|&v| T::c(v)).collect();
@@ -47,7 +47,7 @@ fn count_hot_path<M: Mechanism, T: flexcore::Real>(m: &M, x: &[f64]) -> usize {
     allocations() - before
 }
 
-fn state(nq: usize) -> Vec<f64> {
+pub(crate) fn state(nq: usize) -> Vec<f64> {
     (0..2 * nq)
         .map(|i| 0.01 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 })
         .collect()

@@ -22,6 +22,7 @@ mod control_swing_up;
 mod flexible_joint;
 mod flexible_link;
 mod flexible_link_fast;
+mod joint_extras;
 mod lanes;
 mod lanes_flexible;
 mod lanes_harness;
