@@ -127,8 +127,8 @@ def test_power_balance_with_friction_stops_and_motor(model: str) -> None:
     a voltage-driven geared motor with rotor inertia all on; in the friction's smoothing layer
     (joint speed 4e-4 rad/s) and outside it (1e-6 relative or 1e-8 W: step 1e-6 s, so the
     truncation O(h^2), large in the smoothing layer where the speed moves by h qdd ~ eps, and
-    the rounding eps |E| / h ~ 1e-10 W both stay below that). The stop's power is positive while it is
-    compressed."""
+    the rounding eps |E| / h ~ 1e-10 W both stay below that). The dissipated power is
+    positive (the stop is compressed and damped)."""
     arm = _all_terms(model)
     rng = np.random.default_rng(3)
     h = 1e-6

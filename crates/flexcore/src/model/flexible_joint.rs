@@ -24,8 +24,7 @@ use super::chain_link::Link;
 use super::chain_link::LINK;
 use super::joint_extras::{JointDrive, JointExtras, Placement};
 use super::planar_chain::{
-    drives_from_params, links_from_params, PlanarChain, PlanarChainData, CHAIN_DRIVE,
-    CHAIN_GRAVITY,
+    drives_from_params, links_from_params, PlanarChain, PlanarChainData, CHAIN_DRIVE, CHAIN_GRAVITY,
 };
 use crate::error::{require_non_negative, require_positive, ModelError, ParamError};
 use crate::model::{Energy, Mechanism, OutputKind};

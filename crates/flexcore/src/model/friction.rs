@@ -95,7 +95,9 @@ mod tests {
 
     #[test]
     fn saturated_tanh_is_the_f64_tanh_and_has_finite_dual_derivatives() {
-        for x in [-1e6, -800.0, -20.5, -20.0, -19.0, -1.0, 0.0, 0.3, 19.5, 20.0, 25.0, 1e300] {
+        for x in [
+            -1e6f64, -800.0, -20.5, -20.0, -19.0, -1.0, 0.0, 0.3, 19.5, 20.0, 25.0, 1e300,
+        ] {
             assert_eq!(saturating_tanh(x).to_bits(), f64::tanh(x).to_bits(), "{x}");
         }
         let f = JointFriction {

@@ -350,7 +350,13 @@ const fn real(
     bound: Bound,
     default: f64,
 ) -> Param {
-    Param::real(name, unit, doc, bound, DefaultRule::Value(Fixed::Real(default)))
+    Param::real(
+        name,
+        unit,
+        doc,
+        bound,
+        DefaultRule::Value(Fixed::Real(default)),
+    )
 }
 
 /// The per-joint parameters (one number each), in a joint's table or, for a model with one

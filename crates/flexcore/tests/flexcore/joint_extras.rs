@@ -95,7 +95,9 @@ fn hub_drive_equals_the_chain_joint_drive_on_the_same_link() {
         let u = [rng.uniform(-5.0, 5.0)];
         let (mut a, mut b) = (vec![0.0; nq], vec![0.0; nq]);
         link.forward_dynamics(&mut dl, &q, &qd, &u, &mut a).unwrap();
-        chain.forward_dynamics(&mut dc, &q, &qd, &u, &mut b).unwrap();
+        chain
+            .forward_dynamics(&mut dc, &q, &qd, &u, &mut b)
+            .unwrap();
         let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for i in 0..nq {
             assert!(close(a[i], b[i], scale), "qdd[{i}]: {} vs {}", a[i], b[i]);
@@ -109,7 +111,10 @@ fn hub_drive_equals_the_chain_joint_drive_on_the_same_link() {
         chain.input_matrix(&mut dc, &q, &mut bc);
         assert_eq!(bl, bc);
         assert_eq!(bl[(0, 0)], 3.0 * 0.2 / 2.0);
-        let (el, ec) = (link.energy(&mut dl, &q, &qd), chain.energy(&mut dc, &q, &qd));
+        let (el, ec) = (
+            link.energy(&mut dl, &q, &qd),
+            chain.energy(&mut dc, &q, &qd),
+        );
         assert!(close(el.total(), ec.total(), el.total().abs()));
         let (pl, pc) = (
             link.dissipated_power(&mut dl, &q, &qd),
@@ -130,7 +135,7 @@ fn the_fast_path_and_lanes_stay_without_a_drive() {
         if matches!(term.0, "limit_stiffness" | "limit_damping") {
             continue; // no stop without a limit
         }
-        let link = classic_with(&[term.clone()]);
+        let link = classic_with(std::slice::from_ref(&term));
         let dense = link.fast_path().is_none();
         let expect = !matches!(term.0, "torque_constant" | "back_emf" | "resistance");
         assert_eq!(dense, expect, "{}", term.0);
@@ -223,7 +228,9 @@ fn flexible_joint_drive_acts_on_the_motor_and_the_link() {
     // qdd from the layer's generic path equals M^-1 (B u - h) with the layer's own M, h, B.
     let u = [0.7];
     let mut qdd = [0.0; 2];
-    driven.forward_dynamics(&mut dd, &q, &qd, &u, &mut qdd).unwrap();
+    driven
+        .forward_dynamics(&mut dd, &q, &qd, &u, &mut qdd)
+        .unwrap();
     let mut b = DMatrix::zeros(2, 1);
     driven.input_matrix(&mut dd, &q, &mut b);
     assert_eq!(b[(1, 0)], 4.0);

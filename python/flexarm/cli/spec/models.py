@@ -335,9 +335,8 @@ def _fja_build(**params: Any) -> fa.Model:
 def _fja_resolved(model: fa.Model) -> dict[str, Any]:
     chain = _chain_resolved(model)
     joints = [dataclasses.asdict(j) for j in model.joints]  # type: ignore[attr-defined]
-    return {
-        "links": chain["links"], "joints": joints, "gravity": chain["gravity"], **model.drive,  # type: ignore[attr-defined]
-    }  # fmt: skip
+    drive = model.drive  # type: ignore[attr-defined]
+    return {"links": chain["links"], "joints": joints, "gravity": chain["gravity"], **drive}
 
 
 def _fja_geometry(params: Mapping[str, Any]) -> dict[str, Any]:
