@@ -243,3 +243,20 @@ def test_drive_parameters_are_checked_by_name() -> None:
         fa.FlexibleLink.classic(input_type="amps")
     with pytest.raises(ParameterError, match=r"resistance = 0 is invalid"):
         fa.FlexibleLink.classic(input_type="voltage", resistance=0.0)
+
+
+def test_chain_input_delay_shifts_the_records_by_whole_periods() -> None:
+    """`input_delay = 3` on a chain (`control_every = 2`): the input record is the undelayed
+    one shifted by 6 samples, zero before, and from rest at the hanging equilibrium (which
+    zero input keeps exactly) so are the states, bit for bit."""
+    d, every, steps = 3, 2, 300
+    cmd = 0.8 * np.sin(0.05 * np.arange(steps // every))[:, None]
+    kw = dict(dt=0.005, steps=steps, control_every=every)
+    x0 = np.zeros(_chain().nx)
+    plain = fa.rollout(_chain(), C.OpenLoop(np.hstack([cmd, -cmd])), x0, **kw)
+    late = fa.PlanarChain(_chain().links, input_delay=d)
+    res = fa.rollout(late, C.OpenLoop(np.hstack([cmd, -cmd])), x0, **kw)
+    shift = d * every
+    assert np.all(res.u[0, :shift] == 0.0)
+    np.testing.assert_array_equal(res.u[0, shift:-1], plain.u[0, : -shift - 1])
+    np.testing.assert_array_equal(res.x[0, shift:], plain.x[0, : steps + 1 - shift])
