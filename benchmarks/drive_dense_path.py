@@ -1,12 +1,14 @@
 """What a hub drive costs the single flexible link (not a test: timings are never asserted).
 
-A drive term that changes the dynamics (`flexcore::model::joint_extras`: gear, rotor inertia,
-friction, stops, DC motor) moves the link from its fast path and SIMD lanes (constant modal
-block solved once, `J_T` and `B = e_1` baked in) to the dense path (`M` and `h` assembled and
-Cholesky-solved at every evaluation). Side by side in one run, interleaved, best of `R`: the
-classic link (3 modes) plain, with an input limit only (fast path, no lanes), with Coulomb
-friction, and with a geared voltage motor; batch N = 256, RK4 at 1 ms for 1 s under the same
-hub PD law, final states only, one thread. Prints the wall time of each and its ratio to the
+A drive term (`flexcore::model::joint_extras`: gear, rotor inertia, friction, stops, DC motor)
+keeps the link's scalar fast path (the modal block solved once; the drive's torques join the
+hub torque) but leaves the SIMD lanes, which run the plain hub; the dense path (`M` and `h`
+assembled and Cholesky-solved at every evaluation, `FlexibleLink::forward_dynamics_dense`) is
+what a driven link cost before the terms were folded into the fast path. Side by side in one
+run, interleaved, best of `R`: the classic link (3 modes) plain (lanes), with an input limit
+only (scalar fast path, no drive term), with Coulomb friction and with a geared voltage motor
+(scalar fast path with the drive); batch N = 256, RK4 at 1 ms for 1 s under the same hub PD
+law, final states only, one thread. Prints the wall time of each and its ratio to the
 plain link, and the load (`uptime`): the 2 cores are shared, so read the ratios, not the times.
 
 Usage: python benchmarks/drive_dense_path.py [--repeat R] [--batch N]
@@ -24,9 +26,9 @@ import flexarm as fa
 
 CASES = {
     "plain (fast path, SIMD lanes)": {},
-    "input_max only (fast path)": {"input_max": 1e3},
-    "coulomb (dense path)": {"coulomb": 0.05, "friction_smoothing": 0.05},
-    "geared voltage motor (dense path)": {
+    "input_max only (scalar fast path)": {"input_max": 1e3},
+    "coulomb (scalar fast path + drive)": {"coulomb": 0.05, "friction_smoothing": 0.05},
+    "geared voltage motor (fast + drive)": {
         "input_type": "voltage", "gear": 5.0, "torque_constant": 0.2, "back_emf": 0.2,
         "resistance": 1.0, "rotor_inertia": 1e-4,
     },
@@ -49,7 +51,7 @@ def main() -> None:
     args = parser.parse_args()
     models = {name: fa.FlexibleLink.classic(**changes) for name, changes in CASES.items()}
     rng = np.random.default_rng(0)
-    x0 = np.zeros((args.batch, models["coulomb (dense path)"].nx))
+    x0 = np.zeros((args.batch, models["input_max only (scalar fast path)"].nx))
     x0[:, 0] = rng.uniform(-0.3, 0.3, args.batch)
     best = dict.fromkeys(models, np.inf)
     for _ in range(args.repeat):

@@ -221,24 +221,7 @@ impl FlexibleLink {
         };
         // The fast path holds while the modal block is constant; terms that make it state
         // dependent leave `fast` at `None` (the dense path).
-        link.fast = link
-            .second_order
-            .is_none()
-            .then(|| {
-                FastLink::new(&LinkTerms {
-                    j_total: link.j_total,
-                    phi: &link.phi,
-                    coupling: &link.coupling,
-                    m22: &link.m22,
-                    stiffness: &link.stiffness,
-                    damping: &link.damping,
-                    grav_first: link.grav_first,
-                    grav_modal: &link.grav_modal,
-                    hub_friction: params.hub_friction,
-                    gravity: params.gravity,
-                })
-            })
-            .flatten();
+        link.fast = link.fast_link(0.0);
         require_spd_at_rest(
             &link,
             "explicit modal data needs modal_first_moment consistent with inertia and modal_mass",
@@ -246,15 +229,37 @@ impl FlexibleLink {
         Ok(link)
     }
 
+    /// The fast path's constants with `reflected` (kg m^2) added to the hub inertia, or
+    /// `None` where it does not apply (second-order terms, a singular modal block).
+    fn fast_link(&self, reflected: f64) -> Option<FastLink> {
+        if self.second_order.is_some() {
+            return None;
+        }
+        FastLink::new(&LinkTerms {
+            j_total: self.j_total + reflected,
+            phi: &self.phi,
+            coupling: &self.coupling,
+            m22: &self.m22,
+            stiffness: &self.stiffness,
+            damping: &self.damping,
+            grav_first: self.grav_first,
+            grav_modal: &self.grav_modal,
+            hub_friction: self.params.hub_friction,
+            gravity: self.params.gravity,
+        })
+    }
+
     /// The link with a drive on its hub (motor behind a gear, rotor inertia, Coulomb and
     /// Stribeck friction, stops, DC motor with voltage input, input limits and delay; see
-    /// [`joint_extras`]). Any term that changes the dynamics moves the model from the fast
-    /// path (and the SIMD lanes, which bake `J_T` and `B = e_1` in) to the dense one; a drive
-    /// that adds nothing leaves the model as it was, bit for bit.
+    /// [`joint_extras`]). Every drive term acts on the hub alone, so the fast path stays
+    /// exact: the rotor's `n^2 J_m` joins its constant `J_T`, and the gain, friction, stop
+    /// and back-EMF torques join the hub torque it is given. The SIMD lanes, which run the
+    /// plain hub (`B = e_1`, no drive torque), are left for a driven link. A drive that adds
+    /// nothing leaves the model as it was, bit for bit.
     pub fn with_hub_drive(mut self, drive: JointDrive, delay: usize) -> Result<Self, ParamError> {
         self.extras = JointExtras::new(1, &[(String::new(), drive, HUB)], delay)?;
         if !self.extras.is_none() {
-            self.fast = None;
+            self.fast = self.fast_link(self.extras.reflected_inertia_at(0));
         }
         Ok(self)
     }
@@ -449,14 +454,23 @@ impl Mechanism for FlexibleLink {
         // The modal block `M22` is constant: its solve was done once, in `new`
         // (`flexible_link_fast`), so a step costs O(n^2) with no factorization.
         match &self.fast {
-            Some(fast) => fast.forward_dynamics(&mut data.rhs, q, qd, u[0], qdd),
+            Some(fast) if self.extras.is_none() => {
+                fast.forward_dynamics(&mut data.rhs, q, qd, u[0], qdd)
+            }
+            Some(fast) => {
+                // The drive's torques all act on the hub: they join the hub torque.
+                let (mut hub, mut drive) = ([T::zero()], [T::zero()]);
+                self.extras.add_inputs(u, &mut hub);
+                self.extras.add_bias(q, qd, &mut drive);
+                fast.forward_dynamics(&mut data.rhs, q, qd, hub[0] - drive[0], qdd)
+            }
             None => self.forward_dynamics_dense(data, q, qd, u, qdd),
         }
     }
 
     fn as_flexible_link(&self) -> Option<&FlexibleLink> {
-        // The SIMD lanes apply no input saturation or delay.
-        self.extras.actuation().is_none().then_some(self)
+        // The SIMD lanes run the plain hub: no drive torque, no input saturation or delay.
+        (self.extras.is_none() && self.extras.actuation().is_none()).then_some(self)
     }
 
     fn actuation(&self) -> Option<&crate::model::actuation::Actuation> {

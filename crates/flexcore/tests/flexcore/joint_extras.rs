@@ -79,9 +79,10 @@ fn close(a: f64, b: f64, scale: f64) -> bool {
 fn hub_drive_equals_the_chain_joint_drive_on_the_same_link() {
     // Two implementations of the link (closed form, and the chain's general assembly) carry
     // the same layer; with every term on they agree as the plain models do (1e-10), at states
-    // inside the stop and outside it.
+    // inside the stop and outside it; the link's fast path with the drive folded in is its
+    // dense assembly to rounding (1e-12).
     let (link, chain) = pair(&drive());
-    assert!(link.fast_path().is_none());
+    assert!(link.fast_path().is_some() && link.as_flexible_link().is_none());
     let nq = link.nq();
     assert_eq!(chain.nq(), nq);
     let (mut dl, mut dc) = (link.make_data::<f64>(), chain.make_data::<f64>());
@@ -98,9 +99,13 @@ fn hub_drive_equals_the_chain_joint_drive_on_the_same_link() {
         chain
             .forward_dynamics(&mut dc, &q, &qd, &u, &mut b)
             .unwrap();
+        let mut dense = vec![0.0; nq];
+        link.forward_dynamics_dense(&mut dl, &q, &qd, &u, &mut dense)
+            .unwrap();
         let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for i in 0..nq {
             assert!(close(a[i], b[i], scale), "qdd[{i}]: {} vs {}", a[i], b[i]);
+            assert!((a[i] - dense[i]).abs() <= 1e-12 * scale.max(1.0), "{i}");
         }
         let (mut ml, mut mc) = (DMatrix::zeros(nq, nq), DMatrix::zeros(nq, nq));
         link.mass_matrix(&mut dl, &q, &mut ml);
@@ -125,20 +130,21 @@ fn hub_drive_equals_the_chain_joint_drive_on_the_same_link() {
 }
 
 #[test]
-fn the_fast_path_and_lanes_stay_without_a_drive() {
+fn the_lanes_stay_without_a_drive() {
     let plain = classic_with(&[]);
     assert!(plain.fast_path().is_some());
     assert!(plain.as_flexible_link().is_some());
     assert!(plain.actuation().is_none() && plain.extras().is_none());
-    // Each dynamic term alone routes to the dense path.
+    // Each dynamic term alone keeps the (exact) fast path and leaves the SIMD lanes.
     for term in drive() {
         if matches!(term.0, "limit_stiffness" | "limit_damping") {
             continue; // no stop without a limit
         }
         let link = classic_with(std::slice::from_ref(&term));
-        let dense = link.fast_path().is_none();
-        let expect = !matches!(term.0, "torque_constant" | "back_emf" | "resistance");
-        assert_eq!(dense, expect, "{}", term.0);
+        assert!(link.fast_path().is_some(), "{}", term.0);
+        let lanes = link.as_flexible_link().is_some();
+        let expect = matches!(term.0, "torque_constant" | "back_emf" | "resistance");
+        assert_eq!(lanes, expect, "{}", term.0);
     }
     // An input limit is the engine's: the fast path stays, the SIMD lanes (which apply no
     // limit) do not.
