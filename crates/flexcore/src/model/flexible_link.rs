@@ -101,6 +101,7 @@ use crate::error::{require_finite, require_non_negative, ModelError, ParamError}
 use crate::model::flexible_link_exact_kinematics::exact_shortening_along;
 use crate::model::flexible_link_fast::{FastLink, LinkTerms};
 use crate::model::flexible_link_second_order::{shortening_along, SecondOrder};
+use crate::model::joint_extras::{self, JointDrive, JointExtras, Placement};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
@@ -177,6 +178,8 @@ pub struct FlexibleLink {
     fast: Option<FastLink>,
     /// The foreshortening terms when `second_order` is on.
     second_order: Option<SecondOrder>,
+    /// The hub's drive: motor, gear, friction, stops ([`JointExtras`]; none by default).
+    extras: JointExtras,
 }
 
 /// Workspace of a [`FlexibleLink`].
@@ -222,32 +225,56 @@ impl FlexibleLink {
             modal,
             params,
             fast: None,
+            extras: JointExtras::new(1, &[(String::new(), JointDrive::NONE, HUB)], 0)?,
         };
         // The fast path holds while the modal block is constant; terms that make it state
         // dependent leave `fast` at `None` (the dense path).
-        link.fast = link
-            .second_order
-            .is_none()
-            .then(|| {
-                FastLink::new(&LinkTerms {
-                    j_total: link.j_total,
-                    phi: &link.phi,
-                    coupling: &link.coupling,
-                    m22: &link.m22,
-                    stiffness: &link.stiffness,
-                    damping: &link.damping,
-                    grav_first: link.grav_first,
-                    grav_modal: &link.grav_modal,
-                    hub_friction: params.hub_friction,
-                    gravity: params.gravity,
-                })
-            })
-            .flatten();
+        link.fast = link.fast_link(0.0);
         require_spd_at_rest(
             &link,
             "explicit modal data needs modal_first_moment consistent with inertia and modal_mass",
         )?;
         Ok(link)
+    }
+
+    /// The fast path's constants with `reflected` (kg m^2) added to the hub inertia, or
+    /// `None` where it does not apply (second-order terms, a singular modal block).
+    fn fast_link(&self, reflected: f64) -> Option<FastLink> {
+        if self.second_order.is_some() {
+            return None;
+        }
+        FastLink::new(&LinkTerms {
+            j_total: self.j_total + reflected,
+            phi: &self.phi,
+            coupling: &self.coupling,
+            m22: &self.m22,
+            stiffness: &self.stiffness,
+            damping: &self.damping,
+            grav_first: self.grav_first,
+            grav_modal: &self.grav_modal,
+            hub_friction: self.params.hub_friction,
+            gravity: self.params.gravity,
+        })
+    }
+
+    /// The link with a drive on its hub (motor behind a gear, rotor inertia, Coulomb and
+    /// Stribeck friction, stops, DC motor with voltage input, input limits and delay; see
+    /// [`joint_extras`]). Every drive term acts on the hub alone, so the fast path stays
+    /// exact: the rotor's `n^2 J_m` joins its constant `J_T`, and the gain, friction, stop
+    /// and back-EMF torques join the hub torque it is given. The SIMD lanes, which run the
+    /// plain hub (`B = e_1`, no drive torque), are left for a driven link. A drive that adds
+    /// nothing leaves the model as it was, bit for bit.
+    pub fn with_hub_drive(mut self, drive: JointDrive, delay: usize) -> Result<Self, ParamError> {
+        self.extras = JointExtras::new(1, &[(String::new(), drive, HUB)], delay)?;
+        if !self.extras.is_none() {
+            self.fast = self.fast_link(self.extras.reflected_inertia_at(0));
+        }
+        Ok(self)
+    }
+
+    /// The hub's drive terms.
+    pub fn extras(&self) -> &JointExtras {
+        &self.extras
     }
 
     /// The link's modal data.
@@ -295,10 +322,13 @@ impl FlexibleLink {
             so.add_mass(q, &mut data.mass);
             so.add_bias(q, qd, self.params.gravity, &mut data.rhs);
         }
+        self.extras.add_mass(&mut data.mass);
+        self.extras.add_bias(q, qd, &mut data.rhs);
         for (o, h) in qdd.iter_mut().zip(&data.rhs) {
             *o = -*h;
         }
-        qdd[0] += u[0];
+        // The gain is exactly 1 without a gear or motor: `1 * u` is `u`, bit for bit.
+        self.extras.add_inputs(u, qdd);
         solve_spd_in_place(&mut data.mass, qdd)
     }
 
@@ -402,6 +432,7 @@ impl Mechanism for FlexibleLink {
         if let Some(so) = &self.second_order {
             so.add_mass(q, out);
         }
+        self.extras.add_mass(out);
     }
 
     fn bias<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], qd: &[T], out: &mut [T]) {
@@ -409,6 +440,7 @@ impl Mechanism for FlexibleLink {
         if let Some(so) = &self.second_order {
             so.add_bias(q, qd, self.params.gravity, out);
         }
+        self.extras.add_bias(q, qd, out);
     }
 
     fn input_matrix<T: Real>(
@@ -417,8 +449,7 @@ impl Mechanism for FlexibleLink {
         _q: &[T],
         out: &mut DMatrix<T>,
     ) {
-        out.fill(T::zero());
-        out[(0, 0)] = T::one();
+        self.extras.input_matrix(out);
     }
 
     fn forward_dynamics<T: Real>(
@@ -432,13 +463,27 @@ impl Mechanism for FlexibleLink {
         // The modal block `M22` is constant: its solve was done once, in `new`
         // (`flexible_link_fast`), so a step costs O(n^2) with no factorization.
         match &self.fast {
-            Some(fast) => fast.forward_dynamics(&mut data.rhs, q, qd, u[0], qdd),
+            Some(fast) if self.extras.is_none() => {
+                fast.forward_dynamics(&mut data.rhs, q, qd, u[0], qdd)
+            }
+            Some(fast) => {
+                // The drive's torques all act on the hub: they join the hub torque.
+                let (mut hub, mut drive) = ([T::zero()], [T::zero()]);
+                self.extras.add_inputs(u, &mut hub);
+                self.extras.add_bias(q, qd, &mut drive);
+                fast.forward_dynamics(&mut data.rhs, q, qd, hub[0] - drive[0], qdd)
+            }
             None => self.forward_dynamics_dense(data, q, qd, u, qdd),
         }
     }
 
     fn as_flexible_link(&self) -> Option<&FlexibleLink> {
-        Some(self)
+        // The SIMD lanes run the plain hub: no drive torque, no input saturation or delay.
+        (self.extras.is_none() && self.extras.actuation().is_none()).then_some(self)
+    }
+
+    fn actuation(&self) -> Option<&crate::model::actuation::Actuation> {
+        self.extras.actuation()
     }
 
     fn energy<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], qd: &[T]) -> Energy<T> {
@@ -473,13 +518,17 @@ impl Mechanism for FlexibleLink {
             e.kinetic += kinetic;
             e.potential += potential;
         }
+        self.extras.add_energy(q, qd, &mut e);
         e
     }
 
-    fn dissipated_power<T: Real>(&self, _data: &mut FlexibleLinkData<T>, _q: &[T], qd: &[T]) -> T {
+    fn dissipated_power<T: Real>(&self, _data: &mut FlexibleLinkData<T>, q: &[T], qd: &[T]) -> T {
         let mut p = T::c(self.params.hub_friction) * qd[0] * qd[0];
         for i in 0..self.n {
             p += T::c(self.damping[i]) * qd[i + 1] * qd[i + 1];
+        }
+        if !self.extras.is_none() {
+            p += self.extras.dissipated_power(q, qd);
         }
         p
     }
@@ -546,7 +595,7 @@ const fn scalar(
     }
 }
 
-const FLEXIBLE_LINK_PARAMS: [Param; 15] =
+const FLEXIBLE_LINK_OWN_PARAMS: [Param; 15] =
     {
         let [length, linear_density, flexural_rigidity, modes, boundary, damping_ratio, modal] =
             beam_params(3, "clamped_mass", "required unless modal is given");
@@ -606,6 +655,19 @@ const FLEXIBLE_LINK_PARAMS: [Param; 15] =
     ]
     };
 
+/// The link's own parameters, then its hub drive's ([`joint_extras`]).
+const FLEXIBLE_LINK_PARAMS: [Param; 32] = joint_extras::concat(
+    joint_extras::concat::<15, 14, 29>(FLEXIBLE_LINK_OWN_PARAMS, joint_extras::joint_params()),
+    joint_extras::model_params(),
+);
+
+/// The hub: joint and motor coordinate 0, driven by the only input.
+const HUB: Placement = Placement {
+    joint: 0,
+    motor: 0,
+    input: Some(0),
+};
+
 fn classic() -> Params {
     Params::new()
         .with("length", Value::Real(1.0))
@@ -641,6 +703,8 @@ impl FlexibleLink {
     pub fn from_params(p: &Params) -> Result<Self, ParamError> {
         let (tip_mass, tip_inertia) = (p.real("tip_mass")?, p.real("tip_inertia")?);
         let modal = modal_data_from_params(p, "", tip_mass, tip_inertia)?;
+        let (smoothing, voltage, delay) = joint_extras::model_settings(p)?;
+        let drive = JointDrive::from_params(p, smoothing, voltage)?;
         Self::new(
             modal,
             FlexibleLinkParams {
@@ -653,7 +717,8 @@ impl FlexibleLink {
                 second_order: p.boolean("second_order")?,
                 exact_kinematics: p.boolean("exact_kinematics")?,
             },
-        )
+        )?
+        .with_hub_drive(drive, delay)
     }
 }
 

@@ -22,6 +22,7 @@ pub mod flexible_link_exact_kinematics;
 pub mod flexible_link_fast;
 pub mod flexible_link_second_order;
 pub mod friction;
+pub mod joint_extras;
 pub mod limits;
 pub mod motor;
 pub mod planar_chain;

@@ -211,4 +211,30 @@ mod tests {
         let euler = RolloutConfig::new(0.001, 10, IntegratorKind::Euler);
         assert!(!applies(&[&a], &feedback(12, 2), &euler));
     }
+
+    #[test]
+    fn a_joint_drive_or_an_input_limit_keeps_a_chain_off_the_lanes() {
+        use crate::model::joint_extras::JointDrive;
+        let g = [0.0, -9.81];
+        let rk4 = RolloutConfig::new(0.001, 10, IntegratorKind::Rk4);
+        let chain = || PlanarChain::new(vec![flexible(2, 10.0), flexible(2, 20.0)], g).unwrap();
+        let none = [JointDrive::NONE; 2];
+        let plain = chain().with_drives(&none, 0).unwrap();
+        assert!(applies(&[&plain], &feedback(12, 2), &rk4));
+        let geared = JointDrive {
+            gear: 3.0,
+            ..JointDrive::NONE
+        };
+        let limited = JointDrive {
+            input_max: 1.0,
+            ..JointDrive::NONE
+        };
+        for drive in [geared, limited] {
+            let driven = chain().with_drives(&[JointDrive::NONE, drive], 0).unwrap();
+            assert!(!applies(&[&driven], &feedback(12, 2), &rk4));
+            assert!(!applies(&[&plain, &driven], &feedback(12, 2), &rk4));
+        }
+        let delayed = chain().with_drives(&none, 2).unwrap();
+        assert!(!applies(&[&delayed], &feedback(12, 2), &rk4));
+    }
 }

@@ -201,5 +201,30 @@ mod tests {
         assert!(!applies(&[&a, &c], &ctrl(8, 2), &rk4));
         let euler = RolloutConfig::new(0.001, 10, IntegratorKind::Euler);
         assert!(!applies(&[&a], &ctrl(8, 2), &euler));
+        // A drive term or an input limit on any motor: the scalar path.
+        use crate::model::joint_extras::JointDrive;
+        let none = [JointDrive::NONE; 2];
+        assert!(applies(
+            &[&arm(2, 40.0).with_drives(&none, 0).unwrap()],
+            &ctrl(8, 2),
+            &rk4
+        ));
+        let rotor = JointDrive {
+            rotor_inertia: 0.01,
+            ..JointDrive::NONE
+        };
+        let limited = JointDrive {
+            input_min: -2.0,
+            ..JointDrive::NONE
+        };
+        for drive in [rotor, limited] {
+            let driven = arm(2, 40.0)
+                .with_drives(&[drive, JointDrive::NONE], 0)
+                .unwrap();
+            assert!(!applies(&[&driven], &ctrl(8, 2), &rk4));
+            assert!(!applies(&[&a, &driven], &ctrl(8, 2), &rk4));
+        }
+        let delayed = arm(2, 40.0).with_drives(&none, 1).unwrap();
+        assert!(!applies(&[&delayed], &ctrl(8, 2), &rk4));
     }
 }

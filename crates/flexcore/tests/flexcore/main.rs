@@ -23,6 +23,7 @@ mod exact_kinematics;
 mod flexible_joint;
 mod flexible_link;
 mod flexible_link_fast;
+mod joint_extras;
 mod lanes;
 mod lanes_chain;
 mod lanes_flexible;
