@@ -164,14 +164,16 @@ def tip_vibration(tip: np.ndarray, window: float) -> np.ndarray:
     (`k >= floor((1 - window) (T - 1))`), the RMS distance of the tip position `p(t)`
     (`tip (N, T, 2)`, the recorded model output `tip_position`, m) from its mean over the
     window: `sqrt(mean_t ||p(t) - mean_t p||^2)`. NaN if the window holds a NaN record."""
-    n, n_t, _ = tip.shape
+    n_t = tip.shape[1]
     start = int(np.floor((1.0 - window) * (n_t - 1)))
-    out = np.full(n, np.nan)
-    for i in range(n):
-        p = np.ascontiguousarray(tip[i, start:])
-        if not np.isfinite(p).all():
-            continue
-        out[i] = np.sqrt(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean())
+    # Contiguous, so that numpy sums every rollout's window in the order the one-rollout
+    # form sums it (the results are the same bits: tests/cli/test_metrics_vectorised.py).
+    p = np.ascontiguousarray(tip[:, start:])
+    finite = np.isfinite(p).all(axis=(1, 2))
+    with np.errstate(invalid="ignore", over="ignore"):
+        spread = ((p - p.mean(axis=1, keepdims=True)) ** 2).sum(axis=2)
+        out = np.sqrt(spread.mean(axis=1))
+    out[~finite] = np.nan
     return out
 
 
