@@ -201,6 +201,21 @@ impl StateFeedback {
         &self.gain
     }
 
+    /// `u = 0` of `nx` states and `nu` inputs (a law of given sizes, e.g. for size checks).
+    pub fn zero(nx: usize, nu: usize) -> Self {
+        let inf = f64::INFINITY;
+        Self {
+            nx,
+            nu,
+            gain: vec![0.0; nx * nu],
+            x_ref: vec![0.0; nx],
+            u_ff: vec![0.0; nu],
+            u_min: vec![-inf; nu],
+            u_max: vec![inf; nu],
+            wrap: vec![false; nx],
+        }
+    }
+
     /// Evaluates the law (shared by instances and by controllers that embed it).
     #[inline]
     pub fn evaluate(&self, x: &[f64], u: &mut [f64]) {

@@ -78,6 +78,11 @@ impl Controller for Saturated {
     fn check_batch(&self, n: usize, steps: usize) -> Result<(), ParamError> {
         self.inner.check_batch(n, steps)
     }
+    fn lane_form(&self) -> Option<super::LaneForm> {
+        self.inner
+            .lane_form()?
+            .then_clamped(&self.lower, &self.upper)
+    }
 }
 
 /// The region in which [`Switching`] hands over. Errors `e_i = x_i - center_i` are wrapped to

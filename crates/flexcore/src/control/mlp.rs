@@ -30,16 +30,16 @@ pub enum OutputMap {
 /// The policy (immutable, shared by rollouts).
 #[derive(Debug, Clone)]
 pub struct Mlp {
-    sizes: Vec<usize>,
-    weights: Vec<f64>,
-    activation: Activation,
-    output: OutputMap,
-    mean: Vec<f64>,
-    inv_scale: Vec<f64>,
-    wrap: Vec<bool>,
-    output_scale: Vec<f64>,
-    u_max: Vec<f64>,
-    width: usize,
+    pub(crate) sizes: Vec<usize>,
+    pub(crate) weights: Vec<f64>,
+    pub(crate) activation: Activation,
+    pub(crate) output: OutputMap,
+    pub(crate) mean: Vec<f64>,
+    pub(crate) inv_scale: Vec<f64>,
+    pub(crate) wrap: Vec<bool>,
+    pub(crate) output_scale: Vec<f64>,
+    pub(crate) u_max: Vec<f64>,
+    pub(crate) width: usize,
 }
 
 /// Number of weights (matrices and biases) of a network with these layer sizes.
@@ -214,6 +214,9 @@ impl Controller for Mlp {
             a: vec![0.0; self.width],
             b: vec![0.0; self.width],
         })
+    }
+    fn lane_form(&self) -> Option<super::LaneForm> {
+        Some(super::LaneForm::Mlp(super::ClampedMlp::new(self.clone())))
     }
 }
 

@@ -42,6 +42,7 @@ pub mod disturbance;
 pub mod fuzzy;
 pub mod integral;
 pub mod io_linearization;
+mod lane_form;
 mod linalg;
 pub mod mlp;
 pub mod observer;
@@ -64,6 +65,7 @@ pub use disturbance::{Channel, Disturbance, Disturbed, Signal};
 pub use fuzzy::Fuzzy;
 pub use integral::{AntiWindup, Lqi};
 pub use io_linearization::OutputLinearization;
+pub use lane_form::{ClampedMlp, LaneForm};
 pub use mlp::Mlp;
 pub use observer::{counter_gaussian, LuenbergerObserver, ObserverSpec};
 pub use pd::JointPd;
@@ -199,6 +201,16 @@ pub trait Controller: Send + Sync {
     /// The plain state feedback behind this controller, if it is one: the batch engine can
     /// then evaluate it in SIMD lanes (`rollout::lanes`).
     fn as_state_feedback(&self) -> Option<&StateFeedback> {
+        None
+    }
+    /// This controller's law in a form the batch engine evaluates in SIMD lanes, with the
+    /// same outputs bit for bit, if it has one (see [`LaneForm`]).
+    fn lane_form(&self) -> Option<LaneForm> {
+        self.as_state_feedback().cloned().map(LaneForm::Feedback)
+    }
+    /// The population behind this controller, if it is one: the batch engine can then run
+    /// its members side by side in SIMD lanes when they are all state feedback.
+    fn as_population(&self) -> Option<&population::Population> {
         None
     }
     /// Whether its instances also give a generalized force on the coordinates

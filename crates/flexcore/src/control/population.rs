@@ -44,17 +44,33 @@ impl Population {
             per_member,
         })
     }
+
+    /// The members, in order.
+    pub fn members(&self) -> &[Arc<dyn Controller>] {
+        &self.members
+    }
+
+    /// Consecutive rollouts per member.
+    pub fn rollouts_per_member(&self) -> usize {
+        self.per_member
+    }
+
+    /// The index of the member driving rollout `rollout` (its index in the whole study).
+    #[inline]
+    pub fn member_of(&self, rollout: usize) -> usize {
+        (rollout / self.per_member).min(self.members.len() - 1)
+    }
 }
 
 struct PopulationInstance<'a> {
+    owner: &'a Population,
     members: Vec<Box<dyn ControllerInstance + 'a>>,
-    per_member: usize,
     active: usize,
 }
 
 impl ControllerInstance for PopulationInstance<'_> {
     fn reset(&mut self, rollout: usize, x0: &[f64]) {
-        self.active = (rollout / self.per_member).min(self.members.len() - 1);
+        self.active = self.owner.member_of(rollout);
         self.members[self.active].reset(rollout, x0);
     }
     fn control(&mut self, k: usize, t: f64, x: &[f64], u: &mut [f64]) {
@@ -74,10 +90,13 @@ impl Controller for Population {
     }
     fn instance(&self) -> Box<dyn ControllerInstance + '_> {
         Box::new(PopulationInstance {
+            owner: self,
             members: self.members.iter().map(|m| m.instance()).collect(),
-            per_member: self.per_member,
             active: 0,
         })
+    }
+    fn as_population(&self) -> Option<&Population> {
+        Some(self)
     }
     fn check_batch(&self, n_rollouts: usize, n_control_steps: usize) -> Result<(), ParamError> {
         let want = self.members.len() * self.per_member;

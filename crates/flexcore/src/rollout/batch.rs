@@ -1,5 +1,6 @@
 //! Batches with a Rust controller: output slots, the per-rollout loop, and the parallel run.
 
+use super::lane_control::{lane_law_of, LaneController, PopulationLaw};
 use super::lane_driver::{self, LanePath};
 use super::outputs::OutputSet;
 use super::pool::{min_chunk, thread_pool};
@@ -7,7 +8,7 @@ use super::{
     first_unwritten_record, lanes, lanes_flexible, poison_records, RolloutConfig, RolloutStatus,
     StatusCode, Stepper,
 };
-use crate::control::{Controller, ControllerInstance, StateFeedback};
+use crate::control::{Controller, ControllerInstance, LaneForm, StateFeedback};
 use crate::error::ParamError;
 use crate::model::flexible_link::FlexibleLink;
 use crate::model::two_link::TwoLinkArm;
@@ -275,20 +276,34 @@ pub fn run_batch_recording<M: Mechanism>(
     }
     controller.check_batch(cfg.study_size(n)?, cfg.n_control_steps())?;
     let mut slots = split_slots(out, y, nx, nu, ny, t);
-    if let Some(feedback) = controller.as_state_feedback() {
-        let arms: Vec<&TwoLinkArm> = models.iter().filter_map(|m| m.as_two_link()).collect();
-        if arms.len() == models.len() && lanes::applies(&arms, feedback, cfg) {
-            return run_lanes(
-                &arms, feedback, x0, cfg, outputs, &mut slots, threads, cancel, progress,
-            );
+    let batch = LaneBatch {
+        x0,
+        cfg,
+        outputs,
+        threads,
+        cancel,
+        progress,
+    };
+    // A plain state feedback, one folded from saturations, or a population of either kind
+    // of lane law (a tuning generation).
+    let on_lanes = if let Some(feedback) = controller.as_state_feedback() {
+        batch.try_lanes(models, feedback, feedback, &mut slots)
+    } else if let Some(LaneForm::Feedback(feedback)) = controller.lane_form() {
+        batch.try_lanes(models, &feedback, &feedback, &mut slots)
+    } else {
+        match lane_law_of(controller) {
+            Some(PopulationLaw::Feedback(p)) => {
+                batch.try_lanes(models, p.representative(), &p, &mut slots)
+            }
+            Some(PopulationLaw::Mlp(p)) => {
+                let sizes = StateFeedback::zero(nx, nu);
+                batch.try_lanes(models, &sizes, &p, &mut slots)
+            }
+            None => None,
         }
-        let links: Vec<&FlexibleLink> =
-            models.iter().filter_map(|m| m.as_flexible_link()).collect();
-        if links.len() == models.len() && lanes_flexible::applies(&links, feedback, cfg) {
-            return run_lanes(
-                &links, feedback, x0, cfg, outputs, &mut slots, threads, cancel, progress,
-            );
-        }
+    };
+    if let Some(done) = on_lanes {
+        return done;
     }
     let work = |slots: &mut Vec<RolloutSlot<'_>>, n_threads: usize| {
         slots
@@ -350,37 +365,66 @@ pub fn run_batch_recording<M: Mechanism>(
     Ok(())
 }
 
-/// Runs the batch on the SIMD lane path of `M` ([`lane_driver::run`]) on the current rayon pool
-/// (`threads = None`) or on the cached pool of `t` threads.
-#[allow(clippy::too_many_arguments)]
-fn run_lanes<M: LanePath>(
-    models: &[&M],
-    feedback: &StateFeedback,
-    x0: &[f64],
-    cfg: &RolloutConfig,
-    outputs: &OutputSet,
-    slots: &mut [RolloutSlot<'_>],
+/// A batch's inputs and controls other than the models, the controller and the slots.
+struct LaneBatch<'a> {
+    x0: &'a [f64],
+    cfg: &'a RolloutConfig,
+    outputs: &'a OutputSet,
     threads: Option<usize>,
-    cancel: &AtomicBool,
-    progress: &AtomicUsize,
-) -> Result<(), ParamError> {
-    let groups = (x0.len() / models[0].nx()).div_ceil(M::lane_level().width());
-    let mut work = |n_threads: usize| {
-        lane_driver::run(
-            models,
-            feedback,
-            x0,
-            cfg,
-            outputs,
-            slots,
-            min_chunk(groups, n_threads),
-            cancel,
-            progress,
-        )
-    };
-    match threads {
-        None => work(rayon::current_num_threads()),
-        Some(t) => thread_pool(t)?.install(|| work(t)),
+    cancel: &'a AtomicBool,
+    progress: &'a AtomicUsize,
+}
+
+impl LaneBatch<'_> {
+    /// Runs the batch on the lane path of its model type under `ctrl`, if the model kernel
+    /// serves the batch (`sizes`: a state feedback of `ctrl`'s sizes, for the kernels' tests);
+    /// `None` when it does not.
+    fn try_lanes<M: Mechanism, C: LaneController>(
+        &self,
+        models: &[M],
+        sizes: &StateFeedback,
+        ctrl: &C,
+        slots: &mut [RolloutSlot<'_>],
+    ) -> Option<Result<(), ParamError>> {
+        let cfg = self.cfg;
+        let arms: Vec<&TwoLinkArm> = models.iter().filter_map(|m| m.as_two_link()).collect();
+        if arms.len() == models.len() && lanes::applies(&arms, sizes, cfg) {
+            return Some(self.run_lanes(&arms, ctrl, slots));
+        }
+        let links: Vec<&FlexibleLink> =
+            models.iter().filter_map(|m| m.as_flexible_link()).collect();
+        if links.len() == models.len() && lanes_flexible::applies(&links, sizes, cfg) {
+            return Some(self.run_lanes(&links, ctrl, slots));
+        }
+        None
     }
-    Ok(())
+
+    /// Runs the batch on the SIMD lane path of `M` ([`lane_driver::run`]) on the current rayon
+    /// pool (`threads = None`) or on the cached pool of `t` threads.
+    fn run_lanes<M: LanePath, C: LaneController>(
+        &self,
+        models: &[&M],
+        ctrl: &C,
+        slots: &mut [RolloutSlot<'_>],
+    ) -> Result<(), ParamError> {
+        let groups = (self.x0.len() / models[0].nx()).div_ceil(M::lane_level().width());
+        let mut work = |n_threads: usize| {
+            lane_driver::run(
+                models,
+                ctrl,
+                self.x0,
+                self.cfg,
+                self.outputs,
+                slots,
+                min_chunk(groups, n_threads),
+                self.cancel,
+                self.progress,
+            )
+        };
+        match self.threads {
+            None => work(rayon::current_num_threads()),
+            Some(t) => thread_pool(t)?.install(|| work(t)),
+        }
+        Ok(())
+    }
 }

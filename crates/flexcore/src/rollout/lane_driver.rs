@@ -2,9 +2,9 @@
 //! [`Lanes<W>`] (4 on baseline x86-64 and AVX2, 8 on AVX-512), the kernel compiled per level
 //! and chosen at run time by [`simd::level`](crate::simd::level).
 //!
-//! A model brings its RK4 step over lanes ([`LaneStep`], built per group by [`LanePath`]); the
-//! driver does the rest as [`run_one`](super::run_one) does it for one rollout: the state
-//! feedback (mirroring `StateFeedback::evaluate`), the records, the checks after each step,
+//! A model brings its RK4 step over lanes ([`LaneStep`], built per group by [`LanePath`]), a
+//! controller its law over lanes ([`LaneController`], mirroring its scalar evaluation); the
+//! driver does the rest as [`run_one`](super::run_one) does it for one rollout: the records, the checks after each step,
 //! the failures, the statuses, the NaN tails, cancellation, the outputs and the thread split.
 //! So a rollout gives the same bits whichever path, width or CPU level runs it
 //! (`tests/flexcore/lanes*.rs` check this bit for bit against `run_one` at every level).
@@ -18,11 +18,11 @@
 // Index loops on purpose: they mirror the scalar code line for line (same operation order).
 #![allow(clippy::needless_range_loop)]
 
+use super::lane_control::{LaneController, LaneLaw};
 use super::outputs::OutputSet;
 use super::{
     first_unwritten_record, poison_records, RolloutConfig, RolloutSlot, RolloutStatus, StatusCode,
 };
-use crate::control::StateFeedback;
 use crate::model::Mechanism;
 use crate::simd::{self, Kernel, Lanes, Mask};
 use rayon::prelude::*;
@@ -135,24 +135,6 @@ pub(super) fn step_checked<const W: usize>(
     Some(codes)
 }
 
-/// `u = clamp(u_ff - K (x - x_ref))` lane by lane; mirrors `StateFeedback::evaluate`.
-#[inline(always)]
-fn feedback<const W: usize>(ctrl: &StateFeedback, x: &[Lanes<W>], u: &mut [Lanes<W>]) {
-    let nx = x.len();
-    for r in 0..u.len() {
-        let row = &ctrl.gain[r * nx..(r + 1) * nx];
-        let mut acc = Lanes::splat(ctrl.u_ff[r]);
-        for i in 0..nx {
-            let mut e = x[i] - Lanes::splat(ctrl.x_ref[i]);
-            if ctrl.wrap[i] {
-                e = e.wrap_angle();
-            }
-            acc -= Lanes::splat(row[i]) * e;
-        }
-        u[r] = acc.clamp(ctrl.u_min[r], ctrl.u_max[r]);
-    }
-}
-
 /// Writes record `j` (`x` and `u`) of every live lane into its rollout's row.
 #[inline(always)]
 fn write_record<const W: usize>(
@@ -204,7 +186,7 @@ struct GroupState<'a, const W: usize> {
 #[inline(always)]
 fn run_group<const W: usize>(
     kernel: &mut impl LaneStep<W>,
-    ctrl: &StateFeedback,
+    law: &mut impl LaneLaw<W>,
     cfg: &RolloutConfig,
     st: GroupState<'_, W>,
     slots: &mut [RolloutSlot<'_>],
@@ -228,7 +210,7 @@ fn run_group<const W: usize>(
             stop_all(&mut live, &mut status, StatusCode::Cancelled, step);
             break;
         }
-        feedback(ctrl, x, u);
+        law.control(x, u);
         let mut u_finite = Mask::splat(true);
         for v in u.iter() {
             u_finite = u_finite & v.is_finite();
@@ -291,19 +273,19 @@ fn run_group<const W: usize>(
 
 /// One group of rollouts as a [`Kernel`]: loads the per-lane models and states at the
 /// kernel's width and runs [`run_group`].
-struct Group<'a, 's, M> {
+struct Group<'a, 's, M, C> {
     models: &'a [&'a M],
-    ctrl: &'a StateFeedback,
+    ctrl: &'a C,
     x0: &'a [f64],
     cfg: &'a RolloutConfig,
     first: usize,
     slots: &'a mut [RolloutSlot<'s>],
     cancel: &'a AtomicBool,
-    /// The worker's scratch, `W (2 nx + nu + scratch_lanes)` doubles.
+    /// The worker's scratch, `W (2 nx + nu + controller and model scratch_lanes)` doubles.
     scratch: &'a mut [f64],
 }
 
-impl<M: LanePath> Kernel for Group<'_, '_, M> {
+impl<M: LanePath, C: LaneController> Kernel for Group<'_, '_, M, C> {
     type Output = ();
     #[inline(always)]
     fn run<const W: usize>(self) {
@@ -311,32 +293,28 @@ impl<M: LanePath> Kernel for Group<'_, '_, M> {
         let index = |l: usize| (first + l).min(first + len - 1);
         let one = self.models.len() == 1;
         let models: [&M; W] = std::array::from_fn(|l| self.models[if one { 0 } else { index(l) }]);
-        let (nx, nu) = (models[0].nx(), self.ctrl.nu);
+        let (nx, nu) = (models[0].nx(), self.ctrl.nu());
         let lanes = Lanes::<W>::view_mut(self.scratch);
         let (x, rest) = lanes.split_at_mut(nx);
         let (next, rest) = rest.split_at_mut(nx);
         let (u, rest) = rest.split_at_mut(nu);
+        let (law_scratch, rest) = rest.split_at_mut(self.ctrl.scratch_lanes());
         for (i, xi) in x.iter_mut().enumerate() {
             *xi = Lanes::new(std::array::from_fn(|l| self.x0[index(l) * nx + i]));
         }
         let mut kernel = M::load(&models, rest);
+        let rollouts = std::array::from_fn(|l| self.cfg.first_rollout + index(l));
+        let mut law = self.ctrl.load::<W>(rollouts, law_scratch);
         let st = GroupState { x, next, u };
-        run_group::<W>(
-            &mut kernel,
-            self.ctrl,
-            self.cfg,
-            st,
-            self.slots,
-            self.cancel,
-        )
+        run_group::<W>(&mut kernel, &mut law, self.cfg, st, self.slots, self.cancel)
     }
 }
 
 /// Runs the whole batch in lane groups of the level's width (rayon over groups).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn run<M: LanePath>(
+pub(super) fn run<M: LanePath, C: LaneController>(
     models: &[&M],
-    ctrl: &StateFeedback,
+    ctrl: &C,
     x0: &[f64],
     cfg: &RolloutConfig,
     outputs: &OutputSet,
@@ -347,7 +325,8 @@ pub(super) fn run<M: LanePath>(
 ) {
     let level = M::lane_level();
     let w = level.width();
-    let scratch_len = w * (2 * models[0].nx() + ctrl.nu + models[0].scratch_lanes());
+    let scratch_len =
+        w * (2 * models[0].nx() + ctrl.nu() + ctrl.scratch_lanes() + models[0].scratch_lanes());
     slots
         .par_chunks_mut(w)
         .enumerate()

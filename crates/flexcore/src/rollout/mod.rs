@@ -28,7 +28,9 @@
 mod actuation;
 mod batch;
 mod config;
+mod lane_control;
 mod lane_driver;
+mod lane_mlp;
 mod lanes;
 mod lanes_flexible;
 mod lockstep;

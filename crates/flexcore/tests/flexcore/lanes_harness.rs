@@ -1,9 +1,9 @@
-//! The harness of the lane-path tests (`lanes.rs`, `lanes_flexible.rs`): a batch through the
+//! The harness of the lane-path tests (`lanes.rs`, `lanes_flexible.rs`, `lanes_population.rs`): a batch through the
 //! engine (which takes the lane path where it applies), the same batch through the scalar
 //! reference `run_one` rollout by rollout, a bit-for-bit comparison, and a loop over the SIMD
 //! levels this CPU has.
 
-use flexcore::control::{Controller, StateFeedback};
+use flexcore::control::Controller;
 use flexcore::rollout::{
     run_batch, run_one, BatchOutput, RolloutConfig, RolloutSlot, RolloutStatus, Stepper,
 };
@@ -52,7 +52,7 @@ impl Batch {
 /// The batch through `run_batch` (the lane path where it applies).
 pub fn via_engine<M: Mechanism>(
     models: &[M],
-    ctrl: &StateFeedback,
+    ctrl: &dyn Controller,
     x0: &[f64],
     cfg: &RolloutConfig,
     threads: Option<usize>,
@@ -81,7 +81,7 @@ pub fn via_engine<M: Mechanism>(
 /// The scalar reference: `run_one` rollout by rollout.
 pub fn via_scalar<M: Mechanism>(
     models: &[M],
-    ctrl: &StateFeedback,
+    ctrl: &dyn Controller,
     x0: &[f64],
     cfg: &RolloutConfig,
 ) -> Batch {

@@ -25,6 +25,7 @@ mod flexible_link_fast;
 mod lanes;
 mod lanes_flexible;
 mod lanes_harness;
+mod lanes_population;
 mod planar_chain;
 mod planar_chain_fast;
 mod planar_chain_stiffening;
