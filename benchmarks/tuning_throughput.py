@@ -6,7 +6,8 @@ Task `flexible_rest_to_rest` (flexarm.bench): the 2-mode flexible link, 3 s at R
 a 10 ms control period, 32 training plants. CMA-ES (`cma`, population 64) proposes each
 generation; the generation (64 candidates x 32 plants = 2048 rollouts) is evaluated
 
-* natively: one `Task.run` call, a `Population` of native controllers (the tuner's path);
+* natively: one `Task.run` call, a `Population` of native controllers (the tuner's path;
+  the engine runs a population of saturated state feedbacks or of MLPs in its SIMD lanes);
 * by callback: one `flexarm.rollout` with `Callback(fn)`, `fn(t, x (N, nx))` evaluating the
   same controllers in numpy, (a) vectorised over the whole batch (the fastest Python form:
   one numpy call per control period) and (b) row by row (a controller written for one arm,
@@ -20,13 +21,17 @@ native >= 50x callback). Families: `strain_pd` (`JointPDStrainFeedback`, a nativ
 `StateFeedback`; callback `u = -K_i (x - x_ref)` per rollout) and `mlp` (the 6-8-1 tanh
 policy; callback a batched numpy forward pass).
 
+`--profile` adds a split of one more native generation: the batch rollout call against the
+rest of `Task.run` (building the controllers, the metrics, the cost).
+
 Usage: python benchmarks/tuning_throughput.py [--family strain_pd|mlp] [--generations G]
-       [--population P] [--plants M] [--threads T] [--quick]
+       [--population P] [--plants M] [--threads T] [--quick] [--profile]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import time
 
 import numpy as np
@@ -110,6 +115,7 @@ def main() -> None:
     ap.add_argument("--plants", type=int, default=32)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--quick", action="store_true", help="a tiny size, to check the script runs")
+    ap.add_argument("--profile", action="store_true", help="split one native generation")
     args = ap.parse_args()
     if args.quick:
         args.generations, args.population, args.plants = 1, 4, 2
@@ -158,6 +164,42 @@ def main() -> None:
     print(f"ratio native / vectorised callback: {t_callback / t_native:.1f}x")
     print(f"ratio native / row-by-row callback: {t_looped / t_native:.1f}x (target >= 50x)")
     print(f"max |cost native - cost callback| over candidates: {worst:.3g}")
+    if args.profile:
+        profile_generation(task, fam, np.asarray(es.ask()), args.threads)
+
+
+def profile_generation(task, fam, z: np.ndarray, threads: int | None) -> None:
+    """Prints the wall time of one native generation's parts: building the controllers, the
+    batch rollout (`flexarm.rollout`, timed inside `Task.run`), and the rest of `Task.run`
+    (the population's set-up, metrics and cost)."""
+    # The module (`flexarm.bench.task` the attribute is the task look-up function).
+    task_module = importlib.import_module("flexarm.bench.task")
+
+    spent = {"rollout": 0.0}
+    inner = task_module.rollout
+
+    def timed(*a, **k):
+        t0 = time.perf_counter()
+        out = inner(*a, **k)
+        spent["rollout"] += time.perf_counter() - t0
+        return out
+
+    t0 = time.perf_counter()
+    members = [fam.build(fam.from_unit(v)) for v in z]
+    t_build = time.perf_counter() - t0
+    task_module.rollout = timed
+    try:
+        t0 = time.perf_counter()
+        task.run(members, "train", threads=threads)
+        t_run = time.perf_counter() - t0
+    finally:
+        task_module.rollout = inner
+    rest = t_run - spent["rollout"]
+    print(
+        f"profile of one generation: building {len(members)} controllers {t_build:.3f} s, "
+        f"Task.run {t_run:.3f} s = batch rollout {spent['rollout']:.3f} s "
+        f"({100 * spent['rollout'] / t_run:.0f} %) + rest {rest:.3f} s"
+    )
 
 
 if __name__ == "__main__":
