@@ -67,6 +67,12 @@ impl Wrapper for Saturated {
             upper: &self.upper,
         }
     }
+    fn lane_form(&self) -> Option<super::LaneForm> {
+        // The clamps fold into the inner lane law's (same bits where the intervals overlap).
+        self.inner
+            .lane_form()?
+            .then_clamped(&self.lower, &self.upper)
+    }
 }
 
 /// The region in which [`Switching`] hands over. Errors `e_i = x_i - center_i` are wrapped to

@@ -3,7 +3,7 @@
 //! inner controller's, so each wrapper writes only what it adds: its per-rollout state
 //! ([`WrapperState`]) and what it does around the inner `control`.
 
-use super::{ControlFault, Controller, ControllerInstance};
+use super::{ControlFault, Controller, ControllerInstance, LaneForm};
 use crate::error::ParamError;
 
 /// A controller around one inner controller: its state and input sizes and its batch checks
@@ -20,6 +20,11 @@ pub trait Wrapper: Send + Sync {
     /// Whether the wrapper adds a generalized force ([`Controller::has_generalized_force`]).
     fn adds_generalized_force(&self) -> bool {
         false
+    }
+    /// The wrapper with its inner controller as one lane law, if it is one
+    /// ([`Controller::lane_form`]); `None` (the scalar engine) unless the wrapper says how.
+    fn lane_form(&self) -> Option<LaneForm> {
+        None
     }
 }
 
@@ -41,6 +46,9 @@ impl<W: Wrapper> Controller for W {
     }
     fn has_generalized_force(&self) -> bool {
         self.adds_generalized_force()
+    }
+    fn lane_form(&self) -> Option<LaneForm> {
+        Wrapper::lane_form(self)
     }
 }
 
