@@ -17,7 +17,7 @@
 //!
 //! Two-link arms in the closed form under RK4 with given inputs are stepped `W` rollouts at a
 //! time in the batch engine's SIMD lanes (`rollout::lanes`, the same bits as the scalar
-//! stepper, at the level [`simd::level_preferring_build_code`](crate::simd::level_preferring_build_code) picks); the other cases (other
+//! stepper, at the level [`simd::widest_level`](crate::simd::widest_level) picks); the other cases (other
 //! models, integrators, built-in controllers) step one rollout at a time.
 
 use super::actuation::Actuator;
@@ -239,7 +239,7 @@ impl<M: Mechanism> Simulator<M> {
         let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
         if self.lane_path {
             let arms = &self.arms[..];
-            let level = simd::level_preferring_build_code();
+            let level = simd::widest_level();
             let w = level.width();
             let group = |(g, ((lanes, xg), yg)): GroupRows<'_, M>| {
                 let first = g * w;
@@ -507,7 +507,7 @@ impl<M: Mechanism> Kernel for SimGroup<'_, M> {
             ny,
         } = self;
         let len = lanes.len();
-        let nu = lanes[0].u.len();
+        let nu = u.len() / len;
         let width = y.len() / len;
         let model_of = |i: usize| &models[if models.len() == 1 { 0 } else { first + i }];
         // Rollouts that take part (the others stopped earlier and are left as they are).
@@ -517,9 +517,9 @@ impl<M: Mechanism> Kernel for SimGroup<'_, M> {
                 continue;
             }
             active[l] = true;
-            lane.u.copy_from_slice(&u[l * nu..(l + 1) * nu]);
+            // Read in place (the scalar path's held input `lane.u` is not needed here).
             lane.k += 1;
-            if lane.u.iter().any(|v| !v.is_finite()) {
+            if u[l * nu..(l + 1) * nu].iter().any(|v| !v.is_finite()) {
                 lane.status = RolloutStatus {
                     code: StatusCode::NonFinite,
                     step: lane.step,
@@ -536,7 +536,11 @@ impl<M: Mechanism> Kernel for SimGroup<'_, M> {
                 std::array::from_fn(|i| Lanes::new(std::array::from_fn(|l| x[src(l) * 4 + i])));
             let ul: [Lanes<W>; 2] = std::array::from_fn(|r| {
                 Lanes::new(std::array::from_fn(|l| {
-                    lanes[src(l)].u.get(r).copied().unwrap_or(0.0)
+                    if r < nu {
+                        u[src(l) * nu + r]
+                    } else {
+                        0.0
+                    }
                 }))
             });
             let (h, bound) = (Lanes::splat(cfg.dt), Lanes::splat(cfg.state_bound));
@@ -566,7 +570,7 @@ impl<M: Mechanism> Kernel for SimGroup<'_, M> {
                 }
             }
             for l in 0..len {
-                if active[l] && lanes[l].u.iter().all(|v| v.is_finite()) {
+                if active[l] && u[l * nu..(l + 1) * nu].iter().all(|v| v.is_finite()) {
                     lanes[l].step += done[l];
                     for i in 0..4 {
                         x[l * 4 + i] = xl[i].0[l];
