@@ -7,8 +7,8 @@ use pyo3::types::PyDict;
 /// `{"arch", "cpu_features" (list of the SIMD features compiled in), "debug" (bool),
 /// "simd_level" (the lane kernels' level in use: "baseline", "avx2" or "avx512", chosen at run
 /// time from the CPU, or the one `FLEXARM_SIMD` asks for), "simd_level_two_link" (the two-link
-/// arm's kernels' level: the widest the CPU has, its fastest, unless a level was asked for),
-/// "simd_detected" (the best level this CPU has),
+/// arm's kernels' level: "baseline" in a build for an AVX2 CPU, where the build's own code is
+/// its fastest, unless a level was asked for), "simd_detected" (the best level this CPU has),
 /// "simd_lanes" (rollouts per lane group at that level)}`.
 #[pyfunction]
 pub fn build_info<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -37,7 +37,10 @@ pub fn build_info<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("debug", cfg!(debug_assertions))?;
     let level = flexcore::simd::level();
     d.set_item("simd_level", level.name())?;
-    d.set_item("simd_level_two_link", flexcore::simd::widest_level().name())?;
+    d.set_item(
+        "simd_level_two_link",
+        flexcore::simd::level_preferring_build_code().name(),
+    )?;
     d.set_item("simd_detected", flexcore::simd::detected().name())?;
     d.set_item("simd_lanes", level.width())?;
     Ok(d)

@@ -52,7 +52,7 @@ pub(super) trait LanePath: Mechanism {
         Self: 'a;
 
     /// The SIMD level this model's kernel runs at ([`simd::level`] unless the kernel is
-    /// fastest at the widest level in every build, [`simd::widest_level`]).
+    /// faster as the build's own code, [`simd::level_preferring_build_code`]).
     fn lane_level() -> simd::Level {
         simd::level()
     }

@@ -146,69 +146,49 @@ impl<const W: usize> LaneModel<W> {
         }
     }
 
-    /// One RK4 step in place; mirrors `integrate::explicit::step` with the RK4 tableau
-    /// operation for operation (its loops over the tableau written out: the same sums in the
-    /// same order, `0 + a k` included, which is not `a k` for `a k = -0`). Returns per lane
-    /// `OK` or the failure of the first failing stage.
-    ///
-    /// Straight-line on purpose: as a loop over the stages with the tableau read at run time
-    /// (`RK4.a[s][j] != 0`), LLVM kept the loop, tested the coefficients at run time and
-    /// spilled the stages to the stack, and the kernel ran at about half the speed
-    /// (docs/performance.md).
+    /// One RK4 step in place; mirrors `integrate::explicit::step` with the RK4 tableau.
+    /// Returns per lane `OK` or the failure of the first failing stage.
     #[inline(always)]
     fn rk4(&self, x: &mut [Lanes<W>; 4], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
-        const A10: f64 = RK4.a[1][0];
-        const A21: f64 = RK4.a[2][1];
-        const A32: f64 = RK4.a[3][2];
-        const B: [f64; 4] = RK4.b;
-        const _: () = assert!(
-            RK4.a[2][0] == 0.0 && RK4.a[3][0] == 0.0 && RK4.a[3][1] == 0.0,
-            "the stages below skip the zero coefficients of the RK4 tableau"
-        );
-        let zero = Lanes::splat(0.0);
-        let c = Lanes::<W>::splat;
-        let mut s = [zero; 4];
-        for i in 0..4 {
-            s[i] = x[i] + h * zero;
-        }
-        let mut k0 = [zero; 4];
-        let t0 = self.derivative(&s, u, &mut k0);
-        for i in 0..4 {
-            s[i] = x[i] + h * (zero + c(A10) * k0[i]);
-        }
-        let mut k1 = [zero; 4];
-        let t1 = self.derivative(&s, u, &mut k1);
-        for i in 0..4 {
-            s[i] = x[i] + h * (zero + c(A21) * k1[i]);
-        }
-        let mut k2 = [zero; 4];
-        let t2 = self.derivative(&s, u, &mut k2);
-        for i in 0..4 {
-            s[i] = x[i] + h * (zero + c(A32) * k2[i]);
-        }
-        let mut k3 = [zero; 4];
-        let t3 = self.derivative(&s, u, &mut k3);
-        for i in 0..4 {
-            let mut acc = zero + c(B[0]) * k0[i];
-            acc += c(B[1]) * k1[i];
-            acc += c(B[2]) * k2[i];
-            acc += c(B[3]) * k3[i];
-            x[i] += h * acc;
-        }
-        if t0.fine() && t1.fine() && t2.fine() && t3.fine() {
-            return None;
-        }
-        // The first failing stage decides, as in the scalar integrator.
-        let mut bad = [OK; W];
-        for test in [t0, t1, t2, t3] {
-            let codes = test.codes();
-            for l in 0..W {
-                if bad[l] == OK {
-                    bad[l] = codes[l];
+        let mut k = [[Lanes::splat(0.0); 4]; 4];
+        let mut bad: Option<[u8; W]> = None;
+        for s in 0..4 {
+            let mut stage = [Lanes::splat(0.0); 4];
+            for i in 0..4 {
+                let mut acc = Lanes::splat(0.0);
+                for j in 0..s {
+                    let a = RK4.a[s][j];
+                    if a != 0.0 {
+                        acc += Lanes::splat(a) * k[j][i];
+                    }
+                }
+                stage[i] = x[i] + h * acc;
+            }
+            let mut out = [Lanes::splat(0.0); 4];
+            let test = self.derivative(&stage, u, &mut out);
+            k[s] = out;
+            if !test.fine() {
+                // The first failing stage decides, as in the scalar integrator.
+                let codes = test.codes();
+                let b = bad.get_or_insert([OK; W]);
+                for l in 0..W {
+                    if b[l] == OK {
+                        b[l] = codes[l];
+                    }
                 }
             }
         }
-        Some(bad)
+        for i in 0..4 {
+            let mut acc = Lanes::splat(0.0);
+            for (s, ks) in k.iter().enumerate() {
+                let b = RK4.b[s];
+                if b != 0.0 {
+                    acc += Lanes::splat(b) * ks[i];
+                }
+            }
+            x[i] += h * acc;
+        }
+        bad
     }
 }
 
@@ -243,7 +223,7 @@ impl<const W: usize> LaneStep<W> for LaneModel<W> {
 
 impl LanePath for TwoLinkArm {
     fn lane_level() -> simd::Level {
-        simd::widest_level()
+        simd::level_preferring_build_code()
     }
 
     type Step<'a, const W: usize> = LaneModel<W>;

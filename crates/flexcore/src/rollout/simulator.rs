@@ -17,7 +17,7 @@
 //!
 //! Two-link arms in the closed form under RK4 with given inputs are stepped `W` rollouts at a
 //! time in the batch engine's SIMD lanes (`rollout::lanes`, the same bits as the scalar
-//! stepper, at the level [`simd::widest_level`](crate::simd::widest_level) picks); the other cases (other
+//! stepper, at the level [`simd::level_preferring_build_code`](crate::simd::level_preferring_build_code) picks); the other cases (other
 //! models, integrators, built-in controllers) step one rollout at a time.
 
 use super::actuation::Actuator;
@@ -239,7 +239,7 @@ impl<M: Mechanism> Simulator<M> {
         let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
         if self.lane_path {
             let arms = &self.arms[..];
-            let level = simd::widest_level();
+            let level = simd::level_preferring_build_code();
             let w = level.width();
             let group = |(g, ((lanes, xg), yg)): GroupRows<'_, M>| {
                 let first = g * w;

@@ -119,20 +119,19 @@ pub fn level() -> Level {
     chosen
 }
 
-/// The level for a kernel that runs fastest at the CPU's widest level in every build: the
-/// one asked for (`FLEXARM_SIMD`, [`set_level`]) if any, else [`detected`], without the cap
-/// of `default_level` in a build for an AVX-512 CPU. The two-link arm's straight-line RK4
-/// kernel is one: in the native build, where its 8 lanes are two 256-bit halves (two
-/// independent chains of `sin_cos` polynomials), it took 52-58 ns of CPU time per step
-/// against 84-101 at the baseline level (where LLVM vectorised the 4 lanes as 128-bit pairs)
-/// and 88-92 at AVX2 (Acrobot N = 2048, one thread, interleaved runs, load 14;
-/// docs/performance.md). The same bits at every level.
-pub fn widest_level() -> Level {
+/// The level for a kernel that runs fastest as the build target's own code where that target
+/// already has AVX2 (a `-C target-cpu=native` build): [`Level::Baseline`] there unless a level
+/// was asked for (`FLEXARM_SIMD`, [`set_level`]), else [`level`]. The baseline kernel is then
+/// compiled with every feature of the build's CPU and LLVM's tuning for it, and for the
+/// two-link arm it measured 1.5x the explicit AVX2 kernel (idle, Acrobot N = 4096, one thread,
+/// two runs: 16.4 and 16.5 against 10.4 and 10.8 M steps/s; docs/performance.md). Same width
+/// (4) as the AVX2 level, and the same bits at every level.
+pub fn level_preferring_build_code() -> Level {
     let chosen = level();
-    if ASKED.load(Ordering::Relaxed) {
-        chosen
+    if cfg!(target_feature = "avx2") && !ASKED.load(Ordering::Relaxed) && chosen == Level::Avx2 {
+        Level::Baseline
     } else {
-        detected()
+        chosen
     }
 }
 
