@@ -12,8 +12,8 @@ modes blow up RK4 at 2 ms), 0.5 s simulated, a joint PD towards 0.5 rad
 (`u = -K (x - x_ref)`), final states only (`record_every=0`, so memory traffic does not enter).
 
 Side by side: flexarm's scalar engine on 1 thread (one rollout after the other: the same
-state feedback wrapped in a `Saturated` whose limit, 1e300 N m, never acts, which the SIMD lane
-path does not serve), flexarm's lane path (`W` rollouts at a time in SIMD lanes) on 1 and 2
+state feedback behind a `SensorActuator` without quantization or delay, the same law, which
+the SIMD lane path does not serve), flexarm's lane path (`W` rollouts at a time in SIMD lanes) on 1 and 2
 threads with the lane/scalar ratio (the two give the same bits: checked and printed), and a
 numpy RK4 vectorised over the batch that
 assembles `M` and `h` from the same modal data (`Model.modal_parts`) by the Kane-form
@@ -242,7 +242,7 @@ def flexarm_final(
     """Best wall time (s) and final states `(N, nx)`; `scalar`: through the scalar engine."""
     ctrl: fa.controllers.Controller = fa.controllers.StateFeedback(gain, x_ref=x_ref)
     if scalar:
-        ctrl = fa.controllers.Saturated(ctrl, [1e300] * model.nu)
+        ctrl = fa.controllers.SensorActuator(ctrl, {})
     best, res = np.inf, None
     for _ in range(repeat):
         start = time.perf_counter()

@@ -89,7 +89,12 @@ def _y(res: RolloutResult, name: str) -> np.ndarray:
     """The recorded output `name` (`"tip"`: `(N, T, 2)` tip position, m; `"tip_angle"`:
     `(N, T, 1)`, rad) by its column labels."""
     names = list(res.output_names)
-    return res.y[..., [names.index(label) for label in _LABELS[name]]]
+    first = names.index(_LABELS[name][0])
+    columns = [names.index(label) for label in _LABELS[name]]
+    if columns == list(range(first, first + len(columns))):
+        # Adjacent columns: a view, not a copy of the (N, T) records.
+        return res.y[..., first : first + len(columns)]
+    return res.y[..., columns]
 
 
 def _rest_to_rest_metrics(res: RolloutResult, plants: PlantSet) -> dict[str, np.ndarray]:

@@ -381,7 +381,11 @@ def native_models(model: Model | Sequence[Model]) -> list[_flexpy.Model]:
         return [model.native]
     if isinstance(model, Sequence) and model and all(isinstance(m, Model) for m in model):
         first = model[0]
+        checked: set[int] = set()  # a batch often repeats a few plants: check each once
         for i, m in enumerate(model):
+            if id(m) in checked:
+                continue
+            checked.add(id(m))
             if m.nx != first.nx or m.nu != first.nu or m.native.family != first.native.family:
                 raise ValueError(
                     f"model[{i}] ({m.native.kind}, nx={m.nx}, nu={m.nu}) does not match model[0] "
