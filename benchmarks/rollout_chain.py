@@ -13,9 +13,9 @@ modes blow up RK4 at 2 ms), 0.5 s simulated, a joint PD towards 0.5 rad
 
 Side by side: flexarm's scalar engine on 1 thread (one rollout after the other: the same
 state feedback behind a `SensorActuator` without quantization or delay, the same law, which
-the SIMD lane path does not serve), flexarm's lane path (`W` rollouts at a time in SIMD lanes) on 1 and 2
-threads with the lane/scalar ratio (the two give the same bits: checked and printed), and a
-numpy RK4 vectorised over the batch that
+the SIMD lane path does not serve), flexarm's lane path (`W` rollouts at a time in SIMD
+lanes) on 1 and 2 threads with the lane/scalar ratio (the two give the same bits: checked and
+printed), and a numpy RK4 vectorised over the batch that
 assembles `M` and `h` from the same modal data (`Model.modal_parts`) by the Kane-form
 formulas of the planar chain's module docs, written independently here, and solves with
 `numpy.linalg.solve`. The final states are compared (the largest difference is printed), so
