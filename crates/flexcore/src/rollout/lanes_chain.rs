@@ -146,19 +146,9 @@ mod tests {
     use crate::beam::{BoundaryCondition, UniformBeam};
     use crate::model::chain_link::Link;
 
+    /// A law of the given sizes: `applies` looks at the sizes only.
     fn feedback(nx: usize, nu: usize) -> StateFeedback {
-        let inf = f64::INFINITY;
-        StateFeedback::new(
-            nx,
-            nu,
-            vec![1.0; nx * nu],
-            vec![0.0; nx],
-            vec![0.0; nu],
-            vec![-inf; nu],
-            vec![inf; nu],
-            vec![false; nx],
-        )
-        .unwrap()
+        StateFeedback::zero(nx, nu)
     }
 
     fn flexible(modes: usize, ei: f64) -> Link {

@@ -257,6 +257,9 @@ impl<const W: usize> LaneLink<'_, W> {
     /// One RK4 step in place (`x`: `nx`) at mode count `n`; mirrors `integrate::explicit::step`
     /// with the RK4 tableau, which stops at the first failing stage: that stage's failure is
     /// the lane's. Returns per lane `OK` or the failure the scalar kernel reports.
+    // Written out rather than through `lanes_rk4::rk4_step` (same operations, same bits): the
+    // closure form ran 17 % slower at 8 modes (4.4-4.6 against 5.4-5.5 M steps/s, N = 256,
+    // idle, `benchmarks/rollout_flexible.py`), the same at 3.
     #[inline(always)]
     fn rk4_n(&mut self, n: usize, x: &mut [Lanes<W>], u: Lanes<W>, h: Lanes<W>) -> [u8; W] {
         let nx = 2 * (n + 1);
@@ -367,20 +370,8 @@ mod tests {
             FlexibleLink::new(md(3), p).unwrap(),
             FlexibleLink::new(md(8), p).unwrap(),
         );
-        let inf = f64::INFINITY;
-        let ctrl = |nx: usize, nu: usize| {
-            StateFeedback::new(
-                nx,
-                nu,
-                vec![1.0; nx * nu],
-                vec![0.0; nx],
-                vec![0.0; nu],
-                vec![-inf; nu],
-                vec![inf; nu],
-                vec![false; nx],
-            )
-            .unwrap()
-        };
+        // A law of the given sizes: `applies` looks at the sizes only.
+        let ctrl = StateFeedback::zero;
         let rk4 = RolloutConfig::new(0.001, 10, IntegratorKind::Rk4);
         assert!(applies(&[&three], &ctrl(8, 1), &rk4));
         assert!(applies(&[&eight, &eight], &ctrl(18, 1), &rk4));

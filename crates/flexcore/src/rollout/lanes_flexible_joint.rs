@@ -181,20 +181,8 @@ mod tests {
             FlexibleJointArm::new(chain, vec![ElasticJoint::new(0.1, k); links]).unwrap()
         };
         let (a, b, c) = (arm(2, 40.0), arm(2, 80.0), arm(3, 40.0));
-        let inf = f64::INFINITY;
-        let ctrl = |nx: usize, nu: usize| {
-            StateFeedback::new(
-                nx,
-                nu,
-                vec![1.0; nx * nu],
-                vec![0.0; nx],
-                vec![0.0; nu],
-                vec![-inf; nu],
-                vec![inf; nu],
-                vec![false; nx],
-            )
-            .unwrap()
-        };
+        // A law of the given sizes: `applies` looks at the sizes only.
+        let ctrl = StateFeedback::zero;
         let rk4 = RolloutConfig::new(0.001, 10, IntegratorKind::Rk4);
         assert!(applies(&[&a], &ctrl(8, 2), &rk4));
         assert!(applies(&[&a, &b], &ctrl(8, 2), &rk4));
