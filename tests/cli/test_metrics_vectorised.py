@@ -1,7 +1,7 @@
-"""`metrics.tip_vibration` over the whole batch at once against the one-rollout-at-a-time form
-it replaced, bit for bit: numpy reduces each rollout's window in the same order either way
-(the window made contiguous, the mean over time along a strided axis summed row after row,
-the mean of the squared distances along a contiguous axis summed pairwise)."""
+"""`metrics.tip_vibration` and `metrics.peak_torque` over the whole batch at once against the
+one-rollout-at-a-time forms they replaced, bit for bit: numpy reduces each rollout's window in
+the same order either way (the mean over time summed record after record, the mean of the
+squared distances along a contiguous row summed pairwise); a maximum is exact in any order."""
 
 import numpy as np
 import pytest
@@ -48,3 +48,23 @@ def test_tip_vibration_of_a_strided_view_equals_the_loop():
     got = metrics.tip_vibration(tip, 0.3)
     want = one_at_a_time(tip, 0.3)
     np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))
+
+
+def test_peak_torque_equals_nanmax_row_by_row_bit_for_bit():
+    rng = np.random.default_rng(11)
+    u = rng.normal(size=(9, 50, 2)) * 3.0
+    u[1, 20:] = np.nan  # a failed rollout: NaN records from its failure on
+    u[2] = np.nan  # failed at the start
+    u[3, :, 0] = -0.0
+    u[3, :, 1] = 0.0
+    u[4, 7, 1] = -np.inf
+    u[5, 0, 0] = np.nan  # a lone NaN among finite records
+    got = metrics.peak_torque(u)
+    want = np.full(9, np.nan)
+    for i in range(9):
+        row = np.abs(u[i]).ravel()
+        if not np.isnan(row).all():
+            want[i] = np.nanmax(row)
+    np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))
+    assert np.isnan(got[2]) and got[4] == np.inf
+    assert np.isnan(metrics.peak_torque(np.zeros((3, 0, 1)))).all()

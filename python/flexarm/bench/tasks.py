@@ -99,8 +99,8 @@ def _y(res: RolloutResult, name: str) -> np.ndarray:
 
 def _rest_to_rest_metrics(res: RolloutResult, plants: PlantSet) -> dict[str, np.ndarray]:
     horizon = float(res.t[-1])
-    tip_angle = _y(res, "tip_angle")[..., 0]
-    err = np.abs(tip_angle - _LINK_TARGET)
+    err = np.subtract(_y(res, "tip_angle")[..., 0], _LINK_TARGET)
+    np.abs(err, out=err)  # in place: one (N, T) array less to allocate and fault in
     settle = M.settling_time(res.t, err, _LINK_BAND)
     return {
         "settling_time": _horizon_if_nan(settle, horizon),

@@ -134,7 +134,11 @@ def overshoot(x: np.ndarray, x_ref: np.ndarray, n_joints: int) -> np.ndarray:
 
 def peak_torque(u: np.ndarray) -> np.ndarray:
     """`(N,)` `max_{t,i} |u_i(t)|` over the recorded inputs (N m), NaN records ignored."""
-    return _nan_reduce(np.abs(u).reshape(u.shape[0], -1), np.nanmax)
+    a = np.abs(u).reshape(u.shape[0], -1)
+    if a.shape[1] == 0:
+        return np.full(a.shape[0], np.nan)
+    # `fmax` skips NaN (NaN only where a whole rollout is NaN): `nanmax` row by row, in one pass.
+    return np.fmax.reduce(a, axis=1)
 
 
 def rms_torque(u: np.ndarray) -> np.ndarray:
@@ -166,13 +170,23 @@ def tip_vibration(tip: np.ndarray, window: float) -> np.ndarray:
     window: `sqrt(mean_t ||p(t) - mean_t p||^2)`. NaN if the window holds a NaN record."""
     n_t = tip.shape[1]
     start = int(np.floor((1.0 - window) * (n_t - 1)))
-    # Contiguous, so that numpy sums every rollout's window in the order the one-rollout
-    # form sums it (the results are the same bits: tests/cli/test_metrics_vectorised.py).
-    p = np.ascontiguousarray(tip[:, start:])
-    finite = np.isfinite(p).all(axis=(1, 2))
+    count = n_t - start
+    # The same bits as one rollout at a time (tests/cli/test_metrics_vectorised.py): the mean
+    # over time sums the records one after the other (a reduction over the outer axis of a
+    # `(time, N)` copy, numpy's order for a window's mean), the squared distance adds the
+    # coordinates in order, and its mean over time is numpy's pairwise sum along a contiguous
+    # `(N, time)` row. One coordinate at a time, so that every numpy loop runs over N or time,
+    # never over the 2 coordinates (3x faster on a 2048 x 91 window).
+    spread = None
+    finite = np.ones(tip.shape[0], dtype=bool)
     with np.errstate(invalid="ignore", over="ignore"):
-        spread = ((p - p.mean(axis=1, keepdims=True)) ** 2).sum(axis=2)
-        out = np.sqrt(spread.mean(axis=1))
+        for c in range(tip.shape[2]):
+            records = np.ascontiguousarray(tip[:, start:, c].T)
+            finite &= np.logical_and.reduce(np.isfinite(records), axis=0)
+            d = records - np.add.reduce(records, axis=0) / count
+            d *= d
+            spread = d if spread is None else spread + d
+        out = np.sqrt(np.ascontiguousarray(spread.T).mean(axis=1))
     out[~finite] = np.nan
     return out
 
