@@ -53,6 +53,25 @@ def test_same_seed_gives_the_same_result_bit_for_bit_for_any_thread_count(method
     assert not np.array_equal(other.candidates, runs[0].candidates)
 
 
+# Each way the engine runs a generation: a population of MLPs in the SIMD lanes, and members
+# behind the sensor noise, quantization and delay wrappers of a version 2 task (no lane form:
+# one rollout at a time). (strain_pd above: a population of saturated state feedbacks.)
+@pytest.mark.parametrize(
+    ("task_name", "family"), [("flexible_rest_to_rest", "mlp"), ("flexible_rest_to_rest@v2", "pd")]
+)
+def test_threads_1_and_2_tune_to_the_same_bits_on_every_member_path(task_name, family) -> None:
+    task = bench.task(task_name).replace(n_train=3, n_eval=2, steps=300)
+    fam = bench.family(task, family)
+    runs = [
+        tune(fam, task, 3 * 6 * 2, method="cma", seed=5, population=6, threads=t, progress=False)
+        for t in (1, 2)
+    ]
+    np.testing.assert_array_equal(runs[1].candidates, runs[0].candidates)
+    np.testing.assert_array_equal(runs[1].costs.view(np.uint64), runs[0].costs.view(np.uint64))
+    # Not a vacuous comparison: the candidates' costs differ from one another.
+    assert len(np.unique(runs[0].costs)) == runs[0].costs.size
+
+
 def test_the_evaluation_set_is_never_touched_while_tuning(monkeypatch) -> None:
     task = small_link(n_train=2, steps=300)
     fam = bench.family(task, "pd")
