@@ -21,11 +21,15 @@ native >= 50x callback). Families: `strain_pd` (`JointPDStrainFeedback`, a nativ
 `StateFeedback`; callback `u = -K_i (x - x_ref)` per rollout) and `mlp` (the 6-8-1 tanh
 policy; callback a batched numpy forward pass).
 
-`--profile` adds a split of one more native generation: the batch rollout call against the
-rest of `Task.run` (building the controllers, the metrics, the cost).
+`--cpu-time` times the process's CPU seconds instead of wall seconds: with `--threads 1`
+both paths run on one core, so the ratio holds on a loaded machine (where the wall time
+depends on the other jobs) and is the single-core ratio of an idle one.
+
+`--profile` adds a split of one more native generation: the batch rollout call, the task's
+metrics and the rest of `Task.run` (the population's set-up, the cost).
 
 Usage: python benchmarks/tuning_throughput.py [--family strain_pd|mlp] [--generations G]
-       [--population P] [--plants M] [--threads T] [--quick] [--profile]
+       [--population P] [--plants M] [--threads T] [--cpu-time] [--quick] [--profile]
 """
 
 from __future__ import annotations
@@ -114,12 +118,16 @@ def main() -> None:
     ap.add_argument("--population", type=int, default=64)
     ap.add_argument("--plants", type=int, default=32)
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--cpu-time", action="store_true", help="process CPU s, not wall s")
     ap.add_argument("--quick", action="store_true", help="a tiny size, to check the script runs")
     ap.add_argument("--profile", action="store_true", help="split one native generation")
     args = ap.parse_args()
     if args.quick:
         args.generations, args.population, args.plants = 1, 4, 2
     import cma
+
+    clock = time.process_time if args.cpu_time else time.perf_counter
+    unit = "CPU s" if args.cpu_time else "s"
 
     task = bench.task("flexible_rest_to_rest").replace(n_train=args.plants)
     if args.quick:
@@ -137,17 +145,17 @@ def main() -> None:
     for g in range(args.generations):
         z = np.asarray(es.ask())
         params = np.stack([fam.from_unit(v) for v in z])
-        t0 = time.perf_counter()
+        t0 = clock()
         ev = task.run([fam.build(p) for p in params], "train", threads=args.threads)
         native = ev.cost.reshape(args.population, -1).mean(axis=1)
-        t_native += time.perf_counter() - t0
-        t0 = time.perf_counter()
+        t_native += clock() - t0
+        t0 = clock()
         fn = callback_for(task, fam, args.family, params, args.plants)
         slow = callback_costs(task, fn, args.population, args.threads)
-        t_callback += time.perf_counter() - t0
-        t0 = time.perf_counter()
+        t_callback += clock() - t0
+        t0 = clock()
         looped = callback_costs(task, per_rollout(fn), args.population, args.threads)
-        t_looped += time.perf_counter() - t0
+        t_looped += clock() - t0
         worst = max(
             worst, float(np.max(np.abs(slow - native))), float(np.max(np.abs(looped - native)))
         )
@@ -158,9 +166,9 @@ def main() -> None:
         f"family {args.family}, population {args.population} x {args.plants} plants, "
         f"{args.generations} generations, {task.steps} steps per rollout"
     )
-    print(f"native:   {total / t_native:10.1f} rollouts/s ({t_native:.2f} s)")
-    print(f"callback: {total / t_callback:10.1f} rollouts/s ({t_callback:.2f} s)")
-    print(f"callback, row by row: {total / t_looped:10.1f} rollouts/s ({t_looped:.2f} s)")
+    print(f"native:   {total / t_native:10.1f} rollouts/{unit} ({t_native:.2f} {unit})")
+    print(f"callback: {total / t_callback:10.1f} rollouts/{unit} ({t_callback:.2f} {unit})")
+    print(f"callback, row by row: {total / t_looped:10.1f} rollouts/{unit} ({t_looped:.2f} {unit})")
     print(f"ratio native / vectorised callback: {t_callback / t_native:.1f}x")
     print(f"ratio native / row-by-row callback: {t_looped / t_native:.1f}x (target >= 50x)")
     print(f"max |cost native - cost callback| over candidates: {worst:.3g}")
@@ -170,13 +178,13 @@ def main() -> None:
 
 def profile_generation(task, fam, z: np.ndarray, threads: int | None) -> None:
     """Prints the wall time of one native generation's parts: building the controllers, the
-    batch rollout (`flexarm.rollout`, timed inside `Task.run`), and the rest of `Task.run`
-    (the population's set-up, metrics and cost)."""
+    batch rollout (`flexarm.rollout`, timed inside `Task.run`), the task's metrics, and the
+    rest of `Task.run` (the population's set-up and the cost)."""
     # The module (`flexarm.bench.task` the attribute is the task look-up function).
     task_module = importlib.import_module("flexarm.bench.task")
 
-    spent = {"rollout": 0.0}
-    inner = task_module.rollout
+    spent = {"rollout": 0.0, "metrics": 0.0}
+    inner, metrics = task_module.rollout, task.metrics
 
     def timed(*a, **k):
         t0 = time.perf_counter()
@@ -184,21 +192,30 @@ def profile_generation(task, fam, z: np.ndarray, threads: int | None) -> None:
         spent["rollout"] += time.perf_counter() - t0
         return out
 
+    def timed_metrics(res, plants):
+        t0 = time.perf_counter()
+        out = metrics(res, plants)
+        spent["metrics"] += time.perf_counter() - t0
+        return out
+
     t0 = time.perf_counter()
     members = [fam.build(fam.from_unit(v)) for v in z]
     t_build = time.perf_counter() - t0
+    timed_task = task.replace(metrics=timed_metrics)
+    timed_task.plants("train")  # the plant set is built once per task, outside the timing
     task_module.rollout = timed
     try:
         t0 = time.perf_counter()
-        task.run(members, "train", threads=threads)
+        timed_task.run(members, "train", threads=threads)
         t_run = time.perf_counter() - t0
     finally:
         task_module.rollout = inner
-    rest = t_run - spent["rollout"]
+    rest = t_run - spent["rollout"] - spent["metrics"]
     print(
         f"profile of one generation: building {len(members)} controllers {t_build:.3f} s, "
         f"Task.run {t_run:.3f} s = batch rollout {spent['rollout']:.3f} s "
-        f"({100 * spent['rollout'] / t_run:.0f} %) + rest {rest:.3f} s"
+        f"({100 * spent['rollout'] / t_run:.0f} %) + metrics {spent['metrics']:.3f} s "
+        f"+ rest {rest:.3f} s"
     )
 
 
