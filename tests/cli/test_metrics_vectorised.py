@@ -68,3 +68,18 @@ def test_peak_torque_equals_nanmax_row_by_row_bit_for_bit():
     np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))
     assert np.isnan(got[2]) and got[4] == np.inf
     assert np.isnan(metrics.peak_torque(np.zeros((3, 0, 1)))).all()
+
+
+@pytest.mark.parametrize("n", [1, 2])
+@pytest.mark.parametrize("n_t", [9, 202, 601])
+def test_tip_vibration_of_one_or_two_rollouts_equals_the_loop(n, n_t):
+    # A CLI run records one rollout: numpy drops a length-1 axis, so a mean over time that
+    # leaves the summation order to numpy would become a pairwise sum there.
+    rng = np.random.default_rng(n_t + n)
+    tip = 0.7 + rng.normal(size=(n, n_t, 2)) * 1e-4
+    recorded = tip.copy()
+    for window in (0.3, 0.3334, 1.0):
+        got = metrics.tip_vibration(tip, window)
+        want = one_at_a_time(tip, window)
+        np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))
+    np.testing.assert_array_equal(tip, recorded)  # the records are read, never overwritten

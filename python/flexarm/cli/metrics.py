@@ -168,24 +168,26 @@ def tip_vibration(tip: np.ndarray, window: float) -> np.ndarray:
     (`k >= floor((1 - window) (T - 1))`), the RMS distance of the tip position `p(t)`
     (`tip (N, T, 2)`, the recorded model output `tip_position`, m) from its mean over the
     window: `sqrt(mean_t ||p(t) - mean_t p||^2)`. NaN if the window holds a NaN record."""
-    n_t = tip.shape[1]
+    n, n_t, dim = tip.shape
     start = int(np.floor((1.0 - window) * (n_t - 1)))
     count = n_t - start
-    # The same bits as one rollout at a time (tests/cli/test_metrics_vectorised.py): the mean
-    # over time sums the records one after the other (a reduction over the outer axis of a
-    # `(time, N)` copy, numpy's order for a window's mean), the squared distance adds the
-    # coordinates in order, and its mean over time is numpy's pairwise sum along a contiguous
-    # `(N, time)` row. One coordinate at a time, so that every numpy loop runs over N or time,
-    # never over the 2 coordinates (3x faster on a 2048 x 91 window).
-    spread = None
-    finite = np.ones(tip.shape[0], dtype=bool)
+    # The same bits as one rollout at a time (tests/cli/test_metrics_vectorised.py), laid out
+    # so that numpy's loops run along N or time, never along the 2 coordinates (3x faster on a
+    # 2048 x 91 window): the records as `(time, N * dim)`, whose mean over time numpy sums record
+    # after record (as it does a single rollout's `(time, dim)` window; at least 2 columns, so
+    # no axis is dropped, which would make it a pairwise sum); the squared distance adds the
+    # coordinates in order; its mean over time is numpy's pairwise sum along a contiguous
+    # `(N, time)` row.
+    # A copy always (never a view of the caller's records): the deviations overwrite it.
+    d = np.array(tip[:, start:].transpose(1, 0, 2), order="C").reshape(count, n * dim)
+    finite = np.logical_and.reduce(np.isfinite(d), axis=0).reshape(n, dim).all(axis=1)
     with np.errstate(invalid="ignore", over="ignore"):
-        for c in range(tip.shape[2]):
-            records = np.ascontiguousarray(tip[:, start:, c].T)
-            finite &= np.logical_and.reduce(np.isfinite(records), axis=0)
-            d = records - np.add.reduce(records, axis=0) / count
-            d *= d
-            spread = d if spread is None else spread + d
+        np.subtract(d, d.mean(axis=0), out=d)
+        d *= d
+        by_coordinate = d.reshape(count, n, dim)
+        spread = by_coordinate[:, :, 0].copy()
+        for c in range(1, dim):
+            spread += by_coordinate[:, :, c]
         out = np.sqrt(np.ascontiguousarray(spread.T).mean(axis=1))
     out[~finite] = np.nan
     return out
