@@ -172,22 +172,22 @@ def tip_vibration(tip: np.ndarray, window: float) -> np.ndarray:
     start = int(np.floor((1.0 - window) * (n_t - 1)))
     count = n_t - start
     # The same bits as one rollout at a time (tests/cli/test_metrics_vectorised.py), laid out
-    # so that numpy's loops run along N or time, never along the 2 coordinates (3x faster on a
-    # 2048 x 91 window): the records as `(time, N * dim)`, whose mean over time numpy sums record
-    # after record (as it does a single rollout's `(time, dim)` window; at least 2 columns, so
-    # no axis is dropped, which would make it a pairwise sum); the squared distance adds the
-    # coordinates in order; its mean over time is numpy's pairwise sum along a contiguous
-    # `(N, time)` row.
-    # A copy always (never a view of the caller's records): the deviations overwrite it.
-    d = np.array(tip[:, start:].transpose(1, 0, 2), order="C").reshape(count, n * dim)
-    finite = np.logical_and.reduce(np.isfinite(d), axis=0).reshape(n, dim).all(axis=1)
+    # so that numpy's loops run along N or time, never along the 2 coordinates (2x faster on a
+    # 2048 x 91 window): the records as `(time, dim * N)`, coordinate after coordinate, whose
+    # mean over time numpy sums record after record (as it does a single rollout's `(time,
+    # dim)` window; at least 2 columns, so no axis is dropped, which would make it a pairwise
+    # sum); the squared distance adds the coordinates in order; its mean over time is numpy's
+    # pairwise sum along a contiguous `(N, time)` row. The copy is overwritten, never `tip`.
+    d = np.empty((count, dim * n))
+    for c in range(dim):
+        d[:, c * n : (c + 1) * n] = tip[:, start:, c].T
+    finite = np.logical_and.reduce(np.isfinite(d), axis=0).reshape(dim, n).all(axis=0)
     with np.errstate(invalid="ignore", over="ignore"):
         np.subtract(d, d.mean(axis=0), out=d)
         d *= d
-        by_coordinate = d.reshape(count, n, dim)
-        spread = by_coordinate[:, :, 0].copy()
+        spread = d[:, :n].copy()
         for c in range(1, dim):
-            spread += by_coordinate[:, :, c]
+            spread += d[:, c * n : (c + 1) * n]
         out = np.sqrt(np.ascontiguousarray(spread.T).mean(axis=1))
     out[~finite] = np.nan
     return out
