@@ -348,6 +348,13 @@ def input_labels(model: Any) -> list[str]:
     return labels
 
 
+def input_unit(model: Any) -> str:
+    """The unit of `model`'s inputs (a `fa.Model` or native): `"V"` for a DC motor's voltage
+    (`input_type = "voltage"`), else `"N m"`."""
+    native = getattr(model, "native", model)
+    return "V" if native.parameters().get("input_type") == "voltage" else "N m"
+
+
 def _json_safe(value: Any) -> Any:
     if isinstance(value, dict):
         return {str(k): _json_safe(v) for k, v in value.items()}
@@ -371,6 +378,7 @@ def model_metadata(model: Any) -> dict[str, Any]:
         "params": _json_safe(native.parameters()),
         "state_names": list(model.state_names()) if hasattr(model, "state_names") else [],
         "input_names": input_labels(model) if hasattr(model, "actuated_joints") else [],
+        "input_unit": input_unit(model),
         "nq": int(native.nq),
         "nu": int(native.nu),
         "n_joints": int(native.n_joints),

@@ -297,7 +297,7 @@ impl Model {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let nq = self.inner.nq();
-        let q = finite_vector(q, "q", nq)?;
+        let q = self.state_vector(q, "q", nq)?;
         guard(|| {
             new_array(py, [nq, nq], |out| {
                 self.mass_matrix_rows(&q, 1, out);
@@ -314,7 +314,7 @@ impl Model {
         qd: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let nq = self.inner.nq();
-        let (q, qd) = (finite_vector(q, "q", nq)?, finite_vector(qd, "qd", nq)?);
+        let (q, qd) = (self.state_vector(q, "q", nq)?, finite_vector(qd, "qd", nq)?);
         guard(|| {
             new_array(py, [nq], |out| {
                 self.bias_rows(&q, &qd, 1, out);
@@ -330,7 +330,7 @@ impl Model {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (nq, nu) = (self.inner.nq(), self.inner.nu());
-        let q = finite_vector(q, "q", nq)?;
+        let q = self.state_vector(q, "q", nq)?;
         guard(|| {
             new_array(py, [nq, nu], |out| {
                 self.input_matrix_rows(&q, 1, out);
@@ -348,7 +348,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let nx = self.inner.nx();
         let (x, u) = (
-            finite_vector(x, "x", nx)?,
+            self.state_vector(x, "x", nx)?,
             finite_vector(u, "u", self.inner.nu())?,
         );
         guard(|| new_array(py, [nx], |out| self.forward_dynamics_rows(&x, &u, 1, out)))
@@ -356,7 +356,7 @@ impl Model {
 
     /// `(kinetic, potential)` energy (J) at `x`.
     fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
-        let x = finite_vector(x, "x", self.inner.nx())?;
+        let x = self.state_vector(x, "x", self.inner.nx())?;
         guard(|| {
             let mut e = [0.0; 2];
             self.energy_rows(&x, 1, &mut e);
@@ -367,6 +367,7 @@ impl Model {
     /// Power lost to friction, structural damping and winding resistance at `x` (W).
     fn dissipated_power(&self, x: &Bound<'_, PyAny>) -> PyResult<f64> {
         let x = vector(x, "x", self.inner.nx())?;
+        self.check_rows(&x, "x", self.inner.nx())?;
         guard(|| {
             Ok(dispatch!(&*self.inner, m => self.with_scratch(m, |w| {
                 m.state_dissipated_power(&mut w.data, &x)
@@ -382,7 +383,7 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let kind = parse_output(name)?;
-        let x = finite_vector(x, "x", self.inner.nx())?;
+        let x = self.state_vector(x, "x", self.inner.nx())?;
         let ny = self.output_len(kind, name)?;
         guard(|| {
             new_array(py, [ny], |out| {
@@ -400,7 +401,7 @@ impl Model {
         u: &Bound<'py, PyAny>,
     ) -> PyResult<MatrixPair<'py>> {
         let (nx, nu) = (self.inner.nx(), self.inner.nu());
-        let (x, u) = (finite_vector(x, "x", nx)?, finite_vector(u, "u", nu)?);
+        let (x, u) = (self.state_vector(x, "x", nx)?, finite_vector(u, "u", nu)?);
         guard(|| {
             let b = PyArray2::<f64>::zeros(py, [nx, nu], false);
             let a = new_array(py, [nx, nx], |a| {
@@ -421,7 +422,7 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let kind = parse_output(name)?;
-        let x = finite_vector(x, "x", self.inner.nx())?;
+        let x = self.state_vector(x, "x", self.inner.nx())?;
         guard(|| {
             let c =
                 dispatch!(&*self.inner, m => output_jacobian(m, kind, &x)).ok_or_else(|| {
@@ -444,6 +445,7 @@ impl Model {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (nx, nu) = (self.inner.nx(), self.inner.nu());
         let (x, u, n) = finite_row_pairs(x, u, nx, nu)?;
+        self.check_rows(&x, "x", nx)?;
         guard(|| {
             new_array(py, [n, nx], |out| {
                 self.forward_dynamics_rows(&x, &u, n, out)
@@ -458,7 +460,7 @@ impl Model {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let nq = self.inner.nq();
-        let (q, n) = finite_rows(q, "q", nq)?;
+        let (q, n) = self.state_rows(q, "q", nq)?;
         guard(|| {
             new_array(py, [n, nq, nq], |out| {
                 self.mass_matrix_rows(&q, n, out);
@@ -474,7 +476,7 @@ impl Model {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let (nq, nu) = (self.inner.nq(), self.inner.nu());
-        let (q, n) = finite_rows(q, "q", nq)?;
+        let (q, n) = self.state_rows(q, "q", nq)?;
         guard(|| {
             new_array(py, [n, nq, nu], |out| {
                 self.input_matrix_rows(&q, n, out);
@@ -491,7 +493,7 @@ impl Model {
         qd: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let nq = self.inner.nq();
-        let (q, n) = finite_rows(q, "q", nq)?;
+        let (q, n) = self.state_rows(q, "q", nq)?;
         let (qd, n_qd) = finite_rows(qd, "qd", nq)?;
         if n_qd != n {
             return Err(value_error(format!(
@@ -512,7 +514,7 @@ impl Model {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (x, n) = finite_rows(x, "x", self.inner.nx())?;
+        let (x, n) = self.state_rows(x, "x", self.inner.nx())?;
         guard(|| {
             new_array(py, [n, 2], |out| {
                 self.energy_rows(&x, n, out);
@@ -529,7 +531,7 @@ impl Model {
         name: &str,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let kind = parse_output(name)?;
-        let (x, n) = finite_rows(x, "x", self.inner.nx())?;
+        let (x, n) = self.state_rows(x, "x", self.inner.nx())?;
         let ny = self.output_len(kind, name)?;
         guard(|| {
             new_array(py, [n, ny], |out| {
@@ -549,6 +551,7 @@ impl Model {
     ) -> PyResult<MatrixPairs<'py>> {
         let (nx, nu) = (self.inner.nx(), self.inner.nu());
         let (x, u, n) = finite_row_pairs(x, u, nx, nu)?;
+        self.check_rows(&x, "x", nx)?;
         guard(|| {
             let b = PyArray3::<f64>::zeros(py, [n, nx, nu], false);
             let a = new_array(py, [n, nx, nx], |a| {
@@ -708,6 +711,36 @@ where
 /// `n` row-major results written to `out`, one workspace for all rows (a single call is
 /// `n = 1`, so both give the same bits).
 impl Model {
+    /// [`finite_vector`] of a configuration `q` or a state `x` (`name`), refused with a
+    /// `ValueError` where the model has no real kinematics (an `exact_kinematics` link at
+    /// `|w'| >= 1`, which would give NaN).
+    fn state_vector(&self, obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<SmallRow> {
+        let v = finite_vector(obj, name, n)?;
+        self.check_rows(&v, name, n)?;
+        Ok(v)
+    }
+
+    /// [`finite_rows`] of configurations or states, each checked as by [`Self::state_vector`].
+    fn state_rows(
+        &self,
+        obj: &Bound<'_, PyAny>,
+        name: &str,
+        width: usize,
+    ) -> PyResult<(Vec<f64>, usize)> {
+        let (v, n) = finite_rows(obj, name, width)?;
+        self.check_rows(&v, name, width)?;
+        Ok((v, n))
+    }
+
+    fn check_rows(&self, rows: &[f64], name: &str, width: usize) -> PyResult<()> {
+        if let AnyModel::FlexibleLink(m) = &*self.inner {
+            for row in rows.chunks_exact(width.max(1)) {
+                m.check_configuration(row, name).map_err(param_err)?;
+            }
+        }
+        Ok(())
+    }
+
     /// `f` with this object's workspace for `m` (its model). A second thread querying the
     /// same object at the same moment gets a workspace of its own instead of waiting: the
     /// results do not depend on which workspace served them (each query overwrites what it

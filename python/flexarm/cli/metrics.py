@@ -218,6 +218,15 @@ UNITS = {
 }
 
 
+def units(input_unit: str = "N m") -> dict[str, str]:
+    """`UNITS` for a model whose inputs are in `input_unit` (`"V"` for a voltage-driven
+    motor: the input metrics are then in volts)."""
+    if input_unit == "N m":
+        return UNITS
+    return {**UNITS, "peak_torque": input_unit, "rms_torque": input_unit,
+            "control_energy": f"{input_unit}^2 s"}  # fmt: skip
+
+
 def compute(
     t: np.ndarray,
     x: np.ndarray,
@@ -268,14 +277,18 @@ def compute(
     return out
 
 
-def summarize(metrics: Mapping[str, np.ndarray]) -> list[dict[str, Any]]:
+def summarize(
+    metrics: Mapping[str, np.ndarray], input_unit: str = "N m"
+) -> list[dict[str, Any]]:
     """One row per metric: `n` (finite values), mean, p5, p50, p95 over the rollouts with a
-    finite value; for `success` the rate (fraction of rollouts)."""
+    finite value; for `success` the rate (fraction of rollouts). `input_unit` labels the
+    input metrics (`"V"` for a voltage-driven motor)."""
+    unit_of = units(input_unit)
     rows = []
     for name, values in metrics.items():
         v = np.asarray(values, dtype=np.float64)
         finite = v[np.isfinite(v)]
-        row: dict[str, Any] = {"metric": name, "unit": UNITS.get(name, ""), "n": finite.size}
+        row: dict[str, Any] = {"metric": name, "unit": unit_of.get(name, ""), "n": finite.size}
         if finite.size:
             p5, p50, p95 = np.percentile(finite, [5, 50, 95])
             row.update(mean=finite.mean(), p5=p5, p50=p50, p95=p95)

@@ -228,7 +228,8 @@ def overview(arrays: Mapping[str, np.ndarray], metadata: Mapping[str, Any], path
         for j in range(nu):
             ax.plot(t, u[i, :, j], styles[j % 4], color=c, lw=0.8,
                     label=inputs[j] if i == picked[0] else None)  # fmt: skip
-    ax.set(xlabel="t (s)", ylabel="input (N m)", title=f"inputs ({nu})")
+    unit = meta_model.get("input_unit", "N m")
+    ax.set(xlabel="t (s)", ylabel=f"input ({unit})", title=f"inputs ({nu})")
     if nu > 1:
         ax.legend(fontsize=8)
     elif nu == 0:
@@ -299,7 +300,7 @@ def _distributions(
         v = arrays[f"metric_{name}"]
         v = v[np.isfinite(v)]
         ax.hist(v, bins=min(30, max(5, v.size // 3)), color="tab:blue", alpha=0.8)
-        unit = mx.UNITS.get(name, "")
+        unit = mx.units(metadata["model"].get("input_unit", "N m")).get(name, "")
         ax.set(xlabel=f"{name} ({unit})" if unit else name, ylabel="rollouts",
                title=f"{name}: median {np.median(v):.3g} ({v.size} of {n})")  # fmt: skip
     for ax in axes[len(available[:2]) : 2]:

@@ -36,6 +36,7 @@ import numpy as np
 import flexarm as fa
 
 from .._io import atomic_write, atomic_write_many, load_npz, npz_writer, save_npz
+from ..results import input_unit
 from . import execution
 from . import metrics as mx
 from .errors import UsageError
@@ -533,7 +534,7 @@ def run(args: argparse.Namespace) -> int:
     statuses, counts = np.unique(arrays["status"], return_counts=True)
     print(f"{r.n} rollouts in {wall:.2f} s; status: "
           + ", ".join(f"{s} {c}" for s, c in zip(statuses, counts, strict=True)))  # fmt: skip
-    print(mx.format_summary(mx.summarize(values), r.n))
+    print(mx.format_summary(mx.summarize(values, input_unit(r.model)), r.n))
     print(f"wrote {out} and {table_path}")
     if args.plot is not None:
         from . import plots

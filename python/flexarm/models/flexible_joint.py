@@ -18,12 +18,18 @@ _ARM = schema_defaults("flexible_joint_arm")
 class ElasticJoint:
     """The elastic transmission of one joint: `motor_inertia` reflected to the joint side
     (kg m^2, > 0), torsional `stiffness` (N m/rad, > 0), `damping` (N m s/rad) and
-    `motor_friction` (N m s/rad)."""
+    `motor_friction` (N m s/rad); Coulomb and Stribeck friction on the motor angle (the gearbox
+    side, as on the Quanser-type bench), the model of the joint friction: `motor_coulomb`
+    `F_c`, `motor_stribeck` `F_s` (N m), `motor_stribeck_velocity` `v_s` (rad/s), with the
+    arm's `friction_smoothing`."""
 
     motor_inertia: float
     stiffness: float
     damping: float = 0.0
     motor_friction: float = 0.0
+    motor_coulomb: float = 0.0
+    motor_stribeck: float = 0.0
+    motor_stribeck_velocity: float = 0.1
 
 
 class FlexibleJointArm(LinkedModel):

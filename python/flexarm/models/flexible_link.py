@@ -17,7 +17,8 @@ _LINK1 = schema_defaults("flexible_link")
 _DRIVE = (
     "gear", "rotor_inertia", "coulomb", "stribeck", "stribeck_velocity", "limit_lower",
     "limit_upper", "limit_stiffness", "limit_damping", "torque_constant", "back_emf",
-    "resistance", "input_min", "input_max", "friction_smoothing", "input_type", "input_delay",
+    "resistance", "inductance", "input_min", "input_max", "friction_smoothing", "input_type",
+    "input_delay",
 )  # fmt: skip
 
 
@@ -53,6 +54,7 @@ class FlexibleLinkParams:
     torque_constant: float = _LINK1["torque_constant"]
     back_emf: float = _LINK1["back_emf"]
     resistance: float = _LINK1["resistance"]
+    inductance: float = _LINK1["inductance"]
     input_min: float = _LINK1["input_min"]
     input_max: float = _LINK1["input_max"]
     friction_smoothing: float = _LINK1["friction_smoothing"]
@@ -94,9 +96,11 @@ class FlexibleLink(LinkedModel):
     `tau_f = (F_c + F_s exp(-(v/v_s)^2)) tanh(v/eps)`); hub stops (`limit_lower`,
     `limit_upper` rad, `-inf`/`inf` for none; `limit_stiffness` N m/rad, `limit_damping`
     N m s/rad); `input_type="voltage"` makes the input the DC motor's voltage (V;
-    `torque_constant` N m/A, `back_emf` V s/rad, `resistance` ohm); actuator limits
-    `input_min`, `input_max` (the input's units) and a pure `input_delay` in whole control
-    periods. With any term that changes the dynamics the model runs its dense path.
+    `torque_constant` N m/A, `back_emf` V s/rad, `resistance` ohm; `inductance` H: with
+    `L > 0` the motor current is a state after the velocities, `x = [q, qdot, i1]`,
+    `L di/dt = V - R i - K_e n thetadot`); actuator limits `input_min`, `input_max` (the
+    input's units) and a pure `input_delay` in whole control periods. With any term that
+    changes the dynamics the model leaves its SIMD lanes.
 
     `gravity` is a vector `(g_x, g_y)` (m/s^2, any direction in the plane); a bare number `g`
     is shorthand for `(0, -g)`. It defaults to `(0, 0)`: the classic one-link flexible arm

@@ -47,7 +47,9 @@ class Link:
     `stribeck_velocity` `v_s`, rad/s; the chain's `friction_smoothing`); stops
     (`limit_lower`, `limit_upper` rad, `-inf`/`inf` for none; `limit_stiffness` N m/rad,
     `limit_damping` N m s/rad); with the chain's `input_type="voltage"` the DC motor's
-    `torque_constant` (N m/A), `back_emf` (V s/rad), `resistance` (ohm); actuator limits
+    `torque_constant` (N m/A), `back_emf` (V s/rad), `resistance` (ohm) and `inductance` (H;
+    `L > 0` on every actuated joint: the motor currents are states after the velocities,
+    `x = [q, qdot, i]`, named `i<joint>`); actuator limits
     `input_min`, `input_max` (the input's units). In a `FlexibleJointArm` the gear, rotor,
     motor and input limits act on the joint's motor angle, the friction and stops on the link
     angle.
@@ -81,6 +83,7 @@ class Link:
     torque_constant: float = _LINK["torque_constant"]
     back_emf: float = _LINK["back_emf"]
     resistance: float = _LINK["resistance"]
+    inductance: float = _LINK["inductance"]
     input_min: float = _LINK["input_min"]
     input_max: float = _LINK["input_max"]
 

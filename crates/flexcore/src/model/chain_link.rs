@@ -240,7 +240,7 @@ const LINK_OWN_PARAMS: [Param; 16] = {
 };
 
 /// The link's own parameters, then its joint's drive ([`joint_extras`](super::joint_extras)).
-const LINK_PARAMS: [Param; 30] =
+const LINK_PARAMS: [Param; 31] =
     super::joint_extras::concat(LINK_OWN_PARAMS, super::joint_extras::joint_params());
 
 /// One link of a chain, with its joint and tip payload (a nested table of the chain models).

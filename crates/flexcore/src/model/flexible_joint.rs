@@ -22,7 +22,9 @@
 
 use super::chain_link::Link;
 use super::chain_link::LINK;
+use super::friction::JointFriction;
 use super::joint_extras::{JointDrive, JointExtras, Placement};
+use super::motor::{winding_states, Windings};
 use super::planar_chain::{
     drives_from_params, links_from_params, ChainKernel, PlanarChain, PlanarChainData, CHAIN_DRIVE,
     CHAIN_GRAVITY,
@@ -120,7 +122,9 @@ impl FlexibleJointArm {
     /// DC motor (voltage input) and input limits of motor `i` act on the motor angle `q2_i`
     /// (the reflected inertia adds to `motor_inertia`, the input gain scales `B`), the
     /// Coulomb and Stribeck friction and the stops on the link angle `q1_i`, beside the link
-    /// side's viscous `joint_friction`; `delay` control periods of input delay
+    /// side's viscous `joint_friction`; a drive's `motor_friction` (from `joints[i]`'s
+    /// `motor_coulomb`, ...) on the motor angle, as on the Quanser-type bench; a drive's
+    /// `inductance` makes motor `i`'s current a state; `delay` control periods of input delay
     /// ([`joint_extras`](super::joint_extras)). Drives that add nothing change nothing.
     pub fn with_drives(mut self, drives: &[JointDrive], delay: usize) -> Result<Self, ParamError> {
         let n = self.joints.len();
@@ -130,6 +134,14 @@ impl FlexibleJointArm {
                 format!("{} drives", drives.len()),
                 format!("one per joint ({n})"),
             ));
+        }
+        for (i, d) in drives.iter().enumerate() {
+            // Named by the table they come from (the layer would name the link's).
+            let f = &d.motor_friction;
+            require_non_negative(&format!("joints[{i}].motor_coulomb"), f.coulomb)?;
+            require_non_negative(&format!("joints[{i}].motor_stribeck"), f.stribeck)?;
+            let v_s = f.stribeck_velocity;
+            require_positive(&format!("joints[{i}].motor_stribeck_velocity"), v_s)?;
         }
         self.extras = JointExtras::new(n, &Self::placed(n, drives), delay)?;
         self.motor_diag = (0..n)
@@ -149,6 +161,11 @@ impl FlexibleJointArm {
                 (format!("links[{i}]."), drives[i], at)
             })
             .collect()
+    }
+
+    /// The motor windings whose currents are states (none without inductance).
+    pub fn windings(&self) -> &Windings {
+        self.extras.windings()
     }
 
     /// The drive terms.
@@ -206,6 +223,10 @@ impl Mechanism for FlexibleJointArm {
         Some(self)
     }
 
+    fn extra_states_parameter(&self) -> (&'static str, String) {
+        ("inductance", self.windings().inductances())
+    }
+    winding_states!();
     fn nq(&self) -> usize {
         2 * self.joints.len()
     }
@@ -387,6 +408,28 @@ pub static ELASTIC_JOINT: Schema = Schema {
             Bound::NonNegative,
             DefaultRule::Value(Fixed::Real(0.0)),
         ),
+        Param::real(
+            "motor_coulomb",
+            "N m",
+            "Coulomb friction level F_c on the motor angle (the gearbox side), smoothed as the \
+             joint friction: (F_c + F_s exp(-(v/v_s)^2)) tanh(v/friction_smoothing)",
+            Bound::NonNegative,
+            DefaultRule::Value(Fixed::Real(0.0)),
+        ),
+        Param::real(
+            "motor_stribeck",
+            "N m",
+            "static friction F_s on the motor angle above its Coulomb level (breakaway F_c + F_s)",
+            Bound::NonNegative,
+            DefaultRule::Value(Fixed::Real(0.0)),
+        ),
+        Param::real(
+            "motor_stribeck_velocity",
+            "rad/s",
+            "Stribeck velocity v_s of the motor-side friction",
+            Bound::Positive,
+            DefaultRule::Value(Fixed::Real(0.1)),
+        ),
     ],
     presets: &[],
     input_names: &[],
@@ -439,7 +482,15 @@ impl FlexibleJointArm {
                 })
             })
             .collect::<Result<Vec<_>, ParamError>>()?;
-        let (drives, delay) = drives_from_params(p)?;
+        let (mut drives, delay) = drives_from_params(p)?;
+        for (d, j) in drives.iter_mut().zip(p.tables("joints")?) {
+            d.motor_friction = JointFriction {
+                coulomb: j.real("motor_coulomb")?,
+                stribeck: j.real("motor_stribeck")?,
+                stribeck_velocity: j.real("motor_stribeck_velocity")?,
+                smoothing: d.friction.smoothing,
+            };
+        }
         Self::new(chain, joints)?.with_drives(&drives, delay)
     }
 }

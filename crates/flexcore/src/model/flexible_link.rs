@@ -102,6 +102,7 @@ use crate::model::flexible_link_exact_kinematics::exact_shortening_along;
 use crate::model::flexible_link_fast::{FastLink, LinkTerms};
 use crate::model::flexible_link_second_order::{shortening_along, SecondOrder};
 use crate::model::joint_extras::{self, JointDrive, JointExtras, Placement};
+use crate::model::motor::{winding_states, Windings};
 use crate::model::spd::{require_spd_at_rest, solve_spd_in_place};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
@@ -272,6 +273,33 @@ impl FlexibleLink {
         Ok(self)
     }
 
+    /// The motor windings whose currents are states (none without inductance).
+    pub fn windings(&self) -> &Windings {
+        self.extras.windings()
+    }
+
+    /// Checks that the configuration `q (nq,)` has a real kinematics: with
+    /// `exact_kinematics` every beam slope must stay below 1 (`|w'| < 1`); the error names
+    /// the state (`name`: `"q"`, or `"x"` for a state whose first `nq` entries are `q`), the
+    /// slope, where it is and the limit. Always `Ok` otherwise.
+    pub fn check_configuration(&self, q: &[f64], name: &str) -> Result<(), ParamError> {
+        let Some(so) = &self.second_order else {
+            return Ok(());
+        };
+        match so.exact_slope_violation(&q[1..self.nq()], self.modal.tip_slope()) {
+            None => Ok(()),
+            Some((x, slope)) => Err(ParamError::new(
+                format!("{name}[1..{}]", self.nq()),
+                format!(
+                    "{:?} (beam slope w' = {slope} at x = {x} m)",
+                    &q[1..self.nq()]
+                ),
+                "modal coordinates with |w'| < 1 along the beam (exact_kinematics: the exact \
+                 inextensible kinematics has no real value at |w'| >= 1)",
+            )),
+        }
+    }
+
     /// The hub's drive terms.
     pub fn extras(&self) -> &JointExtras {
         &self.extras
@@ -410,6 +438,10 @@ impl FlexibleLink {
 impl Mechanism for FlexibleLink {
     type Data<T: Real> = FlexibleLinkData<T>;
 
+    fn extra_states_parameter(&self) -> (&'static str, String) {
+        ("inductance", self.windings().inductances())
+    }
+    winding_states!();
     fn nq(&self) -> usize {
         self.n + 1
     }
@@ -656,8 +688,8 @@ const FLEXIBLE_LINK_OWN_PARAMS: [Param; 15] =
     };
 
 /// The link's own parameters, then its hub drive's ([`joint_extras`]).
-const FLEXIBLE_LINK_PARAMS: [Param; 32] = joint_extras::concat(
-    joint_extras::concat::<15, 14, 29>(FLEXIBLE_LINK_OWN_PARAMS, joint_extras::joint_params()),
+const FLEXIBLE_LINK_PARAMS: [Param; 33] = joint_extras::concat(
+    joint_extras::concat::<15, 15, 30>(FLEXIBLE_LINK_OWN_PARAMS, joint_extras::joint_params()),
     joint_extras::model_params(),
 );
 

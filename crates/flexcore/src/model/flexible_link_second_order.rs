@@ -222,6 +222,23 @@ impl SecondOrder {
         })
     }
 
+    /// With the exact kinematics: the first beam node (position `x` along the link, m) where
+    /// the slope `|w'(x)|` at modal coordinates `delta (n,)` reaches 1 (the kinematics has no
+    /// real value there), and that slope; `None` below it or without the exact kinematics.
+    /// The tip is the last node, `x = L`, with slope `tip_slope . delta`.
+    pub fn exact_slope_violation(&self, delta: &[f64], tip_slope: &[f64]) -> Option<(f64, f64)> {
+        self.exact.as_ref()?;
+        let n = self.n;
+        let dot = |row: &[f64]| row.iter().zip(delta).map(|(a, b)| a * b).sum::<f64>();
+        let beam = self.slope.chunks_exact(n.max(1)).map(dot);
+        let slopes = beam.chain([dot(tip_slope)]);
+        self.along
+            .iter()
+            .zip(slopes)
+            .find(|(_, s)| !(s.abs() < 1.0))
+            .map(|(&x, s)| (x, s))
+    }
+
     /// The same terms with the exact inextensible kinematics instead of their second-order
     /// truncation (`exact_kinematics`; [`super::flexible_link_exact_kinematics`]): the
     /// shortening `int (sqrt(1 - w'^2) - 1)` and the curvature `w'' / sqrt(1 - w'^2)`, on the

@@ -29,7 +29,7 @@ use crate::error::{require_finite, require_non_negative, require_positive, Param
 use crate::model::actuation::Actuation;
 use crate::model::friction::JointFriction;
 use crate::model::limits::JointLimit;
-use crate::model::motor::DcMotor;
+use crate::model::motor::{DcMotor, Winding, Windings};
 use crate::model::two_link::MAX_INPUT_DELAY;
 use crate::model::Energy;
 use crate::scalar::Real;
@@ -49,6 +49,12 @@ pub struct JointDrive {
     pub limit: JointLimit,
     /// The DC motor, with voltage input (`None`: the input is the motor torque).
     pub motor: Option<DcMotor>,
+    /// The motor's winding inductance `L` (H; 0: algebraic current, else the current is a
+    /// state, [`Winding`]); voltage input only.
+    pub inductance: f64,
+    /// Coulomb and Stribeck friction on the motor's coordinate (the gearbox side), where it
+    /// differs from the joint's (the flexible-joint arm's motor angle).
+    pub motor_friction: JointFriction,
     /// Input limits (input units: N m, or V with voltage input; `-inf` / `inf` for none).
     pub input_min: f64,
     pub input_max: f64,
@@ -62,6 +68,8 @@ impl JointDrive {
         friction: JointFriction::NONE,
         limit: JointLimit::NONE,
         motor: None,
+        inductance: 0.0,
+        motor_friction: JointFriction::NONE,
         input_min: f64::NEG_INFINITY,
         input_max: f64::INFINITY,
     };
@@ -93,6 +101,8 @@ impl JointDrive {
                     })
                 })
                 .transpose()?,
+            inductance: p.real("inductance")?,
+            motor_friction: JointFriction::NONE,
             input_min: p.real("input_min")?,
             input_max: p.real("input_max")?,
         })
@@ -124,6 +134,18 @@ impl JointDrive {
             require_non_negative(&name("back_emf"), m.back_emf)?;
             require_positive(&name("resistance"), m.resistance)?;
         }
+        require_non_negative(&name("inductance"), self.inductance)?;
+        if self.inductance > 0.0 && self.motor.is_none() {
+            return Err(ParamError::new(
+                name("inductance"),
+                self.inductance,
+                "0 with input_type = 'torque' (it is a DC motor's: set input_type = 'voltage')",
+            ));
+        }
+        let f = &self.motor_friction;
+        require_non_negative(&name("motor_coulomb"), f.coulomb)?;
+        require_non_negative(&name("motor_stribeck"), f.stribeck)?;
+        require_positive(&name("motor_stribeck_velocity"), f.stribeck_velocity)?;
         Ok(())
     }
 
@@ -132,9 +154,11 @@ impl JointDrive {
         self.gear * self.gear * self.rotor_inertia
     }
 
-    /// Joint torque per unit input: `n`, or `n K_t / R` (N m/V) with voltage input.
+    /// Joint torque per unit input: `n`, or `n K_t / R` (N m/V) with voltage input, or
+    /// `n K_t` (N m/A) per unit of winding current with inductance.
     pub fn input_gain(&self) -> f64 {
         match &self.motor {
+            Some(m) if self.inductance > 0.0 => self.gear * m.torque_constant,
             Some(m) => m.input_gain(self.gear),
             None => self.gear,
         }
@@ -167,6 +191,8 @@ pub struct JointExtras {
     direct: bool,
     actuation: Option<Actuation>,
     motors: Vec<Option<DcMotor>>,
+    /// The windings whose currents are states (all inputs' or none).
+    windings: Windings,
 }
 
 impl JointExtras {
@@ -187,7 +213,9 @@ impl JointExtras {
             direct: true,
             actuation: None,
             motors: vec![None; nu],
+            windings: Windings::default(),
         };
+        let mut windings: Vec<Option<(String, Winding)>> = vec![None; nu];
         let mut bounds = Actuation::none(nu);
         let mut names = vec![(String::new(), String::new()); nu];
         for (prefix, drive, at) in joints {
@@ -195,6 +223,7 @@ impl JointExtras {
             if at.input.is_none() {
                 // A passive joint has no motor to drive or to limit.
                 drive.motor = None;
+                drive.inductance = 0.0;
                 drive.input_min = f64::NEG_INFINITY;
                 drive.input_max = f64::INFINITY;
             }
@@ -206,6 +235,9 @@ impl JointExtras {
             if !drive.friction.is_none() {
                 extras.friction.push((at.joint, drive.friction));
             }
+            if !drive.motor_friction.is_none() {
+                extras.friction.push((at.motor, drive.motor_friction));
+            }
             if !drive.limit.is_none() {
                 extras.limits.push((at.joint, drive.limit));
             }
@@ -214,10 +246,23 @@ impl JointExtras {
                 extras.inputs[k] = (at.motor, gain);
                 extras.direct &= gain == 1.0;
                 extras.motors[k] = drive.motor;
-                if let Some(m) = &drive.motor {
-                    extras
+                match &drive.motor {
+                    Some(m) if drive.inductance > 0.0 => {
+                        let w = Winding {
+                            motor: *m,
+                            gear: drive.gear,
+                            inductance: drive.inductance,
+                            coordinate: at.motor,
+                            joint: at.joint,
+                        };
+                        windings[k] = Some((format!("{prefix}inductance"), w));
+                    }
+                    // Without inductance the back-EMF acts as a damping; with it, through
+                    // the winding's equation.
+                    Some(m) => extras
                         .emf_damping
-                        .push((at.motor, m.back_emf_damping(drive.gear)));
+                        .push((at.motor, m.back_emf_damping(drive.gear))),
+                    None => {}
                 }
                 bounds.lower[k] = drive.input_min;
                 bounds.upper[k] = drive.input_max;
@@ -225,6 +270,7 @@ impl JointExtras {
             }
         }
         debug_assert!(extras.inputs.iter().all(|&(c, _)| c != usize::MAX));
+        extras.windings = every_or_none(windings, &names)?;
         bounds.validate(&names)?;
         // The delay line holds `delay` commands per rollout: keep it a delay, not a memory
         // request.
@@ -248,6 +294,12 @@ impl JointExtras {
             && self.friction.is_empty()
             && self.limits.is_empty()
             && self.emf_damping.is_empty()
+            && self.windings.is_empty()
+    }
+
+    /// The windings whose currents are states (empty without inductance).
+    pub fn windings(&self) -> &Windings {
+        &self.windings
     }
 
     /// The input saturation and delay, if any (for [`Mechanism::actuation`](super::Mechanism::actuation)).
@@ -340,6 +392,37 @@ impl JointExtras {
     }
 }
 
+/// The windings of every input, or none: a mix of current states and algebraic currents is
+/// refused, naming an input's `inductance` that is 0 (`names[k]` is input `k`'s limit pair,
+/// for its table's prefix).
+fn every_or_none(
+    windings: Vec<Option<(String, Winding)>>,
+    names: &[(String, String)],
+) -> Result<Windings, ParamError> {
+    let Some((first, l)) = windings
+        .iter()
+        .flatten()
+        .map(|(n, w)| (n, w.inductance))
+        .next()
+    else {
+        return Ok(Windings::default());
+    };
+    if let Some(k) = windings.iter().position(Option::is_none) {
+        let prefix = names[k].0.trim_end_matches("input_min");
+        return Err(ParamError::new(
+            format!("{prefix}inductance"),
+            0.0,
+            format!(
+                "> 0 like {first} = {l} (every input's motor current is a state, or none; \
+                 input_type = 'voltage')"
+            ),
+        ));
+    }
+    Ok(Windings::new(
+        windings.into_iter().flatten().map(|(_, w)| w).collect(),
+    ))
+}
+
 // ---------------------------------------------------------------------------------------------
 // Parameters described once (see `crate::schema`).
 
@@ -361,7 +444,7 @@ const fn real(
 
 /// The per-joint parameters (one number each), in a joint's table or, for a model with one
 /// joint, at the model level.
-pub const fn joint_params() -> [Param; 14] {
+pub const fn joint_params() -> [Param; 15] {
     [
         real(
             "gear",
@@ -448,6 +531,15 @@ pub const fn joint_params() -> [Param; 14] {
             "winding resistance R of the joint's DC motor",
             Bound::Positive,
             1.0,
+        ),
+        real(
+            "inductance",
+            "H",
+            "winding inductance L of the joint's DC motor (input_type = 'voltage'); L > 0 makes \
+             the motor current a state after the velocities, x = [q, qdot, i], with \
+             L di/dt = V - R i - K_e n qdot (every input's, or none); 0: algebraic current",
+            Bound::NonNegative,
+            0.0,
         ),
         real(
             "input_min",

@@ -91,6 +91,7 @@ mod reference;
 
 use super::chain_link::{DistalLoad, Link, LinkBody, LINK};
 use super::joint_extras::{self, JointDrive, JointExtras, Placement};
+use super::motor::{winding_states, Windings};
 use crate::error::{require_finite, ModelError, ParamError};
 use crate::model::spd::require_spd_at_rest;
 use crate::model::{Energy, Mechanism, OutputKind};
@@ -323,6 +324,11 @@ impl PlanarChain {
             .collect()
     }
 
+    /// The motor windings whose currents are states (none without inductance).
+    pub fn windings(&self) -> &Windings {
+        self.extras.windings()
+    }
+
     /// The joints' drive terms.
     pub fn extras(&self) -> &JointExtras {
         &self.extras
@@ -461,6 +467,10 @@ impl Mechanism for PlanarChain {
         Some(self)
     }
 
+    fn extra_states_parameter(&self) -> (&'static str, String) {
+        ("inductance", self.windings().inductances())
+    }
+    winding_states!();
     fn nq(&self) -> usize {
         self.nq
     }

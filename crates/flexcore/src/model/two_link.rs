@@ -56,7 +56,7 @@ use crate::error::{
 use crate::model::actuation::Actuation;
 use crate::model::friction::JointFriction;
 use crate::model::limits::JointLimit;
-use crate::model::motor::DcMotor;
+use crate::model::motor::{winding_states, DcMotor, Winding, Windings};
 use crate::model::{Energy, Mechanism, OutputKind};
 use crate::scalar::Real;
 use crate::schema::{Bound, DefaultRule, Fixed, Param, Params, Preset, Schema, Type, Value};
@@ -290,10 +290,10 @@ pub struct TwoLinkArm {
     motors: Option<[DcMotor; 2]>,
     /// `n^2 K_t K_e / R` per joint (0 with torque input or inductance).
     emf_damping: [f64; 2],
-    /// Winding inductance `L` per joint (H); used when `inductive`.
+    /// Winding inductance `L` per joint (H), as given (for messages).
     inductance: [f64; 2],
-    /// Whether the actuated joints' motor currents are states (`L > 0`).
-    inductive: bool,
+    /// The actuated joints' windings when their currents are states (`L > 0`), else none.
+    windings: Windings,
     /// For each joint, the index of its input, if actuated.
     input_of_joint: [Option<usize>; 2],
     nu: usize,
@@ -339,7 +339,7 @@ impl TwoLinkArm {
             motors: None,
             emf_damping: [0.0, 0.0],
             inductance: [0.0, 0.0],
-            inductive: false,
+            windings: Windings::default(),
             actuation: None,
         })
     }
@@ -429,45 +429,33 @@ impl TwoLinkArm {
         // The mechanics sees the current: joint torque n K_t i; the back-EMF acts through the
         // winding's equation instead of as a damping in `h`. An unactuated joint's motor keeps
         // its algebraic (shorted-winding) back-EMF damping, as without inductance.
+        let windings = actuated
+            .iter()
+            .map(|&j| Winding {
+                motor: motors[j],
+                gear: n[j],
+                inductance: inductance[j],
+                coordinate: j,
+                joint: j,
+            })
+            .collect();
+        self.windings = Windings::new(windings);
         for &j in &actuated {
             self.input_gain[j] = n[j] * motors[j].torque_constant;
             self.emf_damping[j] = 0.0;
         }
         self.inductance = inductance;
-        self.inductive = true;
         Ok(self)
     }
 
     /// The winding inductances (H), if the motor currents are states.
     pub fn inductance(&self) -> Option<[f64; 2]> {
-        self.inductive.then_some(self.inductance)
+        (!self.windings.is_empty()).then_some(self.inductance)
     }
 
-    /// The joint that input (and current state) `k` acts on.
-    fn joint_of_input(&self, k: usize) -> usize {
-        (0..2)
-            .find(|&j| self.input_of_joint[j] == Some(k))
-            .unwrap_or(0)
-    }
-
-    /// `L di/dt = V - R i - K_e n qdot` for every current state: `di (nu,)` from the
-    /// velocities `qd (2,)`, the currents `i (nu,)` and the voltages `v (nu,)` (A/s).
-    #[inline]
-    fn current_derivative<T: Real>(
-        &self,
-        motors: &[DcMotor; 2],
-        qd: &[T],
-        i: &[T],
-        v: &[T],
-        di: &mut [T],
-    ) {
-        for j in 0..2 {
-            if let Some(k) = self.input_of_joint[j] {
-                let m = &motors[j];
-                let emf = T::c(m.back_emf * self.transmission.gear[j]) * qd[j];
-                di[k] = (v[k] - T::c(m.resistance) * i[k] - emf) / T::c(self.inductance[j]);
-            }
-        }
+    /// The motor windings whose currents are states (none without inductance).
+    pub fn windings(&self) -> &Windings {
+        &self.windings
     }
 
     /// The DC motors, if the inputs are voltages.
@@ -636,78 +624,11 @@ impl Mechanism for TwoLinkArm {
     fn n_joints(&self) -> usize {
         2
     }
-    fn n_extra(&self) -> usize {
-        if self.inductive {
-            self.nu
-        } else {
-            0
-        }
-    }
     fn extra_states_parameter(&self) -> (&'static str, String) {
         ("inductance", format!("{:?}", self.inductance))
     }
-    /// `i<j>`: the current of joint `j`'s motor (A), joints from 1, as the inputs' `tau<j>`.
-    fn extra_state_name(&self, k: usize) -> String {
-        format!("i{}", self.joint_of_input(k) + 1)
-    }
+    winding_states!();
     fn make_data<T: Real>(&self) -> Self::Data<T> {}
-
-    #[inline]
-    fn state_derivative<T: Real>(
-        &self,
-        data: &mut (),
-        x: &[T],
-        u: &[T],
-        xdot: &mut [T],
-    ) -> Result<(), ModelError> {
-        let (q, rest) = x.split_at(2);
-        let (qdot_out, rest_out) = xdot.split_at_mut(2);
-        match (self.inductive, self.motors.as_ref()) {
-            (true, Some(motors)) => {
-                let (qd, i) = rest.split_at(2);
-                let (qdd, di) = rest_out.split_at_mut(2);
-                qdot_out.copy_from_slice(qd);
-                self.forward_dynamics(data, q, qd, i, qdd)?;
-                self.current_derivative(motors, qd, i, u, di);
-                Ok(())
-            }
-            // The trait's own `[q, qdot]` path, operation for operation.
-            _ => {
-                qdot_out.copy_from_slice(rest);
-                self.forward_dynamics(data, q, rest, u, rest_out)
-            }
-        }
-    }
-
-    fn state_energy<T: Real>(&self, data: &mut (), x: &[T]) -> Energy<T> {
-        let mut e = self.energy(data, &x[..2], &x[2..4]);
-        if self.inductive {
-            for j in 0..2 {
-                if let Some(k) = self.input_of_joint[j] {
-                    let i = x[4 + k];
-                    e.kinetic += T::c(0.5 * self.inductance[j]) * i * i;
-                }
-            }
-        }
-        e
-    }
-
-    /// With current states: the mechanical losses, `R i^2` in each winding and the
-    /// conversion mismatch `(K_e - K_t) n qdot i` (zero in SI units, where `K_e = K_t`), so
-    /// that `dE/dt = sum V i - state_dissipated_power` with `E` including `1/2 L i^2`.
-    fn state_dissipated_power<T: Real>(&self, data: &mut (), x: &[T]) -> T {
-        let mut p = self.dissipated_power(data, &x[..2], &x[2..4]);
-        if let (true, Some(motors)) = (self.inductive, self.motors.as_ref()) {
-            for j in 0..2 {
-                if let Some(k) = self.input_of_joint[j] {
-                    let (m, i, w) = (&motors[j], x[4 + k], x[2 + j]);
-                    let mismatch = (m.back_emf - m.torque_constant) * self.transmission.gear[j];
-                    p += T::c(m.resistance) * i * i + T::c(mismatch) * w * i;
-                }
-            }
-        }
-        p
-    }
 
     fn mass_matrix<T: Real>(&self, _data: &mut (), q: &[T], out: &mut DMatrix<T>) {
         let (m11, m12, m22) = self.mass_entries(q[1].cos());

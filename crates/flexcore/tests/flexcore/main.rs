@@ -19,6 +19,7 @@ mod control_params;
 mod control_pfl;
 mod control_shaping;
 mod control_swing_up;
+mod drive_inductance;
 mod exact_kinematics;
 mod flexible_joint;
 mod flexible_link;
