@@ -317,15 +317,19 @@ def model_from_parameters(kind: str, params: dict[str, Any]):  # type: ignore[no
     def links() -> list[Any]:
         return [m.Link(**{k: v for k, v in p.items() if k in fields}) for p in params["links"]]
 
+    # The drives' model-level settings (files written before them have none).
+    drive = {k: params[k] for k in ("friction_smoothing", "input_type", "input_delay")
+             if k in params}  # fmt: skip
     if kind == "planar_chain":
         return m.PlanarChain(
             links(),
             gravity=params["gravity"],
             centrifugal_stiffening=params.get("centrifugal_stiffening", False),
+            **drive,
         )
     if kind == "flexible_joint_arm":
         joints = [m.ElasticJoint(**j) for j in params["joints"]]
-        return m.FlexibleJointArm(links(), joints, gravity=params["gravity"])
+        return m.FlexibleJointArm(links(), joints, gravity=params["gravity"], **drive)
     raise ResultsFileError(f"model kind {kind!r} cannot be rebuilt in Python")
 
 

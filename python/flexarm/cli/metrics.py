@@ -277,9 +277,7 @@ def compute(
     return out
 
 
-def summarize(
-    metrics: Mapping[str, np.ndarray], input_unit: str = "N m"
-) -> list[dict[str, Any]]:
+def summarize(metrics: Mapping[str, np.ndarray], input_unit: str = "N m") -> list[dict[str, Any]]:
     """One row per metric: `n` (finite values), mean, p5, p50, p95 over the rollouts with a
     finite value; for `success` the rate (fraction of rollouts). `input_unit` labels the
     input metrics (`"V"` for a voltage-driven motor)."""
