@@ -624,3 +624,60 @@ pub fn model_settings(p: &Params) -> Result<(f64, bool, usize), ParamError> {
         delay,
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::chain_link::Link;
+    use crate::model::flexible_joint::{ElasticJoint, FlexibleJointArm};
+    use crate::model::planar_chain::PlanarChain;
+
+    /// A winding at unit gain (`n K_t = 1` N m/A): only the current state differs from the
+    /// plain drive.
+    const UNIT_WINDING: JointDrive = JointDrive {
+        motor: Some(DcMotor {
+            torque_constant: 1.0,
+            back_emf: 1.0,
+            resistance: 1.0,
+        }),
+        inductance: 0.01,
+        ..JointDrive::NONE
+    };
+
+    #[test]
+    fn a_winding_is_a_term_even_at_unit_gain() {
+        let at = Placement {
+            joint: 0,
+            motor: 0,
+            input: Some(0),
+        };
+        let e = JointExtras::new(1, &[(String::new(), UNIT_WINDING, at)], 0).unwrap();
+        assert_eq!(e.input_gain(0), 1.0);
+        assert_eq!(e.windings().len(), 1);
+        assert!(!e.is_none());
+    }
+
+    #[test]
+    fn a_winding_state_keeps_the_chains_off_their_lanes() {
+        // The lane kernels integrate `[q, qdot]` only: a model with a current state runs the
+        // scalar path.
+        let links = || vec![Link::rigid(1.0, 1.0, 0.5, 0.1); 2];
+        let chain = || PlanarChain::new(links(), [0.0, -9.81]).unwrap();
+        let none = [JointDrive::NONE; 2];
+        assert!(chain()
+            .with_drives(&none, 0)
+            .unwrap()
+            .lane_kernel()
+            .is_some());
+        let wound = chain().with_drives(&[UNIT_WINDING; 2], 0).unwrap();
+        assert!(wound.lane_kernel().is_none());
+        let arm = |drives: &[JointDrive]| {
+            FlexibleJointArm::new(chain(), vec![ElasticJoint::new(0.1, 50.0); 2])
+                .unwrap()
+                .with_drives(drives, 0)
+                .unwrap()
+        };
+        assert!(arm(&none).lane_kernel().is_some());
+        assert!(arm(&[UNIT_WINDING; 2]).lane_kernel().is_none());
+    }
+}

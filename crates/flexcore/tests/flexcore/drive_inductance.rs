@@ -131,15 +131,10 @@ fn integrate<M: Mechanism>(
 /// and `b` the viscous friction the motor carries at a steady speed.
 macro_rules! on_each_bench {
     ($check:ident) => {
-        $check("flexible_link", |ke, l| bench_link(ke, l), 0, 0.05);
-        $check("planar_chain", |ke, l| bench_chain(ke, l), 0, 0.05);
+        $check("flexible_link", bench_link, 0, 0.05);
+        $check("planar_chain", bench_chain, 0, 0.05);
         // The spring turns with link and motor: both frictions load the motor.
-        $check(
-            "flexible_joint_arm",
-            |ke, l| bench_fja(ke, l),
-            1,
-            0.05 + 0.01,
-        );
+        $check("flexible_joint_arm", bench_fja, 1, 0.05 + 0.01);
     };
 }
 
