@@ -235,7 +235,7 @@ impl SecondOrder {
         self.along
             .iter()
             .zip(slopes)
-            .find(|(_, s)| !(s.abs() < 1.0))
+            .find(|(_, s)| s.abs() >= 1.0 || s.is_nan())
             .map(|(&x, s)| (x, s))
     }
 
