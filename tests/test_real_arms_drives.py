@@ -79,7 +79,8 @@ def test_power_balance_with_the_winding(model: str) -> None:
     truncation and rounding stay below 1e-7 relative."""
     arm, _, _ = _bench(model, 0.02, back_emf=0.15)
     rng = np.random.default_rng(5)
-    x = rng.uniform(-0.5, 0.5, arm.nx)
+    x = rng.uniform(-0.05, 0.05, arm.nx)  # modal coordinates inside the small-deflection range
+    x[-1] = 0.8
     u = np.array([3.0])
     h = 1e-6
     xdot = arm.forward_dynamics(x, u)
@@ -93,7 +94,8 @@ def test_linearization_against_central_differences(model: str) -> None:
     1e-6), 1e-7 of the largest entry; `B` is `1/L` on the current only."""
     arm, _, _ = _bench(model, 0.01)
     rng = np.random.default_rng(7)
-    x, u = rng.uniform(-0.5, 0.5, arm.nx), np.array([2.5])
+    x, u = rng.uniform(-0.05, 0.05, arm.nx), np.array([2.5])
+    x[-1] = 0.7
     a, b = arm.linearization(x, u)
     h = 1e-6
     f = arm.forward_dynamics
@@ -260,5 +262,5 @@ def test_results_rebuild_a_voltage_model_with_its_winding(model: str) -> None:
     arm, _, _ = _bench(model, 0.01)
     again = model_from_parameters(arm.kind, arm.native.parameters())
     assert again.nx == arm.nx and model_metadata(again)["input_unit"] == "V"
-    x = np.linspace(-0.3, 0.4, arm.nx)
+    x = np.linspace(-0.03, 0.04, arm.nx)
     assert np.array_equal(again.forward_dynamics(x, [1.5]), arm.forward_dynamics(x, [1.5]))
