@@ -317,15 +317,19 @@ def model_from_parameters(kind: str, params: dict[str, Any]):  # type: ignore[no
     def links() -> list[Any]:
         return [m.Link(**{k: v for k, v in p.items() if k in fields}) for p in params["links"]]
 
+    # The drives' model-level settings (files written before them have none).
+    drive = {k: params[k] for k in ("friction_smoothing", "input_type", "input_delay")
+             if k in params}  # fmt: skip
     if kind == "planar_chain":
         return m.PlanarChain(
             links(),
             gravity=params["gravity"],
             centrifugal_stiffening=params.get("centrifugal_stiffening", False),
+            **drive,
         )
     if kind == "flexible_joint_arm":
         joints = [m.ElasticJoint(**j) for j in params["joints"]]
-        return m.FlexibleJointArm(links(), joints, gravity=params["gravity"])
+        return m.FlexibleJointArm(links(), joints, gravity=params["gravity"], **drive)
     raise ResultsFileError(f"model kind {kind!r} cannot be rebuilt in Python")
 
 
@@ -346,6 +350,13 @@ def input_labels(model: Any) -> list[str]:
         else:
             labels.append(names[min(j, len(names) - 1)].replace("{joint}", str(j + 1)))
     return labels
+
+
+def input_unit(model: Any) -> str:
+    """The unit of `model`'s inputs (a `fa.Model` or native): `"V"` for a DC motor's voltage
+    (`input_type = "voltage"`), else `"N m"`."""
+    native = getattr(model, "native", model)
+    return "V" if native.parameters().get("input_type") == "voltage" else "N m"
 
 
 def _json_safe(value: Any) -> Any:
@@ -371,6 +382,7 @@ def model_metadata(model: Any) -> dict[str, Any]:
         "params": _json_safe(native.parameters()),
         "state_names": list(model.state_names()) if hasattr(model, "state_names") else [],
         "input_names": input_labels(model) if hasattr(model, "actuated_joints") else [],
+        "input_unit": input_unit(model),
         "nq": int(native.nq),
         "nu": int(native.nu),
         "n_joints": int(native.n_joints),
