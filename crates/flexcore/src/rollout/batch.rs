@@ -2,6 +2,7 @@
 
 use super::lane_control::{lane_law_of, LaneController, PopulationLaw};
 use super::lane_driver::{self, LanePath};
+use super::lane_instances::PerLaneInstances;
 use super::outputs::OutputSet;
 use super::pool::{min_chunk, thread_pool};
 use super::{
@@ -312,8 +313,11 @@ pub fn run_batch_recording<M: Mechanism>(
         progress,
     };
     // A plain state feedback, one folded from saturations, or a population of either kind
-    // of lane law (a tuning generation).
-    let on_lanes = if let Some(feedback) = controller.as_state_feedback() {
+    // of lane law (a tuning generation) in SIMD laws; any other controller through its scalar
+    // instances lane by lane, unless it gives a force the lane kernels do not take.
+    let on_lanes = if !lanes_enabled() {
+        None
+    } else if let Some(feedback) = controller.as_state_feedback() {
         batch.try_lanes(models, feedback, feedback, &mut slots)
     } else if let Some(LaneForm::Feedback(feedback)) = controller.lane_form() {
         batch.try_lanes(models, &feedback, &feedback, &mut slots)
@@ -326,7 +330,11 @@ pub fn run_batch_recording<M: Mechanism>(
                 let sizes = StateFeedback::zero(nx, nu);
                 batch.try_lanes(models, &sizes, &p, &mut slots)
             }
-            None => None,
+            None if controller.has_generalized_force() => None,
+            None => {
+                let sizes = StateFeedback::zero(nx, nu);
+                batch.try_lanes(models, &sizes, &PerLaneInstances(controller), &mut slots)
+            }
         }
     };
     if let Some(done) = on_lanes {
@@ -382,6 +390,13 @@ pub fn run_batch_recording<M: Mechanism>(
         Some(t) => thread_pool(t)?.install(|| work(&mut slots, t)),
     }
     Ok(())
+}
+
+/// Whether batches may take the SIMD lane path: yes unless the environment variable
+/// `FLEXARM_LANES` is `off` (read at every batch), which runs every batch on the scalar engine,
+/// e.g. to measure the lanes against it (the two give the same bits).
+fn lanes_enabled() -> bool {
+    std::env::var_os("FLEXARM_LANES").is_none_or(|v| v != "off")
 }
 
 /// A batch's inputs and controls other than the models, the controller and the slots.

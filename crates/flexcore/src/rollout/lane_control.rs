@@ -10,7 +10,8 @@
 //!   group, not per step). A tuning generation is one: every candidate a saturated state
 //!   feedback (`Saturated`'s lane form folds its limits into the law's clamp).
 //!
-//! A population of MLPs is in `lane_mlp`. [`lane_law_of`] picks the form for a controller.
+//! A population of MLPs is in `lane_mlp`; any other controller runs per lane through its own
+//! scalar instances (`lane_instances`). [`lane_law_of`] picks the form for a population.
 
 // Index loops on purpose: they mirror the scalar code line for line (same operation order).
 #![allow(clippy::needless_range_loop)]
@@ -21,16 +22,24 @@ use crate::simd::Lanes;
 
 /// A law over `W` lanes, loaded for one group of rollouts.
 pub(super) trait LaneLaw<const W: usize> {
-    /// `u` (`nu` lanes) from the state `x` (`nx` lanes) of the group's rollouts.
-    fn control(&mut self, x: &[Lanes<W>], u: &mut [Lanes<W>]);
+    /// `u` (`nu` lanes) from the state `x` (`nx` lanes) of the group's rollouts at control
+    /// step `k`, time `t` (s), as the scalar path calls `ControllerInstance::control`. Lanes
+    /// not `live` (stopped) may be left as they are: their inputs are no longer used.
+    fn control(&mut self, k: usize, t: f64, live: &[bool; W], x: &[Lanes<W>], u: &mut [Lanes<W>]);
 }
 
 /// A controller the lane driver can evaluate in lanes.
 pub(super) trait LaneController: Sync {
-    /// The law of one group, borrowing its per-lane data from worker scratch.
-    type Law<'a, const W: usize>: LaneLaw<W>
+    /// Per-worker state its laws reuse from group to group (made once per worker, borrowing
+    /// the controller for `'c`).
+    type Worker<'c>
     where
-        Self: 'a;
+        Self: 'c;
+
+    /// The law of one group, borrowing its per-lane data from worker scratch and the worker.
+    type Law<'a, 'c: 'a, const W: usize>: LaneLaw<W>
+    where
+        Self: 'c;
 
     /// Input size.
     fn nu(&self) -> usize;
@@ -38,13 +47,19 @@ pub(super) trait LaneController: Sync {
     /// Lanes of worker scratch [`load`](Self::load) takes.
     fn scratch_lanes(&self) -> usize;
 
+    /// The worker state for groups of `width` lanes.
+    fn worker(&self, width: usize) -> Self::Worker<'_>;
+
     /// The law for the group whose lane `l` is study rollout `rollouts[l]` (padding lanes
-    /// repeat the last rollout), `scratch`: [`scratch_lanes`](Self::scratch_lanes) lanes.
-    fn load<'a, const W: usize>(
+    /// repeat the last rollout) starting from `x0` (`nx` lanes), `scratch`:
+    /// [`scratch_lanes`](Self::scratch_lanes) lanes.
+    fn load<'a, 'c: 'a, const W: usize>(
         &'a self,
         rollouts: [usize; W],
+        x0: &[Lanes<W>],
         scratch: &'a mut [Lanes<W>],
-    ) -> Self::Law<'a, W>;
+        worker: &'a mut Self::Worker<'c>,
+    ) -> Self::Law<'a, 'c, W>;
 }
 
 /// `u = clamp(u_ff - K (x - x_ref))` lane by lane with one law for all lanes; mirrors
@@ -53,7 +68,7 @@ pub(super) struct SharedFeedback<'a>(&'a StateFeedback);
 
 impl<const W: usize> LaneLaw<W> for SharedFeedback<'_> {
     #[inline(always)]
-    fn control(&mut self, x: &[Lanes<W>], u: &mut [Lanes<W>]) {
+    fn control(&mut self, _: usize, _: f64, _: &[bool; W], x: &[Lanes<W>], u: &mut [Lanes<W>]) {
         let ctrl = self.0;
         let nx = x.len();
         for r in 0..u.len() {
@@ -72,7 +87,8 @@ impl<const W: usize> LaneLaw<W> for SharedFeedback<'_> {
 }
 
 impl LaneController for StateFeedback {
-    type Law<'a, const W: usize> = SharedFeedback<'a>;
+    type Worker<'c> = ();
+    type Law<'a, 'c: 'a, const W: usize> = SharedFeedback<'a>;
 
     fn nu(&self) -> usize {
         self.nu
@@ -82,12 +98,16 @@ impl LaneController for StateFeedback {
         0
     }
 
+    fn worker(&self, _: usize) {}
+
     #[inline(always)]
-    fn load<'a, const W: usize>(
+    fn load<'a, 'c: 'a, const W: usize>(
         &'a self,
         _: [usize; W],
+        _: &[Lanes<W>],
         _: &'a mut [Lanes<W>],
-    ) -> Self::Law<'a, W> {
+        _: &'a mut (),
+    ) -> Self::Law<'a, 'c, W> {
         SharedFeedback(self)
     }
 }
@@ -158,7 +178,7 @@ fn clamp_lanes<const W: usize>(x: Lanes<W>, lo: Lanes<W>, hi: Lanes<W>) -> Lanes
 
 impl<const W: usize> LaneLaw<W> for PerLaneFeedback<'_, W> {
     #[inline(always)]
-    fn control(&mut self, x: &[Lanes<W>], u: &mut [Lanes<W>]) {
+    fn control(&mut self, _: usize, _: f64, _: &[bool; W], x: &[Lanes<W>], u: &mut [Lanes<W>]) {
         let nx = x.len();
         for r in 0..u.len() {
             let row = &self.gain[r * nx..(r + 1) * nx];
@@ -176,13 +196,14 @@ impl<const W: usize> LaneLaw<W> for PerLaneFeedback<'_, W> {
 }
 
 /// Hands out the first `len` lanes of `scratch`, lane `l` of component `k` being
-/// `f(member of lane l)[k]`; `scratch` keeps the rest.
+/// `f(member of lane l)[k]`; `scratch` keeps the rest. Shared by the population laws (state
+/// feedback here, MLPs in `lane_mlp`).
 #[inline(always)]
-fn gather<'a, const W: usize>(
+pub(super) fn gather<'a, T, const W: usize>(
     scratch: &mut &'a mut [Lanes<W>],
-    members: &[&StateFeedback; W],
+    members: &[&T; W],
     len: usize,
-    f: impl Fn(&StateFeedback) -> &[f64],
+    f: impl Fn(&T) -> &[f64],
 ) -> &'a [Lanes<W>] {
     let (out, rest) = std::mem::take(scratch).split_at_mut(len);
     for (k, v) in out.iter_mut().enumerate() {
@@ -193,7 +214,8 @@ fn gather<'a, const W: usize>(
 }
 
 impl LaneController for PopulationFeedback {
-    type Law<'a, const W: usize> = PerLaneFeedback<'a, W>;
+    type Worker<'c> = ();
+    type Law<'a, 'c: 'a, const W: usize> = PerLaneFeedback<'a, W>;
 
     fn nu(&self) -> usize {
         self.nu
@@ -203,12 +225,16 @@ impl LaneController for PopulationFeedback {
         self.nu * self.nx + self.nx + 3 * self.nu
     }
 
+    fn worker(&self, _: usize) {}
+
     #[inline(always)]
-    fn load<'a, const W: usize>(
+    fn load<'a, 'c: 'a, const W: usize>(
         &'a self,
         rollouts: [usize; W],
+        _: &[Lanes<W>],
         mut scratch: &'a mut [Lanes<W>],
-    ) -> Self::Law<'a, W> {
+        _: &'a mut (),
+    ) -> Self::Law<'a, 'c, W> {
         let members = rollouts.map(|r| self.member_of(r));
         let (nx, nu) = (self.nx, self.nu);
         let s = &mut scratch;

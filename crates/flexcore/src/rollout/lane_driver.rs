@@ -3,7 +3,8 @@
 //! and chosen at run time by [`simd::level`](crate::simd::level).
 //!
 //! A model brings its RK4 step over lanes ([`LaneStep`], built per group by [`LanePath`]), a
-//! controller its law over lanes ([`LaneController`], mirroring its scalar evaluation); the
+//! controller its law over lanes ([`LaneController`]: a SIMD law mirroring its scalar
+//! evaluation, or its scalar instances lane by lane, `lane_instances`); the
 //! driver does the rest as [`run_one`](super::run_one) does it for one rollout: the records, the checks after each step,
 //! the failures, the statuses, the NaN tails, cancellation, the outputs and the thread split.
 //! So a rollout gives the same bits whichever path, width or CPU level runs it
@@ -205,12 +206,13 @@ fn run_group<const W: usize>(
     let every = cfg.record_every;
 
     let mut step = 0;
+    let mut k = 0;
     while step < cfg.steps && live[..used].iter().any(|&a| a) {
         if cancel.load(Ordering::Relaxed) {
             stop_all(&mut live, &mut status, StatusCode::Cancelled, step);
             break;
         }
-        law.control(x, u);
+        law.control(k, step as f64 * cfg.dt, &live, x, u);
         let mut u_finite = Mask::splat(true);
         for v in u.iter() {
             u_finite = u_finite & v.is_finite();
@@ -253,6 +255,7 @@ fn run_group<const W: usize>(
             }
         }
         step = to;
+        k += 1;
     }
     if every != 0 && cfg.steps % every == 0 {
         write_record(slots, &live, x, u, cfg.steps / every);
@@ -273,9 +276,11 @@ fn run_group<const W: usize>(
 
 /// One group of rollouts as a [`Kernel`]: loads the per-lane models and states at the
 /// kernel's width and runs [`run_group`].
-struct Group<'a, 's, M, C> {
+struct Group<'a, 's, 'c, M, C: LaneController + 'c> {
     models: &'a [&'a M],
-    ctrl: &'a C,
+    ctrl: &'c C,
+    /// The controller's per-worker state.
+    worker: &'a mut C::Worker<'c>,
     x0: &'a [f64],
     cfg: &'a RolloutConfig,
     first: usize,
@@ -285,7 +290,7 @@ struct Group<'a, 's, M, C> {
     scratch: &'a mut [f64],
 }
 
-impl<M: LanePath, C: LaneController> Kernel for Group<'_, '_, M, C> {
+impl<'c, M: LanePath, C: LaneController + 'c> Kernel for Group<'_, '_, 'c, M, C> {
     type Output = ();
     #[inline(always)]
     fn run<const W: usize>(self) {
@@ -304,7 +309,7 @@ impl<M: LanePath, C: LaneController> Kernel for Group<'_, '_, M, C> {
         }
         let mut kernel = M::load(&models, rest);
         let rollouts = std::array::from_fn(|l| self.cfg.first_rollout + index(l));
-        let mut law = self.ctrl.load::<W>(rollouts, law_scratch);
+        let mut law = self.ctrl.load::<W>(rollouts, x, law_scratch, self.worker);
         let st = GroupState { x, next, u };
         run_group::<W>(&mut kernel, &mut law, self.cfg, st, self.slots, self.cancel)
     }
@@ -337,13 +342,15 @@ pub(super) fn run<M: LanePath, C: LaneController>(
                     vec![0.0; scratch_len],
                     models[0].make_data::<f64>(),
                     vec![0.0; outputs.scratch_len()],
+                    ctrl.worker(w),
                 )
             },
-            |(scratch, out_data, out_scratch), (g, group)| {
+            |(scratch, out_data, out_scratch, worker), (g, group)| {
                 let first = g * w;
                 let kernel = Group {
                     models,
                     ctrl,
+                    worker,
                     x0,
                     cfg,
                     first,

@@ -7,7 +7,7 @@
 // Index loops on purpose: they mirror the scalar code line for line (same operation order).
 #![allow(clippy::needless_range_loop)]
 
-use super::lane_control::{LaneController, LaneLaw};
+use super::lane_control::{gather, LaneController, LaneLaw};
 use crate::control::mlp::{weight_count, Activation, OutputMap};
 use crate::control::{ClampedMlp, LaneForm};
 use crate::simd::Lanes;
@@ -92,7 +92,7 @@ fn per_lane<const W: usize>(v: Lanes<W>, f: impl Fn(f64) -> f64) -> Lanes<W> {
 
 impl<const W: usize> LaneLaw<W> for PerLaneMlp<'_, W> {
     #[inline(always)]
-    fn control(&mut self, x: &[Lanes<W>], u: &mut [Lanes<W>]) {
+    fn control(&mut self, _: usize, _: f64, _: &[bool; W], x: &[Lanes<W>], u: &mut [Lanes<W>]) {
         let o = self.owner;
         let n_in = o.n_in();
         let (mut cur, mut next) = (&mut *self.a, &mut *self.b);
@@ -142,25 +142,9 @@ impl<const W: usize> LaneLaw<W> for PerLaneMlp<'_, W> {
     }
 }
 
-/// Hands out the first `len` lanes of `scratch`, lane `l` of component `k` being
-/// `f(member of lane l)[k]`; `scratch` keeps the rest.
-#[inline(always)]
-fn gather<'a, const W: usize>(
-    scratch: &mut &'a mut [Lanes<W>],
-    members: &[&ClampedMlp; W],
-    len: usize,
-    f: impl Fn(&ClampedMlp) -> &[f64],
-) -> &'a [Lanes<W>] {
-    let (out, rest) = std::mem::take(scratch).split_at_mut(len);
-    for (k, v) in out.iter_mut().enumerate() {
-        *v = Lanes::new(std::array::from_fn(|l| f(members[l])[k]));
-    }
-    *scratch = rest;
-    out
-}
-
 impl LaneController for PopulationMlp {
-    type Law<'a, const W: usize> = PerLaneMlp<'a, W>;
+    type Worker<'c> = ();
+    type Law<'a, 'c: 'a, const W: usize> = PerLaneMlp<'a, W>;
 
     fn nu(&self) -> usize {
         self.n_out()
@@ -170,12 +154,16 @@ impl LaneController for PopulationMlp {
         weight_count(&self.sizes) + 2 * self.n_in() + 3 * self.n_out() + 2 * self.width
     }
 
+    fn worker(&self, _: usize) {}
+
     #[inline(always)]
-    fn load<'a, const W: usize>(
+    fn load<'a, 'c: 'a, const W: usize>(
         &'a self,
         rollouts: [usize; W],
+        _: &[Lanes<W>],
         mut scratch: &'a mut [Lanes<W>],
-    ) -> Self::Law<'a, W> {
+        _: &'a mut (),
+    ) -> Self::Law<'a, 'c, W> {
         let members = rollouts.map(|r| self.member_of(r));
         let (n_in, n_out) = (self.n_in(), self.n_out());
         let s = &mut scratch;

@@ -30,6 +30,7 @@ mod batch;
 mod config;
 mod lane_control;
 mod lane_driver;
+mod lane_instances;
 mod lane_mlp;
 mod lanes;
 mod lanes_chain;
