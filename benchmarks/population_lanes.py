@@ -4,8 +4,7 @@ timings are never asserted).
 One generation of `flexible_rest_to_rest` (64 candidates x 32 training plants = 2048
 rollouts, 1500 RK4 steps) through `flexarm.rollout`, as `Task.run` builds it (each member
 saturated at the task's limit, in a `Population`): once as it is (the lanes serve a population
-of saturated state feedbacks or MLPs), once with every member behind a no-op `SensorActuator`
-(no quantization, no delay: the same law, which the lanes do not serve, so the scalar path).
+of saturated state feedbacks or MLPs), once on the scalar engine (`FLEXARM_LANES=off`).
 The two alternate, best of `--repeats`; the script checks that the records are the same bits.
 
 Usage: python benchmarks/population_lanes.py [--repeats R] [--threads T]
@@ -14,19 +13,19 @@ Usage: python benchmarks/population_lanes.py [--repeats R] [--threads T]
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
 
 import flexarm as fa
 from flexarm import bench
-from flexarm.controllers import Population, Saturated, SensorActuator
+from flexarm.controllers import Population, Saturated
 
 
-def population(task, fam, params, *, scalar: bool) -> Population:
-    """The generation as `Task.run` builds it; `scalar`: each law behind a no-op wrapper."""
-    wrap = (lambda m: SensorActuator(m, {})) if scalar else (lambda m: m)
-    members = [Saturated(wrap(fam.build(p)), [task.u_max]) for p in params]
+def population(task, fam, params) -> Population:
+    """The generation as `Task.run` builds it."""
+    members = [Saturated(fam.build(p), [task.u_max]) for p in params]
     return Population(members, task.n_train, design_model=task.nominal)
 
 
@@ -48,7 +47,8 @@ def main() -> None:
         res = {}
         for _ in range(args.repeats):
             for key in times:
-                ctrl = population(task, fam, params, scalar=key == "scalar")
+                ctrl = population(task, fam, params)
+                os.environ["FLEXARM_LANES"] = "off" if key == "scalar" else "on"
                 t0 = time.perf_counter()
                 res[key] = fa.rollout(
                     models,
@@ -62,6 +62,7 @@ def main() -> None:
                     threads=args.threads,
                 )
                 times[key].append(time.perf_counter() - t0)
+        os.environ.pop("FLEXARM_LANES")
         same = np.array_equal(res["lanes"].x.view(np.uint64), res["scalar"].x.view(np.uint64))
         lanes, scalar = min(times["lanes"]), min(times["scalar"])
         print(

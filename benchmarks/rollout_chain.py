@@ -11,9 +11,8 @@ at dt = 0.5 ms (the chain's linearization at rest allows 7 ms, but in motion its
 modes blow up RK4 at 2 ms), 0.5 s simulated, a joint PD towards 0.5 rad
 (`u = -K (x - x_ref)`), final states only (`record_every=0`, so memory traffic does not enter).
 
-Side by side: flexarm's scalar engine on 1 thread (one rollout after the other: the same
-state feedback behind a `SensorActuator` without quantization or delay, the same law, which
-the SIMD lane path does not serve), flexarm's lane path (`W` rollouts at a time in SIMD
+Side by side: flexarm's scalar engine on 1 thread (one rollout after the other:
+`FLEXARM_LANES=off`), flexarm's lane path (`W` rollouts at a time in SIMD
 lanes) on 1 and 2 threads with the lane/scalar ratio (the two give the same bits: checked and
 printed), and a numpy RK4 vectorised over the batch that
 assembles `M` and `h` from the same modal data (`Model.modal_parts`) by the Kane-form
@@ -240,14 +239,14 @@ def flexarm_final(
     scalar: bool = False,
 ) -> tuple[float, np.ndarray]:
     """Best wall time (s) and final states `(N, nx)`; `scalar`: through the scalar engine."""
-    ctrl: fa.controllers.Controller = fa.controllers.StateFeedback(gain, x_ref=x_ref)
-    if scalar:
-        ctrl = fa.controllers.SensorActuator(ctrl, {})
+    ctrl = fa.controllers.StateFeedback(gain, x_ref=x_ref)
     best, res = np.inf, None
+    os.environ["FLEXARM_LANES"] = "off" if scalar else "on"
     for _ in range(repeat):
         start = time.perf_counter()
         res = fa.rollout(model, ctrl, x0, dt=dt, steps=steps, record_every=0, threads=threads)
         best = min(best, time.perf_counter() - start)
+    os.environ.pop("FLEXARM_LANES")
     assert res is not None and res.ok.all(), res.summary() if res is not None else ""
     return best, res.x_final
 

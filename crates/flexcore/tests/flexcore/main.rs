@@ -29,6 +29,7 @@ mod lanes_chain;
 mod lanes_flexible;
 mod lanes_flexible_joint;
 mod lanes_harness;
+mod lanes_laws;
 mod lanes_population;
 mod motor_inductance;
 mod planar_chain;
