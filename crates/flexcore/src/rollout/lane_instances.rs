@@ -38,7 +38,11 @@ pub(super) struct InstanceLaw<'a, 'c> {
 impl<const W: usize> LaneLaw<W> for InstanceLaw<'_, '_> {
     #[inline(always)]
     fn control(&mut self, k: usize, t: f64, live: &[bool; W], x: &[Lanes<W>], u: &mut [Lanes<W>]) {
-        let InstanceWorker { instances, x: xl, u: ul } = &mut *self.worker;
+        let InstanceWorker {
+            instances,
+            x: xl,
+            u: ul,
+        } = &mut *self.worker;
         for l in 0..self.distinct {
             if !live[l] {
                 continue;

@@ -47,7 +47,11 @@ fn equal_for_every_size<M: Mechanism>(
         at_every_level(|level| {
             for threads in [Some(1), Some(2)] {
                 let fast = via_engine(&models, ctrl, &x0, cfg, threads);
-                assert_identical(&fast, &slow, &format!("{what}, N = {n}, {threads:?}, {level:?}"));
+                assert_identical(
+                    &fast,
+                    &slow,
+                    &format!("{what}, N = {n}, {threads:?}, {level:?}"),
+                );
             }
         });
     }
@@ -99,7 +103,9 @@ fn lqr() -> Arc<dyn Controller> {
 }
 
 fn upright(level: f64) -> SwitchCondition {
-    let p = (0..16).map(|i| if i % 5 == 0 { 1.0 } else { 0.1 }).collect();
+    let p = (0..16)
+        .map(|i| if i % 5 == 0 { 1.0 } else { 0.1 })
+        .collect();
     SwitchCondition::quadratic(
         vec![PI, 0.0, 0.0, 0.0],
         p,
@@ -162,8 +168,20 @@ fn generic_law_equals_scalar_on_the_acrobot() {
     assert!(slow.u.iter().any(|&v| v == 6.0 || v == -6.0), "no swing-up");
     equal_for_every_size("swing_up_and_balance", acrobots, &sub, acrobot_states, &cfg);
     let quantized = SensorActuator::new(Arc::new(sub), vec![1e-3, 1e-3, 1e-2, 1e-2], 2).unwrap();
-    equal_for_every_size("sensor_actuator", acrobots, &quantized, acrobot_states, &cfg);
-    equal_for_every_size("noisy LQR", acrobots, &noisy(lqr(), 11), acrobot_states, &cfg);
+    equal_for_every_size(
+        "sensor_actuator",
+        acrobots,
+        &quantized,
+        acrobot_states,
+        &cfg,
+    );
+    equal_for_every_size(
+        "noisy LQR",
+        acrobots,
+        &noisy(lqr(), 11),
+        acrobot_states,
+        &cfg,
+    );
     let one = Reference::sinusoid(vec![0.0], vec![0.5], vec![2.0], vec![0.0]).unwrap();
     let pfl = CollocatedPfl::new(model, one, vec![10.0], vec![5.0]).unwrap();
     let shared = |_| vec![acrobot(1.0)];
@@ -177,7 +195,14 @@ fn generic_law_equals_scalar_on_the_fully_actuated_arm() {
     cfg.record_every = 3;
     let arm = full_arm();
     let quintic = Reference::quintic(vec![0.0, 0.0], vec![1.0, -1.0], 0.0, 0.8).unwrap();
-    let pd = JointPd::new(arm.clone(), quintic.clone(), vec![30.0; 2], vec![5.0; 2], true).unwrap();
+    let pd = JointPd::new(
+        arm.clone(),
+        quintic.clone(),
+        vec![30.0; 2],
+        vec![5.0; 2],
+        true,
+    )
+    .unwrap();
     let ct = ComputedTorque::new(arm, quintic, vec![100.0; 2], vec![20.0; 2]).unwrap();
     let x0 = |n| states(n, &[0.0; 4], &[0.4, 0.4, 0.5, 0.5], n as u64);
     equal_for_every_size("joint PD", |_| vec![full_arm()], &pd, x0, &cfg);
@@ -214,7 +239,12 @@ fn links(n: usize) -> Vec<FlexibleLink> {
 }
 
 fn link_states(n: usize) -> Vec<f64> {
-    states(n, &[0.0; 6], &[0.3, 0.01, 0.01, 0.2, 0.2, 0.2], 3 + n as u64)
+    states(
+        n,
+        &[0.0; 6],
+        &[0.3, 0.01, 0.01, 0.2, 0.2, 0.2],
+        3 + n as u64,
+    )
 }
 
 /// The bench's strain PD (a state feedback) towards 0.5 rad, limited to 2 N m.
@@ -313,8 +343,13 @@ fn generic_law_equals_scalar_on_the_planar_chain() {
     let cfg = RolloutConfig::new(0.001, 300, IntegratorKind::Rk4);
     let quintic = Reference::quintic(vec![0.0, 0.0], vec![1.0, -0.5], 0.0, 0.3).unwrap();
     let rigid = rigid_chain(1.0);
-    let ct = ComputedTorque::new(rigid.clone(), quintic.clone(), vec![100.0; 2], vec![20.0; 2])
-        .unwrap();
+    let ct = ComputedTorque::new(
+        rigid.clone(),
+        quintic.clone(),
+        vec![100.0; 2],
+        vec![20.0; 2],
+    )
+    .unwrap();
     let x0 = |n| states(n, &[0.0; 4], &[0.3, 0.3, 0.5, 0.5], 60 + n as u64);
     equal_for_every_size("computed torque", scaled(rigid_chain), &ct, x0, &cfg);
     let flexible = flexible_chain(1.0);
@@ -323,7 +358,13 @@ fn generic_law_equals_scalar_on_the_planar_chain() {
     let mut spread = vec![0.01; nx];
     spread[..2].fill(0.3);
     let x0 = |n| states(n, &vec![0.0; nx], &spread, 70 + n as u64);
-    equal_for_every_size("PD on a flexible chain", scaled(flexible_chain), &pd, x0, &cfg);
+    equal_for_every_size(
+        "PD on a flexible chain",
+        scaled(flexible_chain),
+        &pd,
+        x0,
+        &cfg,
+    );
 }
 
 fn joint_arm(s: f64) -> FlexibleJointArm {
@@ -335,7 +376,10 @@ fn joint_arm(s: f64) -> FlexibleJointArm {
         [0.0, -9.81],
     )
     .unwrap();
-    let joints = vec![ElasticJoint::new(0.3 * s, 80.0), ElasticJoint::new(0.1, 40.0 * s)];
+    let joints = vec![
+        ElasticJoint::new(0.3 * s, 80.0),
+        ElasticJoint::new(0.1, 40.0 * s),
+    ];
     FlexibleJointArm::new(chain, joints).unwrap()
 }
 
@@ -346,10 +390,23 @@ fn generic_law_equals_scalar_on_the_flexible_joint_arm() {
     let arm = joint_arm(1.0);
     let step = Reference::step(vec![0.0, 0.0], vec![0.5, -0.3], 0.02).unwrap();
     let pd = JointPd::new(arm.clone(), step, vec![30.0; 2], vec![3.0; 2], true).unwrap();
-    let x0 = |n| states(n, &[0.0; 8], &[0.2, 0.2, 0.2, 0.2, 0.5, 0.5, 0.5, 0.5], n as u64);
+    let x0 = |n| {
+        states(
+            n,
+            &[0.0; 8],
+            &[0.2, 0.2, 0.2, 0.2, 0.5, 0.5, 0.5, 0.5],
+            n as u64,
+        )
+    };
     equal_for_every_size("motor PD", scaled(joint_arm), &pd, x0, &cfg);
     let delayed = SensorActuator::new(Arc::new(pd), vec![1e-3; 8], 1).unwrap();
-    equal_for_every_size("quantized, delayed PD", scaled(joint_arm), &delayed, x0, &cfg);
+    equal_for_every_size(
+        "quantized, delayed PD",
+        scaled(joint_arm),
+        &delayed,
+        x0,
+        &cfg,
+    );
 }
 
 /// A population of a hub PD, a noisy strain PD and a quantized, delayed strain PD per member
