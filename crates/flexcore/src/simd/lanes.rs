@@ -8,6 +8,10 @@
 //! width, the lane index or the instruction set. The API follows `wide::f64x4` (`new`, `splat`,
 //! `to_array`, arithmetic, `sqrt`, `sin_cos`, `simd_le`, `blend`) so kernels written against
 //! `wide` port by changing the type.
+//!
+//! In a binary compiled for AVX-512 (`-C target-cpu=native` on such a CPU) the 8-lane
+//! operations are 512-bit intrinsics instead of loops ([`super::whole512`] says why); the bits
+//! are the same.
 
 // Index loops over lanes on purpose: LLVM vectorises them into one instruction per operation.
 #![allow(clippy::needless_range_loop)]
@@ -28,6 +32,23 @@ pub struct Mask<const W: usize>(pub [u64; W]);
 pub type F64x4 = Lanes<4>;
 /// Eight lanes: one AVX-512 register.
 pub type F64x8 = Lanes<8>;
+
+/// Whether this build's 8-lane operations are 512-bit intrinsics ([`super::whole512`]).
+macro_rules! whole512 {
+    ($w:expr, $e:expr) => {
+        #[cfg(all(
+            target_arch = "x86_64",
+            target_feature = "avx512f",
+            target_feature = "avx512dq"
+        ))]
+        if $w == 8 {
+            #[allow(unused_imports)]
+            use super::whole512::*;
+            return $e;
+        }
+    };
+}
+pub(super) use whole512;
 
 const SIGN: u64 = 1 << 63;
 const EXP: u64 = 0x7ff0_0000_0000_0000;
@@ -92,6 +113,7 @@ impl<const W: usize> Lanes<W> {
     /// Lanes from the raw bits of `u64`s.
     #[inline(always)]
     pub fn from_bits(b: [u64; W]) -> Self {
+        whole512!(W, Self(from8(unpd_bits(to8(b)))));
         let mut out = [0.0; W];
         for l in 0..W {
             out[l] = f64::from_bits(b[l]);
@@ -100,6 +122,7 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     pub fn to_bits(self) -> [u64; W] {
+        whole512!(W, from8(pd_bits(to8(self.0))));
         let mut out = [0u64; W];
         for l in 0..W {
             out[l] = self.0[l].to_bits();
@@ -108,6 +131,14 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     pub fn abs(self) -> Self {
+        whole512!(
+            W,
+            Self(from8(unpd_bits(bits(
+                Bits::AndNot,
+                [SIGN; 8],
+                to8(self.to_bits())
+            ))))
+        );
         let mut b = self.to_bits();
         for v in b.iter_mut() {
             *v &= !SIGN;
@@ -116,11 +147,13 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     pub fn sqrt(self) -> Self {
+        whole512!(W, Self(from8(sqrt(to8(self.0)))));
         Self(map(self.0, f64::sqrt))
     }
     /// Finite lanes (not NaN, not infinite).
     #[inline(always)]
     pub fn is_finite(self) -> Mask<W> {
+        whole512!(W, Mask(from8(not_all_of(to8(self.to_bits()), EXP))));
         let b = self.to_bits();
         let mut out = [0u64; W];
         for l in 0..W {
@@ -130,23 +163,35 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     pub fn simd_lt(self, o: Self) -> Mask<W> {
+        whole512!(W, Mask(from8(cmp(Cmp::Lt, to8(self.0), to8(o.0)))));
         cmp(self.0, o.0, |a, b| a < b)
     }
     #[inline(always)]
     pub fn simd_le(self, o: Self) -> Mask<W> {
+        whole512!(W, Mask(from8(cmp(Cmp::Le, to8(self.0), to8(o.0)))));
         cmp(self.0, o.0, |a, b| a <= b)
     }
     #[inline(always)]
     pub fn simd_gt(self, o: Self) -> Mask<W> {
+        whole512!(W, Mask(from8(cmp(Cmp::Gt, to8(self.0), to8(o.0)))));
         cmp(self.0, o.0, |a, b| a > b)
     }
     #[inline(always)]
     pub fn simd_ge(self, o: Self) -> Mask<W> {
+        whole512!(W, Mask(from8(cmp(Cmp::Ge, to8(self.0), to8(o.0)))));
         cmp(self.0, o.0, |a, b| a >= b)
     }
     /// `self` with the sign bit flipped where `signs` has its sign bit set.
     #[inline(always)]
     pub fn flip_signs_by_bits(self, signs: [u64; W]) -> Self {
+        whole512!(W, {
+            let flips = bits(Bits::And, to8(signs), [SIGN; 8]);
+            Self(from8(unpd_bits(bits(
+                Bits::Xor,
+                to8(self.to_bits()),
+                flips,
+            ))))
+        });
         let mut b = self.to_bits();
         for l in 0..W {
             b[l] ^= signs[l] & SIGN;
@@ -181,6 +226,7 @@ impl<const W: usize> Mask<W> {
     }
     #[inline(always)]
     pub fn all(self) -> bool {
+        whole512!(W, reduce(to8(self.0), true));
         let mut acc = u64::MAX;
         for l in 0..W {
             acc &= self.0[l];
@@ -189,6 +235,7 @@ impl<const W: usize> Mask<W> {
     }
     #[inline(always)]
     pub fn any(self) -> bool {
+        whole512!(W, reduce(to8(self.0), false));
         let mut acc = 0;
         for l in 0..W {
             acc |= self.0[l];
@@ -198,6 +245,14 @@ impl<const W: usize> Mask<W> {
     /// `t` where the mask is set, else `f` (a bitwise select: exact, NaN payloads kept).
     #[inline(always)]
     pub fn select(self, t: Lanes<W>, f: Lanes<W>) -> Lanes<W> {
+        whole512!(
+            W,
+            Lanes(from8(unpd_bits(select(
+                to8(self.0),
+                to8(t.to_bits()),
+                to8(f.to_bits())
+            ))))
+        );
         let (tb, fb) = (t.to_bits(), f.to_bits());
         let mut out = [0u64; W];
         for l in 0..W {
@@ -218,6 +273,7 @@ macro_rules! binary {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
+                whole512!(W, Self(from8(arith(Arith::$tr, to8(self.0), to8(o.0)))));
                 Self(zip(self.0, o.0, |a, b| a $op b))
             }
         }
@@ -237,6 +293,7 @@ impl<const W: usize> Div for Lanes<W> {
     type Output = Self;
     #[inline(always)]
     fn div(self, o: Self) -> Self {
+        whole512!(W, Self(from8(arith(Arith::Div, to8(self.0), to8(o.0)))));
         Self(zip(self.0, o.0, |a, b| a / b))
     }
 }
@@ -245,6 +302,14 @@ impl<const W: usize> Neg for Lanes<W> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
+        whole512!(
+            W,
+            Self(from8(unpd_bits(bits(
+                Bits::Xor,
+                to8(self.to_bits()),
+                [SIGN; 8]
+            ))))
+        );
         Self(map(self.0, |a| -a))
     }
 }
@@ -253,6 +318,7 @@ impl<const W: usize> BitAnd for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn bitand(self, o: Self) -> Self {
+        whole512!(W, Self(from8(bits(Bits::And, to8(self.0), to8(o.0)))));
         let mut out = self.0;
         for l in 0..W {
             out[l] &= o.0[l];
@@ -265,6 +331,7 @@ impl<const W: usize> BitOr for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn bitor(self, o: Self) -> Self {
+        whole512!(W, Self(from8(bits(Bits::Or, to8(self.0), to8(o.0)))));
         let mut out = self.0;
         for l in 0..W {
             out[l] |= o.0[l];
@@ -277,6 +344,7 @@ impl<const W: usize> Not for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn not(self) -> Self {
+        whole512!(W, Self(from8(bits(Bits::Xor, to8(self.0), [u64::MAX; 8]))));
         let mut out = self.0;
         for v in out.iter_mut() {
             *v = !*v;

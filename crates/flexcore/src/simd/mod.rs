@@ -13,6 +13,12 @@
 
 mod lanes;
 mod trig;
+#[cfg(all(
+    target_arch = "x86_64",
+    target_feature = "avx512f",
+    target_feature = "avx512dq"
+))]
+mod whole512;
 
 pub use lanes::{F64x4, F64x8, Lanes, Mask};
 pub use trig::mask_bools;
@@ -88,18 +94,13 @@ static CHOSEN: AtomicU8 = AtomicU8::new(UNSET);
 /// Whether the level was asked for (`FLEXARM_SIMD`, [`set_level`]) rather than defaulted.
 static ASKED: AtomicBool = AtomicBool::new(false);
 
-/// The level used unless `FLEXARM_SIMD` asks for another: [`detected`], but at most AVX2 in a
-/// binary compiled for an AVX-512 CPU (`-C target-cpu=native`). There LLVM's tuning for the
-/// CPU (`prefer-256-bit`) splits the 8-lane kernels into 256-bit halves, and they ran slower
-/// than the 4-lane AVX2 ones (idle, Acrobot N = 4096, one thread: 4.49 against 5.15 M steps/s;
-/// docs/performance.md). A portable build keeps them whole and uses them.
+/// The level used unless `FLEXARM_SIMD` asks for another: [`detected`], the widest the CPU
+/// has. In a binary compiled for an AVX-512 CPU (`-C target-cpu=native`) the 8-lane operations
+/// are 512-bit intrinsics (`whole512`), since LLVM's tuning for such CPUs would split them into
+/// 256-bit halves; whole, the 8-lane kernels are the fastest in every build
+/// (docs/performance.md, "Where the time goes").
 fn default_level() -> Level {
-    let best = detected();
-    if cfg!(target_feature = "avx512f") {
-        best.min(Level::Avx2)
-    } else {
-        best
-    }
+    detected()
 }
 
 /// The level the lane kernels run at: the default (see `default_level`), or the one
@@ -125,20 +126,12 @@ pub fn level_asked() -> bool {
     ASKED.load(Ordering::Relaxed)
 }
 
-/// The level for a kernel that runs fastest as the build target's own code where that target
-/// already has AVX2 (a `-C target-cpu=native` build): [`Level::Baseline`] there unless a level
-/// was asked for (`FLEXARM_SIMD`, [`set_level`]), else [`level`]. The baseline kernel is then
-/// compiled with every feature of the build's CPU and LLVM's tuning for it, and for the
-/// two-link arm it measured 1.5x the explicit AVX2 kernel (idle, Acrobot N = 4096, one thread,
-/// two runs: 16.4 and 16.5 against 10.4 and 10.8 M steps/s; docs/performance.md). Same width
-/// (4) as the AVX2 level, and the same bits at every level.
+/// The level of the two-link arm's kernels: [`level`]. It was [`Level::Baseline`] in a build
+/// for an AVX2 CPU, whose explicit AVX2 kernel ran slower than the build's own code; the AVX2
+/// level now is the build's own code there ([`dispatch`]), so the two agree. Kept as the one
+/// name the two-link arm's callers (the batch lanes, the simulator, `build_info`) ask.
 pub fn level_preferring_build_code() -> Level {
-    let chosen = level();
-    if cfg!(target_feature = "avx2") && !ASKED.load(Ordering::Relaxed) && chosen == Level::Avx2 {
-        Level::Baseline
-    } else {
-        chosen
-    }
+    level()
 }
 
 /// Runs the lane kernels at `asked` (capped at [`detected`]) from now on, process-wide;
@@ -168,14 +161,20 @@ pub fn dispatch<K: Kernel>(level: Level, kernel: K) -> K::Output {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU has AVX-512 F/DQ/VL (asserted above).
         Level::Avx512 => unsafe { run_avx512(kernel) },
-        #[cfg(target_arch = "x86_64")]
+        // A build whose target has AVX2 runs its own code: it has every feature of the AVX2
+        // level, and a `#[target_feature]` copy of it on an AVX-512 target was measured 1.5x
+        // slower (LLVM joined some 256-bit halves into 512-bit instructions, which take port
+        // 1's vector unit from the 256-bit rest; docs/performance.md).
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        Level::Avx2 => kernel.run::<4>(),
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
         // SAFETY: the CPU has AVX2 (asserted above).
         Level::Avx2 => unsafe { run_avx2(kernel) },
         _ => kernel.run::<4>(),
     }
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
 #[target_feature(enable = "avx2")]
 unsafe fn run_avx2<K: Kernel>(kernel: K) -> K::Output {
     kernel.run::<4>()

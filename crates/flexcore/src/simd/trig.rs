@@ -17,6 +17,7 @@
 // Index loops over lanes on purpose: LLVM vectorises them into one instruction per operation.
 #![allow(clippy::needless_range_loop)]
 
+use super::lanes::whole512;
 use super::{Lanes, Mask};
 
 const P0SIN: f64 = -1.666_666_666_666_663_072_95E-1;
@@ -46,6 +47,29 @@ fn poly5<const W: usize>(z: Lanes<W>, c: [f64; 6]) -> Lanes<W> {
     (s(c[3]) * z + s(c[2])) * z2 + ((s(c[5]) * z + s(c[4])) * z4 + (s(c[1]) * z + s(c[0])))
 }
 
+/// From the quadrant count `q` (low bits) and the argument's bits: whether sine and cosine
+/// swap (all ones where `q` is odd), the sine's sign bit (`q & 2` and the argument's sign),
+/// the cosine's (`(q + 1) & 2`).
+#[inline(always)]
+fn quadrant_bits<const W: usize>(q: [u64; W], x_bits: [u64; W]) -> ([u64; W], [u64; W], [u64; W]) {
+    whole512!(W, {
+        let q = to8(q);
+        let swap = bits(Bits::Sub, [0; 8], bits(Bits::And, q, [1; 8]));
+        let sin_sign = bits(Bits::Xor, shl::<62>(q), to8(x_bits));
+        let cos_sign = shl::<62>(bits(Bits::And, bits(Bits::Add, q, [1; 8]), [2; 8]));
+        (from8(swap), from8(sin_sign), from8(cos_sign))
+    });
+    let mut swap = [0u64; W];
+    let mut sin_sign = [0u64; W];
+    let mut cos_sign = [0u64; W];
+    for l in 0..W {
+        swap[l] = (q[l] & 1).wrapping_neg();
+        sin_sign[l] = (q[l] << 62) ^ x_bits[l];
+        cos_sign[l] = (q[l].wrapping_add(1) & 2) << 62;
+    }
+    (swap, sin_sign, cos_sign)
+}
+
 impl<const W: usize> Lanes<W> {
     /// `(sin, cos)` of every lane (rad); see the module docs for the algorithm and its range.
     #[inline(always)]
@@ -67,15 +91,7 @@ impl<const W: usize> Lanes<W> {
         let overflow = v.simd_ge(s(TWO_52));
         let sin_r = overflow.select(s(0.0), sin_r);
         let cos_r = overflow.select(s(1.0), cos_r);
-        let mut swap = [0u64; W];
-        let mut sin_sign = [0u64; W];
-        let mut cos_sign = [0u64; W];
-        let x_bits = self.to_bits();
-        for l in 0..W {
-            swap[l] = (q[l] & 1).wrapping_neg();
-            sin_sign[l] = (q[l] << 62) ^ x_bits[l];
-            cos_sign[l] = (q[l].wrapping_add(1) & 2) << 62;
-        }
+        let (swap, sin_sign, cos_sign) = quadrant_bits(q, self.to_bits());
         let swap = Mask(swap);
         let sin_v = swap.select(cos_r, sin_r).flip_signs_by_bits(sin_sign);
         let cos_v = swap.select(sin_r, cos_r).flip_signs_by_bits(cos_sign);
