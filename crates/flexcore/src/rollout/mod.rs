@@ -41,6 +41,7 @@ mod outputs;
 mod pool;
 mod simulator;
 mod status;
+mod step_team;
 mod stepper;
 
 pub use batch::{

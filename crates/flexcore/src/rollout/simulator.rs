@@ -23,6 +23,8 @@
 use super::actuation::Actuator;
 use super::lanes::LaneModel;
 use super::outputs::OutputSet;
+use super::pool::MAX_THREADS;
+use super::step_team::{ChunkedRows, StepTeam};
 use super::stepper::{advance_interval, ModelRhs};
 use super::{check_batch, BatchOutput, RolloutConfig, RolloutStatus, StatusCode};
 use crate::control::ControllerInstance;
@@ -95,6 +97,8 @@ pub struct Simulator<M: Mechanism> {
     /// The closed-form constants of each model on the lane path (empty otherwise), taken
     /// once here rather than per lane group and step.
     arms: Vec<TwoLinkConstants>,
+    /// The threads of a parallel lane-path step (see [`use_threads`](Self::use_threads)).
+    team: Option<StepTeam>,
 }
 
 impl<M: Mechanism> Simulator<M> {
@@ -182,7 +186,39 @@ impl<M: Mechanism> Simulator<M> {
             spare: vec![0.0; n],
             lane_path,
             arms,
+            team: None,
         })
+    }
+
+    /// Runs the parallel steps of the SIMD lane path ([`step`](Self::step) with `parallel`)
+    /// on `threads` threads: the calling thread and `threads - 1` helper threads that the
+    /// simulator owns, instead of the current rayon pool. The caller steps lane groups itself
+    /// alongside the helpers (nobody waits for a wake-up while groups are left), and a helper
+    /// spins briefly between back-to-back steps, then parks. The results are the same bits
+    /// for any `threads` (each lane group's work depends only on its index). Without lanes,
+    /// or with `threads = 1`, nothing changes.
+    pub fn use_threads(&mut self, threads: usize) -> Result<(), ParamError> {
+        if threads == 0 || threads > MAX_THREADS {
+            return Err(ParamError::new(
+                "threads",
+                threads,
+                format!("an integer in 1..={MAX_THREADS}"),
+            ));
+        }
+        self.team = None;
+        if self.lane_path && threads > 1 {
+            let team = StepTeam::new(threads).map_err(|e| {
+                ParamError::new("threads", threads, format!("a startable thread count ({e})"))
+            })?;
+            self.team = Some(team);
+        }
+        Ok(())
+    }
+
+    /// Threads of a parallel lane-path step when [`use_threads`](Self::use_threads) made a
+    /// team for it (`None`: a parallel step uses the current rayon pool).
+    pub fn team_threads(&self) -> Option<usize> {
+        self.team.as_ref().map(StepTeam::threads)
     }
 
     pub fn n_rollouts(&self) -> usize {
@@ -224,8 +260,9 @@ impl<M: Mechanism> Simulator<M> {
     /// states `x (N, nx)` in place and writing the outputs `y (N, ny)` (NaN for a failed
     /// rollout). A rollout whose input is not finite, or whose state fails (see
     /// [`RolloutStatus`]), stops with its status set and keeps its last good state; the others
-    /// carry on. `parallel` spreads the rollouts over the current rayon pool (the results do
-    /// not depend on it).
+    /// carry on. `parallel` spreads the rollouts over the current rayon pool, or on the lane
+    /// path over the threads of [`use_threads`](Self::use_threads) (the results do not depend
+    /// on it).
     pub fn step(&mut self, x: &mut [f64], u: &[f64], y: &mut [f64], parallel: bool) {
         let (nx, nu, ny) = (self.nx, self.nu, self.outputs.ny());
         let n = self.lanes.len();
@@ -258,7 +295,26 @@ impl<M: Mechanism> Simulator<M> {
                 };
                 simd::dispatch(level, kernel);
             };
-            if parallel {
+            if let (true, Some(team)) = (parallel, &self.team) {
+                // Chunks of whole lane groups, about 16 a thread: small enough that a thread
+                // which starts late only shortens its share, large enough for few claims.
+                let groups = n.div_ceil(w);
+                let per_chunk = (groups / (16 * team.threads())).max(1);
+                let rows = per_chunk * w;
+                let lanes = ChunkedRows::new(&mut self.lanes[..], rows);
+                let xs = ChunkedRows::new(x, rows * nx);
+                let ys = ChunkedRows::new(y, rows * width);
+                team.run(groups.div_ceil(per_chunk), &|c| {
+                    // SAFETY: `run` hands out every chunk index once per call.
+                    let (lanes, xc, yc) = unsafe { (lanes.chunk(c), xs.chunk(c), ys.chunk(c)) };
+                    lanes
+                        .chunks_mut(w)
+                        .zip(xc.chunks_mut(w * nx))
+                        .zip(yc.chunks_mut(w * width))
+                        .enumerate()
+                        .for_each(|(j, rows)| group((c * per_chunk + j, rows)));
+                });
+            } else if parallel {
                 self.lanes
                     .par_chunks_mut(w)
                     .zip(x.par_chunks_mut(w * nx))
