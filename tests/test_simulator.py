@@ -3,6 +3,9 @@ bit for bit; the batched model queries against the single calls; bad input."""
 
 from __future__ import annotations
 
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -124,6 +127,55 @@ def test_large_batches_run_in_parallel_with_the_same_bits() -> None:
         finals.append(sim.state.copy())
     assert np.array_equal(finals[0], res.x_final)
     assert np.array_equal(finals[1], res.x_final)
+
+
+def team_helpers() -> int | None:
+    """Live helper threads of simulator thread teams in this process (None off Linux)."""
+    tasks = Path("/proc/self/task")
+    if not tasks.is_dir():
+        return None
+    names = []
+    for comm in tasks.glob("*/comm"):
+        try:
+            names.append(comm.read_text())
+        except OSError:  # a thread that exited meanwhile
+            continue
+    return sum(name.startswith("flexarm-sim-") for name in names)
+
+
+@pytest.mark.parametrize("n", [1, 7, 64, 1024])
+def test_the_thread_team_gives_the_rollout_bits_for_any_thread_count(n: int) -> None:
+    # `control_every` puts N * control_every * nx at the parallel threshold (4096 state
+    # updates), so N = 7, 64, 1024 step on the simulator's thread team (the calling thread
+    # and threads - 1 helpers claiming lane groups); N = 1 steps alone. A state beyond the
+    # bound stops one rollout in a chunk either thread may run (the Rust test adds a NaN
+    # input, which `OpenLoop` refuses). Every thread count gives `fa.rollout`'s final states
+    # and statuses bit for bit.
+    model = fa.Acrobot.gymnasium()
+    rng = np.random.default_rng(n)
+    every, t = -(-4096 // (4 * n)), 3
+    x0 = rng.uniform(-0.5, 0.5, (n, 4))
+    u = rng.uniform(-1.0, 1.0, (n, t, 1))
+    if n > 1:
+        x0[n - 1, 2] = 40.0
+    kw = dict(dt=0.002, control_every=every, state_bound=30.0)
+    res = fa.rollout(model, OpenLoop(u), x0, steps=every * t, record_every=0, **kw)
+    for threads in (1, 2, 3):
+        helpers = team_helpers()
+        sim = fa.Simulator(model, x0, threads=threads, **kw)
+        if helpers is not None:
+            # A new thread names itself once it runs: wait for that (up to 5 s).
+            want, deadline = helpers + (threads - 1 if n >= 4 else 0), time.monotonic() + 5.0
+            while team_helpers() != want and time.monotonic() < deadline:
+                time.sleep(0.001)
+            assert team_helpers() == want, threads
+        for k in range(t):
+            sim.step(np.ascontiguousarray(u[:, k]))
+        assert np.array_equal(sim.state, res.x_final), threads
+        assert np.array_equal(sim.status, res.status), threads
+        del sim
+    if n > 1:
+        assert res.status[n - 1] == "diverged"
 
 
 def test_status_as_rollout_and_reset_revives() -> None:

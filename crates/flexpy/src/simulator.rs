@@ -6,7 +6,9 @@
 //! place, so `state` and `outputs` are read-only views made once (no copy per step). Small
 //! batches step on the calling thread with the interpreter held (releasing it costs more than
 //! the step); from `PARALLEL_WORK` state updates per step on, the interpreter is released and
-//! the rollouts are spread over the rayon pool (the results are the same bits either way).
+//! the rollouts are spread over the rayon pool, or, for the SIMD lanes with given inputs, over
+//! the simulator's own thread team, whose helpers the calling thread works alongside (the
+//! results are the same bits either way).
 
 use crate::controller::Controller;
 use crate::convert::flat_f64;
@@ -248,6 +250,15 @@ impl Simulator {
                 Some(Law::new(c.inner.clone(), n))
             }
         };
+        // A lane-path simulator large enough to step in parallel gets its own thread team:
+        // the calling thread steps lane groups alongside the helpers, instead of handing the
+        // step to the rayon pool and sleeping until it is woken (the same bits either way).
+        if sim_dispatch!(&inner, s => s.uses_lanes())
+            && n * control_every * nx >= PARALLEL_WORK_LANES
+        {
+            let threads = threads.unwrap_or_else(rayon::current_num_threads);
+            guard(|| sim_dispatch!(&mut inner, s => s.use_threads(threads)).map_err(param_err))?;
+        }
         let ny = sim_dispatch!(&inner, s => s.ny());
         let state = PyArray1::from_vec(py, vec![0.0; n * nx]).reshape([n, nx])?;
         let out = PyArray1::from_vec(py, vec![0.0; n * ny]).reshape([n, ny])?;
@@ -345,7 +356,11 @@ impl Simulator {
                 PARALLEL_WORK
             };
             let parallel = n * self.control_every * self.nx >= threshold;
-            let pool = self.pool.clone();
+            // The team runs on the calling thread (no pool to enter).
+            let team = lanes
+                && given.is_some()
+                && sim_dispatch!(&self.inner, s => s.team_threads()).is_some();
+            let pool = if team { None } else { self.pool.clone() };
             let core = &mut self.inner;
             let mut instances = self.law.as_mut().map(|l| l.instances());
             let mut run = || match given {

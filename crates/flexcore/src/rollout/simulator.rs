@@ -208,7 +208,11 @@ impl<M: Mechanism> Simulator<M> {
         self.team = None;
         if self.lane_path && threads > 1 {
             let team = StepTeam::new(threads).map_err(|e| {
-                ParamError::new("threads", threads, format!("a startable thread count ({e})"))
+                ParamError::new(
+                    "threads",
+                    threads,
+                    format!("a startable thread count ({e})"),
+                )
             })?;
             self.team = Some(team);
         }

@@ -101,3 +101,88 @@ fn a_step_allocates_nothing_and_equals_the_batch_engine() {
         assert_eq!(x, x_final, "{kind:?}");
     }
 }
+
+/// `T` lane-path steps on a thread team of 1, 2 or 3 (the calling thread and its helpers
+/// taking lane groups in whatever order they claim them) equal the batch engine's rollouts bit
+/// for bit, statuses and step counts included: a group's work depends only on its index. One
+/// rollout gets a NaN input and another one starts beyond the state bound, so failures land in
+/// chunks that either thread may run.
+#[test]
+fn a_thread_team_steps_the_batch_engines_bits_for_any_thread_count() {
+    use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
+    let arm = TwoLinkArm::new(TwoLinkParams::gymnasium_acrobot()).unwrap();
+    let t = 6;
+    for n in [1usize, 7, 64, 1024] {
+        let mut x0: Vec<f64> = (0..n * 4)
+            .map(|k| 0.3 * ((k * 7919 % 23) as f64 / 23.0 - 0.5))
+            .collect();
+        let mut u: Vec<f64> = (0..n * t).map(|k| (k as f64 * 0.37).sin()).collect();
+        if n > 1 {
+            u[(n / 2) * t + 2] = f64::NAN;
+            x0[(n - 1) * 4 + 2] = 20.0;
+        }
+        let mut cfg = RolloutConfig::new(0.05, t * 4, IntegratorKind::Rk4);
+        cfg.control_every = 4;
+        cfg.record_every = 0;
+        cfg.state_bound = 15.0;
+        let models = vec![arm.clone()];
+        let open_loop = OpenLoop::new(4, 1, n, t, Arc::from(u.clone())).unwrap();
+        let mut x_final = vec![0.0; n * 4];
+        let mut status = vec![RolloutStatus::OK; n];
+        run_batch(
+            &models,
+            &open_loop,
+            &x0,
+            &cfg,
+            BatchOutput {
+                x: &mut [],
+                u: &mut [],
+                x_final: &mut x_final,
+                status: &mut status,
+            },
+            Some(1),
+            &AtomicBool::new(false),
+            &AtomicUsize::new(0),
+        )
+        .unwrap();
+        for threads in [1, 2, 3] {
+            let mut sim = Simulator::new(models.clone(), 1, &x0, cfg, OutputSet::none()).unwrap();
+            sim.use_threads(threads).unwrap();
+            let lanes = n >= 4;
+            assert_eq!(sim.uses_lanes(), lanes, "N = {n}");
+            let want_team = (lanes && threads > 1).then_some(threads);
+            assert_eq!(sim.team_threads(), want_team, "N = {n}, threads = {threads}");
+            let mut x = vec![0.0; n * 4];
+            sim.reset(&mut x, &x0, None, &mut [], None).unwrap();
+            let mut u_k = vec![0.0; n];
+            for k in 0..t {
+                for i in 0..n {
+                    u_k[i] = u[i * t + k];
+                }
+                sim.step(&mut x, &u_k, &mut [], true);
+            }
+            let what = format!("N = {n}, threads = {threads}");
+            let same = x.iter().zip(&x_final).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "{what}: states differ");
+            for i in 0..n {
+                assert_eq!(sim.status(i), status[i], "{what}: status {i}");
+            }
+            if n > 1 {
+                assert_ne!(status[n / 2], RolloutStatus::OK, "{what}: the NaN input");
+                assert_ne!(status[n - 1], RolloutStatus::OK, "{what}: the bound");
+            }
+        }
+    }
+}
+
+#[test]
+fn use_threads_names_a_bad_thread_count() {
+    use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
+    let arm = TwoLinkArm::new(TwoLinkParams::gymnasium_acrobot()).unwrap();
+    let cfg = RolloutConfig::new(0.05, 1, IntegratorKind::Rk4);
+    let mut sim = Simulator::new(vec![arm], 1, &[0.0; 16], cfg, OutputSet::none()).unwrap();
+    for bad in [0, 1 << 20] {
+        let e = sim.use_threads(bad).unwrap_err().to_string();
+        assert!(e.contains("threads") && e.contains(&bad.to_string()), "{e}");
+    }
+}
