@@ -29,8 +29,7 @@ fn main() {
         .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
         .collect();
     let build = || {
-        Simulator::new(vec![arm.clone()], 1, &x0, cfg, OutputSet::none())
-            .expect("valid simulator")
+        Simulator::new(vec![arm.clone()], 1, &x0, cfg, OutputSet::none()).expect("valid simulator")
     };
     let (mut serial, mut pooled, mut teamed) = (build(), build(), build());
     teamed.use_threads(threads).expect("a thread team");

@@ -104,9 +104,9 @@ fn a_step_allocates_nothing_and_equals_the_batch_engine() {
 
 /// `T` lane-path steps on a thread team of 1, 2 or 3 (the calling thread and its helpers
 /// taking lane groups in whatever order they claim them) equal the batch engine's rollouts bit
-/// for bit, statuses and step counts included: a group's work depends only on its index. One
-/// rollout gets a NaN input and another one starts beyond the state bound, so failures land in
-/// chunks that either thread may run.
+/// for bit, statuses included: a group's work depends only on its index. One rollout starts
+/// beyond the state bound, so a failure lands in a chunk that either thread may run (a NaN
+/// input, which `OpenLoop` refuses, is covered by the lane tests' serial and pool paths).
 #[test]
 fn a_thread_team_steps_the_batch_engines_bits_for_any_thread_count() {
     use flexcore::model::two_link::{TwoLinkArm, TwoLinkParams};
@@ -116,9 +116,8 @@ fn a_thread_team_steps_the_batch_engines_bits_for_any_thread_count() {
         let mut x0: Vec<f64> = (0..n * 4)
             .map(|k| 0.3 * ((k * 7919 % 23) as f64 / 23.0 - 0.5))
             .collect();
-        let mut u: Vec<f64> = (0..n * t).map(|k| (k as f64 * 0.37).sin()).collect();
+        let u: Vec<f64> = (0..n * t).map(|k| (k as f64 * 0.37).sin()).collect();
         if n > 1 {
-            u[(n / 2) * t + 2] = f64::NAN;
             x0[(n - 1) * 4 + 2] = 20.0;
         }
         let mut cfg = RolloutConfig::new(0.05, t * 4, IntegratorKind::Rk4);
@@ -151,7 +150,11 @@ fn a_thread_team_steps_the_batch_engines_bits_for_any_thread_count() {
             let lanes = n >= 4;
             assert_eq!(sim.uses_lanes(), lanes, "N = {n}");
             let want_team = (lanes && threads > 1).then_some(threads);
-            assert_eq!(sim.team_threads(), want_team, "N = {n}, threads = {threads}");
+            assert_eq!(
+                sim.team_threads(),
+                want_team,
+                "N = {n}, threads = {threads}"
+            );
             let mut x = vec![0.0; n * 4];
             sim.reset(&mut x, &x0, None, &mut [], None).unwrap();
             let mut u_k = vec![0.0; n];
@@ -162,13 +165,15 @@ fn a_thread_team_steps_the_batch_engines_bits_for_any_thread_count() {
                 sim.step(&mut x, &u_k, &mut [], true);
             }
             let what = format!("N = {n}, threads = {threads}");
-            let same = x.iter().zip(&x_final).all(|(a, b)| a.to_bits() == b.to_bits());
+            let same = x
+                .iter()
+                .zip(&x_final)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
             assert!(same, "{what}: states differ");
             for i in 0..n {
                 assert_eq!(sim.status(i), status[i], "{what}: status {i}");
             }
             if n > 1 {
-                assert_ne!(status[n / 2], RolloutStatus::OK, "{what}: the NaN input");
                 assert_ne!(status[n - 1], RolloutStatus::OK, "{what}: the bound");
             }
         }
