@@ -170,8 +170,8 @@ fn a_thread_team_steps_the_batch_engines_bits_for_any_thread_count() {
                 .zip(&x_final)
                 .all(|(a, b)| a.to_bits() == b.to_bits());
             assert!(same, "{what}: states differ");
-            for i in 0..n {
-                assert_eq!(sim.status(i), status[i], "{what}: status {i}");
+            for (i, want) in status.iter().enumerate() {
+                assert_eq!(sim.status(i), *want, "{what}: status {i}");
             }
             if n > 1 {
                 assert_ne!(status[n - 1], RolloutStatus::OK, "{what}: the bound");
