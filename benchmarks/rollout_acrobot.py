@@ -276,12 +276,44 @@ def measure(n: int, c_ref, repeat: int) -> dict[str, float]:
     }
 
 
-def in_subprocess(python: str, n: int, repeat: int, env_extra: dict[str, str]):
-    """`flexarm_rates` in another interpreter (another build, or a capped SIMD level)."""
+def record_costs(n: int, threads: int, repeat: int) -> dict[str, float]:
+    """One build's batch at N on `threads` threads, every step recorded: million steps/s (best
+    of `repeat`) and, per batch (mean), process CPU time, its system part (s) and minor page
+    faults (`getrusage`: the records' first touch is most of the system time)."""
+    import resource
+
+    model, ctrl, _, x_up = problem()
+    x0 = initial_states(n, x_up)
+    fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS, threads=threads)  # pools, code pages
+    best, cpu, sys_time, faults = float("inf"), 0.0, 0.0, 0
+    for _ in range(repeat):
+        r0, t0 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
+        res = fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS, threads=threads)
+        t1, r1 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
+        del res
+        best = min(best, t1 - t0)
+        cpu += r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime
+        sys_time += r1.ru_stime - r0.ru_stime
+        faults += r1.ru_minflt - r0.ru_minflt
+    return {
+        "rate": n * STEPS / best / 1e6,
+        "cpu": cpu / repeat,
+        "sys": sys_time / repeat,
+        "faults": faults / repeat,
+    }
+
+
+def in_subprocess(
+    python: str, n: int, repeat: int, env_extra: dict[str, str], call: str = "flexarm_rates"
+):
+    """`flexarm_rates(n, repeat)` (or `call`, a call's text) in another interpreter (another
+    build, a capped SIMD level, the records' huge pages switched off)."""
     here = str(Path(__file__).parent)
+    if call == "flexarm_rates":
+        call = f"flexarm_rates({n}, {repeat})"
     code = (
         f"import json, sys; sys.path.insert(0, {here!r}); import rollout_acrobot as b; "
-        f"print(json.dumps(b.flexarm_rates({n}, {repeat})))"
+        f"print(json.dumps(b.{call}))"
     )
     env = {**os.environ, **env_extra}
     out = subprocess.run([python, "-c", code], env=env, capture_output=True, text=True)
@@ -350,6 +382,26 @@ def main() -> None:
                         f"  {name:<15} {got['level']:<9} 1 thread {got['one']:7.2f}  "
                         f"all {got['all']:7.2f}  1 thread / C {got['one'] / r['c']:5.2f}"
                     )
+
+        # Side by side in alternating subprocesses (the kernel's supply of free 2 MiB blocks
+        # drifts during a run): the records with and without huge pages.
+        print(
+            f"records (N = {big}, x and u: {big * (STEPS + 1) * 5 * 8 / 2**20:.0f} MiB), "
+            f"FLEXARM_HUGEPAGES=1/0 alternating, per batch:"
+        )
+        for threads in (1, 2):
+            for rnd in range(2):
+                for pages in ("1", "0"):
+                    call = f"record_costs({big}, {threads}, {args.repeat})"
+                    env = {"FLEXARM_HUGEPAGES": pages}
+                    got = in_subprocess(sys.executable, big, args.repeat, env, call)
+                    if got is not None:
+                        print(
+                            f"  {threads} thr, huge pages {'on ' if pages == '1' else 'off'} "
+                            f"(round {rnd + 1}): {got['rate']:7.2f} M steps/s  CPU "
+                            f"{got['cpu']:.3f} s (system {got['sys']:.3f})  "
+                            f"faults {got['faults']:8.0f}"
+                        )
 
         # Agreement, so the comparison is of equal work: flexarm against C and numpy.
         x0 = x_up + np.array([[0.05, -0.05, 0.0, 0.1]])

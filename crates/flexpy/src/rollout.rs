@@ -15,8 +15,8 @@ use crate::errors::{type_error, value_error};
 use crate::model::{AnyModel, Model};
 use flexcore::integrate::{DopriOptions, IntegratorKind};
 use flexcore::rollout::{
-    run_batch_recording, thread_pool, BatchOutput, Lockstep, OutputSet, RolloutConfig,
-    RolloutStatus,
+    run_batch_recording, thread_pool, zeroed_records, BatchOutput, Lockstep, OutputSet,
+    RolloutConfig, RolloutStatus,
 };
 use flexcore::Mechanism;
 use numpy::{PyArray1, PyArrayMethods};
@@ -195,33 +195,19 @@ macro_rules! typed_models {
     };
 }
 
-/// A zeroed `Vec<f64>` of `len` values, or `MemoryError` naming `what` and the size when the
-/// allocation is refused (an address-space or cgroup limit): `vec![0.0; len]` would abort the
-/// process instead. Zeroed pages come from the allocator lazily (like `vec!`), so a large
-/// record costs nothing until written.
+/// A zeroed `Vec<f64>` of `len` values ([`zeroed_records`]: large ones on huge pages), or
+/// `MemoryError` naming `what` and the size when the allocation is refused (an address-space or
+/// cgroup limit): `vec![0.0; len]` would abort the process instead. Zeroed pages come from the
+/// kernel lazily, so a large record costs nothing until written.
 fn zeroed(len: usize, what: &str) -> PyResult<Vec<f64>> {
-    let refused = || {
+    zeroed_records(len).ok_or_else(|| {
         PyMemoryError::new_err(format!(
             "{what} needs {:.2} GiB ({} bytes) and the allocation was refused: record fewer \
              samples (record_every=k), use record_every=0 for final states only, or split the batch",
             len as f64 * 8.0 / 2f64.powi(30),
             len as u128 * 8
         ))
-    };
-    if len == 0 {
-        return Ok(Vec::new());
-    }
-    let layout = std::alloc::Layout::array::<f64>(len).map_err(|_| refused())?;
-    // SAFETY: `layout` has a non-zero size (len > 0). A non-null result is a zeroed block of
-    // `len` f64 (all-zero bits are 0.0) from the global allocator with the layout `Vec<f64>`
-    // uses for capacity `len`, so `Vec` may own and free it.
-    unsafe {
-        let ptr = std::alloc::alloc_zeroed(layout) as *mut f64;
-        if ptr.is_null() {
-            return Err(refused());
-        }
-        Ok(Vec::from_raw_parts(ptr, len, len))
-    }
+    })
 }
 
 /// Refuses a batch whose recorded arrays (`N * T * (nx + nu + ny)` float64) exceed

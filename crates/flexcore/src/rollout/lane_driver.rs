@@ -70,6 +70,21 @@ pub(super) trait LanePath: Mechanism {
     ) -> Self::Step<'a, W>;
 }
 
+/// Hands out the next `lens[k]` elements of `scratch` as buffer `k`, in order; `scratch` keeps
+/// the rest. The one layout of worker scratch into a kernel's buffers (the driver's own and
+/// every [`LanePath::load`]), so a kernel lists its buffers' sizes once.
+#[inline(always)]
+pub(super) fn take_buffers<'a, T, const K: usize>(
+    scratch: &mut &'a mut [T],
+    lens: [usize; K],
+) -> [&'a mut [T]; K] {
+    lens.map(|len| {
+        let (buffer, rest) = std::mem::take(scratch).split_at_mut(len);
+        *scratch = rest;
+        buffer
+    })
+}
+
 /// One checked step of the live lanes of `x` (`next`: a buffer of `x`'s length), with the
 /// scalar path's checks (`advance_interval`): `None` when every lane was live and is fine (the
 /// common case, decided with vector masks; `all_live` says whether every lane is live). Else
@@ -294,11 +309,9 @@ impl<M: LanePath, C: LaneController> Kernel for Group<'_, '_, M, C> {
         let one = self.models.len() == 1;
         let models: [&M; W] = std::array::from_fn(|l| self.models[if one { 0 } else { index(l) }]);
         let (nx, nu) = (models[0].nx(), self.ctrl.nu());
-        let lanes = Lanes::<W>::view_mut(self.scratch);
-        let (x, rest) = lanes.split_at_mut(nx);
-        let (next, rest) = rest.split_at_mut(nx);
-        let (u, rest) = rest.split_at_mut(nu);
-        let (law_scratch, rest) = rest.split_at_mut(self.ctrl.scratch_lanes());
+        let mut rest = Lanes::<W>::view_mut(self.scratch);
+        let [x, next, u, law_scratch] =
+            take_buffers(&mut rest, [nx, nx, nu, self.ctrl.scratch_lanes()]);
         for (i, xi) in x.iter_mut().enumerate() {
             *xi = Lanes::new(std::array::from_fn(|l| self.x0[index(l) * nx + i]));
         }

@@ -7,7 +7,7 @@
 //! whichever path, width or CPU level runs it (`tests/flexcore/lanes_chain.rs` checks this
 //! against [`run_one`](super::run_one) bit for bit at every level).
 
-use super::lane_driver::{LanePath, LaneStep, NON_FINITE, NOT_SPD, OK};
+use super::lane_driver::{take_buffers, LanePath, LaneStep, NON_FINITE, NOT_SPD, OK};
 use super::lanes_rk4::{failures, rk4_step};
 use super::RolloutConfig;
 use crate::control::StateFeedback;
@@ -123,12 +123,9 @@ impl LanePath for PlanarChain {
         scratch: &'a mut [Lanes<W>],
     ) -> LaneChain<'a, W> {
         let kernels = models.map(|m| m.lane_kernel().expect("checked by `applies`"));
-        let (chain, rest) = ChainLanes::load(&kernels, scratch);
+        let (chain, mut rest) = ChainLanes::load(&kernels, scratch);
         let nq = models[0].nq();
-        let (stages, rest) = rest.split_at_mut(8 * nq);
-        let (stage, rest) = rest.split_at_mut(2 * nq);
-        let (mass, rest) = rest.split_at_mut(nq * nq);
-        let (bias, _) = rest.split_at_mut(nq);
+        let [stages, stage, mass, bias] = take_buffers(&mut rest, [8 * nq, 2 * nq, nq * nq, nq]);
         LaneChain {
             chain,
             inputs: models[0].actuated_joints(),

@@ -14,7 +14,7 @@
 // Index loops on purpose: they mirror the scalar code line for line (same operation order).
 #![allow(clippy::needless_range_loop)]
 
-use super::lane_driver::{LanePath, LaneStep, NON_FINITE, NOT_SPD, OK};
+use super::lane_driver::{take_buffers, LanePath, LaneStep, NON_FINITE, NOT_SPD, OK};
 use super::RolloutConfig;
 use crate::control::StateFeedback;
 use crate::integrate::{tableau::RK4, IntegratorKind};
@@ -135,9 +135,7 @@ impl<'a, const W: usize> LaneLink<'a, W> {
             g_down: gather(c, |m| m.g_down),
             g_x: gather(c, |m| m.g_x),
         };
-        let (stages, rest) = scratch.split_at_mut(4 * nx);
-        let (stage, rest) = rest.split_at_mut(nx);
-        let (r1, _) = rest.split_at_mut(n);
+        let [stages, stage, r1] = take_buffers(s, [4 * nx, nx, n]);
         Self {
             c: consts,
             stages,

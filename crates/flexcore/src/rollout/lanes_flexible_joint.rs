@@ -8,7 +8,7 @@
 //! (`tests/flexcore/lanes_flexible_joint.rs` checks this against [`run_one`](super::run_one)
 //! bit for bit at every level).
 
-use super::lane_driver::{LanePath, LaneStep};
+use super::lane_driver::{take_buffers, LanePath, LaneStep};
 use super::lanes_rk4::{failures, rk4_step};
 use super::RolloutConfig;
 use crate::control::StateFeedback;
@@ -146,10 +146,7 @@ impl LanePath for FlexibleJointArm {
         let damping = gather_joints(s, models, |j| j.damping);
         let motor_friction = gather_joints(s, models, |j| j.motor_friction);
         let motor_inertia = gather_joints(s, models, |j| j.motor_inertia);
-        let (stages, rest) = rest.split_at_mut(16 * n);
-        let (stage, rest) = rest.split_at_mut(4 * n);
-        let (mass, rest) = rest.split_at_mut(n * n);
-        let (bias, _) = rest.split_at_mut(n);
+        let [stages, stage, mass, bias] = take_buffers(s, [16 * n, 4 * n, n * n, n]);
         LaneJointArm {
             chain,
             stiffness,
