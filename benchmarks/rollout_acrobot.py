@@ -12,6 +12,9 @@ rollouts. Rows of one run:
   `gcc -O3 -march=native` (the row is skipped without gcc);
 - numpy RK4 vectorised over the batch, in place (preallocated stage buffers, `out=`);
 - `scipy.integrate.solve_ivp` (RK45, one rollout, scaled to N);
+- the records at the largest N with and without huge pages (`FLEXARM_HUGEPAGES=1` / `0`, in
+  alternating subprocesses, 1 and 2 threads): steps/s and, per batch, CPU time, its system part
+  and minor page faults (docs/performance.md, "Records");
 - with `FLEXARM_PORTABLE_PYTHON=/path/to/other/venv/bin/python` (a venv with flexarm built
   without `-C target-cpu=native`, e.g. `make setup PORTABLE=1 VENV=.venv-portable`), that
   build's flexarm rows too, measured in a subprocess.
@@ -387,7 +390,7 @@ def main() -> None:
         # drifts during a run): the records with and without huge pages.
         print(
             f"records (N = {big}, x and u: {big * (STEPS + 1) * 5 * 8 / 2**20:.0f} MiB), "
-            f"FLEXARM_HUGEPAGES=1/0 alternating, per batch:"
+            f"FLEXARM_HUGEPAGES=1/0 (0, the default: small pages) alternating, per batch:"
         )
         for threads in (1, 2):
             for rnd in range(2):

@@ -195,7 +195,8 @@ macro_rules! typed_models {
     };
 }
 
-/// A zeroed `Vec<f64>` of `len` values ([`zeroed_records`]: large ones on huge pages), or
+/// A zeroed `Vec<f64>` of `len` values ([`zeroed_records`]: huge pages with
+/// `FLEXARM_HUGEPAGES=1`), or
 /// `MemoryError` naming `what` and the size when the allocation is refused (an address-space or
 /// cgroup limit): `vec![0.0; len]` would abort the process instead. Zeroed pages come from the
 /// kernel lazily, so a large record costs nothing until written.

@@ -16,8 +16,12 @@
 //! the same, with small pages: the advice changes only how the zeroed pages are mapped, never
 //! their contents, so results are the same bits either way.
 //!
-//! `FLEXARM_HUGEPAGES=0` (read once, at the first large allocation) turns the advice off, for
-//! side-by-side measurements (`benchmarks/rollout_acrobot.py`).
+//! Off by default: on the project's machine (a virtual machine whose free memory is handed back
+//! to its host, so a fresh 2 MiB block is faulted in again by the host at first touch) the
+//! advice cut the faults 70-fold but cost 2-9x the system time (docs/performance.md,
+//! "Records"). `FLEXARM_HUGEPAGES=1` (read once, at the first large allocation) turns it on,
+//! for machines where huge pages are cheap and for side-by-side measurements
+//! (`benchmarks/rollout_acrobot.py`).
 
 use std::alloc::{alloc_zeroed, Layout};
 use std::sync::OnceLock;
@@ -29,18 +33,23 @@ const HUGE_PAGE: usize = 2 << 20;
 /// (a few milliseconds of faults) and may share huge blocks with unrelated heap memory.
 pub const HUGE_PAGES_FROM: usize = 4 * HUGE_PAGE;
 
-/// Whether large record buffers ask for huge pages: yes unless `FLEXARM_HUGEPAGES=0`.
+/// Whether large record buffers ask for huge pages: only with `FLEXARM_HUGEPAGES=1`.
 pub fn huge_pages_enabled() -> bool {
     static ENABLED: OnceLock<bool> = OnceLock::new();
-    *ENABLED.get_or_init(|| std::env::var("FLEXARM_HUGEPAGES").map_or(true, |v| v.trim() != "0"))
+    *ENABLED.get_or_init(|| std::env::var("FLEXARM_HUGEPAGES").is_ok_and(|v| v.trim() == "1"))
 }
 
 /// A zeroed buffer of `len` float64, or `None` when the allocator refuses it (an address-space
 /// or cgroup limit: the caller reports it, where `vec![0.0; len]` would abort the process).
-/// From [`HUGE_PAGES_FROM`] bytes on, its 2 MiB-aligned interior is advised for huge pages
-/// (see the module docs). The pages are mapped at their first write, by whichever thread
-/// writes them.
+/// From [`HUGE_PAGES_FROM`] bytes on, where [`huge_pages_enabled`], its 2 MiB-aligned interior
+/// is advised for huge pages (see the module docs). The pages are mapped at their first write,
+/// by whichever thread writes them.
 pub fn zeroed_records(len: usize) -> Option<Vec<f64>> {
+    zeroed_records_advised(len, huge_pages_enabled())
+}
+
+/// [`zeroed_records`] with the huge-page advice on or off (`huge_pages`).
+fn zeroed_records_advised(len: usize, huge_pages: bool) -> Option<Vec<f64>> {
     if len == 0 {
         return Some(Vec::new());
     }
@@ -53,7 +62,7 @@ pub fn zeroed_records(len: usize) -> Option<Vec<f64>> {
         if ptr.is_null() {
             return None;
         }
-        if layout.size() >= HUGE_PAGES_FROM && huge_pages_enabled() {
+        if huge_pages && layout.size() >= HUGE_PAGES_FROM {
             advise_huge_pages(ptr as usize, layout.size());
         }
         Some(Vec::from_raw_parts(ptr, len, len))
@@ -101,8 +110,9 @@ mod tests {
 
     #[test]
     fn buffers_are_zero_and_writable_at_every_size() {
-        for len in [0, 1, 1000, HUGE_PAGES_FROM / 8 + 3, 3 * HUGE_PAGES_FROM / 8] {
-            let mut v = zeroed_records(len).unwrap();
+        let sizes = [0, 1, 1000, HUGE_PAGES_FROM / 8 + 3, 3 * HUGE_PAGES_FROM / 8];
+        for (len, advised) in sizes.into_iter().flat_map(|n| [(n, false), (n, true)]) {
+            let mut v = zeroed_records_advised(len, advised).unwrap();
             assert_eq!(v.len(), len);
             assert!(v.iter().all(|x| x.to_bits() == 0));
             v.iter_mut().enumerate().for_each(|(i, x)| *x = i as f64);
@@ -133,17 +143,16 @@ mod tests {
     }
 
     /// The advice reaches the kernel: the aligned interior's mapping carries `hg` (huge pages
-    /// advised), the head below it does not. Skipped where THP is not built into the kernel or
-    /// the advice is switched off.
+    /// advised), the head below it does not. Skipped where THP is not built into the kernel.
     #[cfg(target_os = "linux")]
     #[test]
     fn large_buffers_are_advised_for_huge_pages() {
         let thp = std::path::Path::new("/sys/kernel/mm/transparent_hugepage/enabled");
-        if !thp.exists() || !huge_pages_enabled() {
+        if !thp.exists() {
             return;
         }
         let len = 4 * HUGE_PAGES_FROM / 8;
-        let v = zeroed_records(len).unwrap();
+        let v = zeroed_records_advised(len, true).unwrap();
         let (first, bytes) = aligned_interior(v.as_ptr() as usize, len * 8);
         assert!(bytes >= 2 * HUGE_PAGE);
         let inner = vm_flags(first + HUGE_PAGE).unwrap();
