@@ -102,7 +102,8 @@ mod tests {
     fn the_interior_is_the_whole_aligned_blocks_inside() {
         let m = HUGE_PAGE;
         assert_eq!(aligned_interior(0, 3 * m), (0, 3 * m));
-        assert_eq!(aligned_interior(16, 3 * m), (m, m));
+        assert_eq!(aligned_interior(16, 3 * m), (m, 2 * m));
+        assert_eq!(aligned_interior(16, 3 * m - 32), (m, m));
         assert_eq!(aligned_interior(m - 16, 2 * m + 32), (m, 2 * m));
         assert_eq!(aligned_interior(16, m), (m, 0));
         assert_eq!(aligned_interior(m + 1, m - 2), (2 * m, 0));
