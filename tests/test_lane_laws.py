@@ -19,6 +19,7 @@ from flexarm.controllers import (
     Noise,
     Population,
     SensorActuator,
+    StateFeedback,
     swing_up_and_balance,
 )
 
@@ -53,6 +54,14 @@ def strain_pd(kp: float) -> JointPDStrainFeedback:
     return JointPDStrainFeedback(0.5, kp=kp, kd=2.0, ks=-5.0, ksd=-1.0, u_max=5.0)
 
 
+def motor_pd() -> StateFeedback:
+    """A PD on the flexible-joint arm's motor angles towards (0.5, -0.3) rad (JointPD drives
+    the joints, which the motors of this arm do not: x = [links, motors, their rates])."""
+    gain = np.zeros((2, 8))
+    gain[[0, 1], [2, 3]], gain[[0, 1], [6, 7]] = 30.0, 3.0
+    return StateFeedback(gain, x_ref=[0.5, -0.3, 0.5, -0.3, 0, 0, 0, 0], u_max=20.0)
+
+
 def cases() -> list[tuple[str, fa.Model, fa.controllers.Controller, np.ndarray, float]]:
     acrobot = fa.Acrobot.spong1995()
     flexible = link()
@@ -71,8 +80,8 @@ def cases() -> list[tuple[str, fa.Model, fa.controllers.Controller, np.ndarray, 
          starts(flexible, 0.3, 2), 0.001),
         ("chain computed torque", chain, ComputedTorque(quintic, 100.0, 20.0),
          starts(chain, 0.3, 3), 0.001),
-        ("joint arm quantized, delayed PD", arm,
-         SensorActuator(JointPD([0.5, -0.3], kp=30.0, kd=3.0), {0: 1e-3, 1: 1e-3}, input_delay=2),
+        ("joint arm quantized, delayed motor PD", arm,
+         SensorActuator(motor_pd(), {0: 1e-3, 1: 1e-3}, input_delay=2),
          starts(arm, 0.2, 4), 0.0005),
         ("link population", flexible, Population(members, 3), starts(flexible, 0.3, 5), 0.001),
     ]  # fmt: skip

@@ -20,29 +20,7 @@ use crate::control::StateFeedback;
 use crate::integrate::{tableau::RK4, IntegratorKind};
 use crate::model::flexible_link::FlexibleLink;
 use crate::model::flexible_link_fast::FastLink;
-use crate::simd::{self, Lanes, Level};
-
-/// Mode counts up to which the flexible link's kernel runs at AVX-512 where the CPU has it,
-/// also in a build whose default caps the level at AVX2 (`-C target-cpu=native` on an AVX-512
-/// CPU). Measured (`benchmarks/simd_levels_flexible.py`, N = 256, one thread, CPU time of
-/// alternating processes, two runs under load 15-17): AVX-512 over AVX2 1.75 / 1.58 at 1 mode,
-/// 1.26 / 1.31 at 2, 1.15 / 1.23 at 3, 0.97 / 0.99 at 4, 0.95-1.09 from 5 to 8; the baseline
-/// level 0.90-1.06 of AVX2 throughout, so above 3 modes the default stays.
-const AVX512_UP_TO_MODES: usize = 3;
-
-/// The level of the flexible link's kernel for `modes` modes (see [`AVX512_UP_TO_MODES`]).
-fn level_for_modes(modes: usize) -> Level {
-    let chosen = simd::level();
-    if !simd::level_asked()
-        && chosen == Level::Avx2
-        && simd::detected() == Level::Avx512
-        && modes <= AVX512_UP_TO_MODES
-    {
-        Level::Avx512
-    } else {
-        chosen
-    }
-}
+use crate::simd::Lanes;
 
 /// Whether the lane path serves this batch: flexible links with the fast path and one mode
 /// count, a plain state feedback with one input over the whole state, RK4.
@@ -325,10 +303,6 @@ impl<const W: usize> LaneStep<W> for LaneLink<'_, W> {
 
 impl LanePath for FlexibleLink {
     type Step<'a, const W: usize> = LaneLink<'a, W>;
-
-    fn lane_level(&self) -> Level {
-        level_for_modes(self.n_modes())
-    }
 
     fn scratch_lanes(&self) -> usize {
         scratch_lanes(self.n_modes())

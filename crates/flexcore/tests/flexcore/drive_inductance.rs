@@ -325,10 +325,12 @@ fn linearization_matches_central_differences() {
         let l = 0.01;
         let arm = build(0.2, l);
         let (nq, nx) = (arm.nq(), arm.nx());
-        let mut x: Vec<f64> = (0..2 * nq).map(|k| 0.3 - 0.17 * k as f64).collect();
+        // Modal amplitudes of a few centimetres: at 0.13 / -0.04 / -0.21 the link's mass
+        // matrix has an eigenvalue -0.63 (beyond the model's range, whatever the winding).
+        let mut x: Vec<f64> = (0..2 * nq).map(|k| 0.06 - 0.034 * k as f64).collect();
         x.push(0.7);
         let u = [2.5];
-        let (a, b) = state_jacobians(&arm, &x, &u).unwrap();
+        let (a, b) = state_jacobians(&arm, &x, &u).expect(name);
         let scale = a.amax();
         let h = 1e-6;
         for j in 0..=nx {
