@@ -10,7 +10,8 @@ step recorded:
 - the flexible link (3 modes, `benchmarks/rollout_flexible.py`'s) under a hub `JointPD` and
   under the bench's strain PD with encoder and tachometer noise (`Disturbed`), dt = 1 ms, 1 s;
 - a rigid two-link planar chain under `ComputedTorque` along a quintic, dt = 1 ms, 1 s;
-- the flexible-joint arm of `benchmarks/rollout_chain.py` under a motor `JointPD`, 0.5 ms, 0.5 s;
+- the flexible-joint arm of `benchmarks/rollout_chain.py` under a PD on the motor angles
+  (state feedback) with quantized encoders (`SensorActuator`), 0.5 ms, 0.5 s;
 - one tuning generation of `flexible_rest_to_rest@v2` (64 strain-PD candidates x 32 plants,
   noisy, quantized, delayed sensors: `Task.run`'s batch).
 
@@ -39,6 +40,8 @@ from flexarm.controllers import (
     JointPD,
     JointPDStrainFeedback,
     Noise,
+    SensorActuator,
+    StateFeedback,
     swing_up_and_balance,
 )
 
@@ -63,6 +66,14 @@ def starts(model: fa.Model, n: int, spread: float, seed: int) -> np.ndarray:
     x0 = rng.uniform(-0.01, 0.01, (n, model.nx))
     x0[:, : model.n_joints] = rng.uniform(-spread, spread, (n, model.n_joints))
     return x0
+
+
+def motor_pd() -> StateFeedback:
+    """A PD on the flexible-joint arm's motor angles towards (0.5, -0.3) rad (x = [links,
+    motors, their rates]; JointPD drives joints, which this arm's motors do not)."""
+    gain = np.zeros((2, 8))
+    gain[[0, 1], [2, 3]], gain[[0, 1], [6, 7]] = 30.0, 3.0
+    return StateFeedback(gain, x_ref=[0.5, -0.3, 0.5, -0.3, 0, 0, 0, 0], u_max=20.0)
 
 
 def cases(n: int) -> list[tuple[str, Callable[[int | None], fa.RolloutResult]]]:
@@ -97,8 +108,8 @@ def cases(n: int) -> list[tuple[str, Callable[[int | None], fa.RolloutResult]]]:
          starts(link, n, 0.3, 2), 0.001, 1000),
         ("rigid chain, ComputedTorque", chain, ComputedTorque(quintic, 100.0, 20.0),
          starts(chain, n, 0.3, 4), 0.001, 1000),
-        ("flexible-joint arm, motor JointPD", arm, JointPD([0.5, -0.3], kp=30.0, kd=3.0),
-         starts(arm, n, 0.2, 5), 0.0005, 1000),
+        ("flexible-joint arm, quantized motor PD", arm,
+         SensorActuator(motor_pd(), {0: 1e-3, 1: 1e-3}), starts(arm, n, 0.2, 5), 0.0005, 1000),
     ]  # fmt: skip
 
     def run_case(model, ctrl, x0, dt, steps):
