@@ -452,7 +452,7 @@ fn generic_law_equals_scalar_for_a_population_and_a_chunk_of_a_study() {
         });
     }
     // Rows 0..7 are rollouts 5..12 of a study of 15 (5 members x 3).
-    let mut chunk = cfg.clone();
+    let mut chunk = cfg;
     chunk.first_rollout = 5;
     chunk.study_rollouts = Some(15);
     let ctrl = Population::new((0..5).map(members).collect(), 3).unwrap();
