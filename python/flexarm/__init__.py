@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from . import controllers, references
 from ._flexpy import __version__ as __version__
-from ._flexpy import build_info
+from ._flexpy import build_info, record_cache_bytes, release_record_memory
 from .errors import (
     DegenerateSystemError,
     FlexarmError,
@@ -92,7 +92,9 @@ __all__ = [
     "load",
     "lqr",
     "modal_parts",
+    "record_cache_bytes",
     "references",
+    "release_record_memory",
     "rollout",
     "run_spec",
 ]

@@ -37,6 +37,9 @@ __all__ = [
     "swing_up_target_energy",
     "rollout",
     "recorded_bytes",
+    "release_record_memory",
+    "record_cache_bytes",
+    "RecordMemory",
     "rollout_settings",
     "split_output",
     "output_labels",
@@ -296,12 +299,9 @@ def build_info() -> dict[str, Any]:
     """How the module was compiled and the SIMD levels in use. Fixed at compile time: `arch`,
     `cpu_features` (those of `sse4.2`, `avx`, `avx2`, `fma`, `avx512f`, `neon` the build's
     target enables, e.g. `["sse4.2", "avx", "avx2", "fma"]` for `-C target-cpu=native` on an
-    AVX2 x86-64), `debug` (debug assertions on). Read at run time: `simd_level` (the lane
-    kernels' level, `"baseline"`, `"avx2"` or `"avx512"`: the one `FLEXARM_SIMD` asks for, capped
-    at `simd_detected`, else `simd_detected` but at most `"avx2"` in a build whose target has
-    AVX-512), `simd_level_two_link` (the two-link arm's kernels: `"baseline"` where the build's
-    target has AVX2, `simd_level` is `"avx2"` and no level was asked for, else `simd_level`),
-    `simd_detected` (the best level of this CPU) and `simd_lanes` (rollouts advanced together at
+    AVX2 x86-64), `debug` (debug assertions on). Read at run time: `simd_level` (every lane
+    kernel's level, `"baseline"`, `"avx2"` or `"avx512"`: the one `FLEXARM_SIMD` asks for, capped
+    at `simd_detected`, else `simd_detected`), `simd_detected` (the best level of this CPU) and `simd_lanes` (rollouts advanced together at
     `simd_level`: 8 for `"avx512"`, else 4)."""
 
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
@@ -348,6 +348,17 @@ def rollout_settings(
 def recorded_bytes(
     n: int, steps: int, record_every: int, nx: int, nu: int, ny: int = 0
 ) -> int | None: ...
+def release_record_memory() -> int:
+    """Frees the record cache (the memory of freed record arrays kept for the next batch, up
+    to `FLEXARM_RECORD_CACHE_MB`); returns the bytes given back to the system."""
+
+def record_cache_bytes() -> int:
+    """Bytes the record cache holds now."""
+
+class RecordMemory:
+    """The owner (`ndarray.base`) of a large record array's memory: when numpy frees the
+    last array viewing it, the memory goes to the record cache for the next batch."""
+
 def split_output(name: object) -> tuple[str, int | None]:
     """`'joint:0'` -> `('joint', 0)`; `'point:0.5'` -> `('point:0.5', None)`."""
 

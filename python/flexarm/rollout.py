@@ -33,8 +33,13 @@ for every rollout); with `nu = 1` also `(N,)`. Any other shape (a transposed `(n
 Memory: the recorded arrays (`N * T * (nx + nu + ny)` float64) are checked against the memory
 the process may still take (the smallest of free memory, `RLIMIT_AS`/`RLIMIT_DATA` and the
 cgroup limit, `available_memory()`) before the run, and allocated fallibly: too large a batch
-is a `MemoryError` naming the sizes. Ctrl-C stops a batch within one integration step of each
-running rollout (a few milliseconds) and raises `KeyboardInterrupt`.
+is a `MemoryError` naming the sizes. When numpy frees a large record array (1 MiB and more),
+its memory is kept for the next batch of about the same size (`FLEXARM_RECORD_CACHE_MB`, default
+the smaller of 1 GiB and an eighth of the machine's memory; 0 switches it off): a loop of
+batches then skips the kernel's page faults, half the time of a batch that records every step.
+`release_record_memory()` frees it; a batch that would not fit frees it first. The cache never
+changes results (a batch writes every record it takes). Ctrl-C stops a batch within one
+integration step of each running rollout (a few milliseconds) and raises `KeyboardInterrupt`.
 """
 
 from __future__ import annotations

@@ -12,6 +12,7 @@ mod controllers_lib;
 mod convert;
 mod errors;
 mod model;
+mod records;
 mod registry;
 mod rollout;
 mod shapes;
@@ -47,6 +48,9 @@ fn _flexpy(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(build_info::build_info, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::rollout, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::recorded_bytes, m)?)?;
+    m.add_function(wrap_pyfunction!(records::release_record_memory, m)?)?;
+    m.add_function(wrap_pyfunction!(records::record_cache_bytes, m)?)?;
+    m.add_class::<records::RecordMemory>()?;
     m.add_function(wrap_pyfunction!(rollout::rollout_settings, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::split_output, m)?)?;
     m.add_function(wrap_pyfunction!(rollout::output_labels, m)?)?;

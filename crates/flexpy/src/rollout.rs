@@ -13,10 +13,11 @@ use crate::dispatch;
 use crate::errors::{guard, internal_error, panic_message, param_err};
 use crate::errors::{type_error, value_error};
 use crate::model::{AnyModel, Model};
+use crate::records::record_array;
 use flexcore::integrate::{DopriOptions, IntegratorKind};
 use flexcore::rollout::{
-    run_batch_recording, thread_pool, zeroed_records, BatchOutput, Lockstep, OutputSet,
-    RolloutConfig, RolloutStatus,
+    cached_record_bytes, record_buffer, release_cached_records, run_batch_recording, thread_pool,
+    BatchOutput, Lockstep, OutputSet, RolloutConfig, RolloutStatus,
 };
 use flexcore::Mechanism;
 use numpy::{PyArray1, PyArrayMethods};
@@ -47,12 +48,9 @@ fn to_dict<'py>(
     nu: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("x", PyArray1::from_vec(py, out.x).reshape([n, t, nx])?)?;
-    d.set_item("u", PyArray1::from_vec(py, out.u).reshape([n, t, nu])?)?;
-    d.set_item(
-        "y",
-        PyArray1::from_vec(py, out.y).reshape([n, t, recorded.ny()])?,
-    )?;
+    d.set_item("x", record_array(py, out.x, [n, t, nx])?)?;
+    d.set_item("u", record_array(py, out.u, [n, t, nu])?)?;
+    d.set_item("y", record_array(py, out.y, [n, t, recorded.ny()])?)?;
     d.set_item("output_names", recorded.labels().to_vec())?;
     d.set_item(
         "x_final",
@@ -139,7 +137,7 @@ fn run_released<R: Send>(
                 }
                 tick += 1;
                 let done = progress.load(Ordering::Relaxed);
-                let report = tick % 2 == 0 && done != last_reported;
+                let report = tick.is_multiple_of(2) && done != last_reported;
                 let r = Python::attach(|py| -> PyResult<()> {
                     py.check_signals()?;
                     if let Some(cb) = progress_cb.filter(|_| report) {
@@ -195,13 +193,13 @@ macro_rules! typed_models {
     };
 }
 
-/// A zeroed `Vec<f64>` of `len` values ([`zeroed_records`]: huge pages with
-/// `FLEXARM_HUGEPAGES=1`), or
+/// A record buffer of `len` values ([`record_buffer`]: from the record cache, or fresh and
+/// zeroed, with huge pages where `FLEXARM_HUGEPAGES=1`) that the batch writes whole, or
 /// `MemoryError` naming `what` and the size when the allocation is refused (an address-space or
-/// cgroup limit): `vec![0.0; len]` would abort the process instead. Zeroed pages come from the
+/// cgroup limit): `vec![0.0; len]` would abort the process instead. Fresh pages come from the
 /// kernel lazily, so a large record costs nothing until written.
-fn zeroed(len: usize, what: &str) -> PyResult<Vec<f64>> {
-    zeroed_records(len).ok_or_else(|| {
+fn record_memory(len: usize, what: &str) -> PyResult<Vec<f64>> {
+    record_buffer(len).ok_or_else(|| {
         PyMemoryError::new_err(format!(
             "{what} needs {:.2} GiB ({} bytes) and the allocation was refused: record fewer \
              samples (record_every=k), use record_every=0 for final states only, or split the batch",
@@ -213,11 +211,20 @@ fn zeroed(len: usize, what: &str) -> PyResult<Vec<f64>> {
 
 /// Refuses a batch whose recorded arrays (`N * T * (nx + nu + ny)` float64) exceed
 /// `memory_limit` bytes (what the caller found available), before anything is allocated.
+/// The record cache's memory counts as available (the batch takes it, or it is freed first).
 fn check_memory(n: usize, t: usize, width: usize, memory_limit: Option<usize>) -> PyResult<()> {
     let needed = n
         .checked_mul(t)
         .and_then(|v| v.checked_mul(width))
         .and_then(|v| v.checked_mul(8));
+    let memory_limit = memory_limit.map(|limit| {
+        let cached = cached_record_bytes();
+        if cached > 0 && needed.is_none_or(|b| b > limit) {
+            // Not enough without the cache: give it back so the batch can have it.
+            release_cached_records();
+        }
+        limit.saturating_add(cached)
+    });
     let Some(limit) = memory_limit else {
         return match needed {
             Some(_) => Ok(()),
@@ -300,17 +307,17 @@ impl<'a, M: Mechanism> Batch<'a, M> {
         self.n.saturating_mul(steps).saturating_mul(self.nx)
     }
 
-    /// The zeroed state and input records `x (n, t, nx)`, `u (n, t, nu)`, after checking that
+    /// The state and input records `x (n, t, nx)`, `u (n, t, nu)`, after checking that
     /// all the records (`ny` outputs too) fit `memory_limit`: the one allocation path of both.
     fn state_input_records(&self) -> PyResult<(Vec<f64>, Vec<f64>)> {
         let (n, t, nx, nu) = (self.n, self.t, self.nx, self.nu);
         check_memory(n, t, nx + nu + self.recorded.ny(), self.memory_limit)?;
         Ok((
-            zeroed(
+            record_memory(
                 n * t * nx,
                 &format!("the recorded states x {}", dims(n, t, nx)),
             )?,
-            zeroed(
+            record_memory(
                 n * t * nu,
                 &format!("the recorded inputs u {}", dims(n, t, nu)),
             )?,
@@ -338,9 +345,9 @@ fn run_native<M: Mechanism>(
     let mut out = Outputs {
         x,
         u,
-        x_final: zeroed(n * nx, "the final states")?,
+        x_final: record_memory(n * nx, "the final states")?,
         status: vec![RolloutStatus::OK; n],
-        y: zeroed(
+        y: record_memory(
             n * t * ny,
             &format!("the recorded outputs y {}", dims(n, t, ny)),
         )?,

@@ -54,9 +54,10 @@ impl<'m, M: Mechanism> Lockstep<'m, M> {
         Self::with_records(models, nu, x0, cfg, records)
     }
 
-    /// [`new`](Self::new) recording into the zeroed buffers `records = (x (N*T*nx), u
-    /// (N*T*nu))` the caller allocated (e.g. fallibly, to turn a refused allocation into an
-    /// error instead of an abort).
+    /// [`new`](Self::new) recording into the buffers `records = (x (N*T*nx), u (N*T*nu))` the
+    /// caller allocated (e.g. fallibly, to turn a refused allocation into an error instead of
+    /// an abort, or from the record cache: their contents do not matter, every element is
+    /// written unless the batch is cancelled).
     pub fn with_records(
         models: &'m [M],
         nu: usize,

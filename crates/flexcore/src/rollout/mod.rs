@@ -41,6 +41,7 @@ mod lockstep;
 mod outputs;
 mod pool;
 mod records_alloc;
+mod records_cache;
 mod simulator;
 mod status;
 mod step_team;
@@ -54,6 +55,10 @@ pub use lockstep::{Lockstep, Recorded};
 pub use outputs::{split_output, OutputName, OutputSet, Quantity};
 pub use pool::{cached_pools, thread_pool, MAX_CACHED_POOLS};
 pub use records_alloc::{huge_pages_enabled, zeroed_records, HUGE_PAGES_FROM};
+pub use records_cache::{
+    cached_record_bytes, record_buffer, record_cache_budget, release_cached_records,
+    return_record_buffer, CACHED_FROM,
+};
 pub use simulator::Simulator;
 pub use status::{first_unwritten_record, poison_records, RolloutStatus, StatusCode};
 pub use stepper::Stepper;
