@@ -13,7 +13,7 @@ pub fn real_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'p
     // The common case, a float64 C-contiguous aligned array, is used as it is: the numpy
     // calls below cost about a microsecond per argument, a large share of a single query.
     if let Ok(a) = obj.cast::<numpy::PyArrayDyn<f64>>() {
-        if a.is_c_contiguous() && (a.data() as usize) % std::mem::align_of::<f64>() == 0 {
+        if a.is_c_contiguous() && (a.data() as usize).is_multiple_of(std::mem::align_of::<f64>()) {
             return Ok(obj.clone());
         }
     }

@@ -302,49 +302,49 @@ impl Simulator {
         let (n, nu) = (self.n, self.nu);
         let fast;
         let converted;
-        let given: Option<&[f64]> = match u {
-            None if self.law.is_none() => {
-                return Err(type_error(
-                    "u is required: this simulator has no built-in controller",
-                ))
-            }
-            None => None,
-            Some(u) => {
-                // The fast path: a float64 C-contiguous aligned array of the right size (`(N,)`
-                // too when `nu = 1`), read in place. Anything else (an unaligned buffer, say)
-                // numpy copies first.
-                let aligned = |a: &Bound<'py, numpy::PyArrayDyn<f64>>| {
-                    a.is_c_contiguous() && (a.data() as usize) % std::mem::align_of::<f64>() == 0
-                };
-                fast = u
-                    .cast::<numpy::PyArrayDyn<f64>>()
-                    .ok()
-                    .filter(|a| {
-                        let shape = a.shape();
-                        (shape == [n, nu] || (nu == 1 && shape == [n])) && aligned(a)
-                    })
-                    .map(|a| a.readonly());
-                match &fast {
-                    Some(a) => {
-                        Some(a.as_slice().map_err(|e| {
+        let given: Option<&[f64]> =
+            match u {
+                None if self.law.is_none() => {
+                    return Err(type_error(
+                        "u is required: this simulator has no built-in controller",
+                    ))
+                }
+                None => None,
+                Some(u) => {
+                    // The fast path: a float64 C-contiguous aligned array of the right size (`(N,)`
+                    // too when `nu = 1`), read in place. Anything else (an unaligned buffer, say)
+                    // numpy copies first.
+                    let aligned = |a: &Bound<'py, numpy::PyArrayDyn<f64>>| {
+                        a.is_c_contiguous()
+                            && (a.data() as usize).is_multiple_of(std::mem::align_of::<f64>())
+                    };
+                    fast = u
+                        .cast::<numpy::PyArrayDyn<f64>>()
+                        .ok()
+                        .filter(|a| {
+                            let shape = a.shape();
+                            (shape == [n, nu] || (nu == 1 && shape == [n])) && aligned(a)
+                        })
+                        .map(|a| a.readonly());
+                    match &fast {
+                        Some(a) => Some(a.as_slice().map_err(|e| {
                             internal_error(format!("u: not readable in place ({e})"))
-                        })?)
-                    }
-                    None => {
-                        let (data, shape) = flat_f64(u, "u")?;
-                        let ok = (shape.len() == 2 && shape[0] == n && shape[1] == nu)
-                            || (nu == 1 && shape.len() == 1 && shape[0] == n);
-                        if !ok {
-                            return Err(value_error(format!(
-                                "u must have shape ({n}, {nu}), got {shape:?}"
-                            )));
+                        })?),
+                        None => {
+                            let (data, shape) = flat_f64(u, "u")?;
+                            let ok = (shape.len() == 2 && shape[0] == n && shape[1] == nu)
+                                || (nu == 1 && shape.len() == 1 && shape[0] == n);
+                            if !ok {
+                                return Err(value_error(format!(
+                                    "u must have shape ({n}, {nu}), got {shape:?}"
+                                )));
+                            }
+                            converted = data;
+                            Some(&converted[..])
                         }
-                        converted = data;
-                        Some(&converted[..])
                     }
                 }
-            }
-        };
+            };
         {
             let mut xs = self.state.bind(py).readwrite();
             let mut ys = self.outputs.bind(py).readwrite();

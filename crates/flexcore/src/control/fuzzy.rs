@@ -227,7 +227,7 @@ impl Fuzzy {
         mamdani: Option<MamdaniOutputs>,
         u_max: Vec<f64>,
     ) -> Result<Self, ParamError> {
-        if nx == 0 || input_matrix.is_empty() || input_matrix.len() % nx != 0 {
+        if nx == 0 || input_matrix.is_empty() || !input_matrix.len().is_multiple_of(nx) {
             return Err(ParamError::new(
                 "input_matrix",
                 format!("{} values", input_matrix.len()),
@@ -265,7 +265,7 @@ impl Fuzzy {
                 "at least one rule (n_rules >= 1)",
             ));
         }
-        if rules.len() % n_in != 0 {
+        if !rules.len().is_multiple_of(n_in) {
             return Err(ParamError::new(
                 "rules",
                 format!("{} values", rules.len()),

@@ -150,7 +150,7 @@ impl Reference {
                 ),
             ));
         }
-        if values.is_empty() || values.len() % m != 0 {
+        if values.is_empty() || !values.len().is_multiple_of(m) {
             return Err(ParamError::new(
                 "values",
                 format!("{} values", values.len()),

@@ -57,7 +57,7 @@ impl TrajectoryTracking {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(ParamError::new("dt", dt, "a finite number > 0"));
         }
-        if nx == 0 || x_d.is_empty() || x_d.len() % nx != 0 {
+        if nx == 0 || x_d.is_empty() || !x_d.len().is_multiple_of(nx) {
             return Err(ParamError::new(
                 "x_d",
                 format!("{} values", x_d.len()),

@@ -102,7 +102,7 @@ pub fn run_one<M: Mechanism>(
     if status.code == StatusCode::Ok {
         // The final record carries the input held over the last interval (no controller call
         // after the end, so a controller with internal state is never stepped past it).
-        if cfg.record_every != 0 && cfg.steps % cfg.record_every == 0 {
+        if cfg.record_every != 0 && cfg.steps.is_multiple_of(cfg.record_every) {
             let j = cfg.steps / cfg.record_every;
             slot.x[j * nx..(j + 1) * nx].copy_from_slice(x);
             slot.u[j * nu..(j + 1) * nu].copy_from_slice(u);
@@ -186,7 +186,7 @@ pub fn check_batch<M: Mechanism>(
         .first()
         .ok_or_else(|| ParamError::new("models", "[]", "at least one model"))?;
     let nx = first.nx();
-    if x0.is_empty() || x0.len() % nx != 0 {
+    if x0.is_empty() || !x0.len().is_multiple_of(nx) {
         return Err(ParamError::new(
             "x0",
             format!("{} values", x0.len()),

@@ -9,9 +9,9 @@
 //! `to_array`, arithmetic, `sqrt`, `sin_cos`, `simd_le`, `blend`) so kernels written against
 //! `wide` port by changing the type.
 //!
-//! In a binary compiled for AVX-512 (`-C target-cpu=native` on such a CPU) the 8-lane
-//! operations are 512-bit intrinsics instead of loops ([`super::whole512`] says why); the bits
-//! are the same.
+//! On x86-64 the 8-lane operations are 512-bit intrinsics instead of loops, in every build
+//! ([`super::whole512`] says why); the bits are the same. So there `Lanes<8>` needs an AVX-512
+//! CPU: it is the AVX-512 level's width, run inside [`super::dispatch`]'s AVX-512 function.
 
 // Index loops over lanes on purpose: LLVM vectorises them into one instruction per operation.
 #![allow(clippy::needless_range_loop)]
@@ -30,17 +30,13 @@ pub struct Mask<const W: usize>(pub [u64; W]);
 
 /// Four lanes: AVX2, or two SSE2 registers on the baseline.
 pub type F64x4 = Lanes<4>;
-/// Eight lanes: one AVX-512 register.
+/// Eight lanes: one AVX-512 register (on x86-64 only for an AVX-512 CPU, see the module docs).
 pub type F64x8 = Lanes<8>;
 
-/// Whether this build's 8-lane operations are 512-bit intrinsics ([`super::whole512`]).
+/// The 8-lane operations as 512-bit intrinsics on x86-64 ([`super::whole512`]).
 macro_rules! whole512 {
     ($w:expr, $e:expr) => {
-        #[cfg(all(
-            target_arch = "x86_64",
-            target_feature = "avx512f",
-            target_feature = "avx512dq"
-        ))]
+        #[cfg(target_arch = "x86_64")]
         if $w == 8 {
             #[allow(unused_imports)]
             use super::whole512::*;

@@ -13,11 +13,7 @@
 
 mod lanes;
 mod trig;
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx512f",
-    target_feature = "avx512dq"
-))]
+#[cfg(target_arch = "x86_64")]
 mod whole512;
 
 pub use lanes::{F64x4, F64x8, Lanes, Mask};
@@ -95,10 +91,10 @@ static CHOSEN: AtomicU8 = AtomicU8::new(UNSET);
 static ASKED: AtomicBool = AtomicBool::new(false);
 
 /// The level used unless `FLEXARM_SIMD` asks for another: [`detected`], the widest the CPU
-/// has. In a binary compiled for an AVX-512 CPU (`-C target-cpu=native`) the 8-lane operations
-/// are 512-bit intrinsics (`whole512`), since LLVM's tuning for such CPUs would split them into
-/// 256-bit halves; whole, the 8-lane kernels are the fastest in every build
-/// (docs/performance.md, "Where the time goes").
+/// has. On x86-64 the 8-lane operations are 512-bit intrinsics in every build (`whole512`):
+/// as loops LLVM would split them into 256-bit halves (tuned for an AVX-512 CPU) or vectorise
+/// them poorly (a portable build, 0.6x); whole, the 8-lane kernels are the fastest in every
+/// build (docs/performance.md, "Where the time goes").
 fn default_level() -> Level {
     detected()
 }
@@ -124,14 +120,6 @@ pub fn level() -> Level {
 pub fn level_asked() -> bool {
     level();
     ASKED.load(Ordering::Relaxed)
-}
-
-/// The level of the two-link arm's kernels: [`level`]. It was [`Level::Baseline`] in a build
-/// for an AVX2 CPU, whose explicit AVX2 kernel ran slower than the build's own code; the AVX2
-/// level now is the build's own code there ([`dispatch`]), so the two agree. Kept as the one
-/// name the two-link arm's callers (the batch lanes, the simulator, `build_info`) ask.
-pub fn level_preferring_build_code() -> Level {
-    level()
 }
 
 /// Runs the lane kernels at `asked` (capped at [`detected`]) from now on, process-wide;

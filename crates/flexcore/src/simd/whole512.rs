@@ -1,5 +1,7 @@
-//! The 8-lane operations as 512-bit instructions, for a binary whose build target has AVX-512
-//! (`-C target-cpu=native` on such a CPU; the module is compiled only there).
+//! The 8-lane operations as 512-bit instructions, in every x86-64 build: the 8-lane kernels run
+//! only inside [`dispatch`](super::dispatch)'s AVX-512 function (`W = 8` is that level's width
+//! and no other's), where these `#[inline(always)]` functions and the intrinsics in them are
+//! compiled with AVX-512 F/DQ/VL, whether or not the build target has it.
 //!
 //! Why: LLVM's tuning for these CPUs (`prefer-256-bit`) makes its vectorisers split the
 //! `[f64; 8]` loops of [`Lanes<8>`](super::Lanes) into two 256-bit halves, and the halves it
@@ -71,7 +73,7 @@ pub(super) fn pd_bits(a: [f64; 8]) -> [u64; 8] {
 /// A compare's `k` mask as all-ones / all-zero 64-bit lanes (the layout of `Mask<8>`).
 #[inline(always)]
 pub(super) fn mask_lanes(k: __mmask8) -> [u64; 8] {
-    // SAFETY: the build target has AVX-512 DQ (this module's `cfg`).
+    // SAFETY: the CPU has AVX-512 DQ (8 lanes run only at the AVX-512 level, module docs).
     unepi(unsafe { _mm512_movm_epi64(k) })
 }
 
@@ -87,7 +89,7 @@ pub(super) enum Arith {
 #[inline(always)]
 pub(super) fn arith(op: Arith, a: [f64; 8], b: [f64; 8]) -> [f64; 8] {
     let (a, b) = (pd(a), pd(b));
-    // SAFETY: the build target has AVX-512 F (this module's `cfg`).
+    // SAFETY: the CPU has AVX-512 F (8 lanes run only at the AVX-512 level, module docs).
     unpd(unsafe {
         match op {
             Arith::Add => _mm512_add_pd(a, b),
@@ -100,7 +102,7 @@ pub(super) fn arith(op: Arith, a: [f64; 8], b: [f64; 8]) -> [f64; 8] {
 
 #[inline(always)]
 pub(super) fn sqrt(a: [f64; 8]) -> [f64; 8] {
-    // SAFETY: the build target has AVX-512 F.
+    // SAFETY: the CPU has AVX-512 F (module docs).
     unpd(unsafe { _mm512_sqrt_pd(pd(a)) })
 }
 
@@ -116,7 +118,7 @@ pub(super) enum Cmp {
 #[inline(always)]
 pub(super) fn cmp(op: Cmp, a: [f64; 8], b: [f64; 8]) -> [u64; 8] {
     let (a, b) = (pd(a), pd(b));
-    // SAFETY: the build target has AVX-512 F.
+    // SAFETY: the CPU has AVX-512 F (module docs).
     let k = unsafe {
         match op {
             Cmp::Lt => _mm512_cmp_pd_mask::<_CMP_LT_OQ>(a, b),
@@ -143,7 +145,7 @@ pub(super) enum Bits {
 #[inline(always)]
 pub(super) fn bits(op: Bits, a: [u64; 8], b: [u64; 8]) -> [u64; 8] {
     let (a, b) = (epi(a), epi(b));
-    // SAFETY: the build target has AVX-512 F.
+    // SAFETY: the CPU has AVX-512 F (module docs).
     unepi(unsafe {
         match op {
             Bits::And => _mm512_and_si512(a, b),
@@ -159,7 +161,7 @@ pub(super) fn bits(op: Bits, a: [u64; 8], b: [u64; 8]) -> [u64; 8] {
 /// `a << N` on 64-bit lanes.
 #[inline(always)]
 pub(super) fn shl<const N: u32>(a: [u64; 8]) -> [u64; 8] {
-    // SAFETY: the build target has AVX-512 F.
+    // SAFETY: the CPU has AVX-512 F (module docs).
     unepi(unsafe { _mm512_slli_epi64::<N>(epi(a)) })
 }
 
@@ -167,14 +169,14 @@ pub(super) fn shl<const N: u32>(a: [u64; 8]) -> [u64; 8] {
 #[inline(always)]
 pub(super) fn select(m: [u64; 8], t: [u64; 8], f: [u64; 8]) -> [u64; 8] {
     // 0xCA: `m ? t : f` per bit, with `m`, `t`, `f` as the first, second, third operand.
-    // SAFETY: the build target has AVX-512 F.
+    // SAFETY: the CPU has AVX-512 F (module docs).
     unepi(unsafe { _mm512_ternarylogic_epi64::<0xCA>(epi(m), epi(t), epi(f)) })
 }
 
 /// Whether every (`all`) or some (`!all`) lane of `m` has its top bit set.
 #[inline(always)]
 pub(super) fn reduce(m: [u64; 8], all: bool) -> bool {
-    // SAFETY: the build target has AVX-512 DQ.
+    // SAFETY: the CPU has AVX-512 DQ (module docs).
     let k = unsafe { _mm512_movepi64_mask(epi(m)) };
     if all {
         k == 0xff
@@ -187,7 +189,7 @@ pub(super) fn reduce(m: [u64; 8], all: bool) -> bool {
 #[inline(always)]
 pub(super) fn not_all_of(b: [u64; 8], mask: u64) -> [u64; 8] {
     let m = epi([mask; 8]);
-    // SAFETY: the build target has AVX-512 F.
+    // SAFETY: the CPU has AVX-512 F (module docs).
     let k = unsafe { _mm512_cmpneq_epi64_mask(_mm512_and_si512(epi(b), m), m) };
     mask_lanes(k)
 }

@@ -198,7 +198,7 @@ fn lane_sin_cos_is_accurate_and_the_same_bits_at_every_width() {
     for chunk in xs.chunks(8) {
         let mut a = [0.0; 8];
         a[..chunk.len()].copy_from_slice(chunk);
-        let (s8, c8) = Lanes::<8>::new(a).sin_cos();
+        let (s8, c8) = sin_cos_8(a);
         for (l, &x) in chunk.iter().enumerate() {
             let (s1, c1) = Lanes::<1>::splat(x).sin_cos();
             let (s4, c4) = Lanes::<4>::splat(x).sin_cos();
@@ -263,6 +263,28 @@ unsafe fn sin_cos_avx2(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     (s.0, c.0)
 }
 
+/// 8-lane `sin_cos`: on x86-64 the 8-lane operations are AVX-512 instructions, so they run
+/// inside an AVX-512 function where the CPU has it, else as two 4-lane halves.
+fn sin_cos_8(a: [f64; 8]) -> (Lanes<8>, Lanes<8>) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if simd::detected() >= Level::Avx512 {
+            // SAFETY: the CPU has AVX-512 F/DQ/VL (detected above).
+            let (s, c) = unsafe { sin_cos_avx512(a) };
+            return (Lanes(s), Lanes(c));
+        }
+        let halves: Vec<_> = (0..2)
+            .map(|h| Lanes::<4>::new(std::array::from_fn(|l| a[4 * h + l])).sin_cos())
+            .collect();
+        let join = |f: fn(&(Lanes<4>, Lanes<4>)) -> Lanes<4>| {
+            Lanes(std::array::from_fn(|l| f(&halves[l / 4]).0[l % 4]))
+        };
+        (join(|p| p.0), join(|p| p.1))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    Lanes::<8>::new(a).sin_cos()
+}
+
 #[cfg(target_arch = "x86_64")]
 #[test]
 fn lane_sin_cos_is_the_same_bits_on_every_instruction_set() {
@@ -271,7 +293,7 @@ fn lane_sin_cos_is_the_same_bits_on_every_instruction_set() {
     for chunk in xs.chunks(8) {
         let mut a = [0.0; 8];
         a[..chunk.len()].copy_from_slice(chunk);
-        let (s, c) = Lanes::<8>::new(a).sin_cos();
+        let (s, c) = sin_cos_8(a);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         if best >= Level::Avx2 {
             for half in 0..2 {
