@@ -142,7 +142,7 @@ def main() -> None:
     info = fa.build_info()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
-        f"load average {load:.2f}; flexarm SIMD level {info['simd_level_two_link']} "
+        f"load average {load:.2f}; flexarm SIMD level {info['simd_level']} "
         f"({info['simd_lanes']} lanes; the simulator steps two-link arms under RK4 in them)"
     )
     print(f"{'what':42s} {'N':>5s} {'us/call':>10s} {'us/env-step':>12s}")

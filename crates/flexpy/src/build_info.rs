@@ -4,17 +4,14 @@
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-/// `{"arch", "cpu_features", "debug", "simd_level", "simd_level_two_link", "simd_detected",
-/// "simd_lanes"}`. Fixed at compile time: `arch` (the target architecture), `cpu_features`
-/// (those of `sse4.2`, `avx`, `avx2`, `fma`, `avx512f`, `neon` the build's target enables:
-/// all but `neon` for `-C target-cpu=native` on an AVX-512 x86-64), `debug` (whether debug
-/// assertions are on). Read at run time: `simd_level` (the level of the lane kernels:
-/// `"baseline"`, `"avx2"` or `"avx512"`; the one `FLEXARM_SIMD` or `simd::set_level` asks for,
-/// capped at `simd_detected`, else `simd_detected`, but at most `"avx2"` in a build whose target
-/// has AVX-512), `simd_level_two_link` (the two-link arm's kernels: `"baseline"` where the
-/// build's target has AVX2, `simd_level` is `"avx2"` and no level was asked for, else
-/// `simd_level`), `simd_detected` (the best level this CPU has) and `simd_lanes` (rollouts
-/// advanced together at `simd_level`: 8 for `"avx512"`, else 4).
+/// `{"arch", "cpu_features", "debug", "simd_level", "simd_detected", "simd_lanes"}`. Fixed at
+/// compile time: `arch` (the target architecture), `cpu_features` (those of `sse4.2`, `avx`,
+/// `avx2`, `fma`, `avx512f`, `neon` the build's target enables: all but `neon` for
+/// `-C target-cpu=native` on an AVX-512 x86-64), `debug` (whether debug assertions are on).
+/// Read at run time: `simd_level` (the level of every lane kernel: `"baseline"`, `"avx2"` or
+/// `"avx512"`; the one `FLEXARM_SIMD` or `simd::set_level` asks for, capped at
+/// `simd_detected`, else `simd_detected`), `simd_detected` (the best level this CPU has) and
+/// `simd_lanes` (rollouts advanced together at `simd_level`: 8 for `"avx512"`, else 4).
 #[pyfunction]
 pub fn build_info<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let mut features: Vec<&str> = Vec::new();
@@ -42,10 +39,6 @@ pub fn build_info<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("debug", cfg!(debug_assertions))?;
     let level = flexcore::simd::level();
     d.set_item("simd_level", level.name())?;
-    d.set_item(
-        "simd_level_two_link",
-        flexcore::simd::level_preferring_build_code().name(),
-    )?;
     d.set_item("simd_detected", flexcore::simd::detected().name())?;
     d.set_item("simd_lanes", level.width())?;
     Ok(d)

@@ -52,8 +52,8 @@ pub(super) trait LanePath: Mechanism {
     where
         Self: 'a;
 
-    /// The SIMD level this model's kernel runs at ([`simd::level`] unless the kernel is
-    /// faster as the build's own code, [`simd::level_preferring_build_code`]).
+    /// The SIMD level this model's kernel runs at: [`simd::level`], for every model (a
+    /// kernel that ran faster at another level would say so here).
     fn lane_level(&self) -> simd::Level {
         simd::level()
     }
@@ -272,7 +272,7 @@ fn run_group<const W: usize>(
         step = to;
         k += 1;
     }
-    if every != 0 && cfg.steps % every == 0 {
+    if every != 0 && cfg.steps.is_multiple_of(every) {
         write_record(slots, &live, x, u, cfg.steps / every);
     }
     for (l, slot) in slots.iter_mut().enumerate() {

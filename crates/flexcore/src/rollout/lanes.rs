@@ -19,7 +19,7 @@ use super::{RolloutConfig, StatusCode};
 use crate::control::StateFeedback;
 use crate::integrate::{tableau::RK4, IntegratorKind};
 use crate::model::two_link::{TwoLinkArm, TwoLinkConstants};
-use crate::simd::{self, Lanes, Mask};
+use crate::simd::{Lanes, Mask};
 
 /// Whether the lane path serves this batch: two-link models with one actuation pattern,
 /// a plain state feedback, RK4.
@@ -222,10 +222,6 @@ impl<const W: usize> LaneStep<W> for LaneModel<W> {
 }
 
 impl LanePath for TwoLinkArm {
-    fn lane_level(&self) -> simd::Level {
-        simd::level_preferring_build_code()
-    }
-
     type Step<'a, const W: usize> = LaneModel<W>;
 
     fn scratch_lanes(&self) -> usize {

@@ -17,7 +17,7 @@
 //!
 //! Two-link arms in the closed form under RK4 with given inputs are stepped `W` rollouts at a
 //! time in the batch engine's SIMD lanes (`rollout::lanes`, the same bits as the scalar
-//! stepper, at the level [`simd::level_preferring_build_code`](crate::simd::level_preferring_build_code) picks); the other cases (other
+//! stepper, at [`simd::level`](crate::simd::level)); the other cases (other
 //! models, integrators, built-in controllers) step one rollout at a time.
 
 use super::actuation::Actuator;
@@ -280,7 +280,7 @@ impl<M: Mechanism> Simulator<M> {
         let (models, cfg, outputs) = (&self.models, &self.cfg, &self.outputs);
         if self.lane_path {
             let arms = &self.arms[..];
-            let level = simd::level_preferring_build_code();
+            let level = simd::level();
             let w = level.width();
             let group = |(g, ((lanes, xg), yg)): GroupRows<'_, M>| {
                 let first = g * w;
