@@ -163,3 +163,14 @@ def test_bad_generalized_forces_are_named() -> None:
         fa.rollout(model, nested, np.zeros(model.nx), dt=1e-3, steps=10)
     with pytest.raises(ValueError, match=r"the Simulator does not apply them"):
         fa.Simulator(model, np.zeros(model.nx), dt=1e-3, controller=forced)
+
+
+
+def test_a_population_refuses_members_with_generalized_forces() -> None:
+    # The engine applies the outermost controller's force; the registry refuses a forced member
+    # inside a combinator, naming the remedy (the Rust `Population` itself passes the active
+    # member's force on, see `control/population.rs`).
+    model = _link(3, 0.05)
+    members = [C.Disturbed(C.ZeroInput(), [C.Step(0.0, 0.05, 1, "coordinate")]), C.ZeroInput()]
+    with pytest.raises(ValueError, match="members = a controller with generalized-force"):
+        fa.rollout(model, C.Population(members, 1), np.zeros((2, model.nx)), dt=1e-3, steps=10)

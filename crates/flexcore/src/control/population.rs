@@ -79,6 +79,9 @@ impl ControllerInstance for PopulationInstance<'_> {
     fn fault(&self) -> Option<super::ControlFault> {
         self.members[self.active].fault()
     }
+    fn generalized_force(&self) -> Option<&[f64]> {
+        self.members[self.active].generalized_force()
+    }
 }
 
 impl Controller for Population {
@@ -97,6 +100,11 @@ impl Controller for Population {
     }
     fn as_population(&self) -> Option<&Population> {
         Some(self)
+    }
+    /// Any member's generalized force reaches the dynamics (the batch engine then runs the
+    /// population on its scalar path: the lane kernels take no force).
+    fn has_generalized_force(&self) -> bool {
+        self.members.iter().any(|m| m.has_generalized_force())
     }
     fn check_batch(&self, n_rollouts: usize, n_control_steps: usize) -> Result<(), ParamError> {
         let want = self.members.len() * self.per_member;
@@ -146,4 +154,49 @@ pub fn build_population(p: &Params) -> Result<Built, ParamError> {
         p.count("rollouts_per_member")? as usize,
     )?;
     Ok(Built::new(c))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{Channel, Disturbance, Disturbed, Signal, ZeroInput};
+
+    /// A population built in Rust (the registry refuses forced members, naming them) passes
+    /// on the active member's generalized force, so the batch engine applies it.
+    #[test]
+    fn the_active_members_generalized_force_is_the_populations() {
+        let forced = Disturbed::new(
+            Arc::new(ZeroInput::new(4, 1)),
+            vec![Disturbance {
+                channel: Channel::Coordinate,
+                index: 1,
+                signal: Signal::Step {
+                    t_on: 0.0,
+                    amplitude: 2.5,
+                },
+            }],
+            0,
+        )
+        .unwrap();
+        let members: Vec<Arc<dyn Controller>> =
+            vec![Arc::new(ZeroInput::new(4, 1)), Arc::new(forced)];
+        let population = Population::new(members, 2).unwrap();
+        assert!(population.has_generalized_force());
+        let mut inst = population.instance();
+        let mut u = [0.0];
+        for (rollout, want) in [
+            (0, None),
+            (1, None),
+            (2, Some([0.0, 2.5])),
+            (3, Some([0.0, 2.5])),
+        ] {
+            inst.reset(rollout, &[0.0; 4]);
+            inst.control(0, 0.0, &[0.0; 4], &mut u);
+            assert_eq!(inst.generalized_force(), want.as_ref().map(|f| &f[..]));
+        }
+        let unforced: Vec<Arc<dyn Controller>> = vec![Arc::new(ZeroInput::new(4, 1))];
+        assert!(!Population::new(unforced, 1)
+            .unwrap()
+            .has_generalized_force());
+    }
 }
