@@ -352,7 +352,7 @@ pub(super) fn run<M: LanePath, C: LaneController>(
         .for_each_init(
             || {
                 (
-                    vec![0.0; scratch_len],
+                    simd::LaneBuffer::zeroed(scratch_len),
                     models[0].make_data::<f64>(),
                     vec![0.0; outputs.scratch_len()],
                     ctrl.worker(w),
@@ -369,7 +369,7 @@ pub(super) fn run<M: LanePath, C: LaneController>(
                     first,
                     slots: group,
                     cancel,
-                    scratch,
+                    scratch: scratch.as_mut_slice(),
                 };
                 simd::dispatch(level, kernel);
                 // Outputs from the recorded states, by the scalar model code (as the scalar path).

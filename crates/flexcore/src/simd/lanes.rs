@@ -28,6 +28,37 @@ pub struct Lanes<const W: usize>(pub [f64; W]);
 #[repr(transparent)]
 pub struct Mask<const W: usize>(pub [u64; W]);
 
+/// A zeroed buffer of `len` doubles that starts on a 64-byte boundary (a cache line, one
+/// AVX-512 register), for [`Lanes::view_mut`]: buffers carved from it in whole lanes keep
+/// every `Lanes<8>` inside one cache line and every `Lanes<4>` inside one half. A `Vec<f64>`
+/// starts on 16 bytes, where each 512-bit load or store of a lane buffer would straddle two
+/// lines (docs/performance.md, "Aligned lane buffers").
+pub struct LaneBuffer {
+    lines: Vec<CacheLine>,
+    len: usize,
+}
+
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct CacheLine([f64; 8]);
+
+impl LaneBuffer {
+    pub fn zeroed(len: usize) -> Self {
+        Self {
+            lines: vec![CacheLine([0.0; 8]); len.div_ceil(8)],
+            len,
+        }
+    }
+    /// The `len` doubles.
+    #[inline(always)]
+    pub fn as_mut_slice(&mut self) -> &mut [f64] {
+        // SAFETY: `lines` holds `8 * lines.len() >= len` initialised, contiguous f64 (a
+        // `CacheLine` is `repr(C)` over `[f64; 8]`, size 64: no padding); the borrow of `self`
+        // is handed on.
+        unsafe { std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast::<f64>(), self.len) }
+    }
+}
+
 /// Four lanes: AVX2, or two SSE2 registers on the baseline.
 pub type F64x4 = Lanes<4>;
 /// Eight lanes: one AVX-512 register (on x86-64 only for an AVX-512 CPU, see the module docs).

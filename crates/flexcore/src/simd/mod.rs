@@ -16,7 +16,7 @@ mod trig;
 #[cfg(target_arch = "x86_64")]
 mod whole512;
 
-pub use lanes::{F64x4, F64x8, Lanes, Mask};
+pub use lanes::{F64x4, F64x8, LaneBuffer, Lanes, Mask};
 pub use trig::mask_bools;
 
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
