@@ -5,19 +5,20 @@ steps, every step recorded (`x (N, 2501, 4)`, `u (N, 2501, 1)`), for N = 1, 64, 
 rollouts. Rows of one run:
 
 - flexarm on 1 thread and on all cores, at the SIMD level it picks at run time
-  (`flexarm.build_info()["simd_level_two_link"]`), and at each lower level (`FLEXARM_SIMD`, in a
+  (`flexarm.build_info()["simd_level"]`), and at each lower level (`FLEXARM_SIMD`, in a
   subprocess) for N = 4096;
 - a scalar C reference of the same work (the same closed form, RK4, LQR, every step recorded
-  into freshly allocated arrays), written here into a temporary folder and compiled by
+  into arrays allocated once), written here into a temporary folder and compiled by
   `gcc -O3 -march=native` (the row is skipped without gcc);
-- numpy RK4 vectorised over the batch, in place (preallocated stage buffers, `out=`);
+- numpy RK4 vectorised over the batch, in place (preallocated stage buffers and records, `out=`);
 - `scipy.integrate.solve_ivp` (RK45, one rollout, scaled to N);
-- the records at the largest N with and without huge pages (`FLEXARM_HUGEPAGES=1` / `0`, in
-  alternating subprocesses, 1 and 2 threads): steps/s and, per batch, CPU time, its system part
-  and minor page faults (docs/performance.md, "Records");
-- with `FLEXARM_PORTABLE_PYTHON=/path/to/other/venv/bin/python` (a venv with flexarm built
-  without `-C target-cpu=native`, e.g. `make setup PORTABLE=1 VENV=.venv-portable`), that
-  build's flexarm rows too, measured in a subprocess.
+- the records at the largest N from the record cache (the default) and fresh, with small and
+  with huge pages (`FLEXARM_RECORD_CACHE_MB=0`, `FLEXARM_HUGEPAGES=1`, in subprocesses, 1 and 2
+  threads): steps/s and, per batch, CPU time, its system part and minor page faults
+  (docs/performance.md, "Records");
+- with `FLEXARM_PORTABLE_PYTHON=/path/to/other/venv/bin/python` (a venv with flexarm installed
+  as a wheel built without `-C target-cpu=native`: `pip install .`, docs/performance.md,
+  "Measuring"), that build's flexarm rows too, measured in a subprocess.
 
 "Steps" are sample intervals of one rollout (N rollouts x 2500 steps per batch), in million
 per second (best of `--repeat`). Targets (issue 19, idle 2-core AVX-512 machine, portable and
@@ -104,12 +105,19 @@ def numpy_dynamics(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 class NumpyInPlace:
-    """numpy RK4 over the batch with preallocated buffers (`out=` everywhere): numpy's best."""
+    """numpy RK4 over the batch with preallocated buffers (`out=` everywhere), the records
+    included and touched once before the first run: numpy's best. (flexarm reuses a freed
+    batch's record memory, its record cache; so the references write into records whose pages
+    are mapped too, and all three do the same work.)"""
 
     def __init__(self, n: int) -> None:
         self.t = np.empty((12, n))
         self.k = np.empty((4, 4, n))
         self.s = np.empty((4, n))
+        self.xs = np.zeros((n, STEPS + 1, 4))
+        self.us = np.zeros((n, STEPS + 1, 1))
+        self.xs.fill(0.0)
+        self.us.fill(0.0)
 
     def f(self, x: np.ndarray, tau: np.ndarray, d: np.ndarray) -> None:
         s1, s2, c2, s12, m11, m12, h1, h2, det, a, b, c = self.t
@@ -155,8 +163,7 @@ class NumpyInPlace:
 
     def rollout(self, x0: np.ndarray, gain: np.ndarray, x_up: np.ndarray):
         n = x0.shape[0]
-        xs = np.empty((n, STEPS + 1, 4))
-        us = np.empty((n, STEPS + 1, 1))
+        xs, us = self.xs, self.us
         # A copy: for N = 1, `ascontiguousarray(x0.T)` would be a view and the loop would
         # overwrite the caller's `x0`.
         x = np.array(x0.T, order="C")
@@ -205,10 +212,13 @@ def build_c(tmp: Path):
     fn.argtypes = [ctypes.c_long, ctypes.c_long, ctypes.c_double, ptr, ptr, ptr, ptr, ptr]
     fn.restype = None
 
+    records: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
     def run(x0: np.ndarray, gain: np.ndarray, x_up: np.ndarray):
         n = x0.shape[0]
-        xs = np.empty((n, STEPS + 1, 4))
-        us = np.empty((n, STEPS + 1, 1))
+        if n not in records:  # allocated and touched once, as numpy's (see NumpyInPlace)
+            records[n] = (np.ones((n, STEPS + 1, 4)), np.ones((n, STEPS + 1, 1)))
+        xs, us = records[n]
         fn(n, STEPS, DT, np.ascontiguousarray(x0), np.ascontiguousarray(gain[0]), x_up, xs, us)
         return xs, us
 
@@ -255,7 +265,7 @@ def flexarm_rates(n: int, repeat: int) -> dict[str, float]:
     one = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS, threads=1), repeat)
     every = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS), repeat)
     info = fa.build_info()
-    return {"one": work / one, "all": work / every, "level": info["simd_level_two_link"]}
+    return {"one": work / one, "all": work / every, "level": info["simd_level"]}
 
 
 def measure(n: int, c_ref, repeat: int) -> dict[str, float]:
@@ -282,7 +292,8 @@ def measure(n: int, c_ref, repeat: int) -> dict[str, float]:
 def record_costs(n: int, threads: int, repeat: int) -> dict[str, float]:
     """One build's batch at N on `threads` threads, every step recorded: million steps/s (best
     of `repeat`) and, per batch (mean), process CPU time, its system part (s) and minor page
-    faults (`getrusage`: the records' first touch is most of the system time)."""
+    faults (`getrusage`: the records' first touch is most of the system time). Each batch is
+    freed before the next, as a loop of batches does (the record cache then serves the next)."""
     import resource
 
     model, ctrl, _, x_up = problem()
@@ -339,7 +350,7 @@ def main() -> None:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
         f"cores: {os.cpu_count()}, load average {load:.2f}; RK4, dt = {DT}, {STEPS} steps, "
-        f"every step recorded; flexarm SIMD level {info['simd_level_two_link']} for the arm "
+        f"every step recorded; flexarm SIMD level {info['simd_level']} for the arm "
         f"({info['simd_lanes']} lanes; CPU best {info['simd_detected']}), compiled with "
         f"{'+'.join(info['cpu_features']) or 'baseline x86-64'}"
     )
@@ -386,25 +397,28 @@ def main() -> None:
                         f"all {got['all']:7.2f}  1 thread / C {got['one'] / r['c']:5.2f}"
                     )
 
-        # Side by side in alternating subprocesses (the kernel's supply of free 2 MiB blocks
-        # drifts during a run): the records with and without huge pages.
+        # Side by side in subprocesses: the records' memory from the record cache (the default:
+        # a batch reuses the pages the previous one freed), fresh with small pages (no cache,
+        # every page faulted in) and fresh with huge pages.
         print(
             f"records (N = {big}, x and u: {big * (STEPS + 1) * 5 * 8 / 2**20:.0f} MiB), "
-            f"FLEXARM_HUGEPAGES=1/0 (0, the default: small pages) alternating, per batch:"
+            "per batch after a first one:"
         )
+        variants = [
+            ("record cache (default)", {}),
+            ("fresh, small pages", {"FLEXARM_RECORD_CACHE_MB": "0", "FLEXARM_HUGEPAGES": "0"}),
+            ("fresh, huge pages", {"FLEXARM_RECORD_CACHE_MB": "0", "FLEXARM_HUGEPAGES": "1"}),
+        ]
         for threads in (1, 2):
-            for rnd in range(2):
-                for pages in ("1", "0"):
-                    call = f"record_costs({big}, {threads}, {args.repeat})"
-                    env = {"FLEXARM_HUGEPAGES": pages}
-                    got = in_subprocess(sys.executable, big, args.repeat, env, call)
-                    if got is not None:
-                        print(
-                            f"  {threads} thr, huge pages {'on ' if pages == '1' else 'off'} "
-                            f"(round {rnd + 1}): {got['rate']:7.2f} M steps/s  CPU "
-                            f"{got['cpu']:.3f} s (system {got['sys']:.3f})  "
-                            f"faults {got['faults']:8.0f}"
-                        )
+            for name, env in variants:
+                call = f"record_costs({big}, {threads}, {args.repeat})"
+                got = in_subprocess(sys.executable, big, args.repeat, env, call)
+                if got is not None:
+                    print(
+                        f"  {threads} thr, {name:<23}: {got['rate']:7.2f} M steps/s  CPU "
+                        f"{got['cpu']:.3f} s (system {got['sys']:.3f})  "
+                        f"faults {got['faults']:8.0f}"
+                    )
 
         # Agreement, so the comparison is of equal work: flexarm against C and numpy.
         x0 = x_up + np.array([[0.05, -0.05, 0.0, 0.1]])

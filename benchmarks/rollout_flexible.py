@@ -30,8 +30,9 @@ scalar C reference of the same work (the same modal matrices, exported from flex
 `mass_matrix` and `bias`, the same Schur-complement solve, RK4 and PD law, one rollout after the
 other), compiled here with `gcc -O3 -march=native` into a temporary directory, and numpy RK4
 vectorised over the batch. The final states of the three are compared (the largest difference
-is printed), so the three do the same work. Targets (issue 19, idle machine): 3 modes >= 3 M
-steps/s per thread, 8 modes >= 1 M, 2 threads >= 1.8x one.
+is printed), so the three do the same work; 4 s simulated (`SIDE_BY_SIDE_TIME`), and the fixed
+cost of one call (a one-step batch) on 1 and 2 threads. Targets (issue 19, idle machine): 3 modes
+>= 3 M steps/s per thread, 8 modes >= 1 M, 2 threads >= 1.8x one.
 
 Usage: python benchmarks/rollout_flexible.py [--repeat R] [--batch N] [--quick]
 """
@@ -53,6 +54,10 @@ import flexarm as fa
 T_END, DT_CONTROL = 1.0, 0.002
 DT_CHAIN = 0.001  # the two-link chain's step (module docs)
 SIDE_BY_SIDE_BATCH = 256
+# Simulated time of the side-by-side batches: 25-75 ms of work each, so that the fixed cost of
+# one `fa.rollout` call (about 0.3 ms: argument checks, the memory query, waking the second
+# thread), printed beside them, does not decide the thread scaling.
+SIDE_BY_SIDE_TIME = 4.0
 
 
 def single_link(modes: int, ei: float = 10.0) -> fa.FlexibleLink:
@@ -335,17 +340,24 @@ def flexarm_final(
     model: fa.Model, x0: np.ndarray, dt: float, steps: int, threads: int, repeat: int
 ) -> tuple[float, np.ndarray]:
     ctrl = pd(model)
-    best, res = np.inf, None
-    for _ in range(repeat):
+    best, res, spent = np.inf, None, 0.0
+    fa.rollout(model, ctrl, x0[:8], dt=dt, steps=10, record_every=0, threads=threads)  # pool
+    # Best of `repeat` and at least 0.5 s of batches: a batch of 256 takes 10-50 ms, where one
+    # preemption by the host moves a single figure by 10 % or more.
+    while (repeat := repeat - 1) >= 0 or spent < 0.5:
         start = time.perf_counter()
         res = fa.rollout(model, ctrl, x0, dt=dt, steps=steps, record_every=0, threads=threads)
-        best = min(best, time.perf_counter() - start)
+        took = time.perf_counter() - start
+        best, spent = min(best, took), spent + took
     assert res is not None and res.ok.all(), res.summary() if res is not None else ""
     return best, res.x_final
 
 
 def side_by_side(n: int, repeat: int, sim_time: float) -> None:
-    print(f"\nside by side: single link, N = {n}, RK4, final states only, best of {repeat}")
+    print(
+        f"\nside by side: single link, N = {n}, RK4, final states only, best of {repeat} "
+        "batches and of 0.5 s"
+    )
     header = (
         f"{'modes':>5}{'dt ms':>8}{'flexarm 1 thr':>15}{'flexarm 2 thr':>15}{'2/1':>6}"
         f"{'scalar C':>12}{'numpy':>12}{'fa1/C':>7}{'fa1/np':>8}{'max |dx|':>10}"
@@ -383,6 +395,11 @@ def side_by_side(n: int, repeat: int, sim_time: float) -> None:
                   f"{max(diffs):>10.1e}")  # fmt: skip
     print("steps/s = sample intervals of one rollout x N per wall second; max |dx| = largest "
           "difference of the final states from flexarm's 1-thread run")  # fmt: skip
+    model = single_link(3)
+    x0 = np.zeros((n, model.nx))
+    fixed = [1e3 * flexarm_final(model, x0, DT_CONTROL, 1, t, 20)[0] for t in (1, 2)]
+    print(f"fixed cost of one call (a one-step batch of {n}, best of 20 and of 0.5 s): "
+          f"{fixed[0]:.3f} ms on 1 thread, {fixed[1]:.3f} ms on 2")  # fmt: skip
 
 
 def main() -> None:
@@ -440,7 +457,9 @@ def main() -> None:
         f" 2 ms, i.e. ~{2.5 * np.median(ratios) / DT_CONTROL:.0f} rad/s at the median ratio"
         f" {np.median(ratios):.1f}"
     )
-    side_by_side(n if args.quick else SIDE_BY_SIDE_BATCH, repeat, 0.1 if args.quick else T_END)
+    side_by_side(
+        n if args.quick else SIDE_BY_SIDE_BATCH, repeat, 0.1 if args.quick else SIDE_BY_SIDE_TIME
+    )
 
 
 if __name__ == "__main__":

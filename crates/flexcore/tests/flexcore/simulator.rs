@@ -41,6 +41,37 @@ const KINDS: [IntegratorKind; 5] = [
     IntegratorKind::Rosenbrock,
 ];
 
+/// The batch engine's final states and statuses of `x0 (N, nx)` under `controller` on one
+/// thread, nothing recorded: the reference a simulator's steps must reproduce.
+fn batch_final_states<M: Mechanism>(
+    models: &[M],
+    controller: &dyn Controller,
+    x0: &[f64],
+    cfg: &RolloutConfig,
+) -> (Vec<f64>, Vec<RolloutStatus>) {
+    let nx = models[0].nx();
+    let n = x0.len() / nx;
+    let mut x_final = vec![0.0; n * nx];
+    let mut status = vec![RolloutStatus::OK; n];
+    run_batch(
+        models,
+        controller,
+        x0,
+        cfg,
+        BatchOutput {
+            x: &mut [],
+            u: &mut [],
+            x_final: &mut x_final,
+            status: &mut status,
+        },
+        Some(1),
+        &AtomicBool::new(false),
+        &AtomicUsize::new(0),
+    )
+    .unwrap();
+    (x_final, status)
+}
+
 #[test]
 fn a_step_allocates_nothing_and_equals_the_batch_engine() {
     let model = link();
@@ -68,24 +99,7 @@ fn a_step_allocates_nothing_and_equals_the_batch_engine() {
         assert_eq!(allocations() - before, 0, "{kind:?}");
 
         let open_loop = OpenLoop::new(nx, 1, n, t, Arc::from(u.clone())).unwrap();
-        let mut x_final = vec![0.0; n * nx];
-        let mut status = vec![RolloutStatus::OK; n];
-        run_batch(
-            &models,
-            &open_loop,
-            &x0,
-            &cfg,
-            BatchOutput {
-                x: &mut [],
-                u: &mut [],
-                x_final: &mut x_final,
-                status: &mut status,
-            },
-            Some(1),
-            &AtomicBool::new(false),
-            &AtomicUsize::new(0),
-        )
-        .unwrap();
+        let (x_final, _) = batch_final_states(&models, &open_loop, &x0, &cfg);
         assert_eq!(x, x_final, "{kind:?}");
         assert!((0..n).all(|i| sim.status(i) == RolloutStatus::OK));
 
@@ -126,24 +140,7 @@ fn a_thread_team_steps_the_batch_engines_bits_for_any_thread_count() {
         cfg.state_bound = 15.0;
         let models = vec![arm.clone()];
         let open_loop = OpenLoop::new(4, 1, n, t, Arc::from(u.clone())).unwrap();
-        let mut x_final = vec![0.0; n * 4];
-        let mut status = vec![RolloutStatus::OK; n];
-        run_batch(
-            &models,
-            &open_loop,
-            &x0,
-            &cfg,
-            BatchOutput {
-                x: &mut [],
-                u: &mut [],
-                x_final: &mut x_final,
-                status: &mut status,
-            },
-            Some(1),
-            &AtomicBool::new(false),
-            &AtomicUsize::new(0),
-        )
-        .unwrap();
+        let (x_final, status) = batch_final_states(&models, &open_loop, &x0, &cfg);
         for threads in [1, 2, 3] {
             let mut sim = Simulator::new(models.clone(), 1, &x0, cfg, OutputSet::none()).unwrap();
             sim.use_threads(threads).unwrap();
