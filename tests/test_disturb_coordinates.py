@@ -165,7 +165,6 @@ def test_bad_generalized_forces_are_named() -> None:
         fa.Simulator(model, np.zeros(model.nx), dt=1e-3, controller=forced)
 
 
-
 def test_a_population_refuses_members_with_generalized_forces() -> None:
     # The engine applies the outermost controller's force; the registry refuses a forced member
     # inside a combinator, naming the remedy (the Rust `Population` itself passes the active

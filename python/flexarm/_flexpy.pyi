@@ -301,8 +301,8 @@ def build_info() -> dict[str, Any]:
     target enables, e.g. `["sse4.2", "avx", "avx2", "fma"]` for `-C target-cpu=native` on an
     AVX2 x86-64), `debug` (debug assertions on). Read at run time: `simd_level` (every lane
     kernel's level, `"baseline"`, `"avx2"` or `"avx512"`: the one `FLEXARM_SIMD` asks for, capped
-    at `simd_detected`, else `simd_detected`), `simd_detected` (the best level of this CPU) and `simd_lanes` (rollouts advanced together at
-    `simd_level`: 8 for `"avx512"`, else 4)."""
+    at `simd_detected`, else `simd_detected`), `simd_detected` (the best level of this CPU) and
+    `simd_lanes` (rollouts advanced together at `simd_level`: 8 for `"avx512"`, else 4)."""
 
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
 def rollout(
@@ -355,6 +355,7 @@ def release_record_memory() -> int:
 def record_cache_bytes() -> int:
     """Bytes the record cache holds now."""
 
+@final
 class RecordMemory:
     """The owner (`ndarray.base`) of a large record array's memory: when numpy frees the
     last array viewing it, the memory goes to the record cache for the next batch."""
