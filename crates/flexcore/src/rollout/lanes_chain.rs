@@ -8,7 +8,7 @@
 //! against [`run_one`](super::run_one) bit for bit at every level).
 
 use super::lane_driver::{take_buffers, LanePath, LaneStep, NON_FINITE, NOT_SPD, OK};
-use super::lanes_rk4::{failures, rk4_step};
+use super::lanes_rk4::{failures, rk4_step, LaneRhs};
 use super::RolloutConfig;
 use crate::control::StateFeedback;
 use crate::integrate::IntegratorKind;
@@ -60,8 +60,7 @@ fn buffer_lanes(nq: usize) -> usize {
 }
 
 impl<const W: usize> LaneChain<'_, W> {
-    /// One RK4 step in place at `nq` coordinates (a constant in each instance of
-    /// [`LaneStep::rk4`]'s match, so that the loops over `M` have a known length).
+    /// One RK4 step in place at `nq` coordinates.
     #[inline(always)]
     fn rk4_n(&mut self, nq: usize, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> [u8; W] {
         let Self {
@@ -72,40 +71,57 @@ impl<const W: usize> LaneChain<'_, W> {
             mass,
             bias,
         } = self;
-        let (mass, bias) = (&mut mass[..nq * nq], &mut bias[..nq]);
-        // `xdot = f(x, u)`, as `Mechanism::state_derivative` with `PlanarChain`.
-        rk4_step(&mut x[..2 * nq], h, stages, stage, |x, xdot| {
-            let (q, qd) = x.split_at(nq);
-            let (qdot_out, qdd) = xdot.split_at_mut(nq);
-            qdot_out.copy_from_slice(qd);
-            chain.mass_and_bias(nq, q, qd, mass, bias);
-            for (o, h) in qdd.iter_mut().zip(bias.iter()) {
-                *o = -*h;
-            }
-            for (col, &joint) in inputs.iter().enumerate() {
-                qdd[joint] += u[col];
-            }
-            solve_spd_lanes(mass, qdd)
-        })
+        let mut rhs = ChainRhs {
+            nq,
+            chain,
+            inputs,
+            u,
+            mass: &mut mass[..nq * nq],
+            bias: &mut bias[..nq],
+        };
+        rk4_step(&mut x[..2 * nq], h, stages, stage, &mut rhs)
+    }
+}
+
+/// The chain's `xdot = f(x, u)` at `nq` coordinates, as `Mechanism::state_derivative` with
+/// `PlanarChain`.
+struct ChainRhs<'r, 'a, const W: usize> {
+    nq: usize,
+    chain: &'r mut ChainLanes<'a, W>,
+    inputs: &'r [usize],
+    u: &'r [Lanes<W>],
+    mass: &'r mut [Lanes<W>],
+    bias: &'r mut [Lanes<W>],
+}
+
+impl<const W: usize> LaneRhs<W> for ChainRhs<'_, '_, W> {
+    // Inlined where the build's target lacks AVX-512 (see `LaneRhs`); in a build for an
+    // AVX-512 CPU every function has its instruction set, and LLVM's choice ran faster.
+    #[cfg_attr(not(target_feature = "avx512f"), inline(always))]
+    #[cfg_attr(target_feature = "avx512f", inline)]
+    fn eval(&mut self, x: &[Lanes<W>], xdot: &mut [Lanes<W>]) -> [u8; W] {
+        let nq = self.nq;
+        let (q, qd) = x.split_at(nq);
+        let (qdot_out, qdd) = xdot.split_at_mut(nq);
+        qdot_out.copy_from_slice(qd);
+        self.chain.mass_and_bias(nq, q, qd, self.mass, self.bias);
+        for (o, h) in qdd.iter_mut().zip(self.bias.iter()) {
+            *o = -*h;
+        }
+        for (col, &joint) in self.inputs.iter().enumerate() {
+            qdd[joint] += self.u[col];
+        }
+        solve_spd_lanes(self.mass, qdd)
     }
 }
 
 impl<const W: usize> LaneStep<W> for LaneChain<'_, W> {
     #[inline(always)]
     fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
-        // One instance per size up to 8 coordinates (the same operations at every size).
-        let bad = match self.chain.nq() {
-            1 => self.rk4_n(1, x, u, h),
-            2 => self.rk4_n(2, x, u, h),
-            3 => self.rk4_n(3, x, u, h),
-            4 => self.rk4_n(4, x, u, h),
-            5 => self.rk4_n(5, x, u, h),
-            6 => self.rk4_n(6, x, u, h),
-            7 => self.rk4_n(7, x, u, h),
-            8 => self.rk4_n(8, x, u, h),
-            nq => self.rk4_n(nq, x, u, h),
-        };
-        failures(bad)
+        // One instance for every size: with the right-hand side inlined (`LaneRhs`), one per
+        // size up to 8 coordinates (as there was) made the build 3x longer.
+        let nq = self.chain.nq();
+        failures(self.rk4_n(nq, x, u, h))
     }
 }
 

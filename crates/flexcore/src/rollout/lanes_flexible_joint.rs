@@ -9,7 +9,7 @@
 //! bit for bit at every level).
 
 use super::lane_driver::{take_buffers, LanePath, LaneStep};
-use super::lanes_rk4::{failures, rk4_step};
+use super::lanes_rk4::{failures, rk4_step, LaneRhs};
 use super::RolloutConfig;
 use crate::control::StateFeedback;
 use crate::integrate::IntegratorKind;
@@ -62,21 +62,14 @@ fn buffer_lanes(n: usize) -> usize {
 impl<const W: usize> LaneStep<W> for LaneJointArm<'_, W> {
     #[inline(always)]
     fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
-        // One instance per joint count up to 4 (the same operations at every size).
-        let bad = match self.chain.nq() {
-            1 => self.rk4_n(1, x, u, h),
-            2 => self.rk4_n(2, x, u, h),
-            3 => self.rk4_n(3, x, u, h),
-            4 => self.rk4_n(4, x, u, h),
-            n => self.rk4_n(n, x, u, h),
-        };
-        failures(bad)
+        // One instance for every joint count (see the chain's kernel).
+        let n = self.chain.nq();
+        failures(self.rk4_n(n, x, u, h))
     }
 }
 
 impl<const W: usize> LaneJointArm<'_, W> {
-    /// One RK4 step in place at `n` joints (a constant in each instance of
-    /// [`LaneStep::rk4`]'s match, so that the loops have a known length).
+    /// One RK4 step in place at `n` joints.
     #[inline(always)]
     fn rk4_n(&mut self, n: usize, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> [u8; W] {
         let Self {
@@ -90,22 +83,54 @@ impl<const W: usize> LaneJointArm<'_, W> {
             mass,
             bias,
         } = self;
-        let (mass, bias) = (&mut mass[..n * n], &mut bias[..n]);
-        let (stiffness, damping) = (&stiffness[..n], &damping[..n]);
-        let (motor_friction, motor_inertia) = (&motor_friction[..n], &motor_inertia[..n]);
-        // `xdot = f(x, u)`, as `Mechanism::state_derivative` with `FlexibleJointArm`.
-        rk4_step(&mut x[..4 * n], h, stages, stage, |x, xdot| {
-            let (q, qd) = x.split_at(2 * n);
-            let (qdot_out, qdd) = xdot.split_at_mut(2 * n);
-            qdot_out.copy_from_slice(qd);
-            chain.mass_and_bias(n, &q[..n], &qd[..n], mass, bias);
-            for i in 0..n {
-                let tau = stiffness[i] * (q[i] - q[n + i]) + damping[i] * (qd[i] - qd[n + i]);
-                qdd[i] = -bias[i] - tau;
-                qdd[n + i] = (u[i] + tau - motor_friction[i] * qd[n + i]) / motor_inertia[i];
-            }
-            solve_spd_lanes(mass, &mut qdd[..n])
-        })
+        let mut rhs = JointArmRhs {
+            n,
+            chain,
+            stiffness: &stiffness[..n],
+            damping: &damping[..n],
+            motor_friction: &motor_friction[..n],
+            motor_inertia: &motor_inertia[..n],
+            u,
+            mass: &mut mass[..n * n],
+            bias: &mut bias[..n],
+        };
+        rk4_step(&mut x[..4 * n], h, stages, stage, &mut rhs)
+    }
+}
+
+/// The arm's `xdot = f(x, u)` at `n` joints, as `Mechanism::state_derivative` with
+/// `FlexibleJointArm`.
+struct JointArmRhs<'r, 'a, const W: usize> {
+    n: usize,
+    chain: &'r mut ChainLanes<'a, W>,
+    stiffness: &'r [Lanes<W>],
+    damping: &'r [Lanes<W>],
+    motor_friction: &'r [Lanes<W>],
+    motor_inertia: &'r [Lanes<W>],
+    u: &'r [Lanes<W>],
+    mass: &'r mut [Lanes<W>],
+    bias: &'r mut [Lanes<W>],
+}
+
+impl<const W: usize> LaneRhs<W> for JointArmRhs<'_, '_, W> {
+    // Inlined where the build's target lacks AVX-512 (see `LaneRhs`); in a build for an
+    // AVX-512 CPU every function has its instruction set, and LLVM's choice ran faster.
+    #[cfg_attr(not(target_feature = "avx512f"), inline(always))]
+    #[cfg_attr(target_feature = "avx512f", inline)]
+    fn eval(&mut self, x: &[Lanes<W>], xdot: &mut [Lanes<W>]) -> [u8; W] {
+        let n = self.n;
+        let (q, qd) = x.split_at(2 * n);
+        let (qdot_out, qdd) = xdot.split_at_mut(2 * n);
+        qdot_out.copy_from_slice(qd);
+        self.chain
+            .mass_and_bias(n, &q[..n], &qd[..n], self.mass, self.bias);
+        for i in 0..n {
+            let tau = self.stiffness[i] * (q[i] - q[n + i]) + self.damping[i] * (qd[i] - qd[n + i]);
+            qdd[i] = -self.bias[i] - tau;
+            qdd[n + i] =
+                (self.u[i] + tau - self.motor_friction[i] * qd[n + i]) / self.motor_inertia[i];
+        }
+        solve_spd_lanes(self.mass, &mut qdd[..n])
     }
 }
 

@@ -1,4 +1,4 @@
-//! RK4 over SIMD lanes for the lane kernels that evaluate their right-hand side by a closure
+//! RK4 over SIMD lanes for the lane kernels that give their right-hand side as a [`LaneRhs`]
 //! (`lanes_chain`, `lanes_flexible_joint`): `integrate::explicit::step` with the RK4 tableau,
 //! operation for operation.
 
@@ -9,8 +9,18 @@ use super::lane_driver::OK;
 use crate::integrate::tableau::RK4;
 use crate::simd::Lanes;
 
-/// One RK4 step of `x` (`nx` lanes) in place with step `h`; `rhs(state, xdot)` is the model's
-/// `xdot = f(x, u)`, returning per lane `OK` or its failure. `stages`: `4 nx` lanes, `stage`:
+/// A lane kernel's right-hand side `xdot = f(x, u)` for [`rk4_step`], returning per lane `OK`
+/// or its failure. A trait, not a closure, so that its `#[inline(always)]` implementation is
+/// compiled inside the level's `#[target_feature]` function: a closure LLVM chose not to inline
+/// (it did, for these large bodies called from four stages) became a function of its own,
+/// compiled for the build's target; in a portable build that was SSE2 at every width, and at 8
+/// lanes one call per 512-bit intrinsic (the chain ran at 0.05x its native speed).
+pub(super) trait LaneRhs<const W: usize> {
+    fn eval(&mut self, x: &[Lanes<W>], xdot: &mut [Lanes<W>]) -> [u8; W];
+}
+
+/// One RK4 step of `x` (`nx` lanes) in place with step `h`; `rhs` is the model's
+/// `xdot = f(x, u)` ([`LaneRhs`]). `stages`: `4 nx` lanes, `stage`:
 /// `nx`. The scalar integrator stops at the first failing stage: that stage's failure is the
 /// lane's (the lane's state is then discarded by the driver).
 #[inline(always)]
@@ -19,7 +29,7 @@ pub(super) fn rk4_step<const W: usize>(
     h: Lanes<W>,
     stages: &mut [Lanes<W>],
     stage: &mut [Lanes<W>],
-    mut rhs: impl FnMut(&[Lanes<W>], &mut [Lanes<W>]) -> [u8; W],
+    rhs: &mut impl LaneRhs<W>,
 ) -> [u8; W] {
     let nx = x.len();
     let stages = &mut stages[..4 * nx];
@@ -38,7 +48,7 @@ pub(super) fn rk4_step<const W: usize>(
             }
             stage[i] = x[i] + h * acc;
         }
-        let failed = rhs(stage, &mut rest[..nx]);
+        let failed = rhs.eval(stage, &mut rest[..nx]);
         for l in 0..W {
             if bad[l] == OK {
                 bad[l] = failed[l];
