@@ -14,15 +14,14 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -q --upgrade pip 'maturin>=1.9.4,<2'
 
 # The native module is built for this machine's CPU (AVX2/FMA/AVX-512 where present). The
-# SIMD batch kernels (the two-link arm under state feedback, the simulator's step) choose their
-# instruction set at run time in every build (`flexarm.build_info()["simd_level"]`), so a
-# portable build runs them with AVX2/AVX-512 too; the rest of the engine (the flexible models,
-# the chains, the scalar paths) is compiled for the build target only, which is why the
-# default stays native: on the lane path the portable build measured as fast or faster (its
-# AVX-512 kernel keeps 512-bit vectors whole, docs/performance.md), but the flexible models'
-# scalar paths were not measured portable yet (`FLEXARM_PORTABLE_PYTHON=... make bench`). `make setup
-# PORTABLE=1` builds for any x86-64 (e.g. before copying the build to other machines). The SIMD
-# lanes give the same bits in both builds; see docs/performance.md for the rest.
+# SIMD batch kernels (every model's lanes, the simulator's step) choose their instruction set at
+# run time in every build (`flexarm.build_info()["simd_level"]`), so a portable build runs them
+# with AVX2/AVX-512 too (idle: the flexible link and the chain at the native speed, the Acrobot
+# at 0.8-0.85x, docs/performance.md); the rest of the engine (the scalar paths) is compiled for
+# the build target only, which is why the default stays native. `make setup PORTABLE=1` builds
+# for any x86-64 (e.g. before copying the build to other machines); to measure both builds side
+# by side, install the portable one as a wheel in a second virtualenv (docs/performance.md,
+# "Measuring"). The SIMD lanes give the same bits in both builds.
 PORTABLE ?=
 CPU_FLAGS := $(if $(PORTABLE),,-C target-cpu=native)
 
