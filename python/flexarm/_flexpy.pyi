@@ -302,7 +302,8 @@ def build_info() -> dict[str, Any]:
     AVX2 x86-64), `debug` (debug assertions on). Read at run time: `simd_level` (every lane
     kernel's level, `"baseline"`, `"avx2"` or `"avx512"`: the one `FLEXARM_SIMD` asks for, capped
     at `simd_detected`, else `simd_detected`), `simd_detected` (the best level of this CPU) and
-    `simd_lanes` (rollouts advanced together at `simd_level`: 8 for `"avx512"`, else 4)."""
+    `simd_lanes` (rollouts advanced together at `simd_level`: 16 for `"avx512"`, in two
+    512-bit registers, else 4)."""
 
 def swing_up_target_energy(model: Model, q_top: Sequence[float]) -> float: ...
 def rollout(

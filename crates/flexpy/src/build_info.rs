@@ -11,7 +11,8 @@ use pyo3::types::PyDict;
 /// Read at run time: `simd_level` (the level of every lane kernel: `"baseline"`, `"avx2"` or
 /// `"avx512"`; the one `FLEXARM_SIMD` or `simd::set_level` asks for, capped at
 /// `simd_detected`, else `simd_detected`), `simd_detected` (the best level this CPU has) and
-/// `simd_lanes` (rollouts advanced together at `simd_level`: 8 for `"avx512"`, else 4).
+/// `simd_lanes` (rollouts advanced together at `simd_level`: 16 for `"avx512"`, in two 512-bit
+/// registers, else 4).
 #[pyfunction]
 pub fn build_info<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let mut features: Vec<&str> = Vec::new();

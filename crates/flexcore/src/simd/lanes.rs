@@ -10,8 +10,10 @@
 //! `wide` port by changing the type.
 //!
 //! On x86-64 the 8-lane operations are 512-bit intrinsics instead of loops, in every build
-//! ([`super::whole512`] says why); the bits are the same. So there `Lanes<8>` needs an AVX-512
-//! CPU: it is the AVX-512 level's width, run inside [`super::dispatch`]'s AVX-512 function.
+//! ([`super::whole512`] says why), and 16 lanes are two 8-lane halves, one operation each (the
+//! AVX-512 level's width: two independent chains of work per instruction stream); the bits are
+//! the same. So there `Lanes<8>` and `Lanes<16>` need an AVX-512 CPU: they run inside
+//! [`super::dispatch`]'s AVX-512 function.
 
 // Index loops over lanes on purpose: LLVM vectorises them into one instruction per operation.
 #![allow(clippy::needless_range_loop)]
@@ -77,6 +79,44 @@ macro_rules! whole512 {
 }
 pub(super) use whole512;
 
+/// Half `k` (0 or 1) of `W == 16` lanes: at the AVX-512 level a kernel advances 16 rollouts
+/// in two 512-bit registers, two independent dependency chains interleaved, since one 8-lane
+/// chain (an RK4 step is a serial chain through `sin_cos` and a division) left much of the
+/// core's vector units idle (docs/performance.md, "Two registers per lane group").
+#[inline(always)]
+pub(super) fn half<const W: usize, T: Copy>(a: [T; W], k: usize) -> [T; 8] {
+    assert!(W == 16, "paired 512-bit lanes hold 16 values");
+    // SAFETY: `W == 16`: `[T; 16]` and `[[T; 8]; 2]` are the same sixteen `T`s.
+    let pair: [[T; 8]; 2] = unsafe { std::mem::transmute_copy(&a) };
+    pair[k]
+}
+
+/// `[lo, hi]` as `W == 16` lanes; `W == 16` is checked.
+#[inline(always)]
+pub(super) fn join<const W: usize, T: Copy>(lo: [T; 8], hi: [T; 8]) -> [T; W] {
+    assert!(W == 16, "paired 512-bit lanes hold 16 values");
+    // SAFETY: as in `half`.
+    unsafe { std::mem::transmute_copy(&[lo, hi]) }
+}
+
+/// `[f(0), f(1)]`: an 8-lane operation on each half of 16 lanes.
+#[inline(always)]
+fn twin<const W: usize, T: Copy>(f: impl Fn(usize) -> [T; 8]) -> [T; W] {
+    join(f(0), f(1))
+}
+
+/// `Lanes<8>` of half `k` of `a`.
+#[inline(always)]
+fn l8<const W: usize>(a: [f64; W], k: usize) -> Lanes<8> {
+    Lanes(half(a, k))
+}
+
+/// `Mask<8>` of half `k` of `a`.
+#[inline(always)]
+fn m8<const W: usize>(a: [u64; W], k: usize) -> Mask<8> {
+    Mask(half(a, k))
+}
+
 const SIGN: u64 = 1 << 63;
 const EXP: u64 = 0x7ff0_0000_0000_0000;
 
@@ -140,6 +180,9 @@ impl<const W: usize> Lanes<W> {
     /// Lanes from the raw bits of `u64`s.
     #[inline(always)]
     pub fn from_bits(b: [u64; W]) -> Self {
+        if W == 16 {
+            return Self(twin(|k| Lanes::<8>::from_bits(half(b, k)).0));
+        }
         whole512!(W, Self(from8(unpd_bits(to8(b)))));
         let mut out = [0.0; W];
         for l in 0..W {
@@ -149,6 +192,9 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     pub fn to_bits(self) -> [u64; W] {
+        if W == 16 {
+            return twin(|k| l8(self.0, k).to_bits());
+        }
         whole512!(W, from8(pd_bits(to8(self.0))));
         let mut out = [0u64; W];
         for l in 0..W {
@@ -158,6 +204,9 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     pub fn abs(self) -> Self {
+        if W == 16 {
+            return Self(twin(|k| l8(self.0, k).abs().0));
+        }
         whole512!(
             W,
             Self(from8(unpd_bits(bits(
@@ -174,12 +223,18 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     pub fn sqrt(self) -> Self {
+        if W == 16 {
+            return Self(twin(|k| l8(self.0, k).sqrt().0));
+        }
         whole512!(W, Self(from8(sqrt(to8(self.0)))));
         Self(map(self.0, f64::sqrt))
     }
     /// Finite lanes (not NaN, not infinite).
     #[inline(always)]
     pub fn is_finite(self) -> Mask<W> {
+        if W == 16 {
+            return Mask(twin(|k| l8(self.0, k).is_finite().0));
+        }
         whole512!(W, Mask(from8(not_all_of(to8(self.to_bits()), EXP))));
         let b = self.to_bits();
         let mut out = [0u64; W];
@@ -190,27 +245,42 @@ impl<const W: usize> Lanes<W> {
     }
     #[inline(always)]
     pub fn simd_lt(self, o: Self) -> Mask<W> {
+        if W == 16 {
+            return Mask(twin(|k| l8(self.0, k).simd_lt(l8(o.0, k)).0));
+        }
         whole512!(W, Mask(from8(cmp(Cmp::Lt, to8(self.0), to8(o.0)))));
         cmp(self.0, o.0, |a, b| a < b)
     }
     #[inline(always)]
     pub fn simd_le(self, o: Self) -> Mask<W> {
+        if W == 16 {
+            return Mask(twin(|k| l8(self.0, k).simd_le(l8(o.0, k)).0));
+        }
         whole512!(W, Mask(from8(cmp(Cmp::Le, to8(self.0), to8(o.0)))));
         cmp(self.0, o.0, |a, b| a <= b)
     }
     #[inline(always)]
     pub fn simd_gt(self, o: Self) -> Mask<W> {
+        if W == 16 {
+            return Mask(twin(|k| l8(self.0, k).simd_gt(l8(o.0, k)).0));
+        }
         whole512!(W, Mask(from8(cmp(Cmp::Gt, to8(self.0), to8(o.0)))));
         cmp(self.0, o.0, |a, b| a > b)
     }
     #[inline(always)]
     pub fn simd_ge(self, o: Self) -> Mask<W> {
+        if W == 16 {
+            return Mask(twin(|k| l8(self.0, k).simd_ge(l8(o.0, k)).0));
+        }
         whole512!(W, Mask(from8(cmp(Cmp::Ge, to8(self.0), to8(o.0)))));
         cmp(self.0, o.0, |a, b| a >= b)
     }
     /// `self` with the sign bit flipped where `signs` has its sign bit set.
     #[inline(always)]
     pub fn flip_signs_by_bits(self, signs: [u64; W]) -> Self {
+        if W == 16 {
+            return Self(twin(|k| l8(self.0, k).flip_signs_by_bits(half(signs, k)).0));
+        }
         whole512!(W, {
             let flips = bits(Bits::And, to8(signs), [SIGN; 8]);
             Self(from8(unpd_bits(bits(
@@ -253,6 +323,9 @@ impl<const W: usize> Mask<W> {
     }
     #[inline(always)]
     pub fn all(self) -> bool {
+        if W == 16 {
+            return (m8(self.0, 0) & m8(self.0, 1)).all();
+        }
         whole512!(W, reduce(to8(self.0), true));
         let mut acc = u64::MAX;
         for l in 0..W {
@@ -262,6 +335,9 @@ impl<const W: usize> Mask<W> {
     }
     #[inline(always)]
     pub fn any(self) -> bool {
+        if W == 16 {
+            return (m8(self.0, 0) | m8(self.0, 1)).any();
+        }
         whole512!(W, reduce(to8(self.0), false));
         let mut acc = 0;
         for l in 0..W {
@@ -272,6 +348,9 @@ impl<const W: usize> Mask<W> {
     /// `t` where the mask is set, else `f` (a bitwise select: exact, NaN payloads kept).
     #[inline(always)]
     pub fn select(self, t: Lanes<W>, f: Lanes<W>) -> Lanes<W> {
+        if W == 16 {
+            return Lanes(twin(|k| m8(self.0, k).select(l8(t.0, k), l8(f.0, k)).0));
+        }
         whole512!(
             W,
             Lanes(from8(unpd_bits(select(
@@ -300,6 +379,9 @@ macro_rules! binary {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
+                if W == 16 {
+                    return Self(twin(|k| (l8(self.0, k) $op l8(o.0, k)).0));
+                }
                 whole512!(W, Self(from8(arith(Arith::$tr, to8(self.0), to8(o.0)))));
                 Self(zip(self.0, o.0, |a, b| a $op b))
             }
@@ -320,6 +402,9 @@ impl<const W: usize> Div for Lanes<W> {
     type Output = Self;
     #[inline(always)]
     fn div(self, o: Self) -> Self {
+        if W == 16 {
+            return Self(twin(|k| (l8(self.0, k) / l8(o.0, k)).0));
+        }
         whole512!(W, Self(from8(arith(Arith::Div, to8(self.0), to8(o.0)))));
         Self(zip(self.0, o.0, |a, b| a / b))
     }
@@ -329,6 +414,9 @@ impl<const W: usize> Neg for Lanes<W> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
+        if W == 16 {
+            return Self(twin(|k| (-l8(self.0, k)).0));
+        }
         whole512!(
             W,
             Self(from8(unpd_bits(bits(
@@ -345,6 +433,9 @@ impl<const W: usize> BitAnd for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn bitand(self, o: Self) -> Self {
+        if W == 16 {
+            return Self(twin(|k| (m8(self.0, k) & m8(o.0, k)).0));
+        }
         whole512!(W, Self(from8(bits(Bits::And, to8(self.0), to8(o.0)))));
         let mut out = self.0;
         for l in 0..W {
@@ -358,6 +449,9 @@ impl<const W: usize> BitOr for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn bitor(self, o: Self) -> Self {
+        if W == 16 {
+            return Self(twin(|k| (m8(self.0, k) | m8(o.0, k)).0));
+        }
         whole512!(W, Self(from8(bits(Bits::Or, to8(self.0), to8(o.0)))));
         let mut out = self.0;
         for l in 0..W {
@@ -371,6 +465,9 @@ impl<const W: usize> Not for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn not(self) -> Self {
+        if W == 16 {
+            return Self(twin(|k| (!m8(self.0, k)).0));
+        }
         whole512!(W, Self(from8(bits(Bits::Xor, to8(self.0), [u64::MAX; 8]))));
         let mut out = self.0;
         for v in out.iter_mut() {

@@ -28,7 +28,9 @@ pub enum Level {
     Baseline,
     /// AVX2 (256-bit): 4 lanes.
     Avx2,
-    /// AVX-512 F/DQ/VL (512-bit): 8 lanes.
+    /// AVX-512 F/DQ/VL (512-bit): 16 lanes in two registers (two independent dependency
+    /// chains per operation; one register's chain left half the vector units idle, see
+    /// `docs/performance.md`, "Two registers per lane group").
     Avx512,
 }
 
@@ -45,7 +47,7 @@ impl Level {
     /// Rollouts advanced together by this level's kernels.
     pub fn width(self) -> usize {
         match self {
-            Level::Avx512 => 8,
+            Level::Avx512 => 16,
             _ => 4,
         }
     }
@@ -93,8 +95,8 @@ static ASKED: AtomicBool = AtomicBool::new(false);
 /// The level used unless `FLEXARM_SIMD` asks for another: [`detected`], the widest the CPU
 /// has. On x86-64 the 8-lane operations are 512-bit intrinsics in every build (`whole512`):
 /// as loops LLVM would split them into 256-bit halves (tuned for an AVX-512 CPU) or vectorise
-/// them poorly (a portable build, 0.6x); whole, the 8-lane kernels are the fastest in every
-/// build (docs/performance.md, "Where the time goes").
+/// them poorly (a portable build, 0.6x); whole, and two registers at a time (16 lanes), the
+/// AVX-512 kernels are the fastest in every build (docs/performance.md, "Where the time goes").
 fn default_level() -> Level {
     detected()
 }
@@ -141,7 +143,7 @@ pub trait Kernel {
 }
 
 /// Runs `kernel` at `level` (which must not exceed [`detected`]: [`level`] and [`set_level`]
-/// guarantee it): `W = 8` on AVX-512, else `W = 4`.
+/// guarantee it): `W = 16` on AVX-512, else `W = 4`.
 #[inline]
 pub fn dispatch<K: Kernel>(level: Level, kernel: K) -> K::Output {
     assert!(level <= detected(), "SIMD level {level:?} beyond this CPU");
@@ -171,5 +173,5 @@ unsafe fn run_avx2<K: Kernel>(kernel: K) -> K::Output {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 unsafe fn run_avx512<K: Kernel>(kernel: K) -> K::Output {
-    kernel.run::<8>()
+    kernel.run::<16>()
 }

@@ -17,7 +17,7 @@
 // Index loops over lanes on purpose: LLVM vectorises them into one instruction per operation.
 #![allow(clippy::needless_range_loop)]
 
-use super::lanes::whole512;
+use super::lanes::{half, join, whole512};
 use super::{Lanes, Mask};
 
 const P0SIN: f64 = -1.666_666_666_666_663_072_95E-1;
@@ -52,6 +52,13 @@ fn poly5<const W: usize>(z: Lanes<W>, c: [f64; 6]) -> Lanes<W> {
 /// the cosine's (`(q + 1) & 2`).
 #[inline(always)]
 fn quadrant_bits<const W: usize>(q: [u64; W], x_bits: [u64; W]) -> ([u64; W], [u64; W], [u64; W]) {
+    if W == 16 {
+        let (lo, hi) = (
+            quadrant_bits(half(q, 0), half(x_bits, 0)),
+            quadrant_bits(half(q, 1), half(x_bits, 1)),
+        );
+        return (join(lo.0, hi.0), join(lo.1, hi.1), join(lo.2, hi.2));
+    }
     whole512!(W, {
         let q = to8(q);
         let swap = bits(Bits::Sub, [0; 8], bits(Bits::And, q, [1; 8]));

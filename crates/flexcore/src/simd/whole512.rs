@@ -1,7 +1,8 @@
-//! The 8-lane operations as 512-bit instructions, in every x86-64 build: the 8-lane kernels run
-//! only inside [`dispatch`](super::dispatch)'s AVX-512 function (`W = 8` is that level's width
-//! and no other's), where these `#[inline(always)]` functions and the intrinsics in them are
-//! compiled with AVX-512 F/DQ/VL, whether or not the build target has it.
+//! The 8-lane operations as 512-bit instructions, in every x86-64 build: 8- and 16-lane kernels
+//! (16 lanes are two 8-lane halves) run only inside [`dispatch`](super::dispatch)'s AVX-512
+//! function (`W = 16` is that level's width and no other's), where these `#[inline(always)]`
+//! functions and the intrinsics in them are compiled with AVX-512 F/DQ/VL, whether or not the
+//! build target has it.
 //!
 //! Why: LLVM's tuning for these CPUs (`prefer-256-bit`) makes its vectorisers split the
 //! `[f64; 8]` loops of [`Lanes<8>`](super::Lanes) into two 256-bit halves, and the halves it

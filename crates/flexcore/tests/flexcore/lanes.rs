@@ -48,7 +48,7 @@ fn lanes_equal_scalar_for_every_batch_size() {
     let arm = TwoLinkArm::new(TwoLinkParams::seed()).unwrap();
     let ctrl = lqr();
     let cfg = RolloutConfig::new(0.002, 400, IntegratorKind::Rk4);
-    for n in [1, 2, 3, 4, 5, 7, 8, 9, 15, 17] {
+    for n in [1, 2, 3, 4, 5, 7, 8, 9, 15, 16, 17, 31, 33] {
         let x0 = states(n, 0.05, n as u64);
         let slow = via_scalar(std::slice::from_ref(&arm), &ctrl, &x0, &cfg);
         at_every_level(|level| {
@@ -257,6 +257,13 @@ unsafe fn sin_cos_avx512(x: [f64; 8]) -> ([f64; 8], [f64; 8]) {
 }
 
 #[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+unsafe fn sin_cos_avx512_16(x: [f64; 16]) -> ([f64; 16], [f64; 16]) {
+    let (s, c) = Lanes::<16>::new(x).sin_cos();
+    (s.0, c.0)
+}
+
+#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn sin_cos_avx2(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     let (s, c) = Lanes::<4>::new(x).sin_cos();
@@ -309,6 +316,28 @@ fn lane_sin_cos_is_the_same_bits_on_every_instruction_set() {
             let (s8, c8) = unsafe { sin_cos_avx512(a) };
             assert_eq!(bits(&s8), bits(&s.0), "avx512 sin");
             assert_eq!(bits(&c8), bits(&c.0), "avx512 cos");
+            // The level's 16 lanes: two 512-bit halves, each the 8-lane bits (the second
+            // half holds the arguments reversed, so each lane meets another neighbour).
+            let mut a16 = [0.0; 16];
+            a16[..8].copy_from_slice(&a);
+            for l in 0..8 {
+                a16[15 - l] = a[l];
+            }
+            // SAFETY: the CPU has AVX-512 F/DQ/VL (detected above).
+            let (s16, c16) = unsafe { sin_cos_avx512_16(a16) };
+            let reversed = |v: &[f64]| v.iter().rev().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&s16[..8]), bits(&s.0), "avx512 16-lane sin");
+            assert_eq!(bits(&c16[..8]), bits(&c.0), "avx512 16-lane cos");
+            assert_eq!(
+                reversed(&s16[8..]),
+                bits(&s.0),
+                "avx512 16-lane sin, high half"
+            );
+            assert_eq!(
+                reversed(&c16[8..]),
+                bits(&c.0),
+                "avx512 16-lane cos, high half"
+            );
         }
     }
 }

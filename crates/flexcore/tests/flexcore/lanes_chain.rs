@@ -158,7 +158,7 @@ fn chain_lanes_equal_scalar_for_every_batch_size_and_thread_count() {
     let cfg = RolloutConfig::new(0.0005, 120, IntegratorKind::Rk4);
     for (name, chain) in chains(1.0) {
         let ctrl = joint_pd(&chain, chain.actuated_joints(), false, f64::INFINITY);
-        for n in 1..=9 {
+        for n in (1..=9).chain([17]) {
             let x0 = states(&chain, n, 1.0, 0.01, 0.5, 100 + n as u64);
             let models = std::slice::from_ref(&chain);
             let slow = via_scalar(models, &ctrl, &x0, &cfg);

@@ -88,7 +88,7 @@ fn lanes_equal_scalar_for_every_batch_size_and_mode_count() {
     for modes in [1, 3, 8, 10] {
         let model = classic(modes);
         let ctrl = pd(modes + 1, false, f64::INFINITY);
-        for n in [1, 3, 4, 5, 9] {
+        for n in [1, 3, 4, 5, 9, 17] {
             let x0 = states(n, modes + 1, 0.3, 0.01, (10 * modes + n) as u64);
             let slow = via_scalar(std::slice::from_ref(&model), &ctrl, &x0, &cfg);
             at_every_level(|level| {

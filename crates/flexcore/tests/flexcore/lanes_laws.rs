@@ -41,7 +41,7 @@ fn equal_for_every_size<M: Mechanism>(
     x0: impl Fn(usize) -> Vec<f64>,
     cfg: &RolloutConfig,
 ) {
-    for n in 1..=9 {
+    for n in (1..=9).chain([17, 33]) {
         let (models, x0) = (models(n), x0(n));
         let slow = via_scalar(&models, ctrl, &x0, cfg);
         at_every_level(|level| {

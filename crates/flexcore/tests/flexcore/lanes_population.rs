@@ -101,7 +101,7 @@ fn link_states(n: usize, seed: u64) -> Vec<f64> {
 fn population_lanes_equal_scalar_for_uneven_members_and_thread_counts() {
     let cfg = RolloutConfig::new(0.002, 300, IntegratorKind::Rk4);
     let wrap = [false; 6];
-    // Members of 1, 3 and 5 rollouts: groups of 4 or 8 lanes hold several members.
+    // Members of 1, 3 and 5 rollouts: groups of 4 or 16 lanes hold several members.
     for (n_members, per) in [(1, 1), (5, 1), (3, 3), (4, 5), (2, 9)] {
         let n = n_members * per;
         let ctrl = population(n_members, per, 6, &wrap, n as u64);
