@@ -1,5 +1,5 @@
 //! The SIMD batch driver shared by every model with a lane kernel: `W` rollouts at a time in
-//! [`Lanes<W>`] (4 on baseline x86-64 and AVX2, 8 on AVX-512), the kernel compiled per level
+//! [`Lanes<W>`] (4 on baseline x86-64 and AVX2, 16 on AVX-512), the kernel compiled per level
 //! and chosen at run time by [`simd::level`](crate::simd::level).
 //!
 //! A model brings its RK4 step over lanes ([`LaneStep`], built per group by [`LanePath`]), a
@@ -43,6 +43,15 @@ pub(super) trait LaneStep<const W: usize> {
     /// when every lane is fine, else per lane [`OK`], [`NON_FINITE`] or [`NOT_SPD`] (the failure
     /// of the lane's first failing stage, as the scalar integrator reports it).
     fn rk4(&mut self, x: &mut [Lanes<W>], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]>;
+
+    /// The state's length (lanes) where the kernel fixes it, so that the driver's copies of a
+    /// state are a few register moves, not a `memcpy` call per step (in a profile of the
+    /// Acrobot's portable build a sixth of the samples fell just after that call). `None`: the
+    /// length of the buffers given.
+    #[inline(always)]
+    fn state_len(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// A model type with a lane kernel.
@@ -103,6 +112,8 @@ pub(super) fn step_checked<const W: usize>(
     live: &mut [bool; W],
     all_live: bool,
 ) -> Option<[StatusCode; W]> {
+    let n = kernel.state_len().unwrap_or(x.len());
+    let (x, next) = (&mut x[..n], &mut next[..n]);
     next.copy_from_slice(x);
     let model_failed = kernel.rk4(next, u, h);
     if all_live && model_failed.is_none() {
@@ -171,9 +182,35 @@ fn write_record<const W: usize>(
             for r in 0..nu {
                 row[r] = u[r].0[l];
             }
+            prefetch_ahead(slot.x, (j + 1) * nx);
+            prefetch_ahead(slot.u, (j + 1) * nu);
         }
     }
 }
+
+/// Asks for the cache line `PREFETCH_BYTES` past `row[at]`, where this rollout's later records
+/// go. A group writes one row per lane, `W` interleaved streams a few doubles per step each,
+/// which the hardware prefetchers follow poorly: the stores then miss and fill the store buffer,
+/// stalling the arithmetic (docs/performance.md, "Where the time goes": recording every step
+/// costs the Acrobot about a quarter of its rate).
+#[inline(always)]
+fn prefetch_ahead(row: &[f64], at: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let ahead = at + PREFETCH_BYTES / 8;
+        if ahead < row.len() {
+            // SAFETY: a prefetch reads nothing architecturally; the address is inside `row`.
+            unsafe {
+                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                    row.as_ptr().add(ahead).cast(),
+                )
+            }
+        }
+    }
+}
+
+/// 1 KiB: 32 steps of a 4-state record ahead, several memory latencies at these step rates.
+const PREFETCH_BYTES: usize = 1024;
 
 /// Stops every live lane with `code` at `step`.
 #[inline(always)]
