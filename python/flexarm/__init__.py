@@ -22,6 +22,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from . import controllers, references
+from ._environment import warn_about_environment as _warn_about_environment
 from ._flexpy import __version__ as __version__
 from ._flexpy import build_info, record_cache_bytes, release_record_memory
 from .errors import (
@@ -98,6 +99,9 @@ __all__ = [
     "rollout",
     "run_spec",
 ]
+
+# A FLEXARM_* variable the engine cannot read falls back to its default silently in Rust.
+_warn_about_environment()
 
 # `analysis` and `design` pull in python-control and scipy (about 1.5 s of imports): they load
 # on first use (PEP 562), so `import flexarm` and the command line start quickly. `distributed`
