@@ -156,22 +156,40 @@ pub fn dispatch<K: Kernel>(level: Level, kernel: K) -> K::Output {
         // slower (LLVM joined some 256-bit halves into 512-bit instructions, which take port
         // 1's vector unit from the 256-bit rest; docs/performance.md).
         #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-        Level::Avx2 => kernel.run::<4>(),
+        Level::Avx2 => on_aligned_frame(|| kernel.run::<4>()),
         #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
         // SAFETY: the CPU has AVX2 (asserted above).
         Level::Avx2 => unsafe { run_avx2(kernel) },
-        _ => kernel.run::<4>(),
+        _ => on_aligned_frame(|| kernel.run::<4>()),
     }
+}
+
+/// A cache line's alignment, for [`on_aligned_frame`].
+#[repr(C, align(64))]
+struct CacheLineAligned([u8; 64]);
+
+/// Runs `f` (inlined) in a stack frame realigned to 64 bytes. The kernels keep arrays of lanes
+/// on the stack (stage values, spilled registers) at fixed offsets from the stack pointer, which
+/// the caller leaves aligned to 16 bytes only: where it fell within a cache line decided how
+/// many of those 64-byte loads and stores straddled two lines, so the same kernel ran at 32-47
+/// M steps/s from process to process (the Acrobot on the main thread, whose stack offset moves
+/// with the size of the environment; docs/performance.md, "An aligned stack frame"). An
+/// aligned local the compiler cannot remove makes it realign the frame in the prologue.
+#[inline(always)]
+fn on_aligned_frame<R>(f: impl FnOnce() -> R) -> R {
+    let anchor = CacheLineAligned([0; 64]);
+    std::hint::black_box(&anchor);
+    f()
 }
 
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
 #[target_feature(enable = "avx2")]
 unsafe fn run_avx2<K: Kernel>(kernel: K) -> K::Output {
-    kernel.run::<4>()
+    on_aligned_frame(|| kernel.run::<4>())
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 unsafe fn run_avx512<K: Kernel>(kernel: K) -> K::Output {
-    kernel.run::<16>()
+    on_aligned_frame(|| kernel.run::<16>())
 }
