@@ -152,13 +152,32 @@ impl<const W: usize> LaneModel<W> {
     fn rk4(&self, x: &mut [Lanes<W>; 4], u: &[Lanes<W>], h: Lanes<W>) -> Option<[u8; W]> {
         let mut k = [[Lanes::splat(0.0); 4]; 4];
         let mut bad: Option<[u8; W]> = None;
-        // One call per stage with the stage's index a constant: LLVM folds the tableau and
-        // keeps `k` in registers (as a loop over stages it kept the loop, testing the tableau's
-        // zeros at run time and clearing `k` in memory with a `memset` call every step).
-        self.stage::<0>(x, u, h, &mut k, &mut bad);
-        self.stage::<1>(x, u, h, &mut k, &mut bad);
-        self.stage::<2>(x, u, h, &mut k, &mut bad);
-        self.stage::<3>(x, u, h, &mut k, &mut bad);
+        for s in 0..4 {
+            let mut stage = [Lanes::splat(0.0); 4];
+            for i in 0..4 {
+                let mut acc = Lanes::splat(0.0);
+                for j in 0..s {
+                    let a = RK4.a[s][j];
+                    if a != 0.0 {
+                        acc += Lanes::splat(a) * k[j][i];
+                    }
+                }
+                stage[i] = x[i] + h * acc;
+            }
+            let mut out = [Lanes::splat(0.0); 4];
+            let test = self.derivative(&stage, u, &mut out);
+            k[s] = out;
+            if !test.fine() {
+                // The first failing stage decides, as in the scalar integrator.
+                let codes = test.codes();
+                let b = bad.get_or_insert([OK; W]);
+                for l in 0..W {
+                    if b[l] == OK {
+                        b[l] = codes[l];
+                    }
+                }
+            }
+        }
         for i in 0..4 {
             let mut acc = Lanes::splat(0.0);
             for (s, ks) in k.iter().enumerate() {
@@ -170,43 +189,6 @@ impl<const W: usize> LaneModel<W> {
             x[i] += h * acc;
         }
         bad
-    }
-
-    /// Stage `S` of [`rk4`](Self::rk4): its derivative into `k[S]`; a failing stage records its
-    /// lanes' codes in `bad` unless an earlier stage did (the first failing stage decides, as
-    /// in the scalar integrator).
-    #[inline(always)]
-    fn stage<const S: usize>(
-        &self,
-        x: &[Lanes<W>; 4],
-        u: &[Lanes<W>],
-        h: Lanes<W>,
-        k: &mut [[Lanes<W>; 4]; 4],
-        bad: &mut Option<[u8; W]>,
-    ) {
-        let mut stage = [Lanes::splat(0.0); 4];
-        for i in 0..4 {
-            let mut acc = Lanes::splat(0.0);
-            for j in 0..S {
-                let a = RK4.a[S][j];
-                if a != 0.0 {
-                    acc += Lanes::splat(a) * k[j][i];
-                }
-            }
-            stage[i] = x[i] + h * acc;
-        }
-        let mut out = [Lanes::splat(0.0); 4];
-        let test = self.derivative(&stage, u, &mut out);
-        k[S] = out;
-        if !test.fine() {
-            let codes = test.codes();
-            let b = bad.get_or_insert([OK; W]);
-            for l in 0..W {
-                if b[l] == OK {
-                    b[l] = codes[l];
-                }
-            }
-        }
     }
 }
 
