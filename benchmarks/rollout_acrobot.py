@@ -41,7 +41,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+# The LQR design (scipy's LAPACK) starts OpenBLAS's thread pool, whose threads spin on the
+# cores for a while after each call: on this 2-core machine they took CPU from the timed
+# rollouts (3-6 % of a profile's samples). No timed code uses BLAS, so one BLAS thread is fair
+# to every implementation. Set before numpy loads OpenBLAS; the subprocesses inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp
 
 import flexarm as fa
@@ -277,7 +283,7 @@ def measure(n: int, c_ref, repeat: int) -> dict[str, float]:
     every = best_time(lambda: fa.rollout(model, ctrl, x0, dt=DT, steps=STEPS), repeat)
     c = best_time(lambda: c_ref(x0, gain, x_up), repeat) if c_ref else float("nan")
     nb = NumpyInPlace(n)
-    t_np = best_time(lambda: nb.rollout(x0, gain, x_up), 1 if n >= 1024 else repeat)
+    t_np = best_time(lambda: nb.rollout(x0, gain, x_up), repeat)
     # scipy integrates one rollout at a time: time one and scale (its cost is linear in N).
     t_sp = best_time(lambda: scipy_rollout(x0[0], gain, x_up), 1) * n
     return {
