@@ -16,8 +16,8 @@ $(BIN)/python:
 # The native module is built for this machine's CPU (AVX2/FMA/AVX-512 where present). The
 # SIMD batch kernels (every model's lanes, the simulator's step) choose their instruction set at
 # run time in every build (`flexarm.build_info()["simd_level"]`), so a portable build runs them
-# with AVX2/AVX-512 too (idle: the flexible link and the chain at the native speed, the Acrobot
-# at 0.8-0.85x, docs/performance.md); the rest of the engine (the scalar paths) is compiled for
+# with AVX2/AVX-512 too (idle: every lane model at the native speed at the default level,
+# docs/performance.md); the rest of the engine (the scalar paths) is compiled for
 # the build target only, which is why the default stays native. `make setup PORTABLE=1` builds
 # for any x86-64 (e.g. before copying the build to other machines); to measure both builds side
 # by side, install the portable one as a wheel in a second virtualenv (docs/performance.md,
